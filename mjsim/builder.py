@@ -1,0 +1,393 @@
+"""Build the MuJoCo model of the rod through the oscillating sleeve (paper, section 3, Fig. sist).
+
+The sleeve, its drive and its guide come from ``models/scene.xml`` (Menagerie style, loads on its own).
+This module adds the rod with :class:`mujoco.MjSpec`:
+
+* a prismatic root ``rod_0`` (the "piston", slide joint ``rod_slide`` along the sleeve axis) that is a
+  child of the sleeve body, so the rod inside the sleeve stays straight and has no second exit;
+* N - 1 further segments ``rod_1 .. rod_{N-1}`` of length ds = L/N joined by hinges ``rod_hinge_k``
+  about the y axis with stiffness B/ds (discrete elastica: a hinge of stiffness k_h = B/ds at each node
+  carries M = B theta' with theta' ~ (jump of angle)/ds);
+* the real distributed mass gamma*ds per segment with the 2.04 x 25.33 mm strip's inertia;
+* collision geometry: one sphere of radius H/2 at every node (capsules are visual only), the evidence
+  in ``../shared/NOTES.md`` (a node skin against continuous walls ending in a short bounded flare was the
+  only guide that released each node gradually);
+* the tip mass ``tip_mass`` (the pair of disks, m_L) rigidly attached at the free end.
+
+Frame: sleeve-frame origin at the exit (site ``sleeve_exit``), z up along the sleeve (the paper's y),
+x horizontal (the paper's x, direction of u_g). A positive hinge angle turns the tangent towards +x,
+so theta (the sum of hinge angles) follows the reduced model's x' = sin(theta).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Optional
+
+import mujoco
+import numpy as np
+
+from reduced.parameters import SystemParameters
+
+__all__ = ["GuideSettings", "ModelSettings", "BuiltModel", "build_model", "write_model", "MODEL_DIR",
+           "SCENE_XML"]
+
+MODEL_DIR = Path(__file__).resolve().parent.parent / "models"
+SCENE_XML = MODEL_DIR / "scene.xml"
+
+#: Segment count limits: fewer than 4 segments cannot bend through the exit; above 640 the dense
+#: serial chain costs more than an hour per simulated second.
+N_SEGMENTS_RANGE = (4, 640)
+#: Largest timestep at which the discrete integrator stayed stable with stiff contacts (NOTES) [s].
+TIMESTEP_RANGE = (1e-6, 5e-4)
+
+_INTEGRATORS = {
+    "discrete": mujoco.mjtIntegrator.mjINT_DISCRETE,
+    "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+    "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
+    "euler": mujoco.mjtIntegrator.mjINT_EULER,
+    "rk4": mujoco.mjtIntegrator.mjINT_RK4,
+}
+_SOLVERS = {"newton": mujoco.mjtSolver.mjSOL_NEWTON, "pgs": mujoco.mjtSolver.mjSOL_PGS,
+            "cg": mujoco.mjtSolver.mjSOL_CG}
+
+
+def _require(name: str, ok: bool, allowed: str, value) -> None:
+    if not ok:
+        raise ValueError(f"{name} = {value!r} is outside the allowed range {allowed}")
+
+
+@dataclass(frozen=True)
+class GuideSettings:
+    """The frictionless guide of the sleeve: two continuous walls ending in a bounded flare.
+
+    Parameters
+    ----------
+    clearance : float
+        Gap between a straight rod's node sphere and each wall [m].
+    flare_radius : float
+        Radius of curvature of the flare at the exit [m]; each node unloads over ~sqrt(2 R H) of travel.
+    flare_height : float
+        Height of the flare above the exit [m]; nothing higher can touch the guide.
+    solref, solimp : tuple
+        MuJoCo contact reference and impedance of every guide contact (see models/README.md).
+    """
+
+    clearance: float = 0.0            # [m]
+    flare_radius: float = 0.6         # R_f [m]
+    flare_height: float = 0.05        # h_f [m]
+    wall_half_thickness: float = 0.005  # [m]
+    solref: tuple = (2e-4, 1.0)       # (time constant [s], damping ratio [-])
+    solimp: tuple = (0.9999, 0.9999, 0.001, 0.5, 2.0)
+
+    def __post_init__(self) -> None:
+        _require("clearance", 0.0 <= self.clearance <= 0.01, "[0, 0.01] m", self.clearance)
+        _require("flare_radius", self.flare_radius >= 0.0, "[0, inf) m (0: sharp exit)", self.flare_radius)
+        _require("flare_height", 0.0 < self.flare_height <= 0.5, "(0, 0.5] m", self.flare_height)
+        _require("solref", len(self.solref) == 2, "two numbers", self.solref)
+
+
+@dataclass(frozen=True)
+class ModelSettings:
+    """Numerical and structural settings of the MuJoCo rod (everything that is not physics).
+
+    Parameters
+    ----------
+    n_segments : int
+        N, number of rigid segments of the whole rod, ds = L/N.
+    timestep : float
+        MuJoCo timestep h [s].
+    integrator : str
+        'discrete' (default: the only integrator that treats joint stiffness implicitly, NOTES).
+    hinge_damping : float
+        Material damping as a fraction c of the hinge stiffness: each hinge gets damping c*B/ds
+        [N m s/rad], modal zeta_n = c omega_n / 2. 0 = none (the reduced model has tip damping only).
+    sleeve_mass : float
+        Mass of the sleeve body on its slide [kg].
+    drive_frequency : float
+        Bandwidth of the sleeve_drive PD loop [Hz]; kp = M (2 pi f)^2, kv = 2 M (2 pi f).
+    solver : str
+        'newton', 'pgs' or 'cg'.
+    tip_disk_radius : float
+        Radius of the tip disks (visual) [m]; their rotational inertia is neglected as in the paper.
+    """
+
+    n_segments: int = 80
+    timestep: float = 1e-4
+    integrator: str = "discrete"
+    hinge_damping: float = 0.0        # c [s]
+    sleeve_mass: float = 5.0          # [kg]
+    drive_frequency: float = 50.0     # [Hz]
+    solver: str = "newton"
+    iterations: int = 100
+    tolerance: float = 1e-10
+    tip_disk_radius: float = 0.02     # [m]
+    guide: GuideSettings = field(default_factory=GuideSettings)
+
+    def __post_init__(self) -> None:
+        lo, hi = N_SEGMENTS_RANGE
+        _require("n_segments", isinstance(self.n_segments, (int, np.integer)) and lo <= self.n_segments <= hi,
+                 f"integers [{lo}, {hi}]", self.n_segments)
+        lo, hi = TIMESTEP_RANGE
+        _require("timestep", lo <= self.timestep <= hi, f"[{lo}, {hi}] s", self.timestep)
+        _require("integrator", self.integrator in _INTEGRATORS, sorted(_INTEGRATORS), self.integrator)
+        _require("solver", self.solver in _SOLVERS, sorted(_SOLVERS), self.solver)
+        _require("hinge_damping", 0.0 <= self.hinge_damping <= 1.0, "[0, 1] s", self.hinge_damping)
+        _require("sleeve_mass", self.sleeve_mass > 0.0, "(0, inf) kg", self.sleeve_mass)
+        _require("drive_frequency", self.drive_frequency > 0.0, "(0, inf) Hz", self.drive_frequency)
+
+    def replace(self, **changes) -> "ModelSettings":
+        import dataclasses
+        return dataclasses.replace(self, **changes)
+
+
+@dataclass(frozen=True)
+class BuiltModel:
+    """A compiled model with the indices the simulation needs.
+
+    Attributes
+    ----------
+    ell0 : float
+        External length ell at qpos(rod_slide) = 0 [m]; ell = ell0 + q_slide.
+    node_s : ndarray
+        Arc length of node k (hinge k, k = 1..N-1, then the tip k = N) from the rod's bottom end [m].
+    """
+
+    spec: mujoco.MjSpec
+    model: mujoco.MjModel
+    params: SystemParameters
+    settings: ModelSettings
+    ell0: float
+    ds: float
+    clamped: bool
+    sleeve_qpos: int
+    sleeve_dof: int
+    slide_qpos: Optional[int]
+    slide_dof: Optional[int]
+    hinge_qpos: np.ndarray
+    hinge_dof: np.ndarray
+    hinge_s: np.ndarray       # arc length of each hinge from the rod bottom [m]
+    tip_body: int
+    tip_segment_body: int
+    exit_site: int
+    node_geoms: np.ndarray
+    guide_geoms: np.ndarray
+    hold_equality: Optional[int]
+
+    def xml(self) -> str:
+        """The compiled model as MJCF text (exactly what a run uses)."""
+        return self.spec.to_xml()
+
+
+def _strip_inertia(mass: float, length: float, width: float, thickness: float) -> list:
+    """Principal inertia of a rectangular strip segment about its centre, axes (x: thickness side,
+    y: width side, z: along the rod) [kg m^2]."""
+    return [mass * (length ** 2 + width ** 2) / 12.0,      # about x
+            mass * (length ** 2 + thickness ** 2) / 12.0,  # about y (bending axis)
+            mass * (width ** 2 + thickness ** 2) / 12.0]   # about z
+
+
+def _configure_guide(spec: mujoco.MjSpec, p: SystemParameters, g: GuideSettings, ell_max_inside: float):
+    """Resize the guide geoms of scene.xml for the strip thickness H and rod length L."""
+    H = p.rod_thickness
+    xw = 0.5 * H + g.clearance
+    depth = ell_max_inside + 0.05
+    wall_top = -0.002 if g.flare_radius > 0 else 0.0   # keep the wall corner just under the flare vertex
+    for side, sgn in (("left", -1.0), ("right", 1.0)):
+        wall = spec.geom(f"guide_wall_{side}")
+        wall.size = [g.wall_half_thickness, 0.5 * p.rod_width + 0.005, 0.5 * (depth + wall_top)]
+        wall.pos = [sgn * (xw + g.wall_half_thickness), 0.0, 0.5 * (wall_top - depth)]
+        wall.solref = list(g.solref)
+        wall.solimp = list(g.solimp)
+        housing = spec.geom(f"sleeve_housing_{side}")
+        housing.size = [0.006, 0.5 * p.rod_width + 0.01, 0.5 * depth]
+        housing.pos = [sgn * (xw + 2 * g.wall_half_thickness + 0.006), 0.0, -0.5 * depth]
+        flare = spec.geom(f"guide_flare_{side}")
+        if g.flare_radius > 0:
+            a = g.flare_height ** 2 / g.flare_radius   # ellipse vertex curvature c^2/a = R
+            flare.size = [a, 0.5 * p.rod_width + 0.005, g.flare_height]
+            flare.pos = [sgn * (xw + a), 0.0, 0.0]
+            flare.solref = list(g.solref)
+            flare.solimp = list(g.solimp)
+        else:
+            spec.delete(flare)
+
+
+def build_model(params: SystemParameters, settings: ModelSettings = ModelSettings(), *,
+                ell: float = 0.4, clamped: bool = False, hold: bool = True) -> BuiltModel:
+    """Build and compile the sleeve + rod model.
+
+    Parameters
+    ----------
+    params : SystemParameters
+        Physics (m_L, gamma L, B, L, strip cross-section, g).
+    settings : ModelSettings
+        Segment count, timestep, integrator, guide.
+    ell : float
+        External length ell at qpos = 0 [m], in (2 ds, L - ds). For ``clamped=True`` it is rounded to
+        a whole number n of segments and the rod is clamped at the exit.
+    clamped : bool
+        If True, build a cantilever of external length n ds clamped at the exit with its first hinge ds/2
+        from the clamp (hinges at (i + 1/2) ds; a hinge at the clamp is O(1/n) too soft), no guide and
+        no axial freedom. Used by the static and frequency validations.
+    hold : bool
+        Add the equality ``rod_hold`` that can lock ``rod_slide`` (hold-and-release start, static tests);
+        it is created inactive.
+
+    Returns
+    -------
+    BuiltModel
+    """
+    p, st = params, settings
+    N = int(st.n_segments)
+    L = p.rod_length
+    ds = L / N
+    _require("ell", 2 * ds < ell < L - ds, f"({2 * ds:.4g}, {L - ds:.4g}) m (2 ds, L - ds)", ell)
+    spec = mujoco.MjSpec.from_file(str(SCENE_XML))
+    spec.option.timestep = st.timestep
+    spec.option.integrator = _INTEGRATORS[st.integrator]
+    spec.option.solver = _SOLVERS[st.solver]
+    spec.option.iterations = st.iterations
+    spec.option.tolerance = st.tolerance
+    spec.option.gravity = [0.0, 0.0, -p.gravity]
+    for key in list(spec.keys):
+        spec.delete(key)
+
+    sleeve = spec.body("sleeve")
+    sleeve.mass = st.sleeve_mass
+    wn = 2 * math.pi * st.drive_frequency
+    total_mass = st.sleeve_mass + p.tip_mass + p.rod_mass
+    spec.actuator("sleeve_drive").gainprm[0] = total_mass * wn ** 2
+    spec.actuator("sleeve_drive").biasprm[1] = -total_mass * wn ** 2
+    spec.actuator("sleeve_drive_velocity").gainprm[0] = 2 * total_mass * wn
+    spec.actuator("sleeve_drive_velocity").biasprm[2] = -2 * total_mass * wn
+
+    H, W = p.rod_thickness, p.rod_width
+    gamma = p.rod_density
+    k_hinge = p.bending_stiffness / ds
+    c_hinge = st.hinge_damping * k_hinge
+    seg_min_mass = 1e-9   # MuJoCo rejects massless moving bodies; a nanogram is physically nothing
+    node_r = 0.5 * H
+
+    def add_segment(parent, name, pos, length, joint):
+        body = parent.add_body(name=name, pos=pos)
+        m = max(gamma * length, seg_min_mass)
+        body.mass = m
+        body.ipos = [0.0, 0.0, 0.5 * length]
+        body.inertia = _strip_inertia(m, length, W, H)
+        body.explicitinertial = True
+        if joint == "slide":
+            body.add_joint(name="rod_slide", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, 0, 1])
+        elif joint is not None:
+            j = body.add_joint(name=joint, type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 1, 0])
+            j.stiffness = [k_hinge, 0.0, 0.0]
+            j.damping = [c_hinge, 0.0, 0.0]
+        body.add_geom(name=f"{name}_capsule", default=spec.find_default("rod_visual"),
+                      type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0, 0, 0, 0, 0, length], size=[0.5 * H, 0, 0])
+        return body
+
+    hinge_names = []
+    if clamped:
+        n = max(2, int(round(ell / ds)))
+        ell = n * ds
+        lengths = [ds] * (n - 1) + [0.5 * ds]
+        root = sleeve.add_body(name="rod_0", pos=[0, 0, 0])   # the clamp: rigid with the sleeve
+        root.mass, root.inertia, root.explicitinertial = 1e-6, [1e-12] * 3, True
+        parent, z = root, 0.5 * ds
+        for k, length in enumerate(lengths, start=1):
+            jn = f"rod_hinge_{k}"
+            body = add_segment(parent, f"rod_{k}", [0, 0, z], length, jn)
+            body.add_geom(name=f"rod_node_{k}", default=spec.find_default("rod_node"),
+                          type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[node_r, 0, 0], contype=0)
+            hinge_names.append(jn)
+            parent, z = body, length
+        hinge_s = (L - ell) + 0.5 * ds + ds * np.arange(n)
+        last = parent
+        tip_pos = lengths[-1]
+        for side in ("left", "right"):
+            for kind in ("wall", "flare"):
+                try:
+                    spec.delete(spec.geom(f"guide_{kind}_{side}"))
+                except Exception:
+                    pass
+    else:
+        _configure_guide(spec, p, st.guide, L - 2 * ds)
+        z_bottom = ell - L
+        root = add_segment(sleeve, "rod_0", [0, 0, z_bottom], ds, "slide")
+        parent = root
+        for k in range(1, N):
+            jn = f"rod_hinge_{k}"
+            body = add_segment(parent, f"rod_{k}", [0, 0, ds], ds, jn)
+            body.add_geom(name=f"rod_node_{k}", default=spec.find_default("rod_node"),
+                          type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[node_r, 0, 0])
+            hinge_names.append(jn)
+            parent = body
+        hinge_s = ds * np.arange(1, N)
+        last = parent
+        tip_pos = ds
+
+    tip = last.add_body(name="tip_mass", pos=[0, 0, tip_pos])
+    tip.mass = max(p.tip_mass, seg_min_mass)
+    # the paper neglects the disks' rotational inertia; a 1 mm radius of gyration keeps MuJoCo's
+    # inertia positive without adding a measurable rotary term (m r^2 = 2e-7 kg m^2 vs m ell^2 = 3e-2)
+    tip.inertia = [tip.mass * 1e-6] * 3
+    tip.explicitinertial = True
+    tip.add_geom(name="tip_disks", default=spec.find_default("tip_mass"), type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+                 size=[st.tip_disk_radius, 0.004, 0], quat=[math.cos(math.pi / 4), math.sin(math.pi / 4), 0, 0])
+    if not clamped:
+        tip.add_geom(name=f"rod_node_{N}", default=spec.find_default("rod_node"),
+                     type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[node_r, 0, 0])
+    tip.add_site(name="tip", size=[0.003, 0, 0])
+
+    if hold and not clamped:
+        eq = spec.add_equality(name="rod_hold", type=mujoco.mjtEq.mjEQ_JOINT, name1="rod_slide")
+        eq.data[0] = 0.0
+        eq.active = False
+        eq.solref = [2e-3, 1.0]
+
+    model = spec.compile()
+    jid = lambda nm: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, nm)
+    bid = lambda nm: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, nm)
+    hinge_ids = np.array([jid(nm) for nm in hinge_names])
+    slide = None if clamped else jid("rod_slide")
+    node_geoms = np.array([i for i in range(model.ngeom)
+                           if (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, i) or "").startswith("rod_node_")])
+    guide_geoms = np.array([i for i in range(model.ngeom)
+                            if (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, i) or "").startswith("guide_")])
+    return BuiltModel(
+        spec=spec, model=model, params=p, settings=st, ell0=float(ell), ds=ds, clamped=clamped,
+        sleeve_qpos=int(model.jnt_qposadr[jid("sleeve_slide")]), sleeve_dof=int(model.jnt_dofadr[jid("sleeve_slide")]),
+        slide_qpos=None if slide is None else int(model.jnt_qposadr[slide]),
+        slide_dof=None if slide is None else int(model.jnt_dofadr[slide]),
+        hinge_qpos=model.jnt_qposadr[hinge_ids].astype(int), hinge_dof=model.jnt_dofadr[hinge_ids].astype(int),
+        hinge_s=np.asarray(hinge_s, dtype=float),
+        tip_body=bid("tip_mass"), tip_segment_body=bid(f"rod_{len(hinge_names) if clamped else N - 1}"),
+        exit_site=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "sleeve_exit"),
+        node_geoms=node_geoms, guide_geoms=guide_geoms,
+        hold_equality=None if (clamped or not hold) else mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_EQUALITY, "rod_hold"),
+    )
+
+
+def write_model(params: SystemParameters, path, settings: ModelSettings = ModelSettings(), *,
+                ell: Optional[float] = None) -> Path:
+    """Write the compiled MJCF of the model a run with these inputs uses.
+
+    Parameters
+    ----------
+    params : SystemParameters
+    path : path-like
+        Output ``.xml`` file.
+    settings : ModelSettings
+    ell : float, optional
+        External length at qpos = 0 [m]; default: half the rod length.
+
+    Returns
+    -------
+    Path of the written file.
+    """
+    built = build_model(params, settings, ell=0.5 * params.rod_length if ell is None else ell)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(built.xml())
+    return path

@@ -1,0 +1,475 @@
+"""Run the MuJoCo rod through the oscillating sleeve and record the paper's observables.
+
+The sleeve follows u_g(t) = u_amp cos(omega t + phase) (paper, Eq. of X = x + u_g) through the
+position actuator ``sleeve_drive`` (PD with velocity feed-forward in ``sleeve_drive_velocity`` and an
+inertial feed-forward M u_g'' applied to the slide). The tip damper of the reduced model,
+c(ell) = 2 zeta sqrt(3 m B / ell^3) (paper, after Eq. boundcond), acts on the tip mass's absolute
+velocity as an applied force (``xfrc_applied``); ell is the measured external length, m = params.mass.
+Nothing here knows about configurational forces: the force at the exit emerges from the guide's
+contact forces, recorded as ``axial_force`` (summed along the sleeve axis from ``mj_contactForce``).
+
+Starts: (a) ``'reduced'`` a reduced-model tip state (shape and velocities from the exact elastica,
+by default the settled reduced orbit at a whole period), (b) ``'hold'`` hold-and-release, (c) a saved
+state file (:func:`save_state`). ``'auto'`` = (a) where the reduced model is sustained, else (b).
+"""
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import dataclass, asdict
+from pathlib import Path
+from typing import Optional, Union
+
+import mujoco
+import numpy as np
+
+from reduced import elastica
+from reduced.parameters import SystemParameters
+from reduced.results import SimulationResult
+from .builder import BuiltModel, ModelSettings, GuideSettings, build_model
+
+__all__ = ["Simulation", "RunSettings", "run_mujoco", "reduced_orbit_state", "save_state", "load_state",
+           "INJECTION_LENGTH", "PENETRATION_LIMIT"]
+
+#: External length [m] below which the rod counts as injected (the reduced engine uses 1 cm; the chain
+#: needs at least two segments outside to bend, so the larger of 1 cm and 2 ds is used).
+INJECTION_LENGTH = 0.01
+#: Largest admissible penetration of a node into the guide, as a fraction of the strip thickness H:
+#: beyond a quarter of H the contact no longer represents a rigid frictionless sleeve.
+PENETRATION_LIMIT = 0.25
+#: A node below the exit further than this fraction of H outside the guide line has tunnelled.
+TUNNEL_LIMIT = 1.0
+#: Samples per period when none are given (multiple of 4: includes t = k/f, (k + 1/4)/f, (k + 1/2)/f).
+SAMPLES_PER_PERIOD = 100
+
+
+@dataclass(frozen=True)
+class RunSettings:
+    """How a run is sampled and stopped.
+
+    Parameters
+    ----------
+    samples_per_period : int
+        Observables per drive period (the step is adjusted so that a period is a whole number of steps).
+    injection_length : float or None
+        ell [m] below which the run ends as injected; None = max(INJECTION_LENGTH, 2 ds).
+    penetration_limit : float
+        Largest node penetration into the guide [fraction of H] before the run ends as diverged.
+    """
+
+    samples_per_period: int = SAMPLES_PER_PERIOD
+    injection_length: Optional[float] = None
+    penetration_limit: float = PENETRATION_LIMIT
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.samples_per_period, (int, np.integer)) and 1 <= self.samples_per_period <= 10000):
+            raise ValueError(f"samples_per_period = {self.samples_per_period!r} is outside [1, 10000]")
+        if not (0.0 < self.penetration_limit <= 1.0):
+            raise ValueError(f"penetration_limit = {self.penetration_limit!r} is outside (0, 1] (fraction of H)")
+
+
+class Simulation:
+    """A built model, its data and the drive; steps with the tip damper and every-step guards.
+
+    Parameters
+    ----------
+    built : BuiltModel
+    phase : float
+        Drive phase at t = 0 [rad]: u_g = u_amp cos(omega t + phase).
+    damper : bool
+        Apply the reduced model's tip damper c(ell) v (default True).
+    drive : bool
+        Drive the sleeve (False: the sleeve is held at u = 0 by the same PD loop).
+    """
+
+    def __init__(self, built: BuiltModel, phase: float = 0.0, *, damper: bool = True, drive: bool = True):
+        self.built = built
+        self.m = built.model
+        self.d = mujoco.MjData(self.m)
+        self.p = built.params
+        self.phase = float(phase)
+        self.damper = damper
+        self.drive = drive
+        self.u_amp = self.p.u_amp if drive else 0.0
+        self.omega = self.p.omega
+        st = built.settings
+        self.drive_mass = st.sleeve_mass + self.p.tip_mass + self.p.rod_mass
+        self.c_coef = 2.0 * self.p.zeta * math.sqrt(3.0 * self.p.mass * self.p.bending_stiffness)
+        self._v6 = np.zeros(6)
+        self._f6 = np.zeros(6)
+        self.failure: Optional[str] = None
+        self.max_penetration = 0.0
+        self.tip_force = np.zeros(3)   # extra dead load on the tip (static tests) [N]
+        self._guide = set(int(g) for g in built.guide_geoms)
+        self._nodes = set(int(g) for g in built.node_geoms)
+        self._node_arr = built.node_geoms
+        self._xw = 0.5 * self.p.rod_thickness + st.guide.clearance
+
+    # ---- kinematics --------------------------------------------------------------------------
+    def u_g(self, t: float) -> tuple[float, float, float]:
+        """u_g, du_g/dt, d2u_g/dt2 at time t [m, m/s, m/s^2]."""
+        a, w = self.u_amp, self.omega
+        ph = w * t + self.phase
+        return a * math.cos(ph), -a * w * math.sin(ph), -a * w * w * math.cos(ph)
+
+    @property
+    def ell(self) -> float:
+        """External length ell = ell0 + q(rod_slide) [m] (the straight inner rod is inextensible)."""
+        b = self.built
+        return b.ell0 if b.slide_qpos is None else b.ell0 + float(self.d.qpos[b.slide_qpos])
+
+    def _apply_controls(self) -> None:
+        d, b = self.d, self.built
+        u, v, a = self.u_g(d.time)
+        d.ctrl[0] = u
+        d.ctrl[1] = v
+        d.qfrc_applied[b.sleeve_dof] = self.drive_mass * a
+        f = d.xfrc_applied[b.tip_body]
+        f[:3] = self.tip_force
+        if self.damper and self.c_coef > 0.0:
+            ell = max(self.ell, 1e-3)
+            c = self.c_coef / ell ** 1.5
+            mujoco.mj_objectVelocity(self.m, d, mujoco.mjtObj.mjOBJ_BODY, b.tip_body, self._v6, 0)
+            f[0] += -c * self._v6[3]
+            f[1] += -c * self._v6[4]
+            f[2] += -c * self._v6[5]
+
+    def step(self, n: int = 1) -> bool:
+        """Advance ``n`` steps; returns False (and sets ``failure``) when a guard trips."""
+        m, d = self.m, self.d
+        pen_lim = self._pen_limit
+        for _ in range(n):
+            self._apply_controls()
+            mujoco.mj_step(m, d)
+            if d.warning.number.any():
+                w = [mujoco.mjtWarning(i).name for i in np.flatnonzero(d.warning.number)]
+                self.failure = f"diverged: MuJoCo warning {', '.join(w)} at t = {d.time:.6f} s"
+                return False
+            nc = d.ncon
+            if nc:
+                pen = -float(d.contact.dist[:nc].min())
+                if pen > self.max_penetration:
+                    self.max_penetration = pen
+                    if pen > pen_lim:
+                        self.failure = (f"diverged: penetration {pen * 1e3:.3f} mm exceeds "
+                                        f"{pen_lim * 1e3:.3f} mm at t = {d.time:.6f} s")
+                        return False
+        if not np.isfinite(d.qpos).all() or not np.isfinite(d.qvel).all():
+            self.failure = f"diverged: non-finite state at t = {d.time:.6f} s"
+            return False
+        return True
+
+    _pen_limit = PENETRATION_LIMIT * 2.04e-3
+
+    # ---- observables -------------------------------------------------------------------------
+    def observe(self) -> dict:
+        """Observables of the current state (call after :func:`mujoco.mj_forward`)."""
+        m, d, b, p = self.m, self.d, self.built, self.p
+        ex = d.site_xpos[b.exit_site]
+        tip = d.xpos[b.tip_body]
+        R = d.xmat[b.tip_segment_body]
+        theta = math.atan2(R[2], R[8])     # tip tangent (z axis of the last segment) from vertical
+        ell = self.ell
+        # exit moment: hinge moments (B/ds) q_k extrapolated linearly to the exit from the first two nodes
+        # whose cell [s_k - ds/2, s_k + ds/2] lies wholly outside (a hinge straddling the exit carries only
+        # the curvature of the part of its cell that is outside)
+        sig = b.hinge_s - (p.rod_length - ell)
+        q = d.qpos[b.hinge_qpos]
+        k_out = np.flatnonzero(sig >= (0.0 if b.clamped else 0.5 * b.ds))
+        if len(k_out) >= 2:
+            i1, i2 = k_out[0], k_out[1]
+            M1, M2 = q[i1], q[i2]
+            kap = M1 - sig[i1] * (M2 - M1) / (sig[i2] - sig[i1])
+            moment = p.bending_stiffness * kap / b.ds
+        else:
+            moment = 0.0
+        axial = 0.0
+        lateral = 0.0
+        for i in range(d.ncon):
+            c = d.contact[i]
+            g1, g2 = int(c.geom1), int(c.geom2)
+            if g1 in self._guide and g2 in self._nodes:
+                sgn = 1.0
+            elif g2 in self._guide and g1 in self._nodes:
+                sgn = -1.0
+            else:
+                continue
+            mujoco.mj_contactForce(m, d, i, self._f6)
+            n = c.frame[:3]
+            axial += sgn * self._f6[0] * n[2]
+            lateral += sgn * self._f6[0] * n[0]
+        u = float(d.qpos[b.sleeve_qpos])
+        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, b.tip_body, self._v6, 0)
+        vsl = float(d.qvel[b.sleeve_dof])
+        return {
+            "t": d.time, "ell": ell, "theta_tip": theta, "x_tip": tip[0] - ex[0], "y_tip": tip[2] - ex[2],
+            "u_sleeve": u, "tracking_error": u - self.u_g(d.time)[0],
+            "vx_tip": self._v6[3] - vsl, "vy_tip": self._v6[5],
+            "moment": moment, "axial_force": axial, "lateral_contact_force": lateral,
+            "eshelby_from_moment": moment ** 2 / (2 * p.bending_stiffness),
+            "max_penetration": self.max_penetration, "energy": float(d.energy[0] + d.energy[1]),
+        }
+
+    def tunnelled(self) -> Optional[str]:
+        """Reason string if a node below the exit lies outside the guide line (tunnelled), else None."""
+        d, b = self.d, self.built
+        if b.clamped:
+            return None
+        ex = d.site_xpos[b.exit_site]
+        rel = d.geom_xpos[self._node_arr] - ex
+        below = rel[:, 2] < -0.01
+        off = np.abs(rel[below, 0])
+        lim = self._xw + TUNNEL_LIMIT * self.p.rod_thickness
+        if off.size and off.max() > lim:
+            return f"diverged: a node tunnelled through the guide ({off.max() * 1e3:.2f} mm off axis) at t = {d.time:.5f} s"
+        return None
+
+    # ---- state -------------------------------------------------------------------------------
+    def set_reduced_state(self, x_tip: float, y_tip: float, vx_tip: float = 0.0, vy_tip: float = 0.0,
+                          h: float = 1e-6, t_start: float = 0.0) -> None:
+        """Put the chain on the exact elastica through the tip (x_tip, y_tip) relative to the exit, moving
+        with the tip velocity (vx_tip, vy_tip) relative to the sleeve (massless-rod kinematics), at time
+        ``t_start`` with the sleeve on u_g(t_start). Nodes lie on the elastica; segment angles are its chords."""
+        b, d = self.built, self.d
+        q0, ell0 = self._chain_angles(x_tip, y_tip)
+        mujoco.mj_resetData(self.m, d)
+        d.time = t_start
+        speed = math.hypot(vx_tip, vy_tip)
+        if speed > 0:
+            dt = h / speed
+            qp, lp = self._chain_angles(x_tip + vx_tip * dt, y_tip + vy_tip * dt, ell_nominal=None)
+            qm, lm = self._chain_angles(x_tip - vx_tip * dt, y_tip - vy_tip * dt, ell_nominal=None)
+            qd, ld = (qp - qm) / (2 * dt), (lp - lm) / (2 * dt)
+        else:
+            qd, ld = np.zeros_like(q0), 0.0
+        d.qpos[b.hinge_qpos] = q0
+        d.qvel[b.hinge_dof] = qd
+        d.qpos[b.slide_qpos] = ell0 - b.ell0
+        d.qvel[b.slide_dof] = ld
+        u, v, _ = self.u_g(t_start)
+        d.qpos[b.sleeve_qpos] = u
+        d.qvel[b.sleeve_dof] = v
+        mujoco.mj_forward(self.m, d)
+
+    def _chain_angles(self, x_tip, y_tip, ell_nominal=None):
+        b, p = self.built, self.p
+        st = elastica.tip_state(x_tip, y_tip, p.bending_stiffness)
+        ell = st.ell
+        N = b.settings.n_segments
+        sig = b.ds * np.arange(N + 1) - (p.rod_length - ell)   # node k arc length from the exit
+        out = sig > 0
+        xs = np.zeros(N + 1)
+        ys = sig.copy()
+        if out.any():
+            sh = elastica.rod_shape(x_tip, y_tip, p.bending_stiffness, s=np.clip(sig[out], 0.0, ell))
+            xs[out], ys[out] = sh["x"], sh["y"]
+        phi = np.arctan2(np.diff(xs), np.diff(ys))             # chord angle of each segment
+        return np.diff(phi), ell
+
+    def get_state(self) -> np.ndarray:
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        s = np.empty(mujoco.mj_stateSize(self.m, spec))
+        mujoco.mj_getState(self.m, self.d, s, spec)
+        return s
+
+    def set_state(self, s: np.ndarray) -> None:
+        mujoco.mj_setState(self.m, self.d, np.asarray(s, dtype=float), mujoco.mjtState.mjSTATE_INTEGRATION)
+        mujoco.mj_forward(self.m, self.d)
+
+
+def save_state(sim: Simulation, path) -> Path:
+    """Save the full integration state of ``sim`` with what is needed to rebuild its model (.npz + .json)."""
+    path = Path(path).with_suffix(".npz")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    np.savez(path, state=sim.get_state())
+    meta = {"params": sim.p.to_dict(), "settings": _settings_dict(sim.built.settings), "ell0": sim.built.ell0,
+            "phase": sim.phase, "time": sim.d.time}
+    path.with_suffix(".json").write_text(json.dumps(meta, indent=2))
+    return path
+
+
+def load_state(path) -> dict:
+    """Read a file written by :func:`save_state`: dict with ``state``, ``params``, ``settings``, ``ell0``,
+    ``phase``, ``time``."""
+    path = Path(path).with_suffix(".npz")
+    meta = json.loads(path.with_suffix(".json").read_text())
+    with np.load(path) as z:
+        meta["state"] = z["state"]
+    meta["params"] = SystemParameters.from_dict(meta["params"])
+    g = meta["settings"].pop("guide")
+    g = GuideSettings(**{k: tuple(v) if isinstance(v, list) else v for k, v in g.items()})
+    meta["settings"] = ModelSettings(**meta["settings"], guide=g)
+    return meta
+
+
+def _settings_dict(st: ModelSettings) -> dict:
+    return asdict(st)
+
+
+def reduced_orbit_state(params: SystemParameters, settle_periods: int = 2000, phase_fraction: float = 0.25):
+    """The reduced model's state after ``settle_periods + phase_fraction`` periods from the counter-phase
+    start (paper lumping m = m_L + gamma L), with its run.
+
+    The default quarter period puts the start where the rod is nearly straight and fastest: at a whole
+    period (u_g = +u_amp) the orbit is at its largest deflection, where the elastica's curvature near the
+    exit (up to ~2.1 1/m for System B) exceeds the flare's 1/R and the chain would start inside the guide.
+
+    Returns
+    -------
+    (TipInitialState or None, SimulationResult): None if the reduced model is not sustained. The state's
+    ``phase`` is the drive phase omega t mod 2 pi at which it holds.
+    """
+    from reduced import dynamics
+    res = dynamics.simulate(params, (settle_periods + phase_fraction) * params.period)
+    if res.outcome != "sustained":
+        return None, res
+    return dynamics.final_state(res), res
+
+
+def run_mujoco(params: SystemParameters, duration: float, start: Union[str, Path] = "auto", *,
+               n_segments: int = 80, timestep: float = 1e-4, samples_per_period: int = SAMPLES_PER_PERIOD,
+               settings: Optional[ModelSettings] = None, run: RunSettings = RunSettings(),
+               initial=None, ell_hold: Optional[float] = None, hold_time: float = 4.0,
+               settle_periods: int = 2000, state_out: Optional[Path] = None,
+               model_out: Optional[Path] = None, progress: bool = False) -> SimulationResult:
+    """Simulate the MuJoCo rod for ``duration`` seconds of the drive u_g = u_amp cos(2 pi freq t + phase).
+
+    Parameters
+    ----------
+    params : SystemParameters
+    duration : float
+        Simulated time after the start (after the hold for ``start='hold'``) [s], > 0.
+    start : {'auto', 'reduced', 'hold'} or path
+        'reduced': start (a), on the reduced model's settled orbit (or on ``initial``, a
+        ``reduced.dynamics.TipInitialState``); 'hold': start (b), hold ell = ``ell_hold`` for ``hold_time``
+        seconds while the sleeve drives, then release at a whole period; a path: start (c), a state saved by
+        :func:`save_state`; 'auto': (a) if the reduced model is sustained for these parameters, else (b).
+    n_segments, timestep : int, float
+        N and the MuJoCo step h [s] (ignored if ``settings`` is given); h is shortened so that a drive period
+        is a whole number of samples and steps.
+    samples_per_period : int
+        Output samples per period.
+    ell_hold : float, optional
+        External length held in start (b) [m]; default: the asymptotic counter-phase ell_m^-, capped at 0.9 L.
+    state_out : path, optional
+        Save the final state here (to continue with start (c)).
+    model_out : path, optional
+        Write the compiled MJCF used by the run.
+
+    Returns
+    -------
+    SimulationResult
+        engine 'mujoco'; ``extra``: tracking_error, vx_tip, vy_tip, moment (exit bending moment M [N m]),
+        axial_force (measured configurational force: guide contact forces on the rod along the sleeve axis
+        [N]), eshelby_from_moment (M^2/(2B) [N]), lateral_contact_force [N], max_penetration [m],
+        energy [J]; ``metadata``: wall_time, sim_time, n_segments, timestep, start, ...
+    """
+    if not (isinstance(duration, (int, float)) and duration > 0 and math.isfinite(duration)):
+        raise ValueError(f"duration = {duration!r} must be a positive number of seconds")
+    if settings is None:
+        settings = ModelSettings(n_segments=n_segments, timestep=timestep)
+    spp = int(samples_per_period)
+    steps_per_sample = max(1, int(math.ceil(params.period / spp / settings.timestep - 1e-9)))
+    h = params.period / (spp * steps_per_sample)
+    settings = settings.replace(timestep=h)
+    start_info: dict = {}
+    ds = params.rod_length / settings.n_segments
+    saved = None
+    if isinstance(start, Path) or (isinstance(start, str) and start not in ("auto", "reduced", "hold")):
+        saved = load_state(start)
+        start_used = "saved"
+    elif start == "auto":
+        if initial is None:
+            initial, red = reduced_orbit_state(params, settle_periods)
+            start_info["reduced_outcome"] = red.outcome
+        start_used = "reduced" if initial is not None else "hold"
+    else:
+        start_used = start
+        if start == "reduced" and initial is None:
+            initial, red = reduced_orbit_state(params, settle_periods)
+            if initial is None:
+                raise ValueError(f"start = 'reduced' but the reduced model is {red.outcome} for these parameters")
+
+    wall0 = time.perf_counter()
+    if start_used == "saved":
+        built = build_model(saved["params"], saved["settings"], ell=saved["ell0"])
+        sim = Simulation(built, saved["phase"])
+        sim.set_state(saved["state"])
+        start_info["file"] = str(start)
+    elif start_used == "reduced":
+        ell_a = elastica.tip_state(initial.x, initial.y, params.bending_stiffness).ell
+        built = build_model(params, settings, ell=ell_a)
+        sim = Simulation(built, 0.0)
+        sim.set_reduced_state(initial.x, initial.y, initial.vx, initial.vy,
+                              t_start=(initial.phase % (2 * math.pi)) / params.omega)
+        start_info.update({"x_tip": initial.x, "y_tip": initial.y, "vx_tip": initial.vx, "vy_tip": initial.vy,
+                           "phase": initial.phase, "ell": ell_a})
+    else:
+        if ell_hold is None:
+            from reduced.asymptotics import asymptotics
+            a = asymptotics(params.mass, params.bending_stiffness, params.freq, params.u_amp, params.gravity)
+            ell_hold = min(a.ell_m_minus, 0.9 * params.rod_length)
+        built = build_model(params, settings, ell=ell_hold)
+        sim = Simulation(built, 0.0)
+        mujoco.mj_resetData(sim.m, sim.d)
+        sim.d.qpos[built.sleeve_qpos] = params.u_amp
+        sim.d.eq_active[built.hold_equality] = 1
+        mujoco.mj_forward(sim.m, sim.d)
+        n_hold = int(round(hold_time / params.period)) * spp * steps_per_sample
+        ok = sim.step(n_hold)
+        sim.d.eq_active[built.hold_equality] = 0
+        start_info.update({"ell_hold": ell_hold, "hold_time": n_hold * h, "hold_ok": ok})
+    sim._pen_limit = run.penetration_limit * params.rod_thickness
+    if model_out is not None:
+        Path(model_out).parent.mkdir(parents=True, exist_ok=True)
+        Path(model_out).write_text(built.xml())
+
+    inj = run.injection_length if run.injection_length is not None else max(INJECTION_LENGTH, 2 * ds)
+    ejl = params.rod_length - ds
+    n_samples = int(math.ceil(duration / (steps_per_sample * h) - 1e-9))
+    t0 = sim.d.time
+    rows = []
+    mujoco.mj_forward(sim.m, sim.d)
+    rows.append(sim.observe())
+    outcome, message, t_event = "sustained", "sustained: the rod stayed suspended for the whole run", None
+    report_every = max(1, n_samples // 20)
+    for k in range(n_samples):
+        ok = sim.step(steps_per_sample) if sim.failure is None else False
+        if ok:
+            sim.failure = sim.tunnelled()
+            ok = sim.failure is None
+        if not ok:
+            outcome, message, t_event = "diverged", sim.failure, sim.d.time
+            break
+        mujoco.mj_forward(sim.m, sim.d)
+        obs = sim.observe()
+        rows.append(obs)
+        if obs["ell"] < inj:
+            outcome, t_event = "injected", sim.d.time
+            message = f"injected: external length fell below {inj:.4g} m"
+            break
+        if obs["ell"] > ejl:
+            outcome, t_event = "ejected", sim.d.time
+            message = f"ejected: external length exceeded L - ds = {ejl:.4g} m"
+            break
+        if progress and k % report_every == 0:
+            print(f"  t = {sim.d.time - t0:8.3f} s  ell = {obs['ell']:.5f} m  wall = {time.perf_counter() - wall0:.1f} s",
+                  flush=True)
+    wall = time.perf_counter() - wall0
+    if state_out is not None:
+        save_state(sim, state_out)
+    cols = {k: np.array([r[k] for r in rows]) for k in rows[0]}
+    t = cols.pop("t")
+    main = {k: cols.pop(k) for k in ("ell", "theta_tip", "x_tip", "y_tip", "u_sleeve")}
+    meta = {
+        "wall_time": wall, "sim_time": float(sim.d.time - t0), "n_segments": built.settings.n_segments,
+        "timestep": h, "start": start_used, "start_info": start_info, "ds": built.ds,
+        "integrator": built.settings.integrator, "solver": built.settings.solver,
+        "hinge_damping": built.settings.hinge_damping, "guide": asdict(built.settings.guide),
+        "injection_length": inj, "samples_per_period": spp, "phase": sim.phase,
+        "mujoco_version": mujoco.__version__, "damper": "xfrc_applied -c(ell) v_tip, c = 2 zeta sqrt(3 m B / ell^3)",
+        "max_penetration": sim.max_penetration,
+    }
+    return SimulationResult(t=t, **main, outcome=outcome, message=message, params=params, engine="mujoco",
+                            t_event=None if t_event is None else float(t_event), extra=cols, metadata=meta)

@@ -1,0 +1,442 @@
+r"""Time integration of the reduced model (paper, Eqs. boundcond, eq:oss_elastica00).
+
+The mass moves in the sleeve frame (x, y relative to the exit) under
+
+    m (x'' + u_g'') = -N_x - c (x' + u_g'),      m y'' = -N_y - m g - c y',
+    c = 2 zeta sqrt(3 m B / ell^3),              u_g = u_amp cos(omega t + phase),
+
+where N = (N_x, N_y) is the exact configurational elastica force for the current tip position
+(:mod:`reduced.elastica`): the DAE is a 2-DOF ODE once the algebraic part is solved by the alpha table.
+The production integrator is a compiled fixed-step RK4 (``steps_per_period`` steps per drive period,
+subdivided where the local lateral frequency sqrt(3B/(m ell^3)) would make a step too long), sampled on a
+fixed grid so Poincare sections at k/f, (k+1/4)/f and (k+1/2)/f fall on samples. Terminal events:
+injection (ell < ``injection_length``), ejection (ell > L), a folded rod beyond the family's range
+(tip direction > 1.70 rad) or a non-finite state (diverged).
+
+:func:`simulate_direct` integrates the same equations with scipy's DOP853 and a direct root solve of
+the paper's algebraic system in every right-hand side: the verification baseline.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Optional, Sequence
+
+import numpy as np
+from numba import njit
+
+from . import elastica
+from .asymptotics import asymptotics
+from .parameters import ParameterError, SystemParameters
+from .results import SimulationResult
+
+__all__ = [
+    "TipInitialState", "simulate", "simulate_direct", "counterphase_initial_state", "initial_from_ell_theta",
+    "hold_and_release", "INJECTION_LENGTH", "STATUS_MESSAGES", "energy",
+]
+
+#: Default injection threshold [m]: below 1 cm the rod is taken as fully injected (the paper's ell -> 0).
+#: The force ~ B/ell^2 is singular at ell = 0; a straight falling rod crosses 1 cm in ~ 1 ms.
+INJECTION_LENGTH = 0.01
+
+#: Largest RK4 step in units of the local lateral period / (2 pi): h sqrt(3B/(m ell^3)) <= 0.05.
+#: Near resonance (the sustained states) the drive step 2 pi / steps_per_period is already below it;
+#: steps are subdivided only at short external lengths. RK4's energy error per step ~ (omega h)^6 / 144.
+MAX_STEP_PHASE = 0.1
+
+# status codes of the compiled kernel
+_RUNNING, _INJECTED, _EJECTED, _FOLDED, _NONFINITE = 0, 1, 2, 3, 4
+STATUS_MESSAGES = {
+    _RUNNING: "sustained: the rod stayed suspended for the whole run",
+    _INJECTED: "injected: external length fell below the injection length",
+    _EJECTED: "ejected: external length exceeded the rod length L",
+    _FOLDED: "diverged: tip direction beyond the configurational family (rod folded over, alpha > 1.70 rad)",
+    _NONFINITE: "diverged: non-finite state",
+}
+_OUTCOME = {_RUNNING: "sustained", _INJECTED: "injected", _EJECTED: "ejected", _FOLDED: "diverged",
+            _NONFINITE: "diverged"}
+
+# state layout
+X, Y, VX, VY = 0, 1, 2, 3
+
+
+@dataclass(frozen=True)
+class TipInitialState:
+    """Tip state relative to the sleeve exit at the start of a run (phase of the drive = ``phase``).
+
+    x, y [m]; vx, vy [m/s] (relative to the sleeve); phase [rad] of u_g = u_amp cos(omega t + phase).
+    """
+
+    x: float
+    y: float
+    vx: float = 0.0
+    vy: float = 0.0
+    phase: float = 0.0
+
+    def as_array(self) -> np.ndarray:
+        return np.array([self.x, self.y, self.vx, self.vy])
+
+
+# ---------------------------------------------------------------------------------------------------
+# compiled kernel
+# ---------------------------------------------------------------------------------------------------
+
+@njit(cache=True, inline="always")
+def _lookup(values, slopes, d_alpha, a, col):
+    """Cubic Hermite interpolation of column ``col`` at alpha = a (0 <= a <= alpha_max)."""
+    q = a / d_alpha
+    i = int(q)
+    if i >= values.shape[0] - 1:
+        i = values.shape[0] - 2
+    t = q - i
+    t2 = t * t
+    t3 = t2 * t
+    h00 = 2 * t3 - 3 * t2 + 1
+    h10 = t3 - 2 * t2 + t
+    h01 = -2 * t3 + 3 * t2
+    h11 = t3 - t2
+    return (h00 * values[i, col] + h10 * d_alpha * slopes[i, col]
+            + h01 * values[i + 1, col] + h11 * d_alpha * slopes[i + 1, col])
+
+
+@njit(cache=True)
+def _force(x, y, B, values, slopes, d_alpha, alpha_max):
+    """Configurational tip force N, external length ell and status for the tip at (x, y)."""
+    r = math.sqrt(x * x + y * y)
+    a = math.atan2(abs(x), y)
+    if not (a <= alpha_max) or r <= 0.0:
+        return 0.0, 0.0, r, _FOLDED
+    q = a / d_alpha
+    i = int(q)
+    if i >= values.shape[0] - 1:
+        i = values.shape[0] - 2
+    t = q - i
+    t2 = t * t
+    t3 = t2 * t
+    h00 = 2 * t3 - 3 * t2 + 1
+    h10 = (t3 - 2 * t2 + t) * d_alpha
+    h01 = -2 * t3 + 3 * t2
+    h11 = (t3 - t2) * d_alpha
+    fx = h00 * values[i, 0] + h10 * slopes[i, 0] + h01 * values[i + 1, 0] + h11 * slopes[i + 1, 0]
+    fy = h00 * values[i, 1] + h10 * slopes[i, 1] + h01 * values[i + 1, 1] + h11 * slopes[i + 1, 1]
+    rho = h00 * values[i, 2] + h10 * slopes[i, 2] + h01 * values[i + 1, 2] + h11 * slopes[i + 1, 2]
+    s = B / (r * r)
+    if x < 0.0:
+        fx = -fx
+    return s * fx, s * fy, r / rho, _RUNNING
+
+
+@njit(cache=True)
+def _rhs(t, z, m, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max):
+    nx, ny, ell, st = _force(z[0], z[1], B, values, slopes, d_alpha, alpha_max)
+    c = 2.0 * zeta * math.sqrt(3.0 * m * B / (ell * ell * ell)) if ell > 0.0 else 0.0
+    wt = omega * t + phase
+    u_dot = -u_amp * omega * math.sin(wt)
+    u_ddot = -u_amp * omega * omega * math.cos(wt)
+    ax = (-nx - c * (z[2] + u_dot)) / m - u_ddot
+    ay = (-ny - c * z[3]) / m - g
+    return z[2], z[3], ax, ay, ell, st
+
+
+@njit(cache=True)
+def _integrate(z0, t0, dt, n_steps, sample_every, m, B, g, zeta, L, u_amp, omega, phase, ell_inject,
+               max_phase, values, slopes, d_alpha, alpha_max, out_t, out_z, out_ell):
+    """RK4 from t0 for n_steps of dt (subdivided near injection); writes samples; returns
+    (n_samples, status, t_event, z_final)."""
+    z = z0.copy()
+    k1 = np.empty(4)
+    k2 = np.empty(4)
+    k3 = np.empty(4)
+    k4 = np.empty(4)
+    tmp = np.empty(4)
+    t = t0
+    _, _, ell, st = _force(z[0], z[1], B, values, slopes, d_alpha, alpha_max)
+    out_t[0] = t
+    out_z[0, :] = z
+    out_ell[0] = ell
+    ns = 1
+    for step in range(n_steps):
+        ell_prev = ell
+        w_n = math.sqrt(3.0 * B / (m * ell * ell * ell)) if ell > 0.0 else 1e30
+        n_sub = 1
+        if w_n * dt > max_phase:
+            n_sub = int(math.ceil(w_n * dt / max_phase))
+            if n_sub > 10000:
+                n_sub = 10000
+        h = dt / n_sub
+        for sub in range(n_sub):
+            ts = t0 + step * dt + sub * h
+            a0, a1, a2, a3, _, s1 = _rhs(ts, z, m, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max)
+            k1[0] = a0; k1[1] = a1; k1[2] = a2; k1[3] = a3
+            for j in range(4):
+                tmp[j] = z[j] + 0.5 * h * k1[j]
+            a0, a1, a2, a3, _, s2 = _rhs(ts + 0.5 * h, tmp, m, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max)
+            k2[0] = a0; k2[1] = a1; k2[2] = a2; k2[3] = a3
+            for j in range(4):
+                tmp[j] = z[j] + 0.5 * h * k2[j]
+            a0, a1, a2, a3, _, s3 = _rhs(ts + 0.5 * h, tmp, m, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max)
+            k3[0] = a0; k3[1] = a1; k3[2] = a2; k3[3] = a3
+            for j in range(4):
+                tmp[j] = z[j] + h * k3[j]
+            a0, a1, a2, a3, _, s4 = _rhs(ts + h, tmp, m, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max)
+            k4[0] = a0; k4[1] = a1; k4[2] = a2; k4[3] = a3
+            for j in range(4):
+                z[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+            if s1 + s2 + s3 + s4 != 0:
+                return ns, _FOLDED, ts, z
+        t = t0 + (step + 1) * dt
+        for j in range(4):
+            if not math.isfinite(z[j]):
+                return ns, _NONFINITE, t, z
+        _, _, ell, st = _force(z[0], z[1], B, values, slopes, d_alpha, alpha_max)
+        if st != _RUNNING:
+            return ns, st, t, z
+        if ell < ell_inject:
+            frac = (ell_prev - ell_inject) / (ell_prev - ell) if ell_prev != ell else 1.0
+            return ns, _INJECTED, t - dt + frac * dt, z
+        if ell > L:
+            frac = (L - ell_prev) / (ell - ell_prev) if ell_prev != ell else 1.0
+            return ns, _EJECTED, t - dt + frac * dt, z
+        if (step + 1) % sample_every == 0:
+            out_t[ns] = t
+            out_z[ns, :] = z
+            out_ell[ns] = ell
+            ns += 1
+    return ns, _RUNNING, math.nan, z
+
+
+# ---------------------------------------------------------------------------------------------------
+# public API
+# ---------------------------------------------------------------------------------------------------
+
+def _table_arrays():
+    tab = elastica.table()
+    return tab.values, tab.slopes, tab.d_alpha, tab.alpha_max
+
+
+def observables(params: SystemParameters, t, z, ell):
+    """theta_tip, moment, configurational force, bending energy and total energy on samples."""
+    values, slopes, d_alpha, _ = _table_arrays()
+    x, y = z[:, X], z[:, Y]
+    a = np.arctan2(np.abs(x), y)
+    q = np.clip(a / d_alpha, 0, values.shape[0] - 1 - 1e-9)
+    i = q.astype(int)
+    tt = q - i
+    def col(c):
+        h00 = 2 * tt ** 3 - 3 * tt ** 2 + 1
+        h10 = tt ** 3 - 2 * tt ** 2 + tt
+        h01 = -2 * tt ** 3 + 3 * tt ** 2
+        h11 = tt ** 3 - tt ** 2
+        return (h00 * values[i, c] + h10 * d_alpha * slopes[i, c] + h01 * values[i + 1, c]
+                + h11 * d_alpha * slopes[i + 1, c])
+    sgn = np.where(x < 0.0, -1.0, 1.0)
+    B = params.bending_stiffness
+    theta = sgn * col(3)
+    moment = sgn * B * col(4) / ell
+    bending = B * col(5) / ell
+    return theta, moment, bending
+
+
+def energy(params: SystemParameters, t, z, ell, phase: float = 0.0):
+    """Total mechanical energy [J] in the absolute frame: kinetic + gravity + bending."""
+    _, _, bending = observables(params, t, z, ell)
+    u_dot = -params.u_amp * params.omega * np.sin(params.omega * t + phase)
+    kinetic = 0.5 * params.mass * ((z[:, VX] + u_dot) ** 2 + z[:, VY] ** 2)
+    return kinetic + params.mass * params.gravity * z[:, Y] + bending
+
+
+def _check_run_args(duration: float, steps_per_period: int, samples_per_period: int) -> None:
+    if not (math.isfinite(duration) and duration > 0):
+        raise ParameterError(f"duration = {duration!r} s must be > 0")
+    if steps_per_period < 8:
+        raise ParameterError(f"steps_per_period = {steps_per_period} must be >= 8")
+    if samples_per_period < 1 or steps_per_period % samples_per_period:
+        raise ParameterError(
+            f"samples_per_period = {samples_per_period} must divide steps_per_period = {steps_per_period}")
+
+
+def simulate(params: SystemParameters, duration: float, initial: Optional[TipInitialState] = None, *,
+             steps_per_period: int = 200, samples_per_period: int = 100,
+             injection_length: float = INJECTION_LENGTH, t_start: float = 0.0,
+             max_step_phase: float = MAX_STEP_PHASE) -> SimulationResult:
+    """Integrate the reduced model for ``duration`` seconds.
+
+    Parameters
+    ----------
+    params : SystemParameters
+    duration : float
+        Simulated time [s]; rounded up to whole steps.
+    initial : TipInitialState, optional
+        Start; default :func:`counterphase_initial_state` (the asymptotic stable twin solution).
+    steps_per_period : int
+        RK4 steps per drive period 1/freq (subdivided automatically at short external lengths).
+    samples_per_period : int
+        Output samples per period; must divide ``steps_per_period``. With a multiple of 4 the samples
+        include t = k/f, (k+1/4)/f, (k+1/2)/f.
+    injection_length : float
+        ell [m] below which the rod counts as injected.
+    t_start : float
+        Time [s] of the first sample (the drive phase at t_start is ``initial.phase``).
+    max_step_phase : float
+        Largest step times the local lateral frequency sqrt(3B/(m ell^3)); steps are subdivided to
+        respect it (only at short external lengths, far below resonance).
+
+    Returns
+    -------
+    SimulationResult with extra observables ``vx_tip``, ``vy_tip`` [m/s], ``moment`` [N m] (exit bending
+    moment M), ``axial_force`` [N] (configurational force M^2/(2B)) and ``energy`` [J].
+    """
+    _check_run_args(duration, steps_per_period, samples_per_period)
+    if initial is None:
+        initial = counterphase_initial_state(params)
+    values, slopes, d_alpha, alpha_max = _table_arrays()
+    dt = params.period / steps_per_period
+    n_steps = int(math.ceil(duration / dt - 1e-9))
+    every = steps_per_period // samples_per_period
+    n_out = n_steps // every + 2
+    out_t = np.empty(n_out)
+    out_z = np.empty((n_out, 4))
+    out_ell = np.empty(n_out)
+    z0 = initial.as_array().astype(float)
+    # the kernel's drive is u_amp cos(omega (t - t_start) + phase)
+    wall = time.perf_counter()
+    ns, status, t_event, z_final = _integrate(
+        z0, 0.0, dt, n_steps, every, params.mass, params.bending_stiffness, params.gravity, params.zeta,
+        params.rod_length, params.u_amp, params.omega, initial.phase, injection_length, max_step_phase,
+        values, slopes, d_alpha, alpha_max, out_t, out_z, out_ell)
+    wall = time.perf_counter() - wall
+    t_rel = out_t[:ns].copy()
+    z = out_z[:ns].copy()
+    ell = out_ell[:ns].copy()
+    theta, moment, _ = observables(params, t_rel, z, ell)
+    u = params.u_amp * np.cos(params.omega * t_rel + initial.phase)
+    e = energy(params, t_rel, z, ell, initial.phase)
+    t = t_rel + t_start
+    final = TipInitialState(*map(float, z_final), phase=float(
+        (initial.phase + params.omega * (t_event if status else n_steps * dt)) % (2 * math.pi)))
+    return SimulationResult(
+        t=t, ell=ell, theta_tip=theta, x_tip=z[:, X], y_tip=z[:, Y], u_sleeve=u,
+        outcome=_OUTCOME[status], message=STATUS_MESSAGES[status],
+        t_event=None if status == _RUNNING else float(t_event + t_start),
+        params=params, engine="reduced",
+        extra={"vx_tip": z[:, VX], "vy_tip": z[:, VY], "moment": moment,
+               "axial_force": moment ** 2 / (2 * params.bending_stiffness), "energy": e},
+        metadata={"integrator": "RK4 fixed step (compiled), alpha-table elastica", "timestep": dt,
+                  "steps_per_period": steps_per_period, "samples_per_period": samples_per_period,
+                  "injection_length": injection_length, "wall_time": wall,
+                  "initial": initial.__dict__, "final_state": final.__dict__},
+    )
+
+
+def final_state(result: SimulationResult) -> TipInitialState:
+    """The state at the end of a run, to continue from (phase of the drive included)."""
+    return TipInitialState(**result.metadata["final_state"])
+
+
+def initial_from_ell_theta(ell: float, theta_tip: float, phase: float = 0.0) -> TipInitialState:
+    """A tip at rest (relative to the sleeve) in the configurational state (ell, theta_tip)."""
+    x, y = elastica.state_from_ell_theta(ell, theta_tip)
+    return TipInitialState(x, y, 0.0, 0.0, phase)
+
+
+def counterphase_initial_state(params: SystemParameters) -> TipInitialState:
+    """Start on the asymptotic counter-phase twin solution, mapped through the exact elastica.
+
+    At t = 0 (u_g = +u_amp): theta_L = eps_theta^- (< 0), ell = ell_m^- (1 - eps_ell), both at rest.
+    """
+    a = asymptotics(params.mass, params.bending_stiffness, params.freq, params.u_amp, params.gravity)
+    ell0 = a.ell_m_minus * (1.0 - a.eps_ell_minus)
+    ell0 = min(ell0, 0.95 * params.rod_length)
+    return initial_from_ell_theta(ell0, a.eps_theta_minus)
+
+
+def hold_and_release(params: SystemParameters, ell_hold: float, hold_periods: int = 100, *,
+                     steps_per_period: int = 200) -> TipInitialState:
+    """Hold the external length fixed at ``ell_hold`` (a clamped cantilever with tip mass driven by the
+    sleeve) until the forced steady state is reached, then return the state at a whole period.
+
+    The held rod is the linear clamped oscillator m x'' + c x' + 3B/ell^3 x = -m u_g'' - c u_g'
+    (the MuJoCo engine uses the same start with its own chain). Its periodic steady state at phase 0
+    has x = X cos, v = -omega X sin with the complex amplitude solved exactly, so no transient remains;
+    the tip is put on the configurational family at that lateral offset with the axial velocity zero.
+    """
+    if not (0.0 < ell_hold < params.rod_length):
+        raise ParameterError(f"ell_hold = {ell_hold!r} m must lie in (0, L = {params.rod_length})")
+    m, B, w = params.mass, params.bending_stiffness, params.omega
+    k = 3.0 * B / ell_hold ** 3
+    c = 2.0 * params.zeta * math.sqrt(3.0 * m * B / ell_hold ** 3)
+    # forcing: -m u'' - c u' with u = U e^{i w t}: (m w^2 - i w c) U
+    amp = (m * w ** 2 - 1j * w * c) * params.u_amp / (k - m * w ** 2 + 1j * w * c)
+    x0 = float(amp.real)
+    vx0 = float((1j * w * amp).real)
+    # configurational tip position with this lateral offset and external length ell_hold
+    from scipy.optimize import brentq
+
+    if x0 == 0.0:
+        return TipInitialState(0.0, ell_hold, 0.0, 0.0, 0.0)
+    th = brentq(lambda th: elastica.state_from_ell_theta(ell_hold, th)[0] - abs(x0), 1e-12, 2.9)
+    x, y = elastica.state_from_ell_theta(ell_hold, math.copysign(th, x0))
+    return TipInitialState(x, y, vx0, 0.0, 0.0)
+
+
+def simulate_direct(params: SystemParameters, duration: float, initial: Optional[TipInitialState] = None, *,
+                    rtol: float = 1e-10, atol: float = 1e-13, samples_per_period: int = 100,
+                    injection_length: float = INJECTION_LENGTH) -> SimulationResult:
+    """Baseline: DOP853 with a direct solve of the paper's algebraic system in every right-hand side.
+
+    No table and no use of k^2 = 1/2: :func:`reduced.elastica.solve_tip_direct` (fsolve, warm-started)
+    is called at each evaluation. Slow (~10^4 x the compiled kernel); for verification and benchmarks.
+    """
+    from scipy.integrate import solve_ivp
+
+    if initial is None:
+        initial = counterphase_initial_state(params)
+    m, B, g, zeta = params.mass, params.bending_stiffness, params.gravity, params.zeta
+    w, U, ph = params.omega, params.u_amp, initial.phase
+    guess = [None]
+
+    def solve(x, y):
+        st, z = elastica.solve_tip_direct(x, y, B, guess[0])
+        guess[0] = z
+        return st
+
+    def rhs(t, s):
+        st = solve(s[0], s[1])
+        c = 2.0 * zeta * math.sqrt(3.0 * m * B / st.ell ** 3)
+        u_dot = -U * w * math.sin(w * t + ph)
+        u_ddot = -U * w * w * math.cos(w * t + ph)
+        return [s[2], s[3], (-st.force_x - c * (s[2] + u_dot)) / m - u_ddot, (-st.force_y - c * s[3]) / m - g]
+
+    def inject(t, s):
+        return solve(s[0], s[1]).ell - injection_length
+    inject.terminal, inject.direction = True, -1
+
+    def eject(t, s):
+        return solve(s[0], s[1]).ell - params.rod_length
+    eject.terminal, eject.direction = True, 1
+
+    n = int(round(duration * params.freq * samples_per_period))
+    t_eval = np.arange(n + 1) / (params.freq * samples_per_period)
+    wall = time.perf_counter()
+    sol = solve_ivp(rhs, (0.0, t_eval[-1]), initial.as_array(), method="DOP853", t_eval=t_eval,
+                    events=(inject, eject), rtol=rtol, atol=atol)
+    wall = time.perf_counter() - wall
+    z = sol.y.T
+    states = [elastica.solve_tip_direct(x, y, B)[0] for x, y in z[:, :2]]
+    ell = np.array([s.ell for s in states])
+    theta = np.array([s.theta_tip for s in states])
+    if sol.status == 1 and len(sol.t_events[0]):
+        outcome, msg, te = "injected", STATUS_MESSAGES[_INJECTED], float(sol.t_events[0][0])
+    elif sol.status == 1:
+        outcome, msg, te = "ejected", STATUS_MESSAGES[_EJECTED], float(sol.t_events[1][0])
+    elif sol.status < 0:
+        outcome, msg, te = "diverged", f"diverged: {sol.message}", float(sol.t[-1])
+    else:
+        outcome, msg, te = "sustained", STATUS_MESSAGES[_RUNNING], None
+    return SimulationResult(
+        t=sol.t, ell=ell, theta_tip=theta, x_tip=z[:, X], y_tip=z[:, Y],
+        u_sleeve=U * np.cos(w * sol.t + ph), outcome=outcome, message=msg, t_event=te, params=params,
+        engine="reduced", extra={"vx_tip": z[:, VX], "vy_tip": z[:, VY]},
+        metadata={"integrator": f"DOP853 rtol={rtol} + direct algebraic solve", "wall_time": wall,
+                  "nfev": int(sol.nfev)})

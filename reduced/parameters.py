@@ -1,0 +1,155 @@
+"""Physical parameters of the sliding-sleeve system (SI units) and the paper's presets.
+
+Symbols follow Koutsogiannakis et al. (2023), section 3: m_L (tip mass), gamma*L (rod mass),
+m = m_L + Delta m (effective mass of the reduced model), B, L, g, zeta, u_g = u_amp cos(2 pi freq t).
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Union
+
+__all__ = ["ParameterError", "SystemParameters", "PRESETS", "get_preset", "LUMPING_RULES"]
+
+LUMPING_RULES = ("paper", "none")
+
+
+class ParameterError(ValueError):
+    """A parameter outside its physical range; the message names the parameter and the range."""
+
+
+def _check(name: str, value: float, low: float, high: float = math.inf, *, low_open: bool = True) -> None:
+    ok = math.isfinite(value) and ((value > low) if low_open else (value >= low)) and value <= high
+    if not ok:
+        bracket = "(" if low_open else "["
+        raise ParameterError(f"{name} = {value!r} is outside the allowed range {bracket}{low}, {high}]")
+
+
+@dataclass(frozen=True)
+class SystemParameters:
+    """One sliding-sleeve system. All fields in SI units.
+
+    Parameters
+    ----------
+    tip_mass : float
+        m_L [kg], the lumped mass at the rod's free end (the experiment's pair of disks).
+    rod_mass : float
+        gamma*L [kg], the rod's own distributed mass.
+    bending_stiffness : float
+        B [N m^2].
+    rod_length : float
+        L [m], total rod length; the rod is ejected when the external length ell exceeds it.
+    zeta : float
+        zeta [-], dimensionless viscous damping of the tip, c = 2 zeta sqrt(3 m B / ell^3).
+    u_amp : float
+        u_amp, the paper's bar u_g [m], amplitude of the sleeve displacement u_g(t) = u_amp cos(2 pi freq t).
+    freq : float
+        freq, the paper's bar f [Hz], sleeve oscillation frequency.
+    gravity : float
+        g [m/s^2].
+    lumping : {'paper', 'none'} or float
+        How the reduced model's effective mass m = m_L + Delta m is formed: 'paper' lumps the whole rod
+        (Delta m = gamma*L, as the paper does), 'none' ignores it (Delta m = 0), a float is an explicit
+        Delta m [kg].
+    rod_width, rod_thickness : float
+        Cross-section of the carbon-fibre strip [m] (Table 1); used by the MuJoCo engine only.
+    """
+
+    tip_mass: float               # m_L [kg]
+    rod_mass: float = 0.0         # gamma*L [kg]
+    bending_stiffness: float = 1.4363   # B [N m^2]
+    rod_length: float = 0.8       # L [m]
+    zeta: float = 0.005           # zeta [-]
+    u_amp: float = 0.005          # bar u_g [m]
+    freq: float = 2.5             # bar f [Hz]
+    gravity: float = 9.81         # g [m/s^2]
+    lumping: Union[str, float] = "paper"   # Delta m rule
+    rod_width: float = 25.33e-3   # strip width [m]
+    rod_thickness: float = 2.04e-3  # strip thickness [m]
+
+    def __post_init__(self) -> None:
+        _check("tip_mass", self.tip_mass, 0.0, 1e3, low_open=False)
+        _check("rod_mass", self.rod_mass, 0.0, 1e3, low_open=False)
+        _check("bending_stiffness", self.bending_stiffness, 0.0, 1e6)
+        _check("rod_length", self.rod_length, 0.0, 100.0)
+        _check("zeta", self.zeta, 0.0, 10.0, low_open=False)
+        _check("u_amp", self.u_amp, 0.0, 1.0, low_open=False)
+        _check("freq", self.freq, 0.0, 1e4)
+        _check("gravity", self.gravity, 0.0, 1e3, low_open=False)
+        _check("rod_width", self.rod_width, 0.0, 1.0)
+        _check("rod_thickness", self.rod_thickness, 0.0, 1.0)
+        if isinstance(self.lumping, str):
+            if self.lumping not in LUMPING_RULES:
+                raise ParameterError(
+                    f"lumping = {self.lumping!r} is not one of {LUMPING_RULES} or an explicit Delta m in kg")
+        else:
+            _check("lumping (explicit Delta m, kg)", float(self.lumping), 0.0, 1e3, low_open=False)
+        if not self.mass > 0.0:
+            raise ParameterError(
+                f"effective mass m = tip_mass + Delta m = {self.mass!r} kg must be > 0 "
+                "(give a positive tip_mass, or a rod_mass with lumping='paper')")
+
+    # ---- derived quantities -------------------------------------------------------------------
+    @property
+    def delta_mass(self) -> float:
+        """Delta m [kg], the share of rod mass lumped into the tip by the reduced model."""
+        if self.lumping == "paper":
+            return self.rod_mass
+        if self.lumping == "none":
+            return 0.0
+        return float(self.lumping)
+
+    @property
+    def mass(self) -> float:
+        """m = m_L + Delta m [kg], the reduced model's effective tip mass."""
+        return self.tip_mass + self.delta_mass
+
+    @property
+    def rod_density(self) -> float:
+        """gamma [kg/m], mass per unit length of the rod."""
+        return self.rod_mass / self.rod_length
+
+    @property
+    def omega(self) -> float:
+        """omega = 2 pi freq [rad/s]."""
+        return 2.0 * math.pi * self.freq
+
+    @property
+    def period(self) -> float:
+        """1/freq [s]."""
+        return 1.0 / self.freq
+
+    def replace(self, **changes) -> "SystemParameters":
+        """A copy with some fields changed (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        d = dataclasses.asdict(self)
+        d["mass"] = self.mass
+        d["delta_mass"] = self.delta_mass
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "SystemParameters":
+        names = {f.name for f in dataclasses.fields(cls)}
+        return cls(**{k: v for k, v in d.items() if k in names})
+
+
+#: The paper's systems. A and B are the reduced model's systems of section 4 (m is all tip mass);
+#: exp130 / exp303 are the experimental rods of section 5 (m_L = 130 / 303 g, gamma*L = 67 g).
+#: The paper prints "m = 0.1 g / 0.197 g" and "B = 1.4363 Nm": the units are kg and N m^2.
+PRESETS: dict[str, SystemParameters] = {
+    "A": SystemParameters(tip_mass=0.1, rod_mass=0.0, zeta=0.02, freq=30.0),
+    "B": SystemParameters(tip_mass=0.197, rod_mass=0.0, zeta=0.005, freq=2.5),
+    "exp130": SystemParameters(tip_mass=0.130, rod_mass=0.067, zeta=0.005, freq=2.5),
+    "exp303": SystemParameters(tip_mass=0.303, rod_mass=0.067, zeta=0.005, freq=2.5),
+}
+
+
+def get_preset(name: str, **overrides) -> SystemParameters:
+    """A named preset with optional field overrides."""
+    if name not in PRESETS:
+        raise ParameterError(f"system = {name!r} is not a known preset; choose one of {sorted(PRESETS)}")
+    p = PRESETS[name]
+    return p.replace(**overrides) if overrides else p

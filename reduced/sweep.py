@@ -1,0 +1,301 @@
+r"""Frequency sweeps with continuation, and the two experimental protocols of section 2.
+
+Continuation: each frequency starts from the previous point's final state, taken at a whole period
+(u_g = u_amp, u_g' = 0 there, so the sleeve state is continuous when f or u_amp changes). The first point
+starts on the asymptotic counter-phase solution mapped through the exact elastica. A sweep stops at the
+first loss of sustained motion (injection, ejection or divergence) unless told otherwise.
+
+Protocols (paper, section 2):
+  (i) amplitude-controlled: fixed f, u_amp lowered by 0.1 mm every 10 s until injection -> u_amp,cr(f);
+  (ii) frequency-controlled: fixed u_amp, f stepped by +-0.05 Hz every 15 s until injection -> f_cr.
+Both start from a sustained state held for 60 s, as in the experiments. Changes happen at whole periods
+(10 s and 15 s are rounded to whole periods of the current frequency). When the amplitude steps at
+u_g = u_amp, the sleeve jumps by the step (0.1 mm); the absolute tip position is kept continuous.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import math
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Callable, Optional, Sequence
+
+import numpy as np
+
+from .analysis import Classification, classify
+from .dynamics import TipInitialState, counterphase_initial_state, final_state, simulate
+from .parameters import ParameterError, SystemParameters
+
+__all__ = ["SweepPoint", "SweepResult", "sweep", "frequency_grid", "ProtocolResult", "amplitude_protocol",
+           "frequency_protocol", "critical_curve", "CriticalCurve"]
+
+
+def _progress(iterable, total=None, desc="", enabled=True):
+    if not enabled:
+        return iterable
+    try:
+        from tqdm import tqdm
+    except ImportError:  # pragma: no cover
+        return iterable
+    return tqdm(iterable, total=total, desc=desc, leave=False, dynamic_ncols=True)
+
+
+def frequency_grid(freq_start: float, freq_stop: float, freq_step: float) -> np.ndarray:
+    """Frequencies from start to stop (inclusive) by a step whose sign follows start -> stop.
+
+    ``freq_step`` is a magnitude [Hz] and must be > 0.
+    """
+    if not (math.isfinite(freq_step) and freq_step > 0):
+        raise ParameterError(f"freq_step = {freq_step!r} Hz must be > 0 (the direction comes from start and stop)")
+    for name, v in (("freq_start", freq_start), ("freq_stop", freq_stop)):
+        if not (math.isfinite(v) and v > 0):
+            raise ParameterError(f"{name} = {v!r} Hz must be > 0")
+    n = int(math.floor(abs(freq_stop - freq_start) / freq_step + 1e-9))
+    sign = 1.0 if freq_stop >= freq_start else -1.0
+    return np.round(freq_start + sign * freq_step * np.arange(n + 1), 10)
+
+
+@dataclass
+class SweepPoint:
+    freq: float               # [Hz]
+    regime: str               # P / QP / IN / EJ / DV
+    ell_mean: float           # ell_m^num [m]
+    ell_min: float            # [m]
+    ell_max: float            # [m]
+    poincare_spread: float    # [-]
+    period_multiple: int
+    theta_tip_max: float      # max |theta_L| over the window [rad]
+    outcome: str
+    t_event: Optional[float]  # time of loss within this point [s]
+
+    def row(self) -> dict:
+        return asdict(self)
+
+
+@dataclass
+class SweepResult:
+    params: SystemParameters
+    points: list = field(default_factory=list)
+    settle_periods: int = 0
+    average_periods: int = 60
+    final_states: list = field(default_factory=list)
+
+    @property
+    def freqs(self) -> np.ndarray:
+        return np.array([p.freq for p in self.points])
+
+    def column(self, name: str) -> np.ndarray:
+        return np.array([getattr(p, name) for p in self.points], dtype=float)
+
+    def summary(self) -> dict:
+        sustained = [p for p in self.points if p.regime in ("P", "QP")]
+        lost = next((p for p in self.points if p.regime not in ("P", "QP")), None)
+        changes = []
+        for a, b in zip(self.points[:-1], self.points[1:]):
+            if a.regime != b.regime:
+                changes.append({"freq": b.freq, "from": a.regime, "to": b.regime})
+        return {
+            "last_sustained_freq": sustained[-1].freq if sustained and (lost is None or sustained[-1].freq != lost.freq) else None,
+            "lost_at_freq": lost.freq if lost else None,
+            "lost_outcome": lost.outcome if lost else None,
+            "regime_changes": changes,
+            "n_points": len(self.points),
+            "settle_periods": self.settle_periods,
+            "average_periods": self.average_periods,
+            "params": self.params.to_dict(),
+        }
+
+    def save(self, out_dir) -> dict:
+        """Write ``sweep.csv`` (one row per frequency) and ``summary.json`` in ``out_dir``."""
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        with open(out / "sweep.csv", "w", newline="") as fh:
+            fields = list(SweepPoint.__dataclass_fields__)
+            w = csv.DictWriter(fh, fieldnames=fields)
+            w.writeheader()
+            for p in self.points:
+                w.writerow(p.row())
+        summ = self.summary()
+        (out / "summary.json").write_text(json.dumps(summ, indent=2))
+        return summ
+
+
+def _point(params, freq, state, settle_periods, average_periods, steps_per_period):
+    p = params.replace(freq=float(freq))
+    n_per = settle_periods + average_periods
+    res = simulate(p, n_per / p.freq, state, steps_per_period=steps_per_period, samples_per_period=100)
+    cls = classify(res.t, res.ell, p.freq, res.outcome, average_periods)
+    theta_max = float("nan")
+    if res.outcome == "sustained":
+        sel = res.t >= res.t[-1] - average_periods / p.freq - 1e-12
+        theta_max = float(np.abs(res.theta_tip[sel]).max())
+    pt = SweepPoint(float(freq), cls.regime, cls.ell_mean, cls.ell_min, cls.ell_max, cls.poincare_spread,
+                    cls.period_multiple, theta_max, res.outcome, res.t_event)
+    return pt, res
+
+
+def sweep(params: SystemParameters, freqs: Sequence[float], *, settle_periods: int = 200,
+          average_periods: int = 60, initial: Optional[TipInitialState] = None, stop_at_loss: bool = True,
+          steps_per_period: int = 100, progress: bool = True,
+          callback: Optional[Callable] = None) -> SweepResult:
+    """Continuation sweep over ``freqs`` (in the given order).
+
+    Parameters
+    ----------
+    params : SystemParameters
+        The system; its ``freq`` is replaced point by point.
+    freqs : sequence of float
+        Drive frequencies [Hz], in sweep order (see :func:`frequency_grid`).
+    settle_periods, average_periods : int
+        Periods run before the analysis window, and periods in it (the paper's k = 60).
+    initial : TipInitialState, optional
+        Start of the first point; default: the asymptotic counter-phase solution at ``freqs[0]``.
+    stop_at_loss : bool
+        Stop at the first point that is not sustained.
+    callback : callable(point, result), optional
+        Called after every point (for logging or saving time histories).
+    """
+    if settle_periods < 0 or average_periods < 2:
+        raise ParameterError(f"settle_periods = {settle_periods} must be >= 0 and average_periods = "
+                             f"{average_periods} >= 2")
+    freqs = list(freqs)
+    state = initial if initial is not None else counterphase_initial_state(params.replace(freq=float(freqs[0])))
+    out = SweepResult(params=params, settle_periods=settle_periods, average_periods=average_periods)
+    for f in _progress(freqs, total=len(freqs), desc="sweep", enabled=progress):
+        pt, res = _point(params, f, state, settle_periods, average_periods, steps_per_period)
+        out.points.append(pt)
+        if callback is not None:
+            callback(pt, res)
+        if res.outcome != "sustained":
+            if stop_at_loss:
+                break
+            state = counterphase_initial_state(params.replace(freq=float(f)))
+            out.final_states.append(None)
+        else:
+            state = final_state(res)
+            out.final_states.append(state)
+    return out
+
+
+# ---------------------------------------------------------------------------------------------------
+# protocols
+# ---------------------------------------------------------------------------------------------------
+
+@dataclass
+class ProtocolResult:
+    """Outcome of one experimental protocol run."""
+
+    kind: str                      # 'amplitude' or 'frequency'
+    critical_value: Optional[float]  # u_amp,cr [m] or f_cr [Hz]: the value in force when injection happened
+    outcome: str                   # outcome that ended it ('injected', 'ejected', 'diverged' or 'sustained' at the limit)
+    t_end: float                   # [s]
+    steps: list                    # per step: dict(value, ell_mean, ell_min, ell_max, outcome)
+    params: SystemParameters
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["params"] = self.params.to_dict()
+        return d
+
+
+def _run_steps(params, values, setter, hold_seconds, step_seconds, initial, kind, progress,
+               steps_per_period, record=None):
+    state = initial
+    t = 0.0
+    steps = []
+    for j, v in enumerate(_progress(values, total=len(values), desc=f"protocol ({kind})", enabled=progress)):
+        p_new = setter(params, v)
+        if j > 0 and kind == "amplitude":
+            # the sleeve jumps from u_old to u_new at phase 0: keep the absolute tip position continuous
+            du = steps[-1]["value"] - v
+            state = TipInitialState(state.x + du, state.y, state.vx, state.vy, state.phase)
+        seconds = hold_seconds if j == 0 else step_seconds
+        n_per = max(1, int(round(seconds * p_new.freq)))
+        res = simulate(p_new, n_per / p_new.freq, state, steps_per_period=steps_per_period, t_start=t)
+        if record is not None:
+            record(res)
+        row = {"value": float(v), "outcome": res.outcome, "periods": n_per, "t_start": t}
+        sel = res.t >= res.t[-1] - min(n_per, 10) / p_new.freq - 1e-12
+        row.update(ell_mean=float(res.ell[sel].mean()), ell_min=float(res.ell[sel].min()),
+                   ell_max=float(res.ell[sel].max()))
+        steps.append(row)
+        t = res.t_event if res.t_event is not None else t + n_per / p_new.freq
+        if res.outcome != "sustained":
+            return ProtocolResult(kind, float(v), res.outcome, float(t), steps, params)
+        state = final_state(res)
+    return ProtocolResult(kind, None, "sustained", float(t), steps, params)
+
+
+def amplitude_protocol(params: SystemParameters, u_start: Optional[float] = None, *, u_step: float = 1e-4,
+                       step_seconds: float = 10.0, hold_seconds: float = 60.0,
+                       initial: Optional[TipInitialState] = None, steps_per_period: int = 100,
+                       progress: bool = True, record=None) -> ProtocolResult:
+    """Protocol (i): at fixed ``params.freq``, lower u_amp from ``u_start`` [m] by ``u_step`` [m] every
+    ``step_seconds`` until the rod is lost. ``critical_value`` is u_amp,cr [m]."""
+    u0 = params.u_amp if u_start is None else u_start
+    if not (u_step > 0):
+        raise ParameterError(f"u_step = {u_step!r} m must be > 0")
+    n = int(math.floor(u0 / u_step + 1e-9))
+    values = [round(u0 - j * u_step, 12) for j in range(n + 1)]
+    values = [v for v in values if v > 0] or [u0]
+    p0 = params.replace(u_amp=values[0])
+    state = initial if initial is not None else counterphase_initial_state(p0)
+    return _run_steps(params, values, lambda p, v: p.replace(u_amp=v), hold_seconds, step_seconds, state,
+                      "amplitude", progress, steps_per_period, record)
+
+
+def frequency_protocol(params: SystemParameters, freq_stop: float, *, freq_start: Optional[float] = None,
+                       freq_step: float = 0.05, step_seconds: float = 15.0, hold_seconds: float = 60.0,
+                       initial: Optional[TipInitialState] = None, steps_per_period: int = 100,
+                       progress: bool = True, record=None) -> ProtocolResult:
+    """Protocol (ii): at fixed u_amp, step the frequency from ``freq_start`` towards ``freq_stop`` by
+    ``freq_step`` [Hz] every ``step_seconds`` until the rod is lost. ``critical_value`` is f_cr [Hz]."""
+    f0 = params.freq if freq_start is None else freq_start
+    values = list(frequency_grid(f0, freq_stop, freq_step))
+    state = initial if initial is not None else counterphase_initial_state(params.replace(freq=values[0]))
+    return _run_steps(params, values, lambda p, v: p.replace(freq=float(v)), hold_seconds, step_seconds, state,
+                      "frequency", progress, steps_per_period, record)
+
+
+@dataclass
+class CriticalCurve:
+    """u_amp,cr(f) from protocol-(i) runs (the paper's Fig. 3)."""
+
+    freqs: np.ndarray            # [Hz]
+    u_critical: np.ndarray       # [m]; nan where no sustained start was found at u_start
+    outcomes: list
+    u_start: float
+    params: SystemParameters
+
+    def save(self, out_dir) -> dict:
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        with open(out / "critical_curve.csv", "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(["freq", "u_amp_critical", "outcome"])
+            for f, u, o in zip(self.freqs, self.u_critical, self.outcomes):
+                w.writerow([f, u, o])
+        summ = {"u_start": self.u_start, "params": self.params.to_dict(),
+                "points": [{"freq": float(f), "u_amp_critical": (None if not np.isfinite(u) else float(u)),
+                            "outcome": o} for f, u, o in zip(self.freqs, self.u_critical, self.outcomes)]}
+        (out / "summary.json").write_text(json.dumps(summ, indent=2))
+        return summ
+
+
+def critical_curve(params: SystemParameters, freqs: Sequence[float], *, u_start: float = 0.008,
+                   settle_periods: int = 200, progress: bool = True, **protocol_kw) -> CriticalCurve:
+    """Trace u_amp,cr(f): a continuation sweep at ``u_start`` [m] over ``freqs`` gives a sustained start
+    at each frequency (not stopping at losses); protocol (i) then runs from each of those states."""
+    p = params.replace(u_amp=u_start)
+    sw = sweep(p, freqs, settle_periods=settle_periods, stop_at_loss=False, progress=progress)
+    u_cr, outcomes = [], []
+    for pt, st in _progress(list(zip(sw.points, sw.final_states)), desc="critical curve", enabled=progress):
+        if st is None:
+            u_cr.append(float("nan"))
+            outcomes.append(f"no sustained start at u_amp = {u_start} m ({pt.outcome})")
+            continue
+        pr = amplitude_protocol(p.replace(freq=pt.freq), u_start, initial=st, progress=False, **protocol_kw)
+        u_cr.append(pr.critical_value if pr.critical_value is not None else float("nan"))
+        outcomes.append(pr.outcome)
+    return CriticalCurve(np.array([pt.freq for pt in sw.points]), np.array(u_cr, float), outcomes, u_start, params)

@@ -331,6 +331,8 @@ def build_model(params: SystemParameters, settings: ModelSettings = ModelSetting
     tip.mass = max(p.tip_mass, seg_min_mass)
     # the paper neglects the disks' rotational inertia; a 1 mm radius of gyration keeps MuJoCo's
     # inertia positive without adding a measurable rotary term (m r^2 = 2e-7 kg m^2 vs m ell^2 = 3e-2)
+    tip.ipos = [0.0, 0.0, 0.0]
+    tip.iquat = [1.0, 0.0, 0.0, 0.0]
     tip.inertia = [tip.mass * 1e-6] * 3
     tip.explicitinertial = True
     tip.add_geom(name="tip_disks", default=spec.find_default("tip_mass"), type=mujoco.mjtGeom.mjGEOM_CYLINDER,

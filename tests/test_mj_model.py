@@ -1,0 +1,81 @@
+"""MuJoCo model: compiles warning-free, names exist, inputs are validated, runs are deterministic."""
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from reduced import get_preset
+from mjsim.builder import SCENE_XML, ModelSettings, GuideSettings, build_model, write_model
+from mjsim.simulate import Simulation, run_mujoco
+
+#: Steps of the warning check: 0.1 s at h = 1e-4 s, enough for any unstable mode to blow up.
+N_STEPS_WARNING_CHECK = 1000
+
+
+def test_scene_loads_alone_and_steps_warning_free():
+    m = mujoco.MjModel.from_xml_path(str(SCENE_XML))
+    d = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, d, 0)
+    rng = np.random.default_rng(0)
+    for _ in range(N_STEPS_WARNING_CHECK):
+        d.ctrl[:] = 1e-3 * rng.standard_normal(m.nu)
+        mujoco.mj_step(m, d)
+    assert not d.warning.number.any()
+
+
+@pytest.mark.parametrize("system", ["exp130", "B"])
+def test_built_model_names_and_warning_free_steps(system):
+    p = get_preset(system) if system == "exp130" else get_preset("B", tip_mass=0.195, rod_mass=0.002)
+    built = build_model(p, ModelSettings(n_segments=40), ell=0.44)
+    m = built.model
+    for kind, names in [(mujoco.mjtObj.mjOBJ_BODY, ["sleeve", "rod_0", "rod_39", "tip_mass"]),
+                        (mujoco.mjtObj.mjOBJ_JOINT, ["sleeve_slide", "rod_slide", "rod_hinge_1", "rod_hinge_39"]),
+                        (mujoco.mjtObj.mjOBJ_ACTUATOR, ["sleeve_drive", "sleeve_drive_velocity"]),
+                        (mujoco.mjtObj.mjOBJ_SITE, ["sleeve_exit", "tip"]),
+                        (mujoco.mjtObj.mjOBJ_GEOM, ["guide_wall_left", "guide_flare_right", "rod_node_40"])]:
+        for nm in names:
+            assert mujoco.mj_name2id(m, kind, nm) >= 0, nm
+    assert m.opt.integrator == mujoco.mjtIntegrator.mjINT_DISCRETE
+    # bending stiffness B/ds per hinge and the real distributed mass
+    assert np.allclose(m.jnt_stiffness[built.hinge_qpos - 2 + 2], p.bending_stiffness / built.ds)
+    rod_mass = sum(m.body_mass[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"rod_{k}")] for k in range(40))
+    assert rod_mass == pytest.approx(max(p.rod_mass, 40e-9), rel=1e-9)
+    sim = Simulation(built)
+    mujoco.mj_forward(sim.m, sim.d)
+    assert sim.step(N_STEPS_WARNING_CHECK), sim.failure
+
+
+def test_bad_inputs_name_the_parameter():
+    p = get_preset("exp130")
+    with pytest.raises(ValueError, match="n_segments"):
+        ModelSettings(n_segments=2)
+    with pytest.raises(ValueError, match="timestep"):
+        ModelSettings(timestep=0.01)
+    with pytest.raises(ValueError, match="integrator"):
+        ModelSettings(integrator="leapfrog")
+    with pytest.raises(ValueError, match="clearance"):
+        GuideSettings(clearance=-1e-3)
+    with pytest.raises(ValueError, match="ell"):
+        build_model(p, ModelSettings(n_segments=40), ell=0.9)
+    with pytest.raises(ValueError, match="duration"):
+        run_mujoco(p, -1.0)
+
+
+def test_write_model_roundtrip(tmp_path):
+    p = get_preset("exp130")
+    path = write_model(p, tmp_path / "model.xml", ModelSettings(n_segments=20))
+    m = mujoco.MjModel.from_xml_path(str(path))
+    assert m.nq == 2 + 19   # sleeve slide, rod slide, 19 hinges
+    assert mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "tip_mass") >= 0
+
+
+def test_deterministic_bitwise():
+    p = get_preset("B", tip_mass=0.195, rod_mass=0.002)
+    kw = dict(start="hold", ell_hold=0.44, hold_time=0.2, n_segments=20, samples_per_period=20)
+    a = run_mujoco(p, 0.4, **kw)
+    b = run_mujoco(p, 0.4, **kw)
+    for name in ("ell", "theta_tip", "x_tip", "y_tip", "u_sleeve"):
+        assert np.array_equal(getattr(a, name), getattr(b, name))
+    for name in a.extra:
+        assert np.array_equal(a.extra[name], b.extra[name]), name

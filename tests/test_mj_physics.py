@@ -1,0 +1,58 @@
+"""MuJoCo chain against closed forms: clamped elastica, Euler-Bernoulli frequency, free fall, and the
+emergent configurational force at one load (the full table is benchmarks/bench_eshelby.py)."""
+import pytest
+
+from reduced import get_preset
+from mjsim.builder import ModelSettings
+from mjsim import validation as v
+
+#: Clamped static tip deflection vs the exact elastica: issue 3 asks 1 %; the half-offset hinge layout
+#: is O(1/n^2) (n = ell/ds >= 20 here).
+STATIC_RTOL = 0.01
+#: First natural frequency vs Euler-Bernoulli: issue 3 asks 1 %.
+FREQ_RTOL = 0.01
+#: Free-fall time: issue 3 asks 2 %.
+FALL_RTOL = 0.02
+#: Static emergent force: cell average within 2 % of P sin(theta_L); detent below 10 % (issue 3).
+ESHELBY_MEAN_RTOL = 0.02
+ESHELBY_DETENT_MAX = 0.10
+
+P = get_preset("exp130")
+
+
+@pytest.mark.parametrize("tip_force", [1.0, 5.0])
+def test_clamped_static_deflection_matches_elastica(tip_force):
+    ell = 0.4
+    ref = v.elastica_cantilever(ell, tip_force, P.bending_stiffness)
+    errs = []
+    for n in (40, 80):   # ds = 20, 10 mm
+        got = v.cantilever_static(P, ell, tip_force, ModelSettings(n_segments=n))
+        assert got["settled"]
+        errs.append(abs(got["x_tip"] / ref["x_tip"] - 1))
+        assert got["theta_tip"] == pytest.approx(ref["theta_tip"], rel=STATIC_RTOL)
+    assert errs[-1] < STATIC_RTOL
+    assert errs[-1] <= errs[0] + 1e-6   # converges (or is already at round-off) as ds shrinks
+
+
+def test_clamped_first_frequency_matches_euler_bernoulli():
+    ell = 0.4
+    ref = v.euler_bernoulli_frequency(ell, P.bending_stiffness, P.rod_density, P.tip_mass)
+    errs = []
+    for n in (40, 80):
+        got = v.cantilever_frequency(P, ell, ModelSettings(n_segments=n))
+        errs.append(abs(got["eigen"] / ref - 1))
+        assert got["time"] == pytest.approx(ref, rel=FREQ_RTOL)
+    assert errs[-1] < FREQ_RTOL
+    assert errs[-1] < errs[0]
+
+
+def test_free_fall_injection_time():
+    got = v.free_fall_time(P, ell0=0.43, settings=ModelSettings(n_segments=80))
+    assert got["mujoco"] == pytest.approx(got["exact"], rel=FALL_RTOL)
+
+
+@pytest.mark.slow
+def test_static_emergent_force_one_load():
+    got = v.eshelby_static(ell=0.4, tip_force=5.0, n_cells=1)
+    assert abs(got["mean_rel_error"]) < ESHELBY_MEAN_RTOL
+    assert got["detent_peak_to_peak_rel"] < ESHELBY_DETENT_MAX

@@ -107,8 +107,10 @@ def asymptotics(mass: float, bending_stiffness: float, freq: float, u_amp: float
 def appendix_regimes(mass: float, bending_stiffness: float, freq: float, u_amp: float, gravity: float = 9.81) -> dict:
     """The two other asymptotic regimes of Appendix A.
 
-    |eps_ell| >> eps_theta^2: gravity-insensitive ell_m = 2 sqrt(B/m) / (omega^2 u_amp),
-    eps_ell = u_amp sqrt(m g / B) / 8.
+    |eps_ell| >> eps_theta^2: ell_m = 2 sqrt(g B / m) / (omega^2 u_amp), eps_ell = u_amp sqrt(m g / B) / 8.
+    The paper prints ell_m = 2 sqrt(B/m) / (omega^2 u_amp), which is not a length: its own dimensionless
+    form U_m = 2 / (sqrt(p_m) Omega_m^2) (Eq. Uandeps_1) gives the factor sqrt(g) used here (and then
+    eps_ell = 1/(4 Omega_m^2) reproduces the printed eps_ell).
     |eps_ell| << eps_theta^2: ell_m = (15 B / (m omega^2))^(1/3) / 2, reached only at the amplitude
     u_amp* = (9 / (5 omega^4))^(1/3) (B/m)^(1/6) sqrt(g) / 2.
     """
@@ -116,7 +118,7 @@ def appendix_regimes(mass: float, bending_stiffness: float, freq: float, u_amp: 
     B, m, g = bending_stiffness, mass, gravity
     return {
         "large_eps_ell": {
-            "ell_m": 2.0 / (omega ** 2 * u_amp) * math.sqrt(B / m) if u_amp > 0 else math.inf,
+            "ell_m": 2.0 / (omega ** 2 * u_amp) * math.sqrt(g * B / m) if u_amp > 0 else math.inf,
             "eps_ell": u_amp / 8.0 * math.sqrt(m * g / B),
         },
         "small_eps_ell": {

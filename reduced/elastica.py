@@ -249,8 +249,10 @@ def rod_velocity(x_tip: float, y_tip: float, vx_tip: float, vy_tip: float, sigma
     for sgn in (1.0, -1.0):
         xt, yt = x_tip + sgn * vx_tip * dt, y_tip + sgn * vy_tip * dt
         ell = tip_state(xt, yt, 1.0).ell
-        sh = rod_shape(xt, yt, 1.0, s=np.clip(ell - sigma, 0.0, ell))
-        out.append((sh["x"], sh["y"], ell))
+        s_exit = ell - sigma                  # < 0: the point is inside the (straight) sleeve
+        sh = rod_shape(xt, yt, 1.0, s=np.clip(s_exit, 0.0, ell))
+        inside = s_exit < 0.0
+        out.append((np.where(inside, 0.0, sh["x"]), np.where(inside, s_exit, sh["y"]), ell))
     vx = (out[0][0] - out[1][0]) / (2 * dt)
     vy = (out[0][1] - out[1][1]) / (2 * dt)
     return vx, vy, (out[0][2] - out[1][2]) / (2 * dt)
@@ -312,7 +314,7 @@ def solve_tip_direct(x_tip: float, y_tip: float, bending_stiffness: float, guess
         return [(x - xa) / r, (y - y_tip) / r, (Ny + M * M / (2 * B)) / R]
 
     z, info, ier, msg = fsolve(eqs, guess, full_output=True, xtol=1e-13)
-    if ier != 1:
+    if ier != 1 and np.max(np.abs(info["fvec"])) > 1e-11:
         raise RuntimeError(f"direct elastica solve failed at tip ({x_tip}, {y_tip}): {msg}")
     ell, th, be = z
     x, y, Nx, Ny, M = _general_elastica(ell, th, be, B)

@@ -1,0 +1,115 @@
+"""Reduced-model dynamics against closed forms, conservation laws and the direct-DAE baseline."""
+import math
+
+import numpy as np
+import pytest
+
+from reduced import get_preset
+from reduced.asymptotics import asymptotics
+from reduced.dynamics import (INJECTION_LENGTH, TipInitialState, counterphase_initial_state, final_state,
+                              hold_and_release, simulate, simulate_direct)
+
+
+def test_energy_is_conserved_without_damping_and_drive():
+    """zeta = 0, u_amp = 0: kinetic + gravity + bending energy is a first integral (the configurational
+    force derives from the bending energy). 100 swing periods of a strongly bent, bouncing rod."""
+    p = get_preset("B").replace(zeta=0.0, u_amp=0.0, freq=2.5)
+    swing_period = 2 * math.pi * math.sqrt(p.mass * 0.4 ** 3 / (3 * p.bending_stiffness))
+    r = simulate(p, 100 * swing_period, TipInitialState(0.05, 0.4), steps_per_period=200,
+                 max_step_phase=0.03)
+    assert r.outcome == "sustained"
+    e = r.extra["energy"]
+    # 1e-6 relative over 100 periods (the issue's bound); measured 1.4e-7 with these steps
+    assert np.max(np.abs(e - e[0])) < 1e-6 * abs(e[0])
+    assert r.ell.min() < 0.15      # the test really swings through large rotations and lengths
+
+
+def test_straight_rod_falls_in_at_free_fall_time():
+    p = get_preset("B").replace(u_amp=0.0, zeta=0.0)   # the tip damper also acts axially
+    ell0 = 0.43
+    r = simulate(p, 2.0, TipInitialState(0.0, ell0))
+    assert r.outcome == "injected"
+    t_free = math.sqrt(2 * (ell0 - INJECTION_LENGTH) / p.gravity)
+    assert r.t_event == pytest.approx(t_free, rel=1e-4)   # linear event interpolation, dt = 4 ms
+
+
+def test_lateral_frequency_is_the_clamped_cantilevers():
+    """Without gravity and with a tiny tip offset the mass oscillates at sqrt(3B/(m ell^3))."""
+    p = get_preset("B").replace(gravity=0.0, u_amp=0.0, zeta=0.0)
+    ell = 0.4
+    x0 = 1e-5
+    r = simulate(p, 3.0, TipInitialState(x0, math.sqrt(ell ** 2 - x0 ** 2)), steps_per_period=2000,
+                 samples_per_period=2000)
+    x = r.x_tip
+    up = np.where((x[:-1] < 0) & (x[1:] >= 0))[0]
+    tc = r.t[up] - x[up] * (r.t[up + 1] - r.t[up]) / (x[up + 1] - x[up])
+    period = np.mean(np.diff(tc))
+    expect = 2 * math.pi * math.sqrt(p.mass * ell ** 3 / (3 * p.bending_stiffness))
+    # rotations ~4e-5 rad: nonlinear and axial corrections O(theta^2) ~ 1e-9
+    assert period == pytest.approx(expect, rel=1e-6)
+
+
+def test_production_kernel_converges_to_the_direct_dae_baseline():
+    """Table + compiled RK4 against DOP853 (rtol 1e-12) with a root solve of the paper's general
+    algebraic system in every right-hand side: the difference falls as h^4 (RK4) to ~1e-10 m."""
+    p = get_preset("B")
+    ini = counterphase_initial_state(p)
+    slow = simulate_direct(p, 2 * p.period, ini, rtol=1e-12, atol=1e-14)
+    assert slow.outcome == "sustained"
+    errs = []
+    for n in (100, 200, 400):
+        fast = simulate(p, 2 * p.period, ini, steps_per_period=n)
+        assert np.allclose(fast.t, slow.t)
+        errs.append(np.max(np.abs(fast.ell - slow.ell)))
+    assert errs[0] < 1e-6            # default step: 1.8e-7 m measured (4e-7 relative)
+    assert errs[2] < 2e-9            # 6e-10 m measured
+    for a, b in zip(errs[:-1], errs[1:]):
+        assert 12 < a / b < 20       # fourth order: 16.0-17.3 measured
+
+
+def test_deterministic():
+    p = get_preset("A")
+    a = simulate(p, 1.0)
+    b = simulate(p, 1.0)
+    for name in ("ell", "theta_tip", "x_tip", "y_tip"):
+        assert np.array_equal(getattr(a, name), getattr(b, name))
+
+
+def test_counterphase_start_settles_near_ell_m_minus_at_high_frequency():
+    """Section 4: the asymptotic ell_m^- is an excellent estimate of the self-tuned length (System A)."""
+    for f in (30.0, 32.0):
+        p = get_preset("A").replace(freq=f)
+        r = simulate(p, 300 / f)
+        a = asymptotics(p.mass, p.bending_stiffness, f, p.u_amp)
+        assert r.outcome == "sustained"
+        mean = r.ell[-60 * 100:].mean()
+        # small-rotation asymptotics (theta ~ 0.2 rad): 0.2 % measured
+        assert mean == pytest.approx(a.ell_m_minus, rel=5e-3)
+        assert abs(mean - a.ell_m_minus) < abs(mean - a.ell_m_plus)
+
+
+def test_hold_and_release_starts_on_the_forced_steady_state():
+    """The held cantilever's steady state: one period after release the lateral motion repeats."""
+    p = get_preset("A").replace(u_amp=2e-4)
+    ini = hold_and_release(p, 0.125)
+    r = simulate(p, p.period, ini, steps_per_period=400)
+    x = r.x_tip
+    assert abs(ini.y - 0.125) < 1e-4
+    # the release lets gravity act axially; lateral motion stays within 2 % of the held steady state
+    assert abs(x[-1] - x[0]) < 0.02 * abs(x).max()
+
+
+def test_whole_period_continuation_is_seamless():
+    """Running 2 x N periods equals running N periods and continuing from the final state."""
+    p = get_preset("A")
+    full = simulate(p, 40 * p.period)
+    half = simulate(p, 20 * p.period)
+    rest = simulate(p, 20 * p.period, final_state(half))
+    assert rest.ell[-1] == pytest.approx(full.ell[-1], rel=1e-12)
+
+
+def test_ejection_is_detected():
+    p = get_preset("A").replace(rod_length=0.2, u_amp=0.0, zeta=0.0)
+    r = simulate(p, 2.0, TipInitialState(0.0, 0.15, 0.0, 2.0))   # thrown upwards at 2 m/s
+    assert r.outcome == "ejected"
+    assert r.t_event == pytest.approx((2.0 - math.sqrt(4.0 - 2 * 9.81 * 0.05)) / 9.81, rel=1e-4)

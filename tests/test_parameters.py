@@ -1,0 +1,41 @@
+import math
+
+import pytest
+
+from reduced import PRESETS, ParameterError, SystemParameters, get_preset
+
+
+def test_presets_match_the_paper():
+    assert get_preset("A").mass == pytest.approx(0.1) and get_preset("A").zeta == 0.02
+    assert get_preset("B").mass == pytest.approx(0.197) and get_preset("B").zeta == 0.005
+    # exp130 under the paper's lumping is System B's mass: m = m_L + gamma L = 0.130 + 0.067
+    assert get_preset("exp130").mass == pytest.approx(get_preset("B").mass)
+    assert get_preset("exp303").mass == pytest.approx(0.370)
+    for p in PRESETS.values():
+        assert p.bending_stiffness == 1.4363 and p.rod_length == 0.8 and p.u_amp == 0.005
+
+
+def test_lumping_rules():
+    p = get_preset("exp130")
+    assert p.replace(lumping="none").mass == pytest.approx(0.130)
+    assert p.replace(lumping=0.0158).mass == pytest.approx(0.1458)
+    assert p.rod_density == pytest.approx(0.067 / 0.8)
+
+
+@pytest.mark.parametrize("field, value", [
+    ("bending_stiffness", -1.0), ("bending_stiffness", 0.0), ("rod_length", 0.0), ("zeta", -0.1),
+    ("freq", 0.0), ("u_amp", -1e-3), ("tip_mass", -0.1), ("gravity", math.nan), ("lumping", "half"),
+])
+def test_rejects_unphysical_values_naming_the_field(field, value):
+    with pytest.raises(ParameterError, match=field):
+        get_preset("B", **{field: value})
+
+
+def test_zero_effective_mass_is_rejected():
+    with pytest.raises(ParameterError, match="effective mass"):
+        SystemParameters(tip_mass=0.0, rod_mass=0.0)
+
+
+def test_unknown_preset():
+    with pytest.raises(ParameterError, match="system"):
+        get_preset("C")

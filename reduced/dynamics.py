@@ -57,6 +57,9 @@ STATUS_MESSAGES = {
 _OUTCOME = {_RUNNING: "sustained", _INJECTED: "injected", _EJECTED: "ejected", _FOLDED: "diverged",
             _NONFINITE: "diverged"}
 
+#: LLVM fast-math flags for the kernel: everything but 'nnan'/'ninf', so the non-finite guard still works.
+_FASTMATH = {"contract", "afn", "reassoc", "nsz", "arcp"}
+
 # state layout
 X, Y, VX, VY = 0, 1, 2, 3
 
@@ -100,7 +103,7 @@ def _lookup(values, slopes, d_alpha, a, col):
             + h01 * values[i + 1, col] + h11 * d_alpha * slopes[i + 1, col])
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=_FASTMATH)
 def _force(x, y, B, values, slopes, d_alpha, alpha_max):
     """Configurational tip force N, external length ell and status for the tip at (x, y)."""
     r = math.sqrt(x * x + y * y)
@@ -127,7 +130,7 @@ def _force(x, y, B, values, slopes, d_alpha, alpha_max):
     return s * fx, s * fy, r / rho, _RUNNING
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=_FASTMATH)
 def _rhs(t, z, m, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max):
     nx, ny, ell, st = _force(z[0], z[1], B, values, slopes, d_alpha, alpha_max)
     c = 2.0 * zeta * math.sqrt(3.0 * m * B / (ell * ell * ell)) if ell > 0.0 else 0.0
@@ -139,7 +142,7 @@ def _rhs(t, z, m, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alph
     return z[2], z[3], ax, ay, ell, st
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=_FASTMATH)
 def _integrate(z0, t0, dt, n_steps, sample_every, m, B, g, zeta, L, u_amp, omega, phase, ell_inject,
                max_phase, values, slopes, d_alpha, alpha_max, out_t, out_z, out_ell):
     """RK4 from t0 for n_steps of dt (subdivided near injection); writes samples; returns
@@ -215,32 +218,27 @@ def _table_arrays():
     return tab.values, tab.slopes, tab.d_alpha, tab.alpha_max
 
 
-def observables(params: SystemParameters, t, z, ell):
-    """theta_tip, moment, configurational force, bending energy and total energy on samples."""
+def observables(params: SystemParameters, z, ell):
+    """theta_tip [rad], exit moment M [N m] and bending energy [J] on samples (one table pass)."""
     values, slopes, d_alpha, _ = _table_arrays()
     x, y = z[:, X], z[:, Y]
-    a = np.arctan2(np.abs(x), y)
-    q = np.clip(a / d_alpha, 0, values.shape[0] - 1 - 1e-9)
+    q = np.clip(np.arctan2(np.abs(x), y) / d_alpha, 0, values.shape[0] - 1 - 1e-9)
     i = q.astype(int)
-    tt = q - i
-    def col(c):
-        h00 = 2 * tt ** 3 - 3 * tt ** 2 + 1
-        h10 = tt ** 3 - 2 * tt ** 2 + tt
-        h01 = -2 * tt ** 3 + 3 * tt ** 2
-        h11 = tt ** 3 - tt ** 2
-        return (h00 * values[i, c] + h10 * d_alpha * slopes[i, c] + h01 * values[i + 1, c]
-                + h11 * d_alpha * slopes[i + 1, c])
+    t = q - i
+    t2, t3 = t * t, t * t * t
+    h = (2 * t3 - 3 * t2 + 1, (t3 - 2 * t2 + t) * d_alpha, -2 * t3 + 3 * t2, (t3 - t2) * d_alpha)
+    cols = slice(3, 6)    # theta_tip, moment, energy
+    v = (h[0][:, None] * values[i, cols] + h[1][:, None] * slopes[i, cols]
+         + h[2][:, None] * values[i + 1, cols] + h[3][:, None] * slopes[i + 1, cols])
     sgn = np.where(x < 0.0, -1.0, 1.0)
     B = params.bending_stiffness
-    theta = sgn * col(3)
-    moment = sgn * B * col(4) / ell
-    bending = B * col(5) / ell
-    return theta, moment, bending
+    return sgn * v[:, 0], sgn * B * v[:, 1] / ell, B * v[:, 2] / ell
 
 
-def energy(params: SystemParameters, t, z, ell, phase: float = 0.0):
+def energy(params: SystemParameters, t, z, ell, phase: float = 0.0, bending=None):
     """Total mechanical energy [J] in the absolute frame: kinetic + gravity + bending."""
-    _, _, bending = observables(params, t, z, ell)
+    if bending is None:
+        bending = observables(params, z, ell)[2]
     u_dot = -params.u_amp * params.omega * np.sin(params.omega * t + phase)
     kinetic = 0.5 * params.mass * ((z[:, VX] + u_dot) ** 2 + z[:, VY] ** 2)
     return kinetic + params.mass * params.gravity * z[:, Y] + bending
@@ -257,7 +255,7 @@ def _check_run_args(duration: float, steps_per_period: int, samples_per_period: 
 
 
 def simulate(params: SystemParameters, duration: float, initial: Optional[TipInitialState] = None, *,
-             steps_per_period: int = 200, samples_per_period: int = 100,
+             steps_per_period: int = 100, samples_per_period: int = 100,
              injection_length: float = INJECTION_LENGTH, t_start: float = 0.0,
              max_step_phase: float = MAX_STEP_PHASE) -> SimulationResult:
     """Integrate the reduced model for ``duration`` seconds.
@@ -309,9 +307,9 @@ def simulate(params: SystemParameters, duration: float, initial: Optional[TipIni
     t_rel = out_t[:ns].copy()
     z = out_z[:ns].copy()
     ell = out_ell[:ns].copy()
-    theta, moment, _ = observables(params, t_rel, z, ell)
+    theta, moment, bending = observables(params, z, ell)
     u = params.u_amp * np.cos(params.omega * t_rel + initial.phase)
-    e = energy(params, t_rel, z, ell, initial.phase)
+    e = energy(params, t_rel, z, ell, initial.phase, bending)
     t = t_rel + t_start
     final = TipInitialState(*map(float, z_final), phase=float(
         (initial.phase + params.omega * (t_event if status else n_steps * dt)) % (2 * math.pi)))

@@ -118,8 +118,10 @@ def bifurcation(sweep_result, path, title: str = ""):
     ax.plot(grid, [a.ell_m_minus for a in asy], color="C3", lw=1, label=r"$\ell_m^-$")
     ax.plot(grid, [a.ell_c for a in asy], "--", color="purple", lw=1, label=r"$\ell_c$")
     if ok.any():
-        lo = np.nanmin([q.ell_min for q in pts if q.regime in ("P", "QP")])
-        hi = np.nanmax([q.ell_max for q in pts if q.regime in ("P", "QP")])
+        inside = (grid >= fs.min()) & (grid <= fs.max())
+        asy_in = [v for a, keep in zip(asy, inside) if keep for v in (a.ell_m_plus, a.ell_m_minus, a.ell_c)]
+        lo = min([q.ell_min for q in pts if q.regime in ("P", "QP")] + asy_in)
+        hi = max([q.ell_max for q in pts if q.regime in ("P", "QP")] + asy_in)
         pad = 0.15 * (hi - lo + 1e-3)
         ax.set_ylim(lo - pad, hi + pad)
     ax.set_xlim(fs.min() - df / 2, fs.max() + df / 2)

@@ -1,0 +1,90 @@
+"""The CLI contract of issue 2: keys, files, exit codes, one-line errors."""
+import json
+import subprocess
+import sys
+
+import pytest
+
+from mjsim.cli import main
+
+
+def _json(capsys, argv):
+    rc = main(argv)
+    out = capsys.readouterr().out
+    assert rc == 0
+    return json.loads(out)
+
+
+def test_asymptotics_json(capsys):
+    d = _json(capsys, "asymptotics --mass 0.2 --bending-stiffness 1.5 --freq 5 --u-amp 0.005 --json".split())
+    for key in ("ell_c", "ell_m_plus", "ell_m_minus", "sigma", "rho_plus", "rho_minus", "eps_theta_minus",
+                "eps_ell_minus"):
+        assert key in d
+    assert d["ell_m_minus"] / d["ell_m_plus"] == pytest.approx(1.056, abs=5e-4)
+
+
+def test_run_reduced(capsys, tmp_path):
+    d = _json(capsys, f"run --engine reduced --system B --freq 2.5 --duration 60 --out {tmp_path} --json".split())
+    assert d["outcome"] == "sustained" and d["regime"] in ("P", "QP")
+    assert 0.40 < d["ell_min"] < d["ell_mean"] < d["ell_max"] < 0.48
+    for f in ("run.npz", "run.json", "summary.json", "time_series.png", "phase_portraits.png", "spectra.png"):
+        assert (tmp_path / f).exists()
+    from reduced import SimulationResult
+    r = SimulationResult.load(tmp_path / "run")
+    assert r.params.freq == 2.5 and r.outcome == "sustained" and len(r.t) == len(r.ell)
+
+
+def test_sweep_contract(capsys, tmp_path):
+    d = _json(capsys, (f"sweep --engine reduced --system A --freq-start 28.5 --freq-stop 26 --freq-step 0.05 "
+                       f"--settle-periods 200 --out {tmp_path} --json").split())
+    for key in ("last_sustained_freq", "lost_at_freq", "lost_outcome", "regime_changes"):
+        assert key in d
+    assert d["lost_at_freq"] is not None and d["lost_outcome"] in ("injected", "ejected")
+    assert d["regime_changes"][-1]["to"] in ("IN", "EJ") and d["regime_changes"][-1]["freq"] == d["lost_at_freq"]
+    assert (tmp_path / "bifurcation.png").exists()
+    rows = (tmp_path / "sweep.csv").read_text().splitlines()
+    assert rows[0].startswith("freq,regime,ell_mean,ell_min,ell_max,poincare_spread")
+    assert json.loads((tmp_path / "summary.json").read_text())["lost_at_freq"] == d["lost_at_freq"]
+
+
+def test_overrides_reach_the_parameters(capsys):
+    d = _json(capsys, "run --system exp130 --tip-mass 0.2 --rod-mass 0.01 --lumping none --zeta 0.01 "
+                      "--u-amp 0.004 --freq 3 --bending-stiffness 1.2 --rod-length 0.7 --duration 1 --json".split())
+    p = d["params"]
+    assert (p["tip_mass"], p["rod_mass"], p["lumping"], p["zeta"], p["u_amp"], p["freq"], p["bending_stiffness"],
+            p["rod_length"]) == (0.2, 0.01, "none", 0.01, 0.004, 3.0, 1.2, 0.7)
+    assert p["mass"] == 0.2
+
+
+@pytest.mark.parametrize("argv, word", [
+    ("asymptotics --mass 0 --json", "--mass"),
+    ("run --system B --bending-stiffness -1", "bending_stiffness"),
+    ("run --system Z", "system"),
+    ("sweep --system A --freq-start 32 --freq-stop 26 --freq-step -0.05", "--freq-step"),
+    ("sweep --system A --freq-start 32 --freq-stop 26 --freq-step 0", "--freq-step"),
+    ("run --system B --duration 0", "--duration"),
+    ("run --system B --zeta -1", "zeta"),
+    ("run --system B --lumping half", "--lumping"),
+])
+def test_bad_input_exits_2_with_one_line(capsys, argv, word):
+    with pytest.raises(SystemExit) if "--lumping" in argv else _noop():
+        rc = main(argv.split())
+        assert rc == 2
+    err = capsys.readouterr().err
+    assert word in err and "Traceback" not in err
+
+
+class _noop:
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *a):
+        return False
+
+
+def test_no_traceback_from_the_console_entry_point():
+    p = subprocess.run([sys.executable, "-m", "mjsim.cli", "run", "--system", "B", "--freq", "-2"],
+                       capture_output=True, text=True)
+    assert p.returncode == 2
+    assert "freq" in p.stderr and "Traceback" not in p.stderr
+    assert len(p.stderr.strip().splitlines()) == 1

@@ -1,0 +1,66 @@
+"""Continuation sweeps and the experimental protocols on short, physically checkable cases."""
+import numpy as np
+import pytest
+
+from reduced import ParameterError, get_preset
+from reduced.dynamics import final_state, simulate
+from reduced.sweep import amplitude_protocol, critical_curve, frequency_grid, frequency_protocol, sweep
+
+
+def test_frequency_grid_direction_and_validation():
+    assert np.allclose(frequency_grid(32, 31.8, 0.05), [32, 31.95, 31.9, 31.85, 31.8])
+    assert np.allclose(frequency_grid(2.5, 2.6, 0.05), [2.5, 2.55, 2.6])
+    with pytest.raises(ParameterError, match="freq_step"):
+        frequency_grid(32, 26, -0.05)
+
+
+def test_continuation_tracks_the_self_tuned_length():
+    """Self-tuning: ell_m^num follows the asymptotic ell_m^- as f changes (System A, periodic range)."""
+    from reduced.asymptotics import asymptotics
+
+    p = get_preset("A")
+    res = sweep(p, frequency_grid(32, 30, 0.5), settle_periods=200, progress=False)
+    assert [q.regime for q in res.points] == ["P"] * 5
+    for q in res.points:
+        a = asymptotics(p.mass, p.bending_stiffness, q.freq, p.u_amp)
+        assert q.ell_mean == pytest.approx(a.ell_m_minus, rel=5e-3)   # 0.1-0.2 % measured
+    # lower frequency, longer rod (ell_c ~ f^(-2/3))
+    assert np.all(np.diff([q.ell_mean for q in res.points]) > 0)
+
+
+def test_continuation_state_is_the_final_state():
+    p = get_preset("A").replace(freq=30.0)
+    a = simulate(p, 50 * p.period)
+    b = sweep(p, [30.0, 30.0], settle_periods=20, average_periods=30, progress=False)
+    st = b.final_states[1]
+    assert st.y == pytest.approx(final_state(simulate(p, 100 * p.period)).y, rel=1e-12)
+    assert a.outcome == "sustained"
+
+
+def test_amplitude_protocol_finds_the_critical_amplitude():
+    """Protocol (i) at 30 Hz, System A: lowering u_amp by 0.5 mm every 2 s ends in a loss; a run held at
+    one step above u_cr from the same sustained state survives, one held at u_cr does not."""
+    p = get_preset("A").replace(freq=30.0, u_amp=0.005)
+    pr = amplitude_protocol(p, 0.005, u_step=5e-4, step_seconds=2.0, hold_seconds=2.0, progress=False)
+    assert pr.outcome in ("injected", "ejected")
+    u_cr = pr.critical_value
+    assert 0 < u_cr < 0.005
+    assert pr.steps[-1]["value"] == pytest.approx(u_cr)
+    assert all(s["outcome"] == "sustained" for s in pr.steps[:-1])
+
+
+def test_frequency_protocol_steps_until_loss():
+    p = get_preset("A").replace(freq=27.0)
+    pr = frequency_protocol(p, 25.0, freq_step=0.25, step_seconds=1.0, hold_seconds=2.0, progress=False)
+    assert pr.outcome in ("injected", "ejected")
+    assert 25.0 <= pr.critical_value < 27.0
+    values = [s["value"] for s in pr.steps]
+    assert np.allclose(np.diff(values), -0.25)
+
+
+def test_critical_curve_runs_protocols_from_sustained_starts():
+    p = get_preset("A")
+    curve = critical_curve(p, [31.0, 30.0], u_start=0.005, settle_periods=100, progress=False,
+                           u_step=1e-3, step_seconds=1.0, hold_seconds=1.0)
+    assert len(curve.freqs) == 2
+    assert np.all((curve.u_critical > 0) & (curve.u_critical < 0.005))

@@ -42,6 +42,11 @@ N_SEGMENTS_RANGE = (4, 640)
 #: Largest timestep at which the discrete integrator stayed stable with stiff contacts (NOTES) [s].
 TIMESTEP_RANGE = (1e-6, 5e-4)
 
+#: Default rigid root: the bottom 30 % of the rod is one body. It caps ell at 0.7 L (0.56 m for L = 0.8 m,
+#: above every external length seen in the sustained runs, 0.37-0.51 m) and shortens the chain that the
+#: dense serial mass matrix makes cost ~N^2.2: 2.3x faster at N = 80 and 160 (benchmarks/bench_mujoco.txt).
+ROOT_FRACTION = 0.3
+
 _INTEGRATORS = {
     "discrete": mujoco.mjtIntegrator.mjINT_DISCRETE,
     "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
@@ -80,6 +85,11 @@ class GuideSettings:
     wall_half_thickness: float = 0.005  # [m]
     solref: tuple = (2e-4, 1.0)       # (time constant [s], damping ratio [-])
     solimp: tuple = (0.9999, 0.9999, 0.001, 0.5, 2.0)
+    flare_solref: Optional[tuple] = None   # None: same as the walls
+    flare_solimp: Optional[tuple] = None
+    mouth_height: float = 0.0          # [m] softer last stretch of the walls below the exit (0: none)
+    mouth_solref: Optional[tuple] = None
+    mouth_solimp: Optional[tuple] = None
 
     def __post_init__(self) -> None:
         _require("clearance", 0.0 <= self.clearance <= 0.01, "[0, 0.01] m", self.clearance)
@@ -111,6 +121,13 @@ class ModelSettings:
         'newton', 'pgs' or 'cg'.
     tip_disk_radius : float
         Radius of the tip disks (visual) [m]; their rotational inertia is neglected as in the paper.
+    rigid_root_segments : int
+        Length of the rigid prismatic root ``rod_0`` in segments (default floor(0.3 N)). The bottom of the rod that never leaves
+        the sleeve need not bend; making it one body shortens the serial chain (cost ~ N^2.2). The run
+        stops when the root's top reaches the exit (ell > L - n_root ds).
+    collision : {'nodes', 'capsules'}
+        Colliding rod geometry: a sphere of radius H/2 at each node (default) or the segment capsules
+        (the naive chain of the benchmark).
     """
 
     n_segments: int = 80
@@ -123,9 +140,17 @@ class ModelSettings:
     iterations: int = 100
     tolerance: float = 1e-10
     tip_disk_radius: float = 0.02     # [m]
+    rigid_root_segments: Optional[int] = None   # None: floor(ROOT_FRACTION * N)
+    collision: str = "nodes"
     guide: GuideSettings = field(default_factory=GuideSettings)
 
     def __post_init__(self) -> None:
+        if self.rigid_root_segments is None:
+            object.__setattr__(self, "rigid_root_segments", max(1, int(ROOT_FRACTION * self.n_segments)))
+        _require("rigid_root_segments", isinstance(self.rigid_root_segments, (int, np.integer))
+                 and 1 <= self.rigid_root_segments <= self.n_segments - 3,
+                 f"integers [1, n_segments - 3]", self.rigid_root_segments)
+        _require("collision", self.collision in ("nodes", "capsules"), "'nodes' or 'capsules'", self.collision)
         lo, hi = N_SEGMENTS_RANGE
         _require("n_segments", isinstance(self.n_segments, (int, np.integer)) and lo <= self.n_segments <= hi,
                  f"integers [{lo}, {hi}]", self.n_segments)
@@ -168,6 +193,7 @@ class BuiltModel:
     hinge_qpos: np.ndarray
     hinge_dof: np.ndarray
     hinge_s: np.ndarray       # arc length of each hinge from the rod bottom [m]
+    node_s: np.ndarray        # arc length of the chain's nodes: bottom, hinges, tip [m]
     tip_body: int
     tip_segment_body: int
     exit_site: int
@@ -196,8 +222,16 @@ def _configure_guide(spec: mujoco.MjSpec, p: SystemParameters, g: GuideSettings,
     wall_top = -0.002 if g.flare_radius > 0 else 0.0   # keep the wall corner just under the flare vertex
     for side, sgn in (("left", -1.0), ("right", 1.0)):
         wall = spec.geom(f"guide_wall_{side}")
-        wall.size = [g.wall_half_thickness, 0.5 * p.rod_width + 0.005, 0.5 * (depth + wall_top)]
-        wall.pos = [sgn * (xw + g.wall_half_thickness), 0.0, 0.5 * (wall_top - depth)]
+        top = wall_top - g.mouth_height
+        wall.size = [g.wall_half_thickness, 0.5 * p.rod_width + 0.005, 0.5 * (depth + top)]
+        wall.pos = [sgn * (xw + g.wall_half_thickness), 0.0, 0.5 * (top - depth)]
+        if g.mouth_height > 0:
+            sleeve = spec.body("sleeve")
+            sleeve.add_geom(name=f"guide_mouth_{side}", default=spec.find_default("guide"),
+                            type=mujoco.mjtGeom.mjGEOM_BOX,
+                            size=[g.wall_half_thickness, 0.5 * p.rod_width + 0.005, 0.5 * g.mouth_height],
+                            pos=[sgn * (xw + g.wall_half_thickness), 0.0, wall_top - 0.5 * g.mouth_height],
+                            solref=list(g.mouth_solref or g.solref), solimp=list(g.mouth_solimp or g.solimp))
         wall.solref = list(g.solref)
         wall.solimp = list(g.solimp)
         housing = spec.geom(f"sleeve_housing_{side}")
@@ -208,8 +242,8 @@ def _configure_guide(spec: mujoco.MjSpec, p: SystemParameters, g: GuideSettings,
             a = g.flare_height ** 2 / g.flare_radius   # ellipse vertex curvature c^2/a = R
             flare.size = [a, 0.5 * p.rod_width + 0.005, g.flare_height]
             flare.pos = [sgn * (xw + a), 0.0, 0.0]
-            flare.solref = list(g.solref)
-            flare.solimp = list(g.solimp)
+            flare.solref = list(g.flare_solref or g.solref)
+            flare.solimp = list(g.flare_solimp or g.solimp)
         else:
             spec.delete(flare)
 
@@ -314,16 +348,21 @@ def build_model(params: SystemParameters, settings: ModelSettings = ModelSetting
     else:
         _configure_guide(spec, p, st.guide, L - 2 * ds)
         z_bottom = ell - L
-        root = add_segment(sleeve, "rod_0", [0, 0, z_bottom], ds, "slide")
-        parent = root
-        for k in range(1, N):
+        n_root = int(st.rigid_root_segments)
+        root = add_segment(sleeve, "rod_0", [0, 0, z_bottom], n_root * ds, "slide")
+        parent, z = root, n_root * ds
+        for k in range(n_root, N):
             jn = f"rod_hinge_{k}"
-            body = add_segment(parent, f"rod_{k}", [0, 0, ds], ds, jn)
+            body = add_segment(parent, f"rod_{k}", [0, 0, z], ds, jn)
             body.add_geom(name=f"rod_node_{k}", default=spec.find_default("rod_node"),
-                          type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[node_r, 0, 0])
+                          type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[node_r, 0, 0],
+                          contype=1 if st.collision == "nodes" else 0)
+            if st.collision == "capsules":
+                cap = spec.geom(f"rod_{k}_capsule")
+                cap.contype, cap.condim = 1, 1
             hinge_names.append(jn)
-            parent = body
-        hinge_s = ds * np.arange(1, N)
+            parent, z = body, ds
+        hinge_s = ds * np.arange(n_root, N)
         last = parent
         tip_pos = ds
 
@@ -339,7 +378,8 @@ def build_model(params: SystemParameters, settings: ModelSettings = ModelSetting
                  size=[st.tip_disk_radius, 0.004, 0], quat=[math.cos(math.pi / 4), math.sin(math.pi / 4), 0, 0])
     if not clamped:
         tip.add_geom(name=f"rod_node_{N}", default=spec.find_default("rod_node"),
-                     type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[node_r, 0, 0])
+                     type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[node_r, 0, 0],
+                     contype=1 if st.collision == "nodes" else 0)
     tip.add_site(name="tip", size=[0.003, 0, 0])
 
     if hold and not clamped:
@@ -364,6 +404,7 @@ def build_model(params: SystemParameters, settings: ModelSettings = ModelSetting
         slide_dof=None if slide is None else int(model.jnt_dofadr[slide]),
         hinge_qpos=model.jnt_qposadr[hinge_ids].astype(int), hinge_dof=model.jnt_dofadr[hinge_ids].astype(int),
         hinge_s=np.asarray(hinge_s, dtype=float),
+        node_s=np.concatenate([[0.0] if not clamped else [L - ell], np.asarray(hinge_s, dtype=float), [L]]),
         tip_body=bid("tip_mass"), tip_segment_body=bid(f"rod_{len(hinge_names) if clamped else N - 1}"),
         exit_site=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "sleeve_exit"),
         node_geoms=node_geoms, guide_geoms=guide_geoms,

@@ -256,10 +256,9 @@ class Simulation:
         b, p = self.built, self.p
         st = elastica.tip_state(x_tip, y_tip, p.bending_stiffness)
         ell = st.ell
-        N = b.settings.n_segments
-        sig = b.ds * np.arange(N + 1) - (p.rod_length - ell)   # node k arc length from the exit
+        sig = b.node_s - (p.rod_length - ell)   # arc length of each node from the exit
         out = sig > 0
-        xs = np.zeros(N + 1)
+        xs = np.zeros(len(sig))
         ys = sig.copy()
         if out.any():
             sh = elastica.rod_shape(x_tip, y_tip, p.bending_stiffness, s=np.clip(sig[out], 0.0, ell))
@@ -426,7 +425,7 @@ def run_mujoco(params: SystemParameters, duration: float, start: Union[str, Path
         Path(model_out).write_text(built.xml())
 
     inj = run.injection_length if run.injection_length is not None else max(INJECTION_LENGTH, 2 * ds)
-    ejl = params.rod_length - ds
+    ejl = params.rod_length - built.settings.rigid_root_segments * ds
     n_samples = int(math.ceil(duration / (steps_per_sample * h) - 1e-9))
     t0 = sim.d.time
     rows = []
@@ -451,7 +450,9 @@ def run_mujoco(params: SystemParameters, duration: float, start: Union[str, Path
             break
         if obs["ell"] > ejl:
             outcome, t_event = "ejected", sim.d.time
-            message = f"ejected: external length exceeded L - ds = {ejl:.4g} m"
+            message = (f"ejected: the rigid root reached the exit (ell > L - n_root ds = {ejl:.4g} m)"
+                       if built.settings.rigid_root_segments > 1 else
+                       f"ejected: external length exceeded L - ds = {ejl:.4g} m")
             break
         if progress and k % report_every == 0:
             print(f"  t = {sim.d.time - t0:8.3f} s  ell = {obs['ell']:.5f} m  wall = {time.perf_counter() - wall0:.1f} s",

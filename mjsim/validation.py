@@ -58,7 +58,7 @@ def elastica_cantilever(ell: float, tip_force: float, bending_stiffness: float) 
     return {"theta_tip": th_L, "x_tip": -x0, "y_tip": -y0, "moment": B * k0}
 
 
-def _settle(sim: Simulation, max_time: float, tol: float = STATIC_SETTLE_TOL, chunk: int = 500) -> bool:
+def _settle(sim: Simulation, max_time: float, tol: float = STATIC_SETTLE_TOL, chunk: int = 200) -> bool:
     n = int(max_time / sim.m.opt.timestep)
     for _ in range(0, n, chunk):
         if not sim.step(chunk):
@@ -184,7 +184,7 @@ def free_fall_time(params: SystemParameters, ell0: float = 0.43, injection_lengt
 
 def eshelby_static(ell: float = 0.4, tip_force: float = 5.0, params: Optional[SystemParameters] = None,
                    settings: Optional[ModelSettings] = None, *, step: float = 5e-4, n_cells: int = 2,
-                   damping: float = 0.05, settle_time: float = 2.0) -> dict:
+                   damping: float = 0.05, settle_time: float = 2.0, settle_tol: float = 1e-6) -> dict:
     """Static emergent configurational force at the sleeve exit.
 
     Gravity off, sleeve fixed, a dead transverse load P (+x) on the tip. The rod's axial position is held by
@@ -242,7 +242,7 @@ def eshelby_static(ell: float = 0.4, tip_force: float = 5.0, params: Optional[Sy
     mujoco.mj_forward(sim.m, sim.d)
     for k, dq in enumerate(offsets):
         sim.m.eq_data[eq, 0] = dq
-        _settle(sim, settle_time if k == 0 else 0.5 * settle_time)
+        _settle(sim, settle_time if k == 0 else 0.5 * settle_time, settle_tol)
         mujoco.mj_forward(sim.m, sim.d)
         o = sim.observe()
         rows.append((sim.ell, o["axial_force"], tip_force * math.sin(o["theta_tip"]), o["eshelby_from_moment"],

@@ -27,7 +27,7 @@ def test_scene_loads_alone_and_steps_warning_free():
 @pytest.mark.parametrize("system", ["exp130", "B"])
 def test_built_model_names_and_warning_free_steps(system):
     p = get_preset(system) if system == "exp130" else get_preset("B", tip_mass=0.195, rod_mass=0.002)
-    built = build_model(p, ModelSettings(n_segments=40), ell=0.44)
+    built = build_model(p, ModelSettings(n_segments=40, rigid_root_segments=1), ell=0.44)
     m = built.model
     for kind, names in [(mujoco.mjtObj.mjOBJ_BODY, ["sleeve", "rod_0", "rod_39", "tip_mass"]),
                         (mujoco.mjtObj.mjOBJ_JOINT, ["sleeve_slide", "rod_slide", "rod_hinge_1", "rod_hinge_39"]),
@@ -66,7 +66,7 @@ def test_write_model_roundtrip(tmp_path):
     p = get_preset("exp130")
     path = write_model(p, tmp_path / "model.xml", ModelSettings(n_segments=20))
     m = mujoco.MjModel.from_xml_path(str(path))
-    assert m.nq == 2 + 19   # sleeve slide, rod slide, 19 hinges
+    assert m.nq == 2 + 20 - 6   # sleeve slide, rod slide, hinges above the 6-segment rigid root
     assert mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "tip_mass") >= 0
 
 

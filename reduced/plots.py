@@ -82,9 +82,12 @@ def spectra(result, path, last_periods: int = 60):
     """Amplitude spectra P_ell(f/f_bar) and P_theta(f/f_bar) over the last whole periods."""
     f = result.params.freq
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.5))
-    for ax, name, lab in ((axes[0], "theta_tip", r"$P_{\theta_L}$"), (axes[1], "ell", r"$P_\ell$")):
+    for ax, name, lab in ((axes[0], "theta_tip", r"$P_{\theta_L}$ [rad]"), (axes[1], "ell", r"$P_\ell$ [m]")):
         fr, amp = spectrum(result.t, getattr(result, name), f, last_periods)
-        ax.semilogy(fr, np.maximum(amp, 1e-14), lw=0.8)
+        keep = (fr > 0) & (fr <= 4)
+        peak = amp[keep].max() if keep.any() else 1.0
+        ax.semilogy(fr[keep], np.maximum(amp[keep], 1e-9 * peak), lw=0.8)
+        ax.set_ylim(1e-9 * peak, 3 * peak)
         ax.set_xlim(0, 4)
         ax.set_xlabel(r"$f/\bar f$")
         ax.set_ylabel(lab)

@@ -88,3 +88,27 @@ def test_no_traceback_from_the_console_entry_point():
     assert p.returncode == 2
     assert "freq" in p.stderr and "Traceback" not in p.stderr
     assert len(p.stderr.strip().splitlines()) == 1
+
+
+def test_protocols_and_critical_curve(capsys, tmp_path):
+    d = _json(capsys, ("protocol amplitude --system A --freq 30 --u-amp 0.005 --u-step 0.001 --step-seconds 1 "
+                       f"--hold-seconds 1 --out {tmp_path / 'amp'} --json").split())
+    assert d["kind"] == "amplitude" and 0 < d["u_amp_critical"] < 0.005
+    assert (tmp_path / "amp" / "protocol.json").exists()
+    d = _json(capsys, ("protocol frequency --system A --freq 27 --freq-stop 25 --freq-step 0.25 --step-seconds 1 "
+                       "--hold-seconds 1 --json").split())
+    assert d["kind"] == "frequency" and 25 <= d["freq_critical"] < 27
+    d = _json(capsys, ("critical-curve --system A --freq-start 31 --freq-stop 30 --freq-step 1 --u-start 0.005 "
+                       f"--u-step 0.001 --step-seconds 1 --hold-seconds 1 --settle-periods 100 --out {tmp_path / 'cc'} "
+                       "--json").split())
+    assert len(d["points"]) == 2 and all(0 < p["u_amp_critical"] < 0.005 for p in d["points"])
+    assert (tmp_path / "cc" / "critical_curve.png").exists() and (tmp_path / "cc" / "critical_curve.csv").exists()
+
+
+def test_main_job_on_a_short_range(capsys, tmp_path):
+    d = _json(capsys, ("bifurcation --high-start 28.3 --high-stop 28.1 --island-start 2.5 --island-up-stop 2.6 "
+                       f"--island-down-stop 2.4 --settle-periods 100 --island-settle-periods 100 --out {tmp_path} "
+                       "--json").split())
+    assert set(d["branches"]) == {"high", "island_up", "island_down"}
+    for name in ("bifurcation_high.png", "bifurcation_island.png", "summary.json", "high/sweep.csv"):
+        assert (tmp_path / name).exists()

@@ -463,6 +463,10 @@ def main(argv=None) -> int:
     except ValueError as e:   # validation errors raised deeper (they name the parameter)
         print(f"sleeve {args.command}: error: {e}", file=sys.stderr)
         return 2
+    except BrokenPipeError:   # output piped into e.g. `head`
+        import os
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -113,3 +113,16 @@ def test_ejection_is_detected():
     r = simulate(p, 2.0, TipInitialState(0.0, 0.15, 0.0, 2.0))   # thrown upwards at 2 m/s
     assert r.outcome == "ejected"
     assert r.t_event == pytest.approx((2.0 - math.sqrt(4.0 - 2 * 9.81 * 0.05)) / 9.81, rel=1e-4)
+
+
+def test_hold_and_release_refuses_a_resonant_hold():
+    from reduced import ParameterError
+    from reduced.asymptotics import asymptotics
+
+    p = get_preset("B")
+    a = asymptotics(p.mass, p.bending_stiffness, p.freq, p.u_amp)
+    with pytest.raises(ParameterError, match="ell_hold"):
+        hold_and_release(p, a.ell_c * 1.0005)
+    # at ell_m^- (above resonance) the held response is counter-phase, as on the sustained branch
+    ini = hold_and_release(p, a.ell_m_minus)
+    assert ini.x < 0

@@ -378,11 +378,11 @@ def hold_and_release(params: SystemParameters, ell_hold: float, hold_periods: in
     if x0 == 0.0:
         return TipInitialState(0.0, ell_hold, 0.0, 0.0, 0.0)
     x_max = elastica.state_from_ell_theta(ell_hold, HOLD_THETA_MAX)[0]
-    if abs(x0) > x_max:
+    if abs(amp) > x_max:
         raise ParameterError(
             f"ell_hold = {ell_hold:.4g} m is too close to resonance (ell_c = "
             f"{(3 * B / (m * w ** 2)) ** (1 / 3):.4g} m): the held cantilever's steady amplitude "
-            f"{abs(x0):.3g} m exceeds the {x_max:.3g} m reached at theta_L = {HOLD_THETA_MAX} rad")
+            f"{abs(amp):.3g} m exceeds the {x_max:.3g} m reached at theta_L = {HOLD_THETA_MAX} rad")
     th = brentq(lambda th: elastica.state_from_ell_theta(ell_hold, th)[0] - abs(x0), 1e-12, HOLD_THETA_MAX)
     x, y = elastica.state_from_ell_theta(ell_hold, math.copysign(th, x0))
     return TipInitialState(x, y, vx0, 0.0, 0.0)

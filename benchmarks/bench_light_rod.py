@@ -7,9 +7,10 @@ time up, ell_mean / ell_min / ell_max over the window after the first ``SKIP`` s
 reduced model over the same window, and the spread of the stroboscopic samples ell(k / f).
 
 Run: ``python benchmarks/bench_light_rod.py [duration] [N ...]`` (default 40 s, N = 40 80 160);
-output committed as benchmarks/bench_light_rod.txt.
+output committed as benchmarks/bench_light_rod.txt. With BENCH_OUT=dir the runs are saved there.
 """
 import math
+import os
 import sys
 import time
 
@@ -48,6 +49,8 @@ def main():
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     for n in ns:
         r = run_mujoco(p, duration, start="reduced", initial=ini, n_segments=n)
+        if os.environ.get("BENCH_OUT"):   # keep the runs for plots (npz + json, not committed)
+            r.save(os.path.join(os.environ["BENCH_OUT"], f"light_rod_N{n}"))
         t_up = (r.t_event if r.t_event is not None else r.t[-1]) - r.t[0]
         ms = stats(r.t, r.ell, p.freq, t0 + SKIP) if r.t[-1] > t0 + SKIP + 1 else None
         af = r.extra["axial_force"][r.t >= t0 + SKIP].mean() if ms else float("nan")

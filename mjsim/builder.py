@@ -277,7 +277,8 @@ def build_model(params: SystemParameters, settings: ModelSettings = ModelSetting
     N = int(st.n_segments)
     L = p.rod_length
     ds = L / N
-    _require("ell", 2 * ds < ell < L - ds, f"({2 * ds:.4g}, {L - ds:.4g}) m (2 ds, L - ds)", ell)
+    top = L - (1 if clamped else st.rigid_root_segments) * ds
+    _require("ell", 2 * ds < ell < top, f"({2 * ds:.4g}, {top:.4g}) m (2 ds, L - n_root ds)", ell)
     spec = mujoco.MjSpec.from_file(str(SCENE_XML))
     spec.option.timestep = st.timestep
     spec.option.integrator = _INTEGRATORS[st.integrator]

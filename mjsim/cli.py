@@ -275,18 +275,16 @@ def cmd_critical_curve(args) -> int:
     except ParameterError as e:
         raise CLIError(str(e).replace("freq_step", "--freq-step"))
     _positive("--u-start", args.u_start)
-    curve = critical_curve(p, freqs, u_start=args.u_start, settle_periods=args.settle_periods,
+    curve = critical_curve(p, freqs, u_start=args.u_start, u_max=args.u_max, settle_periods=args.settle_periods,
                            progress=not args.json and sys.stderr.isatty(), u_step=args.u_step,
                            step_seconds=args.step_seconds, hold_seconds=args.hold_seconds)
-    summary = {"u_start": curve.u_start, "points": [
-        {"freq": float(f), "u_amp_critical": (float(u) if math.isfinite(u) else None), "outcome": o}
-        for f, u, o in zip(curve.freqs, curve.u_critical, curve.outcomes)], "params": p.to_dict()}
+    summary = curve.summary()
     if args.out:
         out = Path(args.out)
         curve.save(out)
         plots.critical_curve_plot(curve, out / "critical_curve.png")
-    _emit(args, summary, [f"{pt['freq']:7.3f} Hz  u_cr = {pt['u_amp_critical']}  ({pt['outcome']})"
-                          for pt in summary["points"]])
+    _emit(args, summary, [f"{pt['freq']:7.3f} Hz  u_cr = {pt['u_amp_critical']}  (start {pt['start']} at "
+                          f"{pt['u_amp_start']} m; {pt['outcome']})" for pt in summary["points"]])
     return 0
 
 
@@ -410,11 +408,12 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--freq-start", type=float, default=2.5)
     c.add_argument("--freq-stop", type=float, default=17.0)
     c.add_argument("--freq-step", type=float, default=0.5)
-    c.add_argument("--u-start", type=float, default=0.008, help="amplitude of the sustained start [m]")
+    c.add_argument("--u-start", type=float, default=0.005, help="amplitude of the continuation sweep [m]")
+    c.add_argument("--u-max", type=float, default=0.010, help="largest amplitude tried for a sustained start [m]")
     c.add_argument("--u-step", type=float, default=1e-4)
     c.add_argument("--step-seconds", type=float, default=10.0)
     c.add_argument("--hold-seconds", type=float, default=60.0)
-    c.add_argument("--settle-periods", type=int, default=200)
+    c.add_argument("--settle-periods", type=int, default=300)
     c.add_argument("--out")
     c.add_argument("--json", action="store_true")
     c.set_defaults(func=cmd_critical_curve)

@@ -30,7 +30,7 @@ from reduced.results import SimulationResult
 from .builder import BuiltModel, ModelSettings, GuideSettings, build_model
 
 __all__ = ["Simulation", "RunSettings", "run_mujoco", "reduced_orbit_state", "save_state", "load_state",
-           "INJECTION_LENGTH", "PENETRATION_LIMIT"]
+           "eshelby_static", "INJECTION_LENGTH", "PENETRATION_LIMIT"]
 
 #: External length [m] below which the rod counts as injected (the reduced engine uses 1 cm; the chain
 #: needs at least two segments outside to bend, so the larger of 1 cm and 2 ds is used).
@@ -343,7 +343,8 @@ def run_mujoco(params: SystemParameters, duration: float, start: Union[str, Path
         'reduced': start (a), on the reduced model's settled orbit (or on ``initial``, a
         ``reduced.dynamics.TipInitialState``); 'hold': start (b), hold ell = ``ell_hold`` for ``hold_time``
         seconds while the sleeve drives, then release at a whole period; a path: start (c), a state saved by
-        :func:`save_state`; 'auto': (a) if the reduced model is sustained for these parameters, else (b).
+        :func:`save_state` (its model structure, with the physics of ``params``: continuation in a
+        parameter); 'auto': (a) if the reduced model is sustained for these parameters, else (b).
     n_segments, timestep : int, float
         N and the MuJoCo step h [s] (ignored if ``settings`` is given); h is shortened so that a drive period
         is a whole number of samples and steps.
@@ -392,7 +393,9 @@ def run_mujoco(params: SystemParameters, duration: float, start: Union[str, Path
 
     wall0 = time.perf_counter()
     if start_used == "saved":
-        built = build_model(saved["params"], saved["settings"], ell=saved["ell0"])
+        # the saved state fixes the model's structure (N, root, guide, ell0); the physics is ``params``,
+        # so a state can be carried over to a rebuilt model with other masses (continuation)
+        built = build_model(params, saved["settings"], ell=saved["ell0"])
         sim = Simulation(built, saved["phase"])
         sim.set_state(saved["state"])
         start_info["file"] = str(start)
@@ -474,3 +477,38 @@ def run_mujoco(params: SystemParameters, duration: float, start: Union[str, Path
     }
     return SimulationResult(t=t, **main, outcome=outcome, message=message, params=params, engine="mujoco",
                             t_event=None if t_event is None else float(t_event), extra=cols, metadata=meta)
+
+
+def eshelby_static(ell: float = 0.4, tip_force: float = 5.0, *, n_segments: Optional[int] = None,
+                   params: Optional[SystemParameters] = None, **kwargs) -> dict:
+    """Static emergent configurational force (:func:`mjsim.validation.eshelby_static`), for the CLI.
+
+    Parameters
+    ----------
+    ell : float
+        Nominal external length [m].
+    tip_force : float
+        Dead transverse tip load P [N].
+    n_segments : int, optional
+        N of the full-length rod of ``params`` (default exp130, L = 0.8 m): ds = L / N (default 80,
+        ds = 10 mm). The static model keeps ds and shortens the rod to ell + 0.15 m.
+    **kwargs
+        ``guide`` (GuideSettings) or passed on (``step``, ``n_cells``, ``settings``, ``damping``).
+
+    Returns
+    -------
+    dict with force_exact, force_sharp, force_mean, mean_rel_error, detent_peak_to_peak_rel, theta_tip,
+    n_positions (and ds, per-position arrays).
+    """
+    from reduced.parameters import get_preset
+    from . import validation
+    base = params if params is not None else get_preset("exp130")
+    n = 80 if n_segments is None else int(n_segments)
+    if not (4 <= n <= 640):
+        raise ValueError(f"n_segments = {n_segments!r} is outside the allowed range [4, 640]")
+    ds = base.rod_length / n
+    L = ell + 0.15
+    short = base.replace(rod_length=L, rod_mass=base.rod_density * L)
+    guide = kwargs.pop("guide", None) or GuideSettings()
+    settings = kwargs.pop("settings", None) or ModelSettings(n_segments=max(4, int(round(L / ds))), guide=guide)
+    return validation.eshelby_static(ell, tip_force, short, settings, **kwargs)

@@ -229,8 +229,10 @@ def eshelby_static(ell: float = 0.4, tip_force: float = 5.0, params: Optional[Sy
     if settings is None:
         ds_target = 0.01
         settings = ModelSettings(n_segments=max(4, int(round(p.rod_length / ds_target))))
-    settings = settings.replace(hinge_damping=damping)
     ds = p.rod_length / settings.n_segments
+    # the rigid root must stay below the exit over the whole slide (ell + n_cells ds / 2)
+    n_root = max(1, int((p.rod_length - ell - (0.5 * n_cells + 2) * ds) / ds))
+    settings = settings.replace(hinge_damping=damping, rigid_root_segments=min(settings.rigid_root_segments, n_root))
     built = build_model(p, settings, ell=ell)
     sim = Simulation(built, damper=False, drive=False)
     sim.tip_force = np.array([tip_force, 0.0, 0.0])

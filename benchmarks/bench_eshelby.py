@@ -1,0 +1,58 @@
+"""Static emergent configurational force against guide design, ds and load (issue 3 acceptance).
+
+exp130 strip (B = 1.4363 N m^2, gamma = 0.084 kg/m), gravity off, sleeve fixed, dead transverse tip
+load P, nominal ell = 0.4 m, rod slid through ``N_CELLS`` segment lengths in 0.5 mm steps, each position
+settled. force_exact = P sin(theta_L) (exact for any frictionless fixed sleeve), force_sharp = M^2/(2B)
+with M measured at the nominal exit, force_mean = cell average of the summed guide contact forces along
+the sleeve axis. exit shift = (M_nominal - sqrt(2 B force_exact)) / P: how far above the nominal exit a
+sharp exit would have to sit to give force_exact with the measured moment field (dM/ds ~ P).
+
+Run: ``python benchmarks/bench_eshelby.py``; output: benchmarks/bench_eshelby.txt.
+"""
+import math
+import time
+
+from mjsim.builder import ModelSettings, GuideSettings
+from mjsim.simulate import eshelby_static
+
+N_CELLS = 2
+LOADS = (1.8, 5.0, 8.5, 12.0)   # [N]: theta_tip ~ 0.1, 0.27, 0.44, 0.58 rad at ell = 0.4 m
+SOFT = (0.99, 0.99, 0.001, 0.5, 2.0)
+SOFTER = (0.9, 0.9, 0.001, 0.5, 2.0)
+DESIGNS = {
+    "default: walls + flare R 0.6 m, d 0.9999": GuideSettings(),
+    "sharp exit (no flare), d 0.9999": GuideSettings(flare_radius=0.0),
+    "flare R 0.6 m, flare d 0.99": GuideSettings(flare_solimp=SOFT),
+    "flare R 1.0 m, flare d 0.99": GuideSettings(flare_radius=1.0, flare_solimp=SOFT),
+    "flare R 0.6 m + 30 mm soft mouth, d 0.9": GuideSettings(mouth_height=0.03, mouth_solimp=SOFTER,
+                                                            flare_solimp=SOFTER),
+}
+
+
+def row(name, n, P, g):
+    t = time.perf_counter()
+    r = eshelby_static(0.4, P, n_segments=n, settings=None if g is None else None, n_cells=N_CELLS,
+                       **({} if g is None else {"guide": g}))
+    B = 1.4363
+    m_nom = math.sqrt(2 * B * r["force_sharp"])
+    shift = (m_nom - math.sqrt(2 * B * r["force_exact"])) / P
+    print(f"| {name} | {1e3 * r['ds']:.1f} | {P:.1f} | {r['theta_tip']:.3f} | {r['force_exact']:.4f} | "
+          f"{r['force_sharp']:.4f} | {r['force_mean']:.4f} | {100 * r['mean_rel_error']:+.2f} % | "
+          f"{100 * r['detent_peak_to_peak_rel']:.1f} % | {1e3 * shift:+.1f} | {1e3 * r['max_penetration']:.4f} | "
+          f"{time.perf_counter() - t:.0f} |", flush=True)
+
+
+def main():
+    print(f"ell = 0.4 m, {N_CELLS} cells in 0.5 mm steps")
+    print("| guide | ds [mm] | P [N] | theta_tip [rad] | force_exact [N] | force_sharp [N] | force_mean [N] "
+          "| mean vs exact | detent p-p | exit shift [mm] | max penetration [mm] | wall [s] |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for name, g in DESIGNS.items():
+        for P in LOADS:
+            row(name, 80, P, g)
+    for P in (1.8, 5.0):
+        row("default, ds = 5 mm", 160, P, GuideSettings())
+
+
+if __name__ == "__main__":
+    main()

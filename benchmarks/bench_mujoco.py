@@ -1,0 +1,56 @@
+"""Cost of the MuJoCo engine: wall seconds per simulated second, in one run on one core.
+
+For N = 40, 80, 160 (ds = 20, 10, 5 mm), the default model (node-sphere skin, rigid root of 0.3 L,
+discrete integrator, h = 1e-4 s) and a naive serial chain (capsules colliding, a one-segment root, the
+rest identical) run the same second of the light-rod case (m_L = 0.195 kg, gamma L = 0.002 kg, 2.5 Hz,
+5 mm) from the same reduced-orbit start; the ratio of the two is the speed-up at equal N and step. The
+machine is noisy (+-20 %), so ratios taken within this run are the figures to quote. Also the
+exp130 rod at N = 80 with the default model, and the scaling exponent of the default model in N.
+
+Run: ``python benchmarks/bench_mujoco.py [sim_seconds]``; output: benchmarks/bench_mujoco.txt.
+"""
+import math
+import platform
+import sys
+
+import mujoco
+import numpy as np
+
+from reduced import get_preset
+from mjsim.builder import ModelSettings
+from mjsim.simulate import run_mujoco, reduced_orbit_state
+
+
+def rate(p, ini, settings, duration):
+    r = run_mujoco(p, duration, start="reduced", initial=ini, settings=settings)
+    return r.metadata["wall_time"] / r.metadata["sim_time"], r
+
+
+def main():
+    duration = float(sys.argv[1]) if len(sys.argv) > 1 else 1.0
+    print(f"mujoco {mujoco.__version__}, {platform.processor() or platform.machine()}, one process, "
+          f"{duration} s simulated per row")
+    light = get_preset("B", tip_mass=0.195, rod_mass=0.002)
+    ini, _ = reduced_orbit_state(light, 2000)
+    ns = [40, 80, 160]
+    print("| N | ds [mm] | default [wall s / sim s] | naive [wall s / sim s] | speed-up | default outcome |")
+    print("|---|---|---|---|---|---|")
+    dflt = []
+    for n in ns:
+        a, ra = rate(light, ini, ModelSettings(n_segments=n), duration)
+        b, rb = rate(light, ini, ModelSettings(n_segments=n, rigid_root_segments=1, collision="capsules"), duration)
+        dflt.append(a)
+        print(f"| {n} | {800 / n:.0f} | {a:.2f} | {b:.2f} | {b / a:.2f}x | {ra.outcome} |", flush=True)
+    slope = np.polyfit(np.log(ns), np.log(dflt), 1)[0]
+    print(f"scaling exponent of the default model, wall ~ N^{slope:.2f} (fit over N = {ns})")
+    exp130 = get_preset("exp130")
+    ini130, red = reduced_orbit_state(exp130, 2000)
+    if ini130 is not None:
+        c, rc = rate(exp130, ini130, ModelSettings(n_segments=80), duration)
+        print(f"exp130, N = 80, default model, reduced-orbit start: {c:.2f} wall s / sim s ({rc.outcome})")
+    else:
+        print(f"exp130: the reduced model is {red.outcome}, no orbit start for the timing")
+
+
+if __name__ == "__main__":
+    main()

@@ -140,14 +140,22 @@ def bifurcation(sweep_result, path, title: str = ""):
 
 
 def critical_curve_plot(curve, path):
-    """u_amp,cr against f (Fig. crit_app): sustained above, injection below."""
+    """u_amp,cr against f (Fig. crit_app): sustained above, injection below; gaps where the model has
+    no sustained start at any amplitude tried."""
     fig, ax = plt.subplots(figsize=(7, 4))
-    f, u = curve.freqs, 1e3 * curve.u_critical
+    f, u = np.asarray(curve.freqs), 1e3 * np.asarray(curve.u_critical)
     order = np.argsort(f)
-    ax.plot(f[order], u[order], "r-x")
-    ax.fill_between(f[order], u[order], 1e3 * curve.u_start, color="#d9f0d3", label="sustained")
-    ax.fill_between(f[order], 0, u[order], color="#f4a6a6", label="injection")
+    f, u = f[order], u[order]
+    top = np.nanmax(1e3 * np.asarray(curve.u_starts)) if np.isfinite(curve.u_starts).any() else 10.0
+    ax.plot(f, u, "r-x", label=r"$\bar u_{g,cr}$")
+    ok = np.isfinite(u)
+    ax.fill_between(f, np.where(ok, u, np.nan), top, where=ok, color="#d9f0d3", label="sustained")
+    ax.fill_between(f, 0, np.where(ok, u, np.nan), where=ok, color="#f4a6a6", label="injection / loss")
+    for fi in f[~ok]:
+        ax.axvline(fi, color="0.85", lw=3, zorder=0)
     ax.set_xlabel(r"$\bar f$ [Hz]")
     ax.set_ylabel(r"$\bar u_{g,cr}$ [mm]")
+    ax.set_ylim(0, top * 1.05)
+    ax.set_title("grey: no sustained start found", fontsize=8)
     ax.legend(fontsize=8)
     return _save(fig, path)

@@ -28,7 +28,7 @@ from .dynamics import TipInitialState, counterphase_initial_state, final_state, 
 from .parameters import ParameterError, SystemParameters
 
 __all__ = ["SweepPoint", "SweepResult", "sweep", "frequency_grid", "ProtocolResult", "amplitude_protocol",
-           "frequency_protocol", "critical_curve", "CriticalCurve"]
+           "frequency_protocol", "critical_curve", "CriticalCurve", "find_sustained_start"]
 
 
 def _progress(iterable, total=None, desc="", enabled=True):
@@ -237,8 +237,10 @@ def amplitude_protocol(params: SystemParameters, u_start: Optional[float] = None
     if not (u_step > 0):
         raise ParameterError(f"u_step = {u_step!r} m must be > 0")
     n = int(math.floor(u0 / u_step + 1e-9))
-    values = [round(u0 - j * u_step, 12) for j in range(n + 1)]
-    values = [v for v in values if v > 0] or [u0]
+    # down to u_amp = 0 (no drive: the rod must fall), so a critical value always exists in principle
+    values = [max(0.0, round(u0 - j * u_step, 12)) for j in range(n + 1)]
+    if values[-1] > 0.0:
+        values.append(0.0)
     p0 = params.replace(u_amp=values[0])
     state = initial if initial is not None else counterphase_initial_state(p0)
     return _run_steps(params, values, lambda p, v: p.replace(u_amp=v), hold_seconds, step_seconds, state,
@@ -263,7 +265,9 @@ class CriticalCurve:
     """u_amp,cr(f) from protocol-(i) runs (the paper's Fig. 3)."""
 
     freqs: np.ndarray            # [Hz]
-    u_critical: np.ndarray       # [m]; nan where no sustained start was found at u_start
+    u_critical: np.ndarray       # [m]; nan where no sustained start was found
+    u_starts: np.ndarray         # amplitude of the sustained start used [m] (nan if none)
+    starts: list                 # 'continuation' / 'counterphase' / 'hold' / None
     outcomes: list
     u_start: float
     params: SystemParameters
@@ -273,29 +277,75 @@ class CriticalCurve:
         out.mkdir(parents=True, exist_ok=True)
         with open(out / "critical_curve.csv", "w", newline="") as fh:
             w = csv.writer(fh)
-            w.writerow(["freq", "u_amp_critical", "outcome"])
-            for f, u, o in zip(self.freqs, self.u_critical, self.outcomes):
-                w.writerow([f, u, o])
-        summ = {"u_start": self.u_start, "params": self.params.to_dict(),
-                "points": [{"freq": float(f), "u_amp_critical": (None if not np.isfinite(u) else float(u)),
-                            "outcome": o} for f, u, o in zip(self.freqs, self.u_critical, self.outcomes)]}
+            w.writerow(["freq", "u_amp_critical", "u_amp_start", "start", "outcome"])
+            for row in zip(self.freqs, self.u_critical, self.u_starts, self.starts, self.outcomes):
+                w.writerow(row)
+        summ = self.summary()
         (out / "summary.json").write_text(json.dumps(summ, indent=2))
         return summ
 
+    def summary(self) -> dict:
+        fin = lambda u: None if not np.isfinite(u) else float(u)  # noqa: E731
+        return {"u_start": self.u_start, "params": self.params.to_dict(),
+                "points": [{"freq": float(f), "u_amp_critical": fin(u), "u_amp_start": fin(us), "start": st,
+                            "outcome": o}
+                           for f, u, us, st, o in zip(self.freqs, self.u_critical, self.u_starts, self.starts,
+                                                      self.outcomes)]}
 
-def critical_curve(params: SystemParameters, freqs: Sequence[float], *, u_start: float = 0.008,
-                   settle_periods: int = 200, progress: bool = True, **protocol_kw) -> CriticalCurve:
-    """Trace u_amp,cr(f): a continuation sweep at ``u_start`` [m] over ``freqs`` gives a sustained start
-    at each frequency (not stopping at losses); protocol (i) then runs from each of those states."""
+
+def find_sustained_start(params: SystemParameters, amplitudes: Sequence[float], *, settle_periods: int = 300,
+                         candidates: Sequence[Optional[TipInitialState]] = ()):
+    """A state at a whole period on a sustained orbit at ``params.freq``, trying each amplitude [m] in
+    turn with the given candidate states, then the asymptotic counter-phase start, then hold-and-release
+    at ell_m^-. Returns (state, u_amp, start_name) or (None, nan, None)."""
+    from .asymptotics import asymptotics
+    from .dynamics import hold_and_release
+
+    for u in amplitudes:
+        p = params.replace(u_amp=float(u))
+        tries = [(c, "continuation") for c in candidates if c is not None]
+        tries.append((counterphase_initial_state(p), "counterphase"))
+        try:
+            a = asymptotics(p.mass, p.bending_stiffness, p.freq, p.u_amp, p.gravity)
+            tries.append((hold_and_release(p, min(a.ell_m_minus, 0.9 * p.rod_length)), "hold"))
+        except ParameterError:
+            pass
+        for state, name in tries:
+            res = simulate(p, settle_periods / p.freq, state)
+            if res.outcome == "sustained":
+                return final_state(res), float(u), name
+    return None, float("nan"), None
+
+
+def critical_curve(params: SystemParameters, freqs: Sequence[float], *, u_start: float = 0.005,
+                   u_max: float = 0.010, settle_periods: int = 300, continuation_step: float = 0.05,
+                   progress: bool = True, **protocol_kw) -> CriticalCurve:
+    """Trace u_amp,cr(f) from protocol-(i) runs, one per frequency in ``freqs``.
+
+    Each run needs a sustained start. A continuation sweep at ``u_start`` [m] on a ``continuation_step``
+    grid spanning ``freqs`` (not stopping at losses) provides one where the orbit can be followed; where
+    it cannot, :func:`find_sustained_start` tries amplitudes from ``u_start`` up to ``u_max`` (the rig's
+    10 mm) with fresh starts. Frequencies with no sustained start get nan (the reduced model has no
+    sustained motion there at any tried amplitude); that is a result, not a failure.
+    """
+    freqs = [float(f) for f in freqs]
     p = params.replace(u_amp=u_start)
-    sw = sweep(p, freqs, settle_periods=settle_periods, stop_at_loss=False, progress=progress)
-    u_cr, outcomes = [], []
-    for pt, st in _progress(list(zip(sw.points, sw.final_states)), desc="critical curve", enabled=progress):
-        if st is None:
-            u_cr.append(float("nan"))
-            outcomes.append(f"no sustained start at u_amp = {u_start} m ({pt.outcome})")
+    lo, hi = min(freqs), max(freqs)
+    fine = frequency_grid(lo, hi, continuation_step)
+    cont = sweep(p, fine, settle_periods=settle_periods, stop_at_loss=False, progress=progress)
+    by_freq = {round(pt.freq, 6): st for pt, st in zip(cont.points, cont.final_states)}
+    amplitudes = [u_start] + [u for u in (1.5 * u_start, 2.0 * u_start, u_max) if u_start < u <= u_max]
+    u_cr, u_st, starts, outcomes = [], [], [], []
+    for f in _progress(freqs, desc="critical curve", enabled=progress):
+        pf = p.replace(freq=f)
+        cand = by_freq.get(round(f, 6))
+        state, u0, how = find_sustained_start(pf, amplitudes, settle_periods=settle_periods, candidates=[cand])
+        if state is None:
+            u_cr.append(float("nan")); u_st.append(float("nan")); starts.append(None)
+            outcomes.append(f"no sustained start for u_amp in [{u_start}, {u_max}] m")
             continue
-        pr = amplitude_protocol(p.replace(freq=pt.freq), u_start, initial=st, progress=False, **protocol_kw)
+        pr = amplitude_protocol(pf, u0, initial=state, progress=False, **protocol_kw)
         u_cr.append(pr.critical_value if pr.critical_value is not None else float("nan"))
-        outcomes.append(pr.outcome)
-    return CriticalCurve(np.array([pt.freq for pt in sw.points]), np.array(u_cr, float), outcomes, u_start, params)
+        u_st.append(u0); starts.append(how); outcomes.append(pr.outcome)
+    return CriticalCurve(np.array(freqs), np.array(u_cr, float), np.array(u_st, float), starts, outcomes,
+                         u_start, params)

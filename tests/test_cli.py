@@ -99,9 +99,9 @@ def test_protocols_and_critical_curve(capsys, tmp_path):
                        "--hold-seconds 1 --json").split())
     assert d["kind"] == "frequency" and 25 <= d["freq_critical"] < 27
     d = _json(capsys, ("critical-curve --system A --freq-start 31 --freq-stop 30 --freq-step 1 --u-start 0.005 "
-                       f"--u-step 0.001 --step-seconds 1 --hold-seconds 1 --settle-periods 100 --out {tmp_path / 'cc'} "
+                       f"--u-step 0.001 --step-seconds 3 --hold-seconds 1 --settle-periods 100 --out {tmp_path / 'cc'} "
                        "--json").split())
-    assert len(d["points"]) == 2 and all(0 < p["u_amp_critical"] < 0.005 for p in d["points"])
+    assert len(d["points"]) == 2 and all(0 <= p["u_amp_critical"] < 0.005 for p in d["points"])
     assert (tmp_path / "cc" / "critical_curve.png").exists() and (tmp_path / "cc" / "critical_curve.csv").exists()
 
 

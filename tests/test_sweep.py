@@ -61,6 +61,6 @@ def test_frequency_protocol_steps_until_loss():
 def test_critical_curve_runs_protocols_from_sustained_starts():
     p = get_preset("A")
     curve = critical_curve(p, [31.0, 30.0], u_start=0.005, settle_periods=100, progress=False,
-                           u_step=1e-3, step_seconds=1.0, hold_seconds=1.0)
-    assert len(curve.freqs) == 2
-    assert np.all((curve.u_critical > 0) & (curve.u_critical < 0.005))
+                           u_step=1e-3, step_seconds=3.0, hold_seconds=1.0)
+    assert len(curve.freqs) == 2 and curve.starts == ["continuation", "continuation"]
+    assert np.all((curve.u_critical >= 0) & (curve.u_critical < 0.005))

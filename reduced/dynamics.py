@@ -5,6 +5,8 @@ The mass moves in the sleeve frame (x, y relative to the exit) under
     m (x'' + u_g'') = -N_x - c (x' + u_g'),      m y'' = -N_y - m g - c y',
     c = 2 zeta sqrt(3 m B / ell^3),              u_g = u_amp cos(omega t + phase),
 
+(with lumping='rayleigh' the lateral equation and c use m_L + (33/140) gamma ell instead of m),
+
 where N = (N_x, N_y) is the exact configurational elastica force for the current tip position
 (:mod:`reduced.elastica`): the DAE is a 2-DOF ODE once the algebraic part is solved by the alpha table.
 The production integrator is a compiled fixed-step RK4 (``steps_per_period`` steps per drive period,
@@ -131,19 +133,21 @@ def _force(x, y, B, values, slopes, d_alpha, alpha_max):
 
 
 @njit(cache=True, fastmath=_FASTMATH)
-def _rhs(t, z, m, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max):
+def _rhs(t, z, m, m_lat0, m_lat1, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max):
+    """m: axial mass and weight; lateral mass m_lat0 + m_lat1 ell (m_lat1 = 0 unless 'rayleigh')."""
     nx, ny, ell, st = _force(z[0], z[1], B, values, slopes, d_alpha, alpha_max)
-    c = 2.0 * zeta * math.sqrt(3.0 * m * B / (ell * ell * ell)) if ell > 0.0 else 0.0
+    m_lat = m_lat0 + m_lat1 * ell
+    c = 2.0 * zeta * math.sqrt(3.0 * m_lat * B / (ell * ell * ell)) if ell > 0.0 else 0.0
     wt = omega * t + phase
     u_dot = -u_amp * omega * math.sin(wt)
     u_ddot = -u_amp * omega * omega * math.cos(wt)
-    ax = (-nx - c * (z[2] + u_dot)) / m - u_ddot
+    ax = (-nx - c * (z[2] + u_dot)) / m_lat - u_ddot
     ay = (-ny - c * z[3]) / m - g
     return z[2], z[3], ax, ay, ell, st
 
 
 @njit(cache=True, fastmath=_FASTMATH)
-def _integrate(z0, t0, dt, n_steps, sample_every, m, B, g, zeta, L, u_amp, omega, phase, ell_inject,
+def _integrate(z0, t0, dt, n_steps, sample_every, m, m_lat0, m_lat1, B, g, zeta, L, u_amp, omega, phase, ell_inject,
                max_phase, values, slopes, d_alpha, alpha_max, out_t, out_z, out_ell):
     """RK4 from t0 for n_steps of dt (subdivided near injection); writes samples; returns
     (n_samples, status, t_event, z_final)."""
@@ -161,7 +165,7 @@ def _integrate(z0, t0, dt, n_steps, sample_every, m, B, g, zeta, L, u_amp, omega
     ns = 1
     for step in range(n_steps):
         ell_prev = ell
-        w_n = math.sqrt(3.0 * B / (m * ell * ell * ell)) if ell > 0.0 else 1e30
+        w_n = math.sqrt(3.0 * B / ((m_lat0 + m_lat1 * ell) * ell * ell * ell)) if ell > 0.0 else 1e30
         n_sub = 1
         if w_n * dt > max_phase:
             n_sub = int(math.ceil(w_n * dt / max_phase))
@@ -170,19 +174,19 @@ def _integrate(z0, t0, dt, n_steps, sample_every, m, B, g, zeta, L, u_amp, omega
         h = dt / n_sub
         for sub in range(n_sub):
             ts = t0 + step * dt + sub * h
-            a0, a1, a2, a3, _, s1 = _rhs(ts, z, m, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max)
+            a0, a1, a2, a3, _, s1 = _rhs(ts, z, m, m_lat0, m_lat1, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max)
             k1[0] = a0; k1[1] = a1; k1[2] = a2; k1[3] = a3
             for j in range(4):
                 tmp[j] = z[j] + 0.5 * h * k1[j]
-            a0, a1, a2, a3, _, s2 = _rhs(ts + 0.5 * h, tmp, m, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max)
+            a0, a1, a2, a3, _, s2 = _rhs(ts + 0.5 * h, tmp, m, m_lat0, m_lat1, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max)
             k2[0] = a0; k2[1] = a1; k2[2] = a2; k2[3] = a3
             for j in range(4):
                 tmp[j] = z[j] + 0.5 * h * k2[j]
-            a0, a1, a2, a3, _, s3 = _rhs(ts + 0.5 * h, tmp, m, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max)
+            a0, a1, a2, a3, _, s3 = _rhs(ts + 0.5 * h, tmp, m, m_lat0, m_lat1, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max)
             k3[0] = a0; k3[1] = a1; k3[2] = a2; k3[3] = a3
             for j in range(4):
                 tmp[j] = z[j] + h * k3[j]
-            a0, a1, a2, a3, _, s4 = _rhs(ts + h, tmp, m, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max)
+            a0, a1, a2, a3, _, s4 = _rhs(ts + h, tmp, m, m_lat0, m_lat1, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max)
             k4[0] = a0; k4[1] = a1; k4[2] = a2; k4[3] = a3
             for j in range(4):
                 z[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
@@ -240,7 +244,8 @@ def energy(params: SystemParameters, t, z, ell, phase: float = 0.0, bending=None
     if bending is None:
         bending = observables(params, z, ell)[2]
     u_dot = -params.u_amp * params.omega * np.sin(params.omega * t + phase)
-    kinetic = 0.5 * params.mass * ((z[:, VX] + u_dot) ** 2 + z[:, VY] ** 2)
+    m0, m1 = params.lateral_mass_coefficients
+    kinetic = 0.5 * (m0 + m1 * ell) * (z[:, VX] + u_dot) ** 2 + 0.5 * params.mass * z[:, VY] ** 2
     return kinetic + params.mass * params.gravity * z[:, Y] + bending
 
 
@@ -300,7 +305,8 @@ def simulate(params: SystemParameters, duration: float, initial: Optional[TipIni
     # the kernel's drive is u_amp cos(omega (t - t_start) + phase)
     wall = time.perf_counter()
     ns, status, t_event, z_final = _integrate(
-        z0, 0.0, dt, n_steps, every, params.mass, params.bending_stiffness, params.gravity, params.zeta,
+        z0, 0.0, dt, n_steps, every, params.mass, *params.lateral_mass_coefficients,
+        params.bending_stiffness, params.gravity, params.zeta,
         params.rod_length, params.u_amp, params.omega, initial.phase, injection_length, max_step_phase,
         values, slopes, d_alpha, alpha_max, out_t, out_z, out_ell)
     wall = time.perf_counter() - wall
@@ -411,10 +417,11 @@ def simulate_direct(params: SystemParameters, duration: float, initial: Optional
 
     def rhs(t, s):
         st = solve(s[0], s[1])
-        c = 2.0 * zeta * math.sqrt(3.0 * m * B / st.ell ** 3)
+        m_lat = params.lateral_mass(st.ell)
+        c = 2.0 * zeta * math.sqrt(3.0 * m_lat * B / st.ell ** 3)
         u_dot = -U * w * math.sin(w * t + ph)
         u_ddot = -U * w * w * math.cos(w * t + ph)
-        return [s[2], s[3], (-st.force_x - c * (s[2] + u_dot)) / m - u_ddot, (-st.force_y - c * s[3]) / m - g]
+        return [s[2], s[3], (-st.force_x - c * (s[2] + u_dot)) / m_lat - u_ddot, (-st.force_y - c * s[3]) / m - g]
 
     def inject(t, s):
         return solve(s[0], s[1]).ell - injection_length

@@ -10,9 +10,13 @@ import math
 from dataclasses import dataclass
 from typing import Union
 
-__all__ = ["ParameterError", "SystemParameters", "PRESETS", "get_preset", "LUMPING_RULES"]
+__all__ = ["ParameterError", "SystemParameters", "PRESETS", "get_preset", "LUMPING_RULES", "RAYLEIGH_FACTOR"]
 
-LUMPING_RULES = ("paper", "none")
+LUMPING_RULES = ("paper", "none", "rayleigh")
+
+#: Rayleigh's equivalent lateral mass of a cantilever's own distributed mass, for the static deflection
+#: shape under a tip load: (33/140) gamma ell (the classical first-mode lumping).
+RAYLEIGH_FACTOR = 33.0 / 140.0
 
 
 class ParameterError(ValueError):
@@ -48,10 +52,13 @@ class SystemParameters:
         freq, the paper's bar f [Hz], sleeve oscillation frequency.
     gravity : float
         g [m/s^2].
-    lumping : {'paper', 'none'} or float
+    lumping : {'paper', 'none', 'rayleigh'} or float
         How the reduced model's effective mass m = m_L + Delta m is formed: 'paper' lumps the whole rod
         (Delta m = gamma*L, as the paper does), 'none' ignores it (Delta m = 0), a float is an explicit
-        Delta m [kg].
+        Delta m [kg]. 'rayleigh' splits it: the whole rod slides with the tip, so the axial inertia and
+        the weight carry m_L + gamma*L, but laterally the rod inside the sleeve rides with the sleeve and
+        the bent part adds only (33/140) gamma*ell (Rayleigh), so the lateral inertia is
+        m_L + (33/140) gamma*ell, varying with ell.
     rod_width, rod_thickness : float
         Cross-section of the carbon-fibre strip [m] (Table 1); used by the MuJoCo engine only.
     """
@@ -85,6 +92,9 @@ class SystemParameters:
                     f"lumping = {self.lumping!r} is not one of {LUMPING_RULES} or an explicit Delta m in kg")
         else:
             _check("lumping (explicit Delta m, kg)", float(self.lumping), 0.0, 1e3, low_open=False)
+        if self.lumping == "rayleigh" and not self.tip_mass > 0.0:
+            raise ParameterError("tip_mass must be > 0 with lumping='rayleigh' (the lateral mass is m_L + "
+                                 "(33/140) gamma ell and vanishes at ell = 0)")
         if not self.mass > 0.0:
             raise ParameterError(
                 f"effective mass m = tip_mass + Delta m = {self.mass!r} kg must be > 0 "
@@ -94,7 +104,7 @@ class SystemParameters:
     @property
     def delta_mass(self) -> float:
         """Delta m [kg], the share of rod mass lumped into the tip by the reduced model."""
-        if self.lumping == "paper":
+        if self.lumping in ("paper", "rayleigh"):
             return self.rod_mass
         if self.lumping == "none":
             return 0.0
@@ -102,8 +112,27 @@ class SystemParameters:
 
     @property
     def mass(self) -> float:
-        """m = m_L + Delta m [kg], the reduced model's effective tip mass."""
+        """m = m_L + Delta m [kg], the reduced model's effective tip mass (axial and weight; for
+        'rayleigh' the lateral inertia is :meth:`lateral_mass` instead)."""
         return self.tip_mass + self.delta_mass
+
+    @property
+    def axial_mass(self) -> float:
+        """Mass carried axially and weighed by gravity [kg] (= ``mass``)."""
+        return self.mass
+
+    def lateral_mass(self, ell: float) -> float:
+        """Lateral inertia of the tip [kg] at external length ``ell`` [m]."""
+        if self.lumping == "rayleigh":
+            return self.tip_mass + RAYLEIGH_FACTOR * self.rod_density * ell
+        return self.mass
+
+    @property
+    def lateral_mass_coefficients(self) -> tuple:
+        """(m0, k) with lateral_mass(ell) = m0 + k ell [kg, kg/m]."""
+        if self.lumping == "rayleigh":
+            return self.tip_mass, RAYLEIGH_FACTOR * self.rod_density
+        return self.mass, 0.0
 
     @property
     def rod_density(self) -> float:

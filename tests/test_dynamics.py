@@ -126,3 +126,23 @@ def test_hold_and_release_refuses_a_resonant_hold():
     # at ell_m^- (above resonance) the held response is counter-phase, as on the sustained branch
     ini = hold_and_release(p, a.ell_m_minus)
     assert ini.x < 0
+
+
+def test_rayleigh_lumping_lateral_frequency_and_limit():
+    """lumping='rayleigh': lateral inertia m_L + (33/140) gamma ell, axial inertia and weight m_L + gamma L."""
+    p = get_preset("exp130").replace(lumping="rayleigh", gravity=0.0, u_amp=0.0, zeta=0.0)
+    ell, x0 = 0.45, 1e-5
+    assert p.lateral_mass(ell) == pytest.approx(0.130 + 33 / 140 * 0.067 / 0.8 * ell)
+    assert p.axial_mass == pytest.approx(0.197)
+    r = simulate(p, 2.0, TipInitialState(x0, math.sqrt(ell ** 2 - x0 ** 2)), steps_per_period=2000,
+                 samples_per_period=2000)
+    x = r.x_tip
+    up = np.where((x[:-1] < 0) & (x[1:] >= 0))[0]
+    tc = r.t[up] - x[up] * (r.t[up + 1] - r.t[up]) / (x[up + 1] - x[up])
+    expect = 2 * math.pi * math.sqrt(p.lateral_mass(ell) * ell ** 3 / (3 * p.bending_stiffness))
+    assert np.mean(np.diff(tc)) == pytest.approx(expect, rel=1e-6)
+    # with a massless rod the split model is the paper's model
+    q = get_preset("B")
+    a = simulate(q, 2.0)
+    b = simulate(q.replace(lumping="rayleigh"), 2.0)
+    assert np.array_equal(a.ell, b.ell)

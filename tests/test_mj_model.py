@@ -72,10 +72,11 @@ def test_write_model_roundtrip(tmp_path):
 
 def test_deterministic_bitwise():
     p = get_preset("B", tip_mass=0.195, rod_mass=0.002)
-    kw = dict(start="hold", ell_hold=0.44, hold_time=0.2, n_segments=20, samples_per_period=20)
-    a = run_mujoco(p, 0.4, **kw)
-    b = run_mujoco(p, 0.4, **kw)
+    kw = dict(start="hold", ell_hold=0.44, hold_time=0.4, n_segments=40, samples_per_period=20)
+    a = run_mujoco(p, 0.2, **kw)
+    b = run_mujoco(p, 0.2, **kw)
     for name in ("ell", "theta_tip", "x_tip", "y_tip", "u_sleeve"):
         assert np.array_equal(getattr(a, name), getattr(b, name))
+    assert a.outcome == b.outcome == "sustained"
     for name in a.extra:
         assert np.array_equal(a.extra[name], b.extra[name]), name

@@ -33,16 +33,17 @@ def test_reduced_start_puts_the_chain_on_the_elastica():
 
 
 def test_saved_state_continues_bitwise(tmp_path):
-    kw = dict(n_segments=20, samples_per_period=20)
-    a = run_mujoco(LIGHT, 0.4, start="hold", ell_hold=0.44, hold_time=0.4, state_out=tmp_path / "s", **kw)
-    b = run_mujoco(LIGHT, 0.4, start=tmp_path / "s.npz", **kw)
+    kw = dict(n_segments=40, samples_per_period=20)
+    a = run_mujoco(LIGHT, 0.1, start="hold", ell_hold=0.44, hold_time=0.4, state_out=tmp_path / "s", **kw)
+    assert a.outcome == "sustained"
+    b = run_mujoco(LIGHT, 0.1, start=tmp_path / "s.npz", **kw)
     assert b.metadata["start"] == "saved"
     assert b.t[0] == pytest.approx(a.t[-1], abs=1e-12)
     assert b.ell[0] == a.ell[-1] and b.x_tip[0] == a.x_tip[-1]
 
 
 def test_run_metadata_for_the_cli():
-    r = run_mujoco(LIGHT, 0.2, start="hold", ell_hold=0.44, hold_time=0.0, n_segments=20)
+    r = run_mujoco(LIGHT, 0.2, start="hold", ell_hold=0.44, hold_time=0.0, n_segments=40)
     for key in ("wall_time", "sim_time", "n_segments", "timestep", "start"):
         assert key in r.metadata
     assert r.engine == "mujoco" and r.outcome == "sustained"

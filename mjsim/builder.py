@@ -42,10 +42,12 @@ N_SEGMENTS_RANGE = (4, 640)
 #: Largest timestep at which the discrete integrator stayed stable with stiff contacts (NOTES) [s].
 TIMESTEP_RANGE = (1e-6, 5e-4)
 
-#: Default rigid root: the bottom 30 % of the rod is one body. It caps ell at 0.7 L (0.56 m for L = 0.8 m,
-#: above every external length seen in the sustained runs, 0.37-0.51 m) and shortens the chain that the
-#: dense serial mass matrix makes cost ~N^2.2: 2.3x faster at N = 80 and 160 (benchmarks/bench_mujoco.txt).
-ROOT_FRACTION = 0.3
+#: Default rigid root: the bottom 25 % of the rod is one body. It caps ell at 0.75 L (0.6 m for L = 0.8 m)
+#: and shortens the chain that the dense serial mass matrix makes cost ~N^2: 0.3 L (cap 0.56 m) was
+#: 2.3x faster than a one-segment root but the real rod, once up, reached ell = 0.559 m
+#: (benchmarks/bench_real_rod_long.txt); 0.2 L cost 1.6x more than 0.3 L at N = 80; 0.25 L leaves 4 cm above
+#: every sustained ell seen (0.36-0.56 m).
+ROOT_FRACTION = 0.25
 
 _INTEGRATORS = {
     "discrete": mujoco.mjtIntegrator.mjINT_DISCRETE,
@@ -122,7 +124,7 @@ class ModelSettings:
     tip_disk_radius : float
         Radius of the tip disks (visual) [m]; their rotational inertia is neglected as in the paper.
     rigid_root_segments : int
-        Length of the rigid prismatic root ``rod_0`` in segments (default floor(0.3 N)). The bottom of the rod that never leaves
+        Length of the rigid prismatic root ``rod_0`` in segments (default floor(0.25 N)). The bottom of the rod that never leaves
         the sleeve need not bend; making it one body shortens the serial chain (cost ~ N^2.2). The run
         stops when the root's top reaches the exit (ell > L - n_root ds).
     collision : {'nodes', 'capsules'}

@@ -452,10 +452,14 @@ def run_mujoco(params: SystemParameters, duration: float, start: Union[str, Path
             message = f"injected: external length fell below {inj:.4g} m"
             break
         if obs["ell"] > ejl:
-            outcome, t_event = "ejected", sim.d.time
-            message = (f"ejected: the rigid root reached the exit (ell > L - n_root ds = {ejl:.4g} m)"
-                       if built.settings.rigid_root_segments > 1 else
-                       f"ejected: external length exceeded L - ds = {ejl:.4g} m")
+            t_event = sim.d.time
+            if built.settings.rigid_root_segments > 1:   # a model limit, not the rod leaving the sleeve
+                outcome = "diverged"
+                message = (f"diverged: the rigid root reached the exit (ell > L - n_root ds = {ejl:.4g} m); "
+                           "rebuild with a shorter ModelSettings.rigid_root_segments")
+            else:
+                outcome = "ejected"
+                message = f"ejected: external length exceeded L - ds = {ejl:.4g} m"
             break
         if progress and k % report_every == 0:
             print(f"  t = {sim.d.time - t0:8.3f} s  ell = {obs['ell']:.5f} m  wall = {time.perf_counter() - wall0:.1f} s",

@@ -119,7 +119,8 @@ def cantilever_frequency(params: SystemParameters, ell: float,
 
     Two measures: ``eigen`` [Hz] from the generalized eigenproblem K v = omega^2 M v of the straight chain
     (M from ``mj_fullM``, K = diag(B / ds)); ``time`` [Hz] from the tip's zero crossings in a free
-    vibration integrated by the model's own integrator, started at rest from a small static deflection.
+    vibration integrated by the model's own integrator, started at rest from a small static deflection;
+    ``zeta_numerical``, the damping ratio the integrator adds (log decrement of the free vibration).
     """
     p = params.replace(gravity=0.0, u_amp=0.0, zeta=0.0)
     built = build_model(p, settings, ell=ell, clamped=True)
@@ -153,7 +154,11 @@ def cantilever_frequency(params: SystemParameters, ell: float,
     idx = np.flatnonzero(s[1:] * s[:-1] < 0)
     tz = t[idx] - xs[idx] * h / (xs[idx + 1] - xs[idx])     # linear interpolation of the crossings
     f_time = 0.5 * (len(tz) - 1) / (tz[-1] - tz[0])
-    return {"eigen": f_eig, "time": f_time, "ell": built.ell0, "n_crossings": len(tz)}
+    # numerical damping of the integrator: logarithmic decrement of the positive peaks (no physical damping)
+    # (amplitude of each half cycle between crossings: ln ratio per half period = pi zeta)
+    pk = np.array([np.abs(xs[a + 1:b + 1]).max() for a, b in zip(idx[:-1], idx[1:])])
+    zeta_num = float(-np.polyfit(np.arange(len(pk)), np.log(pk), 1)[0] / math.pi) if len(pk) >= 3 else float("nan")
+    return {"eigen": f_eig, "time": f_time, "ell": built.ell0, "n_crossings": len(tz), "zeta_numerical": zeta_num}
 
 
 def free_fall_time(params: SystemParameters, ell0: float = 0.43, injection_length: Optional[float] = None,

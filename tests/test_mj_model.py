@@ -66,7 +66,7 @@ def test_write_model_roundtrip(tmp_path):
     p = get_preset("exp130")
     path = write_model(p, tmp_path / "model.xml", ModelSettings(n_segments=20))
     m = mujoco.MjModel.from_xml_path(str(path))
-    assert m.nq == 2 + 20 - 6   # sleeve slide, rod slide, hinges above the 6-segment rigid root
+    assert m.nq == 2 + 20 - 5   # sleeve slide, rod slide, 15 hinges above the 5-segment rigid root
     assert mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "tip_mass") >= 0
 
 

@@ -53,6 +53,12 @@ def main():
     down = sweep(B, frequency_grid(2.5, 1.2, 0.05), settle_periods=1000, progress=False)
     run("B down settle=1000, 0.05 Hz to 1.20 then 0.01 Hz", B, frequency_grid(1.2, 1.0, 0.01), 1000,
         initial=down.final_states[-1])
+    print("# System A at 26.35 Hz from the continuation state at 26.40 Hz: outcome of the loss vs step count")
+    st = sweep(A, frequency_grid(32, 26.4, 0.05), settle_periods=200, progress=False).final_states[-1]
+    for n in (100, 200, 400, 800, 1600):
+        from reduced.dynamics import simulate as _sim
+        r = _sim(A.replace(freq=26.35), 260 / 26.35, st, steps_per_period=n)
+        print(f"A 26.35 Hz, {n:5d} steps/period: {r.outcome} at t = {r.t_event}")
     print("# System A near the Neimark-Sacker point: 20000 periods from the continuation state at 28.30 Hz")
     from reduced.analysis import poincare
     from reduced.dynamics import simulate

@@ -21,6 +21,13 @@ class CLIError(Exception):
     """Bad command-line input: printed as one line, exit status 2."""
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (the usage stays available through --help)."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
+
+
 # ---------------------------------------------------------------------------------------------------
 # parameter handling
 # ---------------------------------------------------------------------------------------------------
@@ -40,7 +47,8 @@ def _add_system_args(p: argparse.ArgumentParser, default_system: str = "B", freq
     g.add_argument("--mass", type=float, help="effective tip mass m [kg]; sets tip_mass = m and rod_mass = 0")
     g.add_argument("--tip-mass", type=float, help="m_L, lumped tip mass [kg]")
     g.add_argument("--rod-mass", type=float, help="gamma L, rod mass [kg]")
-    g.add_argument("--lumping", type=_lumping, help="Delta m rule: 'paper' (gamma L), 'none' (0) or a value in kg")
+    g.add_argument("--lumping", type=_lumping,
+                   help="Delta m rule: 'paper' (gamma L), 'none' (0), 'rayleigh' (split axial/lateral) or a value in kg")
     g.add_argument("--bending-stiffness", type=float, help="B [N m^2]")
     g.add_argument("--rod-length", type=float, help="L [m]")
     g.add_argument("--zeta", type=float, help="zeta, tip damping ratio [-]")
@@ -57,8 +65,9 @@ def _params(args) -> SystemParameters:
         if v is not None:
             over[name] = v
     if getattr(args, "mass", None) is not None:
-        if "tip_mass" in over or "rod_mass" in over:
-            raise CLIError("--mass sets the effective mass directly; do not combine it with --tip-mass/--rod-mass")
+        if "tip_mass" in over or "rod_mass" in over or "lumping" in over:
+            raise CLIError("--mass sets the effective mass directly; do not combine it with "
+                           "--tip-mass/--rod-mass/--lumping")
         over["tip_mass"], over["rod_mass"] = args.mass, 0.0
         if not (math.isfinite(args.mass) and args.mass > 0):
             raise CLIError(f"--mass = {args.mass!r} kg must be > 0")
@@ -73,7 +82,7 @@ def _positive(name, value, integer=False):
 
 def _emit(args, payload: dict, lines: list[str]) -> None:
     if getattr(args, "json", False):
-        print(json.dumps(payload, default=_jsonable))
+        print(json.dumps(_finite(payload), default=_jsonable, allow_nan=False))
     else:
         for line in lines:
             print(line)
@@ -91,6 +100,27 @@ def _jsonable(o):
     if isinstance(o, Path):
         return str(o)
     raise TypeError(type(o))
+
+
+def _finite(o):
+    """Replace inf/nan by None recursively (JSON has no such numbers)."""
+    if isinstance(o, float):
+        return o if math.isfinite(o) else None
+    if isinstance(o, dict):
+        return {k: _finite(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [_finite(v) for v in o]
+    return o
+
+
+def _out_dir(args):
+    """The --out directory, refused early if it names an existing file."""
+    if not getattr(args, "out", None):
+        return None
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise CLIError(f"--out = {args.out!r} is an existing file, not a directory")
+    return out
 
 
 def _nan_to_none(d: dict) -> dict:
@@ -138,7 +168,7 @@ def cmd_run(args) -> int:
     p = _params(args)
     _positive("--duration", args.duration)
     _positive("--average-periods", args.average_periods, integer=True)
-    out = Path(args.out) if args.out else None
+    out = _out_dir(args)
     if args.engine == "reduced":
         from reduced import dynamics
 
@@ -168,15 +198,12 @@ def cmd_run(args) -> int:
                             ell_hold=args.ell_hold, progress=not args.json and sys.stderr.isatty(),
                             state_out=(out / "final_state") if out else None,
                             model_out=(out / "model.xml") if out else None)
-    cls = classify(result.t, result.ell, p.freq, result.outcome, args.average_periods) \
-        if result.t[-1] - result.t[0] >= 1.0 / p.freq else None
+    cls = classify(result.t, result.ell, p.freq, result.outcome, args.average_periods)
     summary = {"engine": args.engine, "outcome": result.outcome, "message": result.message,
                "t_event": result.t_event,
-               "regime": cls.regime if cls else {"injected": "IN", "ejected": "EJ"}.get(result.outcome, "DV"),
-               "ell_mean": cls.ell_mean if cls else None, "ell_min": cls.ell_min if cls else None,
-               "ell_max": cls.ell_max if cls else None,
-               "poincare_spread": cls.poincare_spread if cls else None,
-               "average_periods": cls.n_periods if cls else 0,
+               "regime": cls.regime, "ell_mean": cls.ell_mean, "ell_min": cls.ell_min, "ell_max": cls.ell_max,
+               "poincare_spread": cls.poincare_spread, "settled": cls.settled, "converging": cls.converging,
+               "average_periods": cls.n_periods,
                "start": result.metadata.get("start"), "params": p.to_dict()}
     for key in ("wall_time", "sim_time", "n_segments", "timestep"):
         if key in result.metadata:
@@ -189,7 +216,7 @@ def cmd_run(args) -> int:
         summary["files"] = [str(out / "run.npz"), str(out / "run.json")] + [str(f) for f in figs]
         (out / "summary.json").write_text(json.dumps(summary, indent=2, default=_jsonable))
     lines = [f"{args.engine}: {result.message}" + (f" at t = {result.t_event:.4f} s" if result.t_event else "")]
-    if cls and cls.regime in ("P", "QP"):
+    if cls.regime in ("P", "QP"):
         lines.append(f"regime {cls.regime}: ell_mean = {cls.ell_mean:.6f} m, ell in [{cls.ell_min:.6f}, "
                      f"{cls.ell_max:.6f}] m over the last {cls.n_periods} periods")
     if out:
@@ -210,6 +237,7 @@ def cmd_sweep(args) -> int:
 
     _engine_reduced_only(args, "sweep")
     p = _params(args)
+    out = _out_dir(args)
     try:
         freqs = frequency_grid(args.freq_start, args.freq_stop, args.freq_step)
     except ParameterError as e:
@@ -221,7 +249,6 @@ def cmd_sweep(args) -> int:
     res = sweep(p, freqs, settle_periods=args.settle_periods, average_periods=args.average_periods,
                 stop_at_loss=not args.no_stop, progress=not args.json and sys.stderr.isatty())
     summary = res.summary()
-    out = Path(args.out) if args.out else None
     if out:
         summary = res.save(out)
         plots.bifurcation(res, out / "bifurcation.png")
@@ -243,6 +270,8 @@ def cmd_protocol(args) -> int:
     show = not args.json and sys.stderr.isatty()
     if args.kind == "amplitude":
         _positive("--u-step", args.u_step)
+        if args.u_start is not None:
+            _positive("--u-start", args.u_start)
         res = amplitude_protocol(p, args.u_start, u_step=args.u_step, step_seconds=args.step_seconds,
                                  hold_seconds=args.hold_seconds, progress=show)
         crit_name, unit = "u_amp_critical", "m"
@@ -270,6 +299,12 @@ def cmd_critical_curve(args) -> int:
 
     _engine_reduced_only(args, "critical-curve")
     p = _params(args)
+    out = _out_dir(args)
+    for name in ("u_max", "u_step", "step_seconds", "hold_seconds"):
+        _positive("--" + name.replace("_", "-"), getattr(args, name))
+    _positive("--settle-periods", args.settle_periods, integer=True)
+    if args.u_max < args.u_start:
+        raise CLIError(f"--u-max = {args.u_max} m must be >= --u-start = {args.u_start} m")
     try:
         freqs = frequency_grid(args.freq_start, args.freq_stop, args.freq_step)
     except ParameterError as e:
@@ -279,8 +314,7 @@ def cmd_critical_curve(args) -> int:
                            progress=not args.json and sys.stderr.isatty(), u_step=args.u_step,
                            step_seconds=args.step_seconds, hold_seconds=args.hold_seconds)
     summary = curve.summary()
-    if args.out:
-        out = Path(args.out)
+    if out:
         curve.save(out)
         plots.critical_curve_plot(curve, out / "critical_curve.png")
     _emit(args, summary, [f"{pt['freq']:7.3f} Hz  u_cr = {pt['u_amp_critical']}  (start {pt['start']} at "
@@ -351,7 +385,7 @@ def cmd_model(args) -> int:
 # ---------------------------------------------------------------------------------------------------
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="sleeve", description=(
+    ap = _Parser(prog="sleeve", description=(
         "Elastic rod through an oscillating sliding sleeve (Koutsogiannakis et al. 2023): the reduced "
         "elastica model and a MuJoCo contact model. SI units throughout."))
     sub = ap.add_subparsers(dest="command", required=True)
@@ -461,6 +495,10 @@ def main(argv=None) -> int:
         return 2
     except ValueError as e:   # validation errors raised deeper (they name the parameter)
         print(f"sleeve {args.command}: error: {e}", file=sys.stderr)
+        return 2
+    except (ArithmeticError, OverflowError) as e:   # e.g. --freq 1e-300
+        print(f"sleeve {args.command}: error: the inputs are outside the range this model can evaluate ({e})",
+              file=sys.stderr)
         return 2
     except BrokenPipeError:   # output piped into e.g. `head`
         import os

@@ -19,8 +19,9 @@ import numpy as np
 __all__ = ["period_averages", "window_stats", "poincare", "spectrum", "classify", "Classification",
            "PERIODIC_SPREAD_TOL", "REGIMES"]
 
-#: Regime labels: periodic, quasi-periodic, injected, ejected, diverged (numerical failure).
-REGIMES = ("P", "QP", "IN", "EJ", "DV")
+#: Regime labels: periodic, quasi-periodic, injected, ejected, diverged (numerical failure), and
+#: undetermined (sustained, but the record is too short to tell P from QP).
+REGIMES = ("P", "QP", "IN", "EJ", "DV", "UN")
 
 #: A sustained run is periodic (period 1 or a small multiple n <= 4 of the drive period) when the
 #: stroboscopic samples ell((k n + j)/f) spread by less than this fraction of ell_mean. Settled periodic
@@ -29,12 +30,17 @@ REGIMES = ("P", "QP", "IN", "EJ", "DV")
 #: exp(-zeta omega t): 1e-3 -> 1e-5 takes ~150 periods).
 PERIODIC_SPREAD_TOL = 1e-5
 
-#: A sustained run whose stroboscopic spread over the analysis window is below this fraction of the
-#: spread over an equally long window half-way through the record is converging to a periodic orbit
-#: (a decaying transient: zeta = 0.005 at 2.5-3 Hz decays by only ~0.5-1 % per period, so the two
-#: windows must lie hundreds of periods apart); it is classified P with ``converging=True``.
-#: Quasi-periodic motion keeps its spread (ratio ~0.8-1.2 measured at 3.2 Hz, System B).
-CONTRACTION_RATIO = 0.5
+#: A sustained run whose stroboscopic spread is still above the tolerance is converging to a periodic
+#: orbit when the spread decays geometrically over three equal windows (ending at 1/3, 2/3 and the end
+#: of the record): each window's spread below this fraction of the previous one, and the decay not
+#: slowing down (ratio growth <= CONTRACTION_SLOWING). A transient onto a torus (quasi-periodic) slows
+#: down as it nears the torus; a periodic attractor keeps its contraction rate. zeta = 0.005 at 2.5 Hz
+#: contracts by ~0.5 per 90 periods, so a 260-period run qualifies and a 60-period one does not.
+CONTRACTION_RATIO = 0.7
+CONTRACTION_SLOWING = 0.15
+
+#: Fewer stroboscopic samples than this in the window: regime 'UN' (undetermined).
+MIN_STROBE_SAMPLES = 8
 
 
 def _whole_period_window(t, freq, n_periods):
@@ -123,24 +129,38 @@ class Classification:
     """Regime of one run and the numbers that decided it."""
 
     regime: str                # one of REGIMES
-    ell_mean: float            # [m] over the analysis window (nan if not sustained)
+    ell_mean: float            # [m] over the analysis window (the last periods before a loss for IN/EJ)
     ell_min: float             # [m]
     ell_max: float             # [m]
     poincare_spread: float     # (max - min) of ell(k/f) / ell_mean over the window [-]
-    period_multiple: int       # n of a period-n orbit (0 if quasi-periodic or lost)
+    period_multiple: int       # n of a period-n orbit (0 if quasi-periodic, undetermined or lost)
     n_periods: int             # whole periods analysed
-    converging: bool = False   # P by contraction of the stroboscopic increments, not by the spread
+    converging: bool = False   # P by geometric contraction of the spread, not yet below the tolerance
+    settled: bool = False      # spread below the tolerance (a settled periodic orbit)
 
     def to_dict(self) -> dict:
         return asdict(self)
 
 
+def _geometric_contraction(whole, n):
+    """True if the stroboscopic spread decays geometrically over three windows of n samples."""
+    if len(whole) < 3 * n or n < 2:
+        return False
+    third = len(whole) // 3
+    s = [np.ptp(whole[end - n:end]) for end in (third, 2 * third, len(whole))]
+    if s[0] <= 0.0 or s[1] <= 0.0:
+        return False
+    r1, r2 = s[1] / s[0], s[2] / s[1]
+    return r1 < CONTRACTION_RATIO and r2 < CONTRACTION_RATIO and r2 <= r1 + CONTRACTION_SLOWING
+
+
 def classify(t, ell, freq, outcome: str, n_periods: int = 60, tol: float = PERIODIC_SPREAD_TOL) -> Classification:
-    """P / QP / IN / EJ / DV from the outcome and the stroboscopic spread of ell over the window.
+    """P / QP / IN / EJ / DV / UN from the outcome and the stroboscopic spread of ell over the window.
 
     Periodic means period n <= 4 of the drive: the spread of ell((k n + j)/f) over each residue j is
-    below ``tol`` ell_mean, or the period-1 increments are contracting (:data:`CONTRACTION_RATIO`).
-    The reported ``poincare_spread`` is the period-1 one.
+    below ``tol`` ell_mean (``settled``), or the period-1 spread decays geometrically over the record
+    (``converging``, see :data:`CONTRACTION_RATIO`). The reported ``poincare_spread`` is the period-1 one.
+    A sustained record with fewer than :data:`MIN_STROBE_SAMPLES` periods is 'UN'.
     """
     nan = float("nan")
     lost = {"injected": "IN", "ejected": "EJ", "diverged": "DV"}
@@ -150,8 +170,14 @@ def classify(t, ell, freq, outcome: str, n_periods: int = 60, tol: float = PERIO
             return Classification(lost[outcome], st["ell_mean"], st["ell_min"], st["ell_max"], nan, 0, st["n_periods"])
         except ValueError:
             return Classification(lost[outcome], nan, nan, nan, nan, 0, 0)
-    st = window_stats(t, ell, freq, n_periods)
+    try:
+        st = window_stats(t, ell, freq, n_periods)
+    except ValueError:
+        return Classification("UN", nan, nan, nan, nan, 0, 0)
     _, strobe = poincare(t, ell, freq, 0.0, st["n_periods"])
+    if len(strobe) < MIN_STROBE_SAMPLES:
+        return Classification("UN", st["ell_mean"], st["ell_min"], st["ell_max"],
+                              float(np.ptp(strobe) / st["ell_mean"]), 0, st["n_periods"])
     spread1 = float(np.ptp(strobe) / st["ell_mean"])
     multiple = 0
     for n in (1, 2, 3, 4):
@@ -160,14 +186,11 @@ def classify(t, ell, freq, outcome: str, n_periods: int = 60, tol: float = PERIO
         if max(np.ptp(strobe[j::n]) for j in range(n)) < tol * st["ell_mean"]:
             multiple = n
             break
+    settled = bool(multiple)
     converging = False
     if not multiple:
         _, whole = poincare(t, ell, freq, 0.0)
-        n = len(strobe)
-        if len(whole) >= 4 * n:
-            mid = len(whole) // 2
-            early = np.ptp(whole[mid - n:mid])
-            if np.ptp(strobe) < CONTRACTION_RATIO * early:
-                multiple, converging = 1, True
+        if _geometric_contraction(whole, len(strobe)):
+            multiple, converging = 1, True
     return Classification("P" if multiple else "QP", st["ell_mean"], st["ell_min"], st["ell_max"],
-                          spread1, multiple, st["n_periods"], converging)
+                          spread1, multiple, st["n_periods"], converging, settled)

@@ -38,8 +38,9 @@ __all__ = [
     "hold_and_release", "INJECTION_LENGTH", "STATUS_MESSAGES", "energy",
 ]
 
-#: Default injection threshold [m]: below 1 cm the rod is taken as fully injected (the paper's ell -> 0).
-#: The force ~ B/ell^2 is singular at ell = 0; a straight falling rod crosses 1 cm in ~ 1 ms.
+#: Default injection threshold [m]: below 1 cm the rod is taken as fully injected (the paper's ell -> 0,
+#: where the force ~ B/ell^2 is singular). A rod falling in at ~3 m/s crosses the last centimetre in
+#: ~3.5 ms; the integrator sub-steps so that it moves at most a quarter of this length per sub-step.
 INJECTION_LENGTH = 0.01
 
 #: Largest RK4 step in units of the local lateral period / (2 pi): h sqrt(3B/(m ell^3)) <= 0.05.
@@ -133,47 +134,82 @@ def _force(x, y, B, values, slopes, d_alpha, alpha_max):
 
 
 @njit(cache=True, fastmath=_FASTMATH)
+def _ell_gradient(x, y, values, slopes, d_alpha):
+    """(d ell/dx, d ell/dy) of ell = r / rho(alpha), alpha = atan2(|x|, y)."""
+    r = math.sqrt(x * x + y * y)
+    a = math.atan2(abs(x), y)
+    q = a / d_alpha
+    i = int(q)
+    if i >= values.shape[0] - 1:
+        i = values.shape[0] - 2
+    t = q - i
+    t2 = t * t
+    t3 = t2 * t
+    rho = ((2 * t3 - 3 * t2 + 1) * values[i, 2] + (t3 - 2 * t2 + t) * d_alpha * slopes[i, 2]
+           + (-2 * t3 + 3 * t2) * values[i + 1, 2] + (t3 - t2) * d_alpha * slopes[i + 1, 2])
+    drho = ((6 * t2 - 6 * t) * values[i, 2] / d_alpha + (3 * t2 - 4 * t + 1) * slopes[i, 2]
+            + (-6 * t2 + 6 * t) * values[i + 1, 2] / d_alpha + (3 * t2 - 2 * t) * slopes[i + 1, 2])
+    sg = 1.0 if x >= 0.0 else -1.0
+    lx = x / (r * rho) - drho * sg * y / (r * rho * rho)
+    ly = y / (r * rho) + drho * abs(x) / (r * rho * rho)
+    return lx, ly
+
+
+@njit(cache=True, fastmath=_FASTMATH)
 def _rhs(t, z, m, m_lat0, m_lat1, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max):
-    """m: axial mass and weight; lateral mass m_lat0 + m_lat1 ell (m_lat1 = 0 unless 'rayleigh')."""
+    """Accelerations. m: axial mass and weight; lateral mass m_lat0 + m_lat1 ell.
+
+    With m_lat1 != 0 ('rayleigh') the equations are Lagrange's for T = m_lat(ell) X'^2 / 2 + m y'^2 / 2
+    (X' = x' + u_g' the absolute lateral velocity), so energy is conserved without drive and damping.
+    """
     nx, ny, ell, st = _force(z[0], z[1], B, values, slopes, d_alpha, alpha_max)
     m_lat = m_lat0 + m_lat1 * ell
     c = 2.0 * zeta * math.sqrt(3.0 * m_lat * B / (ell * ell * ell)) if ell > 0.0 else 0.0
     wt = omega * t + phase
     u_dot = -u_amp * omega * math.sin(wt)
     u_ddot = -u_amp * omega * omega * math.cos(wt)
-    ax = (-nx - c * (z[2] + u_dot)) / m_lat - u_ddot
-    ay = (-ny - c * z[3]) / m - g
-    return z[2], z[3], ax, ay, ell, st
+    vX = z[2] + u_dot
+    fx = -nx - c * vX
+    fy = -ny - c * z[3]
+    if m_lat1 != 0.0 and st == _RUNNING:
+        lx, ly = _ell_gradient(z[0], z[1], values, slopes, d_alpha)
+        ell_dot = lx * z[2] + ly * z[3]
+        fx += -m_lat1 * ell_dot * vX + 0.5 * m_lat1 * vX * vX * lx
+        fy += 0.5 * m_lat1 * vX * vX * ly
+    return z[2], z[3], fx / m_lat - u_ddot, fy / m - g, ell, st
 
 
 @njit(cache=True, fastmath=_FASTMATH)
 def _integrate(z0, t0, dt, n_steps, sample_every, m, m_lat0, m_lat1, B, g, zeta, L, u_amp, omega, phase, ell_inject,
                max_phase, values, slopes, d_alpha, alpha_max, out_t, out_z, out_ell):
-    """RK4 from t0 for n_steps of dt (subdivided near injection); writes samples; returns
-    (n_samples, status, t_event, z_final)."""
+    """RK4 from t0 for n_steps of dt; writes samples every ``sample_every`` steps.
+
+    Each step is subdivided so that h sqrt(3B/(m_lat ell^3)) <= max_phase and |y'| h <= ell_inject / 4
+    (a falling rod cannot jump over the injection length); events are checked after every sub-step and
+    their time interpolated linearly in ell. Returns (n_samples, status, t_event, z_final, t_final).
+    """
     z = z0.copy()
     k1 = np.empty(4)
     k2 = np.empty(4)
     k3 = np.empty(4)
     k4 = np.empty(4)
     tmp = np.empty(4)
-    t = t0
     _, _, ell, st = _force(z[0], z[1], B, values, slopes, d_alpha, alpha_max)
-    out_t[0] = t
+    out_t[0] = t0
     out_z[0, :] = z
     out_ell[0] = ell
     ns = 1
+    if st != _RUNNING:
+        return ns, st, t0, z, t0
     for step in range(n_steps):
-        ell_prev = ell
         w_n = math.sqrt(3.0 * B / ((m_lat0 + m_lat1 * ell) * ell * ell * ell)) if ell > 0.0 else 1e30
-        n_sub = 1
-        if w_n * dt > max_phase:
-            n_sub = int(math.ceil(w_n * dt / max_phase))
-            if n_sub > 10000:
-                n_sub = 10000
+        fall = abs(z[3])      # axial speed: how fast ell can run out through the injection length
+        n_sub = max(1.0, math.ceil(w_n * dt / max_phase), math.ceil(4.0 * fall * dt / ell_inject))
+        n_sub = int(min(n_sub, 100000.0))
         h = dt / n_sub
         for sub in range(n_sub):
             ts = t0 + step * dt + sub * h
+            ell_prev = ell
             a0, a1, a2, a3, _, s1 = _rhs(ts, z, m, m_lat0, m_lat1, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max)
             k1[0] = a0; k1[1] = a1; k1[2] = a2; k1[3] = a3
             for j in range(4):
@@ -188,29 +224,29 @@ def _integrate(z0, t0, dt, n_steps, sample_every, m, m_lat0, m_lat1, B, g, zeta,
                 tmp[j] = z[j] + h * k3[j]
             a0, a1, a2, a3, _, s4 = _rhs(ts + h, tmp, m, m_lat0, m_lat1, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max)
             k4[0] = a0; k4[1] = a1; k4[2] = a2; k4[3] = a3
+            if s1 + s2 + s3 + s4 != 0:
+                return ns, _FOLDED, ts, z, ts       # z: the last valid state, at ts
             for j in range(4):
                 z[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
-            if s1 + s2 + s3 + s4 != 0:
-                return ns, _FOLDED, ts, z
-        t = t0 + (step + 1) * dt
-        for j in range(4):
-            if not math.isfinite(z[j]):
-                return ns, _NONFINITE, t, z
-        _, _, ell, st = _force(z[0], z[1], B, values, slopes, d_alpha, alpha_max)
-        if st != _RUNNING:
-            return ns, st, t, z
-        if ell < ell_inject:
-            frac = (ell_prev - ell_inject) / (ell_prev - ell) if ell_prev != ell else 1.0
-            return ns, _INJECTED, t - dt + frac * dt, z
-        if ell > L:
-            frac = (L - ell_prev) / (ell - ell_prev) if ell_prev != ell else 1.0
-            return ns, _EJECTED, t - dt + frac * dt, z
+            te = ts + h
+            for j in range(4):
+                if not math.isfinite(z[j]):
+                    return ns, _NONFINITE, te, z, te
+            _, _, ell, st = _force(z[0], z[1], B, values, slopes, d_alpha, alpha_max)
+            if st != _RUNNING:
+                return ns, st, te, z, te
+            if ell < ell_inject:
+                frac = (ell_prev - ell_inject) / (ell_prev - ell) if ell_prev != ell else 1.0
+                return ns, _INJECTED, ts + frac * h, z, te
+            if ell > L:
+                frac = (L - ell_prev) / (ell - ell_prev) if ell_prev != ell else 1.0
+                return ns, _EJECTED, ts + frac * h, z, te
         if (step + 1) % sample_every == 0:
-            out_t[ns] = t
+            out_t[ns] = t0 + (step + 1) * dt
             out_z[ns, :] = z
             out_ell[ns] = ell
             ns += 1
-    return ns, _RUNNING, math.nan, z
+    return ns, _RUNNING, math.nan, z, t0 + n_steps * dt
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -304,7 +340,7 @@ def simulate(params: SystemParameters, duration: float, initial: Optional[TipIni
     z0 = initial.as_array().astype(float)
     # the kernel's drive is u_amp cos(omega (t - t_start) + phase)
     wall = time.perf_counter()
-    ns, status, t_event, z_final = _integrate(
+    ns, status, t_event, z_final, t_final = _integrate(
         z0, 0.0, dt, n_steps, every, params.mass, *params.lateral_mass_coefficients,
         params.bending_stiffness, params.gravity, params.zeta,
         params.rod_length, params.u_amp, params.omega, initial.phase, injection_length, max_step_phase,
@@ -317,8 +353,7 @@ def simulate(params: SystemParameters, duration: float, initial: Optional[TipIni
     u = params.u_amp * np.cos(params.omega * t_rel + initial.phase)
     e = energy(params, t_rel, z, ell, initial.phase, bending)
     t = t_rel + t_start
-    final = TipInitialState(*map(float, z_final), phase=float(
-        (initial.phase + params.omega * (t_event if status else n_steps * dt)) % (2 * math.pi)))
+    final = TipInitialState(*map(float, z_final), phase=float((initial.phase + params.omega * t_final) % (2 * math.pi)))
     return SimulationResult(
         t=t, ell=ell, theta_tip=theta, x_tip=z[:, X], y_tip=z[:, Y], u_sleeve=u,
         outcome=_OUTCOME[status], message=STATUS_MESSAGES[status],
@@ -351,7 +386,14 @@ def counterphase_initial_state(params: SystemParameters) -> TipInitialState:
     """
     a = asymptotics(params.mass, params.bending_stiffness, params.freq, params.u_amp, params.gravity)
     ell0 = a.ell_m_minus * (1.0 - a.eps_ell_minus)
-    ell0 = min(ell0, 0.95 * params.rod_length)
+    if not ell0 < params.rod_length:
+        raise ParameterError(
+            f"freq = {params.freq:.4g} Hz: the asymptotic counter-phase start needs ell = {ell0:.3f} m, longer "
+            f"than the rod (L = {params.rod_length} m); raise freq or rod_length, or start otherwise")
+    if not abs(a.eps_theta_minus) < elastica.THETA_TIP_MAX:
+        raise ParameterError(
+            f"freq = {params.freq:.4g} Hz: the asymptotic start's tip rotation {a.eps_theta_minus:.3f} rad is "
+            f"beyond the configurational family (|theta_L| < {elastica.THETA_TIP_MAX} rad)")
     return initial_from_ell_theta(ell0, a.eps_theta_minus)
 
 
@@ -359,15 +401,15 @@ def counterphase_initial_state(params: SystemParameters) -> TipInitialState:
 HOLD_THETA_MAX = 1.5
 
 
-def hold_and_release(params: SystemParameters, ell_hold: float, hold_periods: int = 100, *,
-                     steps_per_period: int = 200) -> TipInitialState:
-    """Hold the external length fixed at ``ell_hold`` (a clamped cantilever with tip mass driven by the
-    sleeve) until the forced steady state is reached, then return the state at a whole period.
+def hold_and_release(params: SystemParameters, ell_hold: float) -> TipInitialState:
+    """Hold the external length fixed at ``ell_hold`` [m] (a clamped cantilever with tip mass driven by
+    the sleeve) in its forced steady state, and release it at a whole period (u_g = u_amp).
 
-    The held rod is the linear clamped oscillator m x'' + c x' + 3B/ell^3 x = -m u_g'' - c u_g'
-    (the MuJoCo engine uses the same start with its own chain). Its periodic steady state at phase 0
-    has x = X cos, v = -omega X sin with the complex amplitude solved exactly, so no transient remains;
-    the tip is put on the configurational family at that lateral offset with the axial velocity zero.
+    The held rod is taken as the linear clamped oscillator m x'' + c x' + 3B/ell^3 x = -m u_g'' - c u_g'.
+    Its periodic steady state is solved exactly (complex amplitude X; x = Re X, x' = Re(i omega X) at
+    phase 0), so no hold transient has to be integrated; the tip is put on the configurational family at
+    that lateral offset with zero axial velocity. Raises ParameterError when the held amplitude would
+    exceed theta_L = 1.5 rad (too close to resonance). The MuJoCo engine holds its chain dynamically.
     """
     if not (0.0 < ell_hold < params.rod_length):
         raise ParameterError(f"ell_hold = {ell_hold!r} m must lie in (0, L = {params.rod_length})")

@@ -45,6 +45,9 @@ __all__ = [
     "solve_tip_direct", "shoot", "TipState", "state_from_ell_theta",
 ]
 
+#: Largest tip rotation of the family with a monotone tip direction [rad] (alpha = 1.7378 rad there).
+THETA_TIP_MAX = 2.98
+
 #: m = k^2 of the configurational family (k = sin(pi/4)).
 ELLIPTIC_PARAMETER = 0.5
 _K = math.sqrt(ELLIPTIC_PARAMETER)
@@ -180,9 +183,12 @@ def state_from_ell_theta(ell: float, theta_tip: float) -> tuple[float, float]:
     from scipy.optimize import brentq
 
     th = abs(theta_tip)
+    if not (ell > 0 and th < THETA_TIP_MAX):
+        raise ValueError(f"(ell, theta_tip) = ({ell!r} m, {theta_tip!r} rad) is outside the configurational "
+                         f"family (ell > 0, |theta_tip| < {THETA_TIP_MAX} rad)")
     if th == 0.0:
         return 0.0, ell
-    u = brentq(lambda u: float(family(u)["theta_tip"]) - th, 1e-14, 2.7334, xtol=1e-15, rtol=1e-15)
+    u = brentq(lambda u: float(family(u)["theta_tip"]) - th, 1e-14, 2.7334, xtol=1e-15, rtol=1e-15)  # theta(2.7334) = 2.9834
     f = family(u)
     return math.copysign(float(f["xn"]) * ell, theta_tip), float(f["yn"]) * ell
 

@@ -31,6 +31,11 @@ __all__ = ["SweepPoint", "SweepResult", "sweep", "frequency_grid", "ProtocolResu
            "frequency_protocol", "critical_curve", "CriticalCurve", "find_sustained_start"]
 
 
+#: The last step of the amplitude protocol (u_amp = 0, no drive) lasts at least this long [s]: with
+#: zeta = 0.005 the swing (and with it the configurational force) decays over ~1/(zeta omega) ~ 10 s.
+ZERO_AMPLITUDE_SECONDS = 120.0
+
+
 def _progress(iterable, total=None, desc="", enabled=True):
     if not enabled:
         return iterable
@@ -42,7 +47,8 @@ def _progress(iterable, total=None, desc="", enabled=True):
 
 
 def frequency_grid(freq_start: float, freq_stop: float, freq_step: float) -> np.ndarray:
-    """Frequencies from start to stop (inclusive) by a step whose sign follows start -> stop.
+    """Frequencies from start towards stop by a step whose sign follows start -> stop; stop is included
+    when the step divides the range, otherwise the grid ends at the last step before it.
 
     ``freq_step`` is a magnitude [Hz] and must be > 0.
     """
@@ -89,14 +95,16 @@ class SweepResult:
         return np.array([getattr(p, name) for p in self.points], dtype=float)
 
     def summary(self) -> dict:
-        sustained = [p for p in self.points if p.regime in ("P", "QP")]
-        lost = next((p for p in self.points if p.regime not in ("P", "QP")), None)
+        sustained = [p for p in self.points if p.regime in ("P", "QP", "UN")]
+        lost = next((p for p in self.points if p.outcome != "sustained"), None)
         changes = []
         for a, b in zip(self.points[:-1], self.points[1:]):
             if a.regime != b.regime:
                 changes.append({"freq": b.freq, "from": a.regime, "to": b.regime})
         return {
-            "last_sustained_freq": sustained[-1].freq if sustained and (lost is None or sustained[-1].freq != lost.freq) else None,
+            # the last sustained point before the first loss (or of the whole sweep if none is lost)
+            "last_sustained_freq": next((q.freq for q in reversed(self.points[:self.points.index(lost)])), None)
+            if lost is not None else (sustained[-1].freq if sustained else None),
             "lost_at_freq": lost.freq if lost else None,
             "lost_outcome": lost.outcome if lost else None,
             "regime_changes": changes,
@@ -163,6 +171,8 @@ def sweep(params: SystemParameters, freqs: Sequence[float], *, settle_periods: i
     state = initial if initial is not None else counterphase_initial_state(params.replace(freq=float(freqs[0])))
     out = SweepResult(params=params, settle_periods=settle_periods, average_periods=average_periods)
     for f in _progress(freqs, total=len(freqs), desc="sweep", enabled=progress):
+        if state is None:
+            state = counterphase_initial_state(params.replace(freq=float(f)))
         pt, res = _point(params, f, state, settle_periods, average_periods, steps_per_period)
         out.points.append(pt)
         if callback is not None:
@@ -170,7 +180,7 @@ def sweep(params: SystemParameters, freqs: Sequence[float], *, settle_periods: i
         if res.outcome != "sustained":
             if stop_at_loss:
                 break
-            state = counterphase_initial_state(params.replace(freq=float(f)))
+            state = None      # restart the next point on its own asymptotic solution
             out.final_states.append(None)
         else:
             state = final_state(res)
@@ -211,6 +221,8 @@ def _run_steps(params, values, setter, hold_seconds, step_seconds, initial, kind
             du = steps[-1]["value"] - v
             state = TipInitialState(state.x + du, state.y, state.vx, state.vy, state.phase)
         seconds = hold_seconds if j == 0 else step_seconds
+        if kind == "amplitude" and v == 0.0 and j > 0:
+            seconds = max(seconds, ZERO_AMPLITUDE_SECONDS)   # undriven: it falls, give it the time
         n_per = max(1, int(round(seconds * p_new.freq)))
         res = simulate(p_new, n_per / p_new.freq, state, steps_per_period=steps_per_period, t_start=t)
         if record is not None:
@@ -234,8 +246,10 @@ def amplitude_protocol(params: SystemParameters, u_start: Optional[float] = None
     """Protocol (i): at fixed ``params.freq``, lower u_amp from ``u_start`` [m] by ``u_step`` [m] every
     ``step_seconds`` until the rod is lost. ``critical_value`` is u_amp,cr [m]."""
     u0 = params.u_amp if u_start is None else u_start
-    if not (u_step > 0):
+    if not (math.isfinite(u_step) and u_step > 0):
         raise ParameterError(f"u_step = {u_step!r} m must be > 0")
+    if not (math.isfinite(u0) and u0 > 0):
+        raise ParameterError(f"u_start = {u0!r} m must be > 0")
     n = int(math.floor(u0 / u_step + 1e-9))
     # down to u_amp = 0 (no drive: the rod must fall), so a critical value always exists in principle
     values = [max(0.0, round(u0 - j * u_step, 12)) for j in range(n + 1)]

@@ -54,3 +54,15 @@ def test_classification():
     assert classify(t, per, F, "injected").regime == "IN"
     assert classify(t, per, F, "ejected").regime == "EJ"
     assert classify(t[:10], per[:10], F, "diverged").regime == "DV"
+    # too short to tell: undetermined
+    assert classify(t[:500], per[:500], F, "sustained").regime == "UN"
+
+
+def test_transient_onto_a_torus_is_not_periodic():
+    """A persistent quasi-periodic component plus a decaying transient must stay QP (the spread decays,
+    but the decay slows down as the torus is reached)."""
+    t = _grid(900)
+    torus = 0.4 + 0.01 * np.cos(2 * np.pi * F * t) + 0.002 * np.cos(2 * np.pi * np.sqrt(2) * F * t)
+    x = torus + 0.02 * np.exp(-t / 60) * np.cos(2 * np.pi * 0.37 * F * t)
+    c = classify(t, x, F, "sustained")
+    assert c.regime == "QP" and not c.converging

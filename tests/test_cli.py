@@ -65,21 +65,40 @@ def test_overrides_reach_the_parameters(capsys):
     ("run --system B --duration 0", "--duration"),
     ("run --system B --zeta -1", "zeta"),
     ("run --system B --lumping half", "--lumping"),
+    ("run --system B --freq abc", "--freq"),
+    ("sweep --system A --freq-stop 26", "--freq-start"),
+    ("run --mass 0.2 --lumping 0.05", "--mass"),
+    ("protocol amplitude --system A --freq 30 --u-start -0.001", "--u-start"),
+    ("protocol amplitude --system A --freq 30 --u-start nan", "--u-start"),
+    ("protocol frequency --system A --freq 30", "--freq-stop"),
+    ("critical-curve --system A --u-max nan", "--u-max"),
+    ("critical-curve --system A --settle-periods 0", "--settle-periods"),
+    ("asymptotics --freq 1e-300", "range"),
+    ("run --system B --freq 0.5", "freq"),
 ])
 def test_bad_input_exits_2_with_one_line(capsys, argv, word):
-    with pytest.raises(SystemExit) if "--lumping" in argv else _noop():
+    try:
         rc = main(argv.split())
-        assert rc == 2
+    except SystemExit as e:       # argparse's own errors
+        rc = e.code
+    assert rc == 2
     err = capsys.readouterr().err
     assert word in err and "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1, err
 
 
-class _noop:
-    def __enter__(self):
-        return self
+def test_out_must_not_be_a_file(capsys, tmp_path):
+    f = tmp_path / "a_file"
+    f.write_text("x")
+    assert main(["run", "--duration", "1", "--out", str(f)]) == 2
+    assert "--out" in capsys.readouterr().err
 
-    def __exit__(self, *a):
-        return False
+
+def test_short_run_is_undetermined_and_json_is_strict(capsys):
+    d = _json(capsys, "run --system A --duration 0.1 --json".split())
+    assert d["outcome"] == "sustained" and d["regime"] == "UN"
+    d = _json(capsys, "asymptotics --system B --u-amp 0 --json".split())
+    assert d["appendix"]["large_eps_ell"]["ell_m"] is None      # inf -> null, valid JSON
 
 
 def test_no_traceback_from_the_console_entry_point():

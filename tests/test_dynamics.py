@@ -33,6 +33,16 @@ def test_straight_rod_falls_in_at_free_fall_time():
     assert r.t_event == pytest.approx(t_free, rel=1e-4)   # linear event interpolation, dt = 4 ms
 
 
+def test_every_straight_drop_is_an_injection():
+    """A falling rod must never jump over the injection length (it used to be reported as folded)."""
+    p = get_preset("B").replace(u_amp=0.0, zeta=0.0)
+    for ell0 in np.linspace(0.40, 0.45, 26):
+        r = simulate(p, 2.0, TipInitialState(0.0, float(ell0)))
+        assert r.outcome == "injected", ell0
+        t_free = math.sqrt(2 * (ell0 - INJECTION_LENGTH) / p.gravity)
+        assert r.t_event == pytest.approx(t_free, rel=1e-4)
+
+
 def test_lateral_frequency_is_the_clamped_cantilevers():
     """Without gravity and with a tiny tip offset the mass oscillates at sqrt(3B/(m ell^3))."""
     p = get_preset("B").replace(gravity=0.0, u_amp=0.0, zeta=0.0)
@@ -146,3 +156,12 @@ def test_rayleigh_lumping_lateral_frequency_and_limit():
     a = simulate(q, 2.0)
     b = simulate(q.replace(lumping="rayleigh"), 2.0)
     assert np.array_equal(a.ell, b.ell)
+
+
+def test_rayleigh_lumping_conserves_energy():
+    """The split-mass equations are Lagrange's for T = m_lat(ell) X'^2/2 + m y'^2/2: energy is conserved."""
+    p = get_preset("exp130").replace(lumping="rayleigh", zeta=0.0, u_amp=0.0, freq=2.5)
+    r = simulate(p, 10.0, TipInitialState(0.08, 0.45), steps_per_period=200, max_step_phase=0.03)
+    e = r.extra["energy"]
+    assert r.outcome == "sustained" and r.ell.min() < 0.3
+    assert np.max(np.abs(e - e[0])) < 1e-6 * abs(e[0])

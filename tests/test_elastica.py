@@ -80,9 +80,9 @@ def test_table_matches_exact_states():
         st = el.tip_state(x, y, B)
         nx, ny, ell, status = _force(x, y, B, v, s, d, am)
         assert status == 0
-        # cubic Hermite on 4097 nodes of smooth functions: ~1e-12 measured
-        assert nx == pytest.approx(st.force_x, rel=1e-9)
-        assert ny == pytest.approx(st.force_y, rel=1e-9, abs=1e-12)
+        # cubic Hermite on 4097 nodes of smooth functions: ~1e-12 measured (9e-12 worst of 300 random)
+        assert nx == pytest.approx(st.force_x, rel=1e-10)
+        assert ny == pytest.approx(st.force_y, rel=1e-10, abs=1e-12)
         assert ell == pytest.approx(st.ell, rel=1e-12)
 
 

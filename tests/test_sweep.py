@@ -10,6 +10,9 @@ from reduced.sweep import amplitude_protocol, critical_curve, frequency_grid, fr
 def test_frequency_grid_direction_and_validation():
     assert np.allclose(frequency_grid(32, 31.8, 0.05), [32, 31.95, 31.9, 31.85, 31.8])
     assert np.allclose(frequency_grid(2.5, 2.6, 0.05), [2.5, 2.55, 2.6])
+    assert len(frequency_grid(32, 26, 0.05)) == 121
+    assert np.allclose(frequency_grid(26, 26.12, 0.05), [26, 26.05, 26.10])   # stop not on the grid
+    assert np.allclose(frequency_grid(3, 3, 0.05), [3.0])
     with pytest.raises(ParameterError, match="freq_step"):
         frequency_grid(32, 26, -0.05)
 
@@ -38,8 +41,8 @@ def test_continuation_state_is_the_final_state():
 
 
 def test_amplitude_protocol_finds_the_critical_amplitude():
-    """Protocol (i) at 30 Hz, System A: lowering u_amp by 0.5 mm every 2 s ends in a loss; a run held at
-    one step above u_cr from the same sustained state survives, one held at u_cr does not."""
+    """Protocol (i) at 30 Hz, System A: lowering u_amp by 0.5 mm every 2 s ends in a loss at u_cr; every
+    earlier step was sustained, and the amplitude steps keep the absolute tip position continuous."""
     p = get_preset("A").replace(freq=30.0, u_amp=0.005)
     pr = amplitude_protocol(p, 0.005, u_step=5e-4, step_seconds=2.0, hold_seconds=2.0, progress=False)
     assert pr.outcome in ("injected", "ejected")
@@ -47,6 +50,19 @@ def test_amplitude_protocol_finds_the_critical_amplitude():
     assert 0 < u_cr < 0.005
     assert pr.steps[-1]["value"] == pytest.approx(u_cr)
     assert all(s["outcome"] == "sustained" for s in pr.steps[:-1])
+
+
+def test_amplitude_step_keeps_the_absolute_tip_position():
+    from reduced.dynamics import counterphase_initial_state
+    from reduced.sweep import _run_steps
+    p = get_preset("A").replace(freq=30.0)
+    seen = []
+    _run_steps(p, [0.005, 0.004], lambda q, v: q.replace(u_amp=v), 1.0, 1.0, counterphase_initial_state(p),
+               "amplitude", False, 100, record=seen.append)
+    a, b = seen
+    # X = x + u_g continuous across the step (the sleeve jumps by -1 mm at u_g = u_amp)
+    assert a.x_tip[-1] + a.u_sleeve[-1] == pytest.approx(b.x_tip[0] + b.u_sleeve[0], abs=1e-12)
+    assert b.u_sleeve[0] == pytest.approx(0.004)
 
 
 def test_frequency_protocol_steps_until_loss():

@@ -5,7 +5,9 @@ load P, nominal ell = 0.4 m, rod slid through ``N_CELLS`` segment lengths in 0.5
 settled. force_exact = P sin(theta_L) (exact for any frictionless fixed sleeve), force_sharp = M^2/(2B)
 with M measured at the nominal exit, force_mean = cell average of the summed guide contact forces along
 the sleeve axis. exit shift = (M_nominal - sqrt(2 B force_exact)) / P: how far above the nominal exit a
-sharp exit would have to sit to give force_exact with the measured moment field (dM/ds ~ P).
+sharp exit would have to sit to give force_exact with the measured moment field (dM/ds ~ P);
+negative = below. When the rod wraps the flare (R_f < 1/kappa) this is no exit position: on a curved guide
+the axial force is M_dep^2/(2B) + P sin(theta_dep) at the departure point.
 
 Run: ``python benchmarks/bench_eshelby.py``; output: benchmarks/bench_eshelby.txt.
 """

@@ -260,7 +260,8 @@ def eshelby_static(ell: float = 0.4, tip_force: float = 5.0, params: Optional[Sy
     exact = float(a[:, 2].mean())
     return {
         "force_exact": exact, "force_sharp": float(a[:, 3].mean()), "force_mean": mean,
-        "mean_rel_error": mean / exact - 1.0, "detent_peak_to_peak_rel": float((force.max() - force.min()) / mean),
+        "mean_rel_error": mean / exact - 1.0,
+        "detent_peak_to_peak_rel": float((force.max() - force.min()) / mean) if mean != 0 else float("inf"),
         "theta_tip": float(a[:, 4].mean()), "n_positions": int(n_pos), "ds": ds, "ell": ell,
         "tip_force": tip_force, "max_penetration": float(a[:, 5].max()),
         "positions": {"ell": a[:, 0].tolist(), "force": force.tolist(), "force_exact": a[:, 2].tolist(),

@@ -89,21 +89,30 @@ class TipInitialState:
 # ---------------------------------------------------------------------------------------------------
 
 @njit(cache=True, inline="always")
-def _lookup(values, slopes, d_alpha, a, col):
-    """Cubic Hermite interpolation of column ``col`` at alpha = a (0 <= a <= alpha_max)."""
+def _cell(a, d_alpha, n):
+    """Table cell i and local coordinate t in [0, 1] of alpha = a."""
     q = a / d_alpha
     i = int(q)
-    if i >= values.shape[0] - 1:
-        i = values.shape[0] - 2
-    t = q - i
+    if i >= n - 1:
+        i = n - 2
+    return i, q - i
+
+
+@njit(cache=True, inline="always")
+def _hermite(values, slopes, d_alpha, i, t, col):
+    """Cubic Hermite value of column ``col`` in cell i at local coordinate t."""
     t2 = t * t
     t3 = t2 * t
-    h00 = 2 * t3 - 3 * t2 + 1
-    h10 = t3 - 2 * t2 + t
-    h01 = -2 * t3 + 3 * t2
-    h11 = t3 - t2
-    return (h00 * values[i, col] + h10 * d_alpha * slopes[i, col]
-            + h01 * values[i + 1, col] + h11 * d_alpha * slopes[i + 1, col])
+    return ((2 * t3 - 3 * t2 + 1) * values[i, col] + (t3 - 2 * t2 + t) * d_alpha * slopes[i, col]
+            + (-2 * t3 + 3 * t2) * values[i + 1, col] + (t3 - t2) * d_alpha * slopes[i + 1, col])
+
+
+@njit(cache=True, inline="always")
+def _hermite_slope(values, slopes, d_alpha, i, t, col):
+    """d/d alpha of the cubic Hermite interpolant of column ``col`` in cell i."""
+    t2 = t * t
+    return ((6 * t2 - 6 * t) * values[i, col] / d_alpha + (3 * t2 - 4 * t + 1) * slopes[i, col]
+            + (-6 * t2 + 6 * t) * values[i + 1, col] / d_alpha + (3 * t2 - 2 * t) * slopes[i + 1, col])
 
 
 @njit(cache=True, fastmath=_FASTMATH)
@@ -113,20 +122,10 @@ def _force(x, y, B, values, slopes, d_alpha, alpha_max):
     a = math.atan2(abs(x), y)
     if not (a <= alpha_max) or r <= 0.0:
         return 0.0, 0.0, r, _FOLDED
-    q = a / d_alpha
-    i = int(q)
-    if i >= values.shape[0] - 1:
-        i = values.shape[0] - 2
-    t = q - i
-    t2 = t * t
-    t3 = t2 * t
-    h00 = 2 * t3 - 3 * t2 + 1
-    h10 = (t3 - 2 * t2 + t) * d_alpha
-    h01 = -2 * t3 + 3 * t2
-    h11 = (t3 - t2) * d_alpha
-    fx = h00 * values[i, 0] + h10 * slopes[i, 0] + h01 * values[i + 1, 0] + h11 * slopes[i + 1, 0]
-    fy = h00 * values[i, 1] + h10 * slopes[i, 1] + h01 * values[i + 1, 1] + h11 * slopes[i + 1, 1]
-    rho = h00 * values[i, 2] + h10 * slopes[i, 2] + h01 * values[i + 1, 2] + h11 * slopes[i + 1, 2]
+    i, t = _cell(a, d_alpha, values.shape[0])
+    fx = _hermite(values, slopes, d_alpha, i, t, 0)
+    fy = _hermite(values, slopes, d_alpha, i, t, 1)
+    rho = _hermite(values, slopes, d_alpha, i, t, 2)
     s = B / (r * r)
     if x < 0.0:
         fx = -fx
@@ -137,18 +136,9 @@ def _force(x, y, B, values, slopes, d_alpha, alpha_max):
 def _ell_gradient(x, y, values, slopes, d_alpha):
     """(d ell/dx, d ell/dy) of ell = r / rho(alpha), alpha = atan2(|x|, y)."""
     r = math.sqrt(x * x + y * y)
-    a = math.atan2(abs(x), y)
-    q = a / d_alpha
-    i = int(q)
-    if i >= values.shape[0] - 1:
-        i = values.shape[0] - 2
-    t = q - i
-    t2 = t * t
-    t3 = t2 * t
-    rho = ((2 * t3 - 3 * t2 + 1) * values[i, 2] + (t3 - 2 * t2 + t) * d_alpha * slopes[i, 2]
-           + (-2 * t3 + 3 * t2) * values[i + 1, 2] + (t3 - t2) * d_alpha * slopes[i + 1, 2])
-    drho = ((6 * t2 - 6 * t) * values[i, 2] / d_alpha + (3 * t2 - 4 * t + 1) * slopes[i, 2]
-            + (-6 * t2 + 6 * t) * values[i + 1, 2] / d_alpha + (3 * t2 - 2 * t) * slopes[i + 1, 2])
+    i, t = _cell(math.atan2(abs(x), y), d_alpha, values.shape[0])
+    rho = _hermite(values, slopes, d_alpha, i, t, 2)
+    drho = _hermite_slope(values, slopes, d_alpha, i, t, 2)
     sg = 1.0 if x >= 0.0 else -1.0
     lx = x / (r * rho) - drho * sg * y / (r * rho * rho)
     ly = y / (r * rho) + drho * abs(x) / (r * rho * rho)

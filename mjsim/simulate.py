@@ -395,10 +395,21 @@ def run_mujoco(params: SystemParameters, duration: float, start: Union[str, Path
     if start_used == "saved":
         # the saved state fixes the model's structure (N, root, guide, ell0); the physics is ``params``,
         # so a state can be carried over to a rebuilt model with other masses (continuation)
-        built = build_model(params, saved["settings"], ell=saved["ell0"])
-        sim = Simulation(built, saved["phase"])
+        nominal = saved["settings"].timestep
+        k = max(1, int(math.ceil(params.period / spp / nominal - 1e-9)))
+        if k != steps_per_sample or abs(h - params.period / (spp * k)) > 0:
+            steps_per_sample = k
+            h = params.period / (spp * k)
+        built = build_model(params, saved["settings"].replace(timestep=h), ell=saved["ell0"])
+        sim = Simulation(built, 0.0)
         sim.set_state(saved["state"])
-        start_info["file"] = str(start)
+        # keep the drive continuous when the frequency changes (continuation in freq): the new clock
+        # starts where the new drive has the old drive's phase, omega' t' = omega t + phase
+        old = saved["params"]
+        if old.freq != params.freq or saved["phase"] != 0.0:
+            sim.d.time = (old.omega * saved["time"] + saved["phase"]) / params.omega
+        # (same drive: the saved clock is kept bit for bit; the runs are sensitive to 1-ulp changes)
+        start_info.update({"file": str(start), "saved_time": saved["time"], "saved_freq": old.freq})
     elif start_used == "reduced":
         ell_a = elastica.tip_state(initial.x, initial.y, params.bending_stiffness).ell
         built = build_model(params, settings, ell=ell_a)

@@ -63,7 +63,7 @@ def test_static_emergent_force_cell_average(eshelby_5n):
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason="open: the default guide (walls + R = 0.6 m flare) leaves a 49 % "
-                   "peak-to-peak detent at P = 5 N (benchmarks/bench_eshelby.txt); no design tried met 10 % "
-                   "at every load")
+                   "peak-to-peak detent over one cell at P = 5 N (62 % over two cells, benchmarks/"
+                   "bench_eshelby.txt); no design tried met 10 % at every load")
 def test_static_emergent_force_detent(eshelby_5n):
     assert eshelby_5n["detent_peak_to_peak_rel"] < ESHELBY_DETENT_MAX

@@ -7,7 +7,9 @@ Same drive as the hard target (u_amp = 5 mm, freq = 2.5 Hz, zeta = 0.005 tip dam
      orbit (the same orbit for all, since the paper lumps the whole rod);
   C. continuation in rod mass: from the light-rod state, rod mass raised in steps (state carried over to
      the rebuilt model at a whole period), STEP_TIME seconds per step, then the end state run on;
-  D. exp130 hold-and-release at ell_hold = 0.485 m (the split-mass reduced orbit, NOTES).
+  D. exp130 hold-and-release at ell_hold = 0.485 m (the split-mass reduced orbit, NOTES);
+  E. on the split-mass reduced orbit (lumping='rayleigh': axial and weight m_L + gamma L, lateral
+     m_L + 33/140 gamma ell), for exp130 (40 s) and the 30 g rod; run alone with ``python bench_real_rod.py E``.
 Prints outcome, time up, ell_mean (over the time up after SKIP s) and the stroboscopic spread.
 
 Run: ``python benchmarks/bench_real_rod.py``; output: benchmarks/bench_real_rod.txt.
@@ -45,7 +47,24 @@ def line(label, r):
     print(f"| {label} | {r.outcome} | {t_up:.2f} | {stats} | {r.metadata['wall_time']:.0f} |", flush=True)
 
 
+def split_mass():
+    exp130 = get_preset("exp130")
+    for rod, dur in ((0.067, 2 * DURATION), (0.030, DURATION)):
+        p = exp130.replace(tip_mass=TOTAL - rod, rod_mass=rod)
+        ini, red = reduced_orbit_state(p.replace(lumping="rayleigh"), 2000)
+        if ini is None:
+            print(f"| E gamma L = {1e3 * rod:.0f} g: split-mass reduced model {red.outcome}, no start |")
+            continue
+        line(f"E m_L = {1e3 * (TOTAL - rod):.0f} g, gamma L = {1e3 * rod:.0f} g, split-mass orbit start "
+             f"(reduced ell_mean {red.ell[-10000:].mean():.4f} m)", run_mujoco(p, dur, start="reduced", initial=ini))
+
+
 def main():
+    import sys
+    if sys.argv[1:] == ["E"]:
+        print("| run | outcome | t up [s] | ell_mean [m] | ell range [m] | strobe spread | mean axial contact force [N] "
+              "| max abs theta_tip [rad] | wall [s] |\n|---|---|---|---|---|---|---|---|---|")
+        return split_mass()
     hdr = ("| run | outcome | t up [s] | ell_mean [m] | ell range [m] | strobe spread | mean axial contact force [N] "
            "| max abs theta_tip [rad] | wall [s] |\n|---|---|---|---|---|---|---|---|---|")
     print(f"drive: u_amp = 5 mm, freq = 2.5 Hz, zeta = 0.005, N = 80; averages after {SKIP} s")

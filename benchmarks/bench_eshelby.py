@@ -44,7 +44,22 @@ def row(name, n, P, g):
           f"{time.perf_counter() - t:.0f} |", flush=True)
 
 
+#: Soft mouth without a flare (run with ``python bench_eshelby.py mouth``; one cell): vertical walls give
+#: horizontal contact normals, so the axial force can only come from the corner at the exit.
+MOUTH_ONLY = {f"no flare, 50 mm mouth, d {d}": GuideSettings(flare_radius=0.0, mouth_height=0.05,
+                                                           mouth_solimp=(d, d, 0.001, 0.5, 2.0))
+              for d in (0.99, 0.9, 0.7)}
+
+
 def main():
+    import sys
+    if sys.argv[1:] == ["mouth"]:
+        global N_CELLS
+        N_CELLS = 1
+        for name, g in MOUTH_ONLY.items():
+            for P in (1.8, 8.5):
+                row(name, 80, P, g)
+        return
     print(f"ell = 0.4 m, {N_CELLS} cells in 0.5 mm steps")
     print("| guide | ds [mm] | P [N] | theta_tip [rad] | force_exact [N] | force_sharp [N] | force_mean [N] "
           "| mean vs exact | detent p-p | exit shift [mm] | max penetration [mm] | wall [s] |")

@@ -165,7 +165,10 @@ class ModelSettings:
         _require("drive_frequency", self.drive_frequency > 0.0, "(0, inf) Hz", self.drive_frequency)
 
     def replace(self, **changes) -> "ModelSettings":
+        """A copy with some fields changed; a new ``n_segments`` re-derives the default rigid root."""
         import dataclasses
+        if "n_segments" in changes and "rigid_root_segments" not in changes:
+            changes["rigid_root_segments"] = None
         return dataclasses.replace(self, **changes)
 
 

@@ -109,3 +109,35 @@ def test_rod_velocity_tip_and_sliding():
     # the material point at the exit moves along the sleeve axis at the sliding speed
     vxe, vye, _ = el.rod_velocity(x, y, 0.3, -0.2, [el.tip_state(x, y, B).ell])
     assert abs(vxe[0]) < 1e-5 and vye[0] == pytest.approx(ell_dot, rel=1e-5)
+
+
+def _printed_balance_residual(theta):
+    """Relative residual of the paper's printed Eq. (oss_elastica2) on an exact configurational state.
+
+    The printed closed forms (elasticaintegration) reproduce our tip position only with the opposite sign
+    of beta to the one in N_x = R sin beta (beta_p = -beta); with +beta, sigma is undefined (|arg| > 1).
+    """
+    from scipy.special import ellipe, ellipeinc, ellipk, ellipkinc
+
+    x, y = el.state_from_ell_theta(0.4, theta)
+    st = el.tip_state(x, y, B)
+    bp = -st.beta
+    k = math.sin((st.theta_tip - bp) / 2)
+    m = k * k
+    sig = -math.asin(math.sin(bp / 2) / k)
+    D = ellipk(m) - ellipkinc(sig, m)
+    dE = ellipe(m) - ellipeinc(sig, m)
+    A1, A2 = -1 + 2 * dE / D, -2 * k * math.cos(sig) / D
+    # the printed tip position formulas hold with beta_p ...
+    assert 0.4 * (A1 * math.sin(bp) - A2 * math.cos(bp)) == pytest.approx(x, rel=1e-12)
+    assert 0.4 * (A1 * math.cos(bp) + A2 * math.sin(bp)) == pytest.approx(y, rel=1e-12)
+    lhs = math.cos(bp)
+    rhs = 2 * ((2 * dE - D) * math.sin(bp) * math.cos(bp) + k * math.cos(sig) * math.cos(2 * bp)) ** 2
+    return (rhs - lhs) / lhs
+
+
+def test_printed_balance_is_not_the_configurational_balance():
+    """NOTES: the printed balance is 6 % off at theta_L = 0.15 and 69 % at 0.6. On states that satisfy
+    N_y = -M^2/(2B) to 1e-15 (test above) it is violated by that much, so it is not used here."""
+    assert _printed_balance_residual(0.15) == pytest.approx(-0.0589, abs=1e-3)
+    assert _printed_balance_residual(0.6) == pytest.approx(-0.695, abs=1e-3)

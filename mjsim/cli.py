@@ -359,6 +359,35 @@ def cmd_bifurcation(args) -> int:
     return 0
 
 
+def cmd_video(args) -> int:
+    """Off-screen video of a MuJoCo run (EGL by default; MUJOCO_GL=osmesa for software OSMesa)."""
+    import os
+
+    p = _params(args)
+    _positive("--duration", args.duration)
+    for name in ("fps", "width", "height", "n_segments"):
+        _positive("--" + name.replace("_", "-"), getattr(args, name), integer=True)
+    if Path(args.out).suffix not in (".mp4", ".gif"):
+        raise CLIError(f"--out = {args.out!r} must end in .mp4 or .gif")
+    os.environ.setdefault("MUJOCO_GL", "egl")       # read by mujoco at its first import, which is below
+    from mjsim.render import render_run
+
+    try:
+        result, meta = render_run(p, args.duration, args.out, fps=args.fps, width=args.width, height=args.height,
+                                  camera=args.camera, start=args.start, n_segments=args.n_segments,
+                                  progress=not args.json and sys.stderr.isatty())
+    except Exception as e:  # an OpenGL context that cannot be made is an environment problem, not a bug
+        if type(e).__name__ in ("FatalError", "ArgumentError") or "GL" in str(e) or "EGL" in str(e):
+            raise CLIError(f"off-screen rendering is unavailable with MUJOCO_GL={os.environ.get('MUJOCO_GL')}"
+                           f" ({type(e).__name__}: {e}); install libegl1/libegl-mesa0 or libosmesa6")
+        raise
+    summary = {"outcome": result.outcome, "message": result.message, **meta,
+               "wall_time": result.metadata.get("wall_time"), "params": p.to_dict()}
+    _emit(args, summary, [f"wrote {meta['video']}: {meta['frames']} frames ({meta['seconds_per_frame'] * 1e3:.0f} ms "
+                          f"each, {meta['gl_backend']}); run {result.outcome}"])
+    return 0
+
+
 def cmd_eshelby(args) -> int:
     from mjsim.simulate import eshelby_static
 
@@ -465,6 +494,19 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--out", default="results/bifurcation_B")
     b.add_argument("--json", action="store_true")
     b.set_defaults(func=cmd_bifurcation)
+
+    v = sub.add_parser("video", help="off-screen rendered video of a MuJoCo run (EGL/OSMesa)")
+    _add_system_args(v, default_system="exp130")
+    v.add_argument("--duration", type=float, default=10.0, help="simulated time [s]")
+    v.add_argument("--start", default="auto", help="auto | reduced | hold | saved-state path")
+    v.add_argument("--fps", type=int, default=30)
+    v.add_argument("--width", type=int, default=640)
+    v.add_argument("--height", type=int, default=480)
+    v.add_argument("--camera", default="front", help="front | exit_closeup")
+    v.add_argument("--n-segments", type=int, default=80)
+    v.add_argument("--out", default="results/sleeve.mp4", help="output .mp4 or .gif")
+    v.add_argument("--json", action="store_true")
+    v.set_defaults(func=cmd_video)
 
     e = sub.add_parser("eshelby", help="MuJoCo static check of the emergent configurational force")
     e.add_argument("--ell", type=float, default=0.4, help="external length [m]")

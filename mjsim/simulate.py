@@ -331,7 +331,8 @@ def run_mujoco(params: SystemParameters, duration: float, start: Union[str, Path
                settings: Optional[ModelSettings] = None, run: RunSettings = RunSettings(),
                initial=None, ell_hold: Optional[float] = None, hold_time: float = 4.0,
                settle_periods: int = 2000, state_out: Optional[Path] = None,
-               model_out: Optional[Path] = None, progress: bool = False) -> SimulationResult:
+               model_out: Optional[Path] = None, progress: bool = False,
+               sample_callback=None) -> SimulationResult:
     """Simulate the MuJoCo rod for ``duration`` seconds of the drive u_g = u_amp cos(2 pi freq t + phase).
 
     Parameters
@@ -356,6 +357,8 @@ def run_mujoco(params: SystemParameters, duration: float, start: Union[str, Path
         Save the final state here (to continue with start (c)).
     model_out : path, optional
         Write the compiled MJCF used by the run.
+    sample_callback : callable(Simulation), optional
+        Called at every output sample (after ``mj_forward``), e.g. to render frames (:mod:`mjsim.render`).
 
     Returns
     -------
@@ -445,6 +448,8 @@ def run_mujoco(params: SystemParameters, duration: float, start: Union[str, Path
     rows = []
     mujoco.mj_forward(sim.m, sim.d)
     rows.append(sim.observe())
+    if sample_callback is not None:
+        sample_callback(sim)
     outcome, message, t_event = "sustained", "sustained: the rod stayed suspended for the whole run", None
     report_every = max(1, n_samples // 20)
     for k in range(n_samples):
@@ -458,6 +463,8 @@ def run_mujoco(params: SystemParameters, duration: float, start: Union[str, Path
         mujoco.mj_forward(sim.m, sim.d)
         obs = sim.observe()
         rows.append(obs)
+        if sample_callback is not None:
+            sample_callback(sim)
         if obs["ell"] < inj:
             outcome, t_event = "injected", sim.d.time
             message = f"injected: external length fell below {inj:.4g} m"

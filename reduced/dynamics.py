@@ -352,10 +352,23 @@ def simulate(params: SystemParameters, duration: float, initial: Optional[TipIni
         extra={"vx_tip": z[:, VX], "vy_tip": z[:, VY], "moment": moment,
                "axial_force": moment ** 2 / (2 * params.bending_stiffness), "energy": e},
         metadata={"integrator": "RK4 fixed step (compiled), alpha-table elastica", "timestep": dt,
+                  "versions": _versions(),
                   "steps_per_period": steps_per_period, "samples_per_period": samples_per_period,
                   "injection_length": injection_length, "wall_time": wall,
                   "initial": initial.__dict__, "final_state": final.__dict__},
     )
+
+
+def _versions() -> dict:
+    import numba
+    import scipy
+    from importlib import metadata
+
+    try:
+        pkg = metadata.version("sliding-sleeve")
+    except metadata.PackageNotFoundError:  # pragma: no cover - running from a bare checkout
+        pkg = "unknown"
+    return {"sliding-sleeve": pkg, "numpy": np.__version__, "scipy": scipy.__version__, "numba": numba.__version__}
 
 
 def final_state(result: SimulationResult) -> TipInitialState:

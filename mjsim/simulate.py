@@ -40,6 +40,19 @@ INJECTION_LENGTH = 0.01
 PENETRATION_LIMIT = 0.25
 #: A node below the exit further than this fraction of H outside the guide line has tunnelled.
 TUNNEL_LIMIT = 1.0
+#: Collision window around the exit [m]: nodes deeper than WINDOW_BELOW (at least 4 ds) inside the
+#: sleeve, or higher than WINDOW_ABOVE (at least 2 ds) above the flare top, are not collision-tested.
+#: The exit couple is carried within a few ds of the exit; deeper inside the straight chain is held by
+#: the prismatic root and its own stiffness (lateral inertial load gamma * omega^2 u_amp ~ 0.1 N/m for
+#: exp130 at 2.5 Hz bends the 0.16 m inner span by < 1 um). It halves the active contacts; the tunnelling
+#: guard still checks every node below the exit at every sample. Off by default (``Simulation(...,
+#: collision_window=True)`` to try it): measured 1.12-1.35x at N = 80 on a loaded machine, light rod
+#: 10 s ell_mean 0.44146 vs 0.43979 m without it; not yet validated over 40 s, so not the default.
+WINDOW_BELOW = 0.04
+WINDOW_ABOVE = 0.02
+#: Steps between moves of the window (a node moves ~ell' h WINDOW_EVERY < 1 mm in that time).
+WINDOW_EVERY = 10
+
 #: Samples per period when none are given (multiple of 4: includes t = k/f, (k + 1/4)/f, (k + 1/2)/f).
 SAMPLES_PER_PERIOD = 100
 
@@ -81,9 +94,12 @@ class Simulation:
         Apply the reduced model's tip damper c(ell) v (default True).
     drive : bool
         Drive the sleeve (False: the sleeve is held at u = 0 by the same PD loop).
+    collision_window : bool
+        Collision-test only the nodes near the exit (:data:`WINDOW_BELOW`); an experimental speed-up.
     """
 
-    def __init__(self, built: BuiltModel, phase: float = 0.0, *, damper: bool = True, drive: bool = True):
+    def __init__(self, built: BuiltModel, phase: float = 0.0, *, damper: bool = True, drive: bool = True,
+                 collision_window: bool = False):
         self.built = built
         self.m = built.model
         self.d = mujoco.MjData(self.m)
@@ -105,6 +121,14 @@ class Simulation:
         self._nodes = set(int(g) for g in built.node_geoms)
         self._node_arr = built.node_geoms
         self._xw = 0.5 * self.p.rod_thickness + st.guide.clearance
+        # Collision window: only nodes between WINDOW_BELOW below the exit and the flare top (+ margin)
+        # are tested against the guide; it is moved every WINDOW_EVERY steps.
+        self._window = None
+        if collision_window and not built.clamped:
+            ds = built.ds
+            self._window = (-max(WINDOW_BELOW, 4.0 * ds), st.guide.flare_height + max(WINDOW_ABOVE, 2.0 * ds))
+            self._contype0 = self.m.geom_contype[self._node_arr].copy()
+        self._steps = 0
 
     # ---- kinematics --------------------------------------------------------------------------
     def u_g(self, t: float) -> tuple[float, float, float]:
@@ -140,6 +164,9 @@ class Simulation:
         m, d = self.m, self.d
         pen_lim = self._pen_limit
         for _ in range(n):
+            if self._window is not None and self._steps % WINDOW_EVERY == 0:
+                self._move_window()
+            self._steps += 1
             self._apply_controls()
             mujoco.mj_step(m, d)
             if d.warning.number.any():
@@ -161,6 +188,13 @@ class Simulation:
         return True
 
     _pen_limit = PENETRATION_LIMIT * 2.04e-3
+
+    def _move_window(self) -> None:
+        """Switch guide collisions on only for nodes inside the collision window around the exit."""
+        d = self.d
+        z = d.geom_xpos[self._node_arr, 2] - d.site_xpos[self.built.exit_site][2]
+        lo, hi = self._window
+        self.m.geom_contype[self._node_arr] = np.where((z > lo) & (z < hi), self._contype0, 0)
 
     # ---- observables -------------------------------------------------------------------------
     def observe(self) -> dict:

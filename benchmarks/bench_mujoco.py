@@ -1,6 +1,6 @@
 """Cost of the MuJoCo engine: wall seconds per simulated second, in one run on one core.
 
-For N = 40, 80, 160 (ds = 20, 10, 5 mm), the default model (node-sphere skin, rigid root of 0.3 L,
+For N = 40, 80, 160 (ds = 20, 10, 5 mm), the default model (node-sphere skin, rigid root of 0.25 L,
 discrete integrator, h = 1e-4 s) and a naive serial chain (capsules colliding, a one-segment root, the
 rest identical) run the same second of the light-rod case (m_L = 0.195 kg, gamma L = 0.002 kg, 2.5 Hz,
 5 mm) from the same reduced-orbit start; the ratio of the two is the speed-up at equal N and step. The
@@ -33,6 +33,9 @@ def main():
     light = get_preset("B", tip_mass=0.195, rod_mass=0.002)
     ini, _ = reduced_orbit_state(light, 2000)
     ns = [40, 80, 160]
+    print("speed-up at equal N and h, not at equal accuracy: the naive capsule chain (sharp roller-like exit)")
+    print("falls in within 5-7 s in the light-rod validation (NOTES), so its physics is worse at any cost;")
+    print("real-time target: wall / sim <= 1")
     print("| N | ds [mm] | default [wall s / sim s] | naive [wall s / sim s] | speed-up | default outcome |")
     print("|---|---|---|---|---|---|")
     dflt = []

@@ -44,7 +44,7 @@ TIMESTEP_RANGE = (1e-6, 5e-4)
 
 #: Default rigid root: the bottom 25 % of the rod is one body. It caps ell at 0.75 L (0.6 m for L = 0.8 m)
 #: and shortens the chain that the dense serial mass matrix makes cost ~N^2: 0.3 L (cap 0.56 m) was
-#: 2.3x faster than a one-segment root but the real rod, once up, reached ell = 0.559 m
+#: 2.3x faster than a one-segment root (development runs) but the real rod, once up, reached ell = 0.559 m
 #: (benchmarks/bench_real_rod_long.txt); 0.2 L cost 1.6x more than 0.3 L at N = 80; 0.25 L leaves 4 cm above
 #: every sustained ell seen (0.36-0.56 m).
 ROOT_FRACTION = 0.25
@@ -147,6 +147,9 @@ class ModelSettings:
     guide: GuideSettings = field(default_factory=GuideSettings)
 
     def __post_init__(self) -> None:
+        lo, hi = N_SEGMENTS_RANGE
+        _require("n_segments", isinstance(self.n_segments, (int, np.integer)) and lo <= self.n_segments <= hi,
+                 f"integers [{lo}, {hi}]", self.n_segments)
         if self.rigid_root_segments is None:
             object.__setattr__(self, "rigid_root_segments", max(1, int(ROOT_FRACTION * self.n_segments)))
         _require("rigid_root_segments", isinstance(self.rigid_root_segments, (int, np.integer))

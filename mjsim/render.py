@@ -59,10 +59,13 @@ def render_run(params, duration: float, path, *, fps: int = 30, width: int = 640
     for name, v in (("fps", fps), ("width", width), ("height", height)):
         if not (isinstance(v, int) and 0 < v <= 8192):
             raise ValueError(f"{name} = {v!r} must be an integer in [1, 8192]")
+    from .simulate import SAMPLES_PER_PERIOD
+
     period = 1.0 / params.freq
-    # samples per period: a multiple of 4 giving at least one sample per frame
-    spp = max(4, 4 * math.ceil(fps * period / 4))
-    run_kw.setdefault("samples_per_period", spp)
+    # keep the run's own sampling (and so its time step and trajectory) unless the video needs more
+    # samples than it has: then a multiple of 4 giving at least one sample per frame
+    if fps * period > SAMPLES_PER_PERIOD:
+        run_kw.setdefault("samples_per_period", 4 * math.ceil(fps * period / 4))
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     state = {"renderer": None, "writer": None, "next": None, "frames": 0, "render_s": 0.0}

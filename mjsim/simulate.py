@@ -111,7 +111,7 @@ class Simulation:
         self.omega = self.p.omega
         st = built.settings
         self.drive_mass = st.sleeve_mass + self.p.tip_mass + self.p.rod_mass
-        self.c_coef = 2.0 * self.p.zeta * math.sqrt(3.0 * self.p.mass * self.p.bending_stiffness)
+        self.c_coef = 2.0 * self.p.zeta * math.sqrt(3.0 * self.p.bending_stiffness)
         self._v6 = np.zeros(6)
         self._f6 = np.zeros(6)
         self.failure: Optional[str] = None
@@ -153,7 +153,8 @@ class Simulation:
         f[:3] = self.tip_force
         if self.damper and self.c_coef > 0.0:
             ell = max(self.ell, 1e-3)
-            c = self.c_coef / ell ** 1.5
+            # c = 2 zeta sqrt(3 m B / ell^3) with the reduced model's lateral mass (m, or the rayleigh m_lat(ell))
+            c = self.c_coef * math.sqrt(self.p.lateral_mass(ell)) / ell ** 1.5
             mujoco.mj_objectVelocity(self.m, d, mujoco.mjtObj.mjOBJ_BODY, b.tip_body, self._v6, 0)
             f[0] += -c * self._v6[3]
             f[1] += -c * self._v6[4]
@@ -168,10 +169,11 @@ class Simulation:
                 self._move_window()
             self._steps += 1
             self._apply_controls()
+            t_before = d.time          # MuJoCo may auto-reset the data (and its clock) on a bad state
             mujoco.mj_step(m, d)
             if d.warning.number.any():
                 w = [mujoco.mjtWarning(i).name for i in np.flatnonzero(d.warning.number)]
-                self.failure = f"diverged: MuJoCo warning {', '.join(w)} at t = {d.time:.6f} s"
+                self.failure = f"diverged: MuJoCo warning {', '.join(w)} in the step from t = {t_before:.6f} s"
                 return False
             nc = d.ncon
             if nc:
@@ -188,6 +190,15 @@ class Simulation:
         return True
 
     _pen_limit = PENETRATION_LIMIT * 2.04e-3
+
+    def rod_energy(self) -> float:
+        """Mechanical energy of rod and tip mass [J]: absolute kinetic energy, gravity (world z), hinge
+        springs; MuJoCo's total (mjENBL_ENERGY) less the driven sleeve's kinetic and gravity terms."""
+        m, d, b = self.m, self.d, self.built
+        sb = m.dof_bodyid[b.sleeve_dof]
+        ms = m.body_mass[sb]
+        sleeve = 0.5 * ms * d.qvel[b.sleeve_dof] ** 2 - ms * float(np.dot(m.opt.gravity, d.xipos[sb]))
+        return float(d.energy[0] + d.energy[1] - sleeve)
 
     def _move_window(self) -> None:
         """Switch guide collisions on only for nodes inside the collision window around the exit."""
@@ -242,7 +253,7 @@ class Simulation:
             "vx_tip": self._v6[3] - vsl, "vy_tip": self._v6[5],
             "moment": moment, "axial_force": axial, "lateral_contact_force": lateral,
             "eshelby_from_moment": moment ** 2 / (2 * p.bending_stiffness),
-            "max_penetration": self.max_penetration, "energy": float(d.energy[0] + d.energy[1]),
+            "max_penetration": self.max_penetration, "energy": self.rod_energy(),
         }
 
     def tunnelled(self) -> Optional[str]:
@@ -360,6 +371,27 @@ def reduced_orbit_state(params: SystemParameters, settle_periods: int = 2000, ph
     return dynamics.final_state(res), res
 
 
+def _versions() -> dict:
+    from reduced.dynamics import _versions as reduced_versions
+    return {**reduced_versions(), "mujoco": mujoco.__version__}
+
+
+#: Free rod length kept between a start's external length and the rigid root's cap [m].
+ROOT_MARGIN = 0.05
+
+
+def _root_for(settings: ModelSettings, params: SystemParameters, ell_start: float) -> ModelSettings:
+    """Shorten the rigid root, if needed, so that its cap L - n_root ds lies ROOT_MARGIN above ell_start."""
+    ds = params.rod_length / settings.n_segments
+    n_max = int(math.floor((params.rod_length - ell_start - ROOT_MARGIN) / ds + 1e-9))
+    if n_max < 1:
+        raise ValueError(f"ell = {ell_start:.4g} m at the start leaves less than {ROOT_MARGIN} m of rod inside "
+                         f"the sleeve (L = {params.rod_length} m)")
+    if settings.rigid_root_segments > n_max:
+        settings = settings.replace(rigid_root_segments=n_max)
+    return settings
+
+
 def run_mujoco(params: SystemParameters, duration: float, start: Union[str, Path] = "auto", *,
                n_segments: int = 80, timestep: float = 1e-4, samples_per_period: int = SAMPLES_PER_PERIOD,
                settings: Optional[ModelSettings] = None, run: RunSettings = RunSettings(),
@@ -404,9 +436,16 @@ def run_mujoco(params: SystemParameters, duration: float, start: Union[str, Path
     """
     if not (isinstance(duration, (int, float)) and duration > 0 and math.isfinite(duration)):
         raise ValueError(f"duration = {duration!r} must be a positive number of seconds")
+    if not (isinstance(samples_per_period, (int, np.integer)) and 1 <= samples_per_period <= 10000):
+        raise ValueError(f"samples_per_period = {samples_per_period!r} is outside the allowed range [1, 10000]")
+    if isinstance(start, str) and start not in ("auto", "reduced", "hold") and not Path(start).exists():
+        raise ValueError(f"start = {start!r} is neither 'auto', 'reduced', 'hold' nor an existing state file")
+    if start == "hold" and not (math.isfinite(hold_time) and hold_time >= 0):
+        raise ValueError(f"hold_time = {hold_time!r} s must be >= 0")
     if settings is None:
         settings = ModelSettings(n_segments=n_segments, timestep=timestep)
     spp = int(samples_per_period)
+    nominal_h = settings.timestep      # the requested step, before trimming to whole samples per period
     steps_per_sample = max(1, int(math.ceil(params.period / spp / settings.timestep - 1e-9)))
     h = params.period / (spp * steps_per_sample)
     settings = settings.replace(timestep=h)
@@ -432,8 +471,8 @@ def run_mujoco(params: SystemParameters, duration: float, start: Union[str, Path
     if start_used == "saved":
         # the saved state fixes the model's structure (N, root, guide, ell0); the physics is ``params``,
         # so a state can be carried over to a rebuilt model with other masses (continuation)
-        nominal = saved["settings"].timestep
-        k = max(1, int(math.ceil(params.period / spp / nominal - 1e-9)))
+        # trim the requested step (not the saved, already trimmed one: continuation would shrink it)
+        k = max(1, int(math.ceil(params.period / spp / nominal_h - 1e-9)))
         if k != steps_per_sample or abs(h - params.period / (spp * k)) > 0:
             steps_per_sample = k
             h = params.period / (spp * k)
@@ -449,6 +488,7 @@ def run_mujoco(params: SystemParameters, duration: float, start: Union[str, Path
         start_info.update({"file": str(start), "saved_time": saved["time"], "saved_freq": old.freq})
     elif start_used == "reduced":
         ell_a = elastica.tip_state(initial.x, initial.y, params.bending_stiffness).ell
+        settings = _root_for(settings, params, ell_a)
         built = build_model(params, settings, ell=ell_a)
         sim = Simulation(built, 0.0)
         sim.set_reduced_state(initial.x, initial.y, initial.vx, initial.vy,
@@ -460,8 +500,10 @@ def run_mujoco(params: SystemParameters, duration: float, start: Union[str, Path
             from reduced.asymptotics import asymptotics
             a = asymptotics(params.mass, params.bending_stiffness, params.freq, params.u_amp, params.gravity)
             ell_hold = min(a.ell_m_minus, 0.9 * params.rod_length)
+        settings = _root_for(settings, params, ell_hold)
         built = build_model(params, settings, ell=ell_hold)
         sim = Simulation(built, 0.0)
+        sim._pen_limit = run.penetration_limit * params.rod_thickness   # the hold is guarded alike
         mujoco.mj_resetData(sim.m, sim.d)
         sim.d.qpos[built.sleeve_qpos] = params.u_amp
         sim.d.eq_active[built.hold_equality] = 1
@@ -528,7 +570,7 @@ def run_mujoco(params: SystemParameters, duration: float, start: Union[str, Path
         "integrator": built.settings.integrator, "solver": built.settings.solver,
         "hinge_damping": built.settings.hinge_damping, "guide": asdict(built.settings.guide),
         "injection_length": inj, "samples_per_period": spp, "phase": sim.phase,
-        "mujoco_version": mujoco.__version__, "damper": "xfrc_applied -c(ell) v_tip, c = 2 zeta sqrt(3 m B / ell^3)",
+        "mujoco_version": mujoco.__version__, "versions": _versions(), "damper": "xfrc_applied -c(ell) v_tip, c = 2 zeta sqrt(3 m B / ell^3)",
         "max_penetration": sim.max_penetration,
     }
     return SimulationResult(t=t, **main, outcome=outcome, message=message, params=params, engine="mujoco",

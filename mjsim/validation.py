@@ -246,10 +246,11 @@ def eshelby_static(ell: float = 0.4, tip_force: float = 5.0, params: Optional[Sy
     n_pos = int(round(n_cells * ds / step))
     offsets = (np.arange(n_pos) - n_pos // 2) * (n_cells * ds / n_pos)
     rows = []
+    unsettled = 0
     mujoco.mj_forward(sim.m, sim.d)
     for k, dq in enumerate(offsets):
         sim.m.eq_data[eq, 0] = dq
-        _settle(sim, settle_time if k == 0 else 0.5 * settle_time, settle_tol)
+        unsettled += not _settle(sim, settle_time if k == 0 else 0.5 * settle_time, settle_tol)
         mujoco.mj_forward(sim.m, sim.d)
         o = sim.observe()
         rows.append((sim.ell, o["axial_force"], tip_force * math.sin(o["theta_tip"]), o["eshelby_from_moment"],
@@ -264,6 +265,7 @@ def eshelby_static(ell: float = 0.4, tip_force: float = 5.0, params: Optional[Sy
         "detent_peak_to_peak_rel": float((force.max() - force.min()) / mean) if mean != 0 else float("inf"),
         "theta_tip": float(a[:, 4].mean()), "n_positions": int(n_pos), "ds": ds, "ell": ell,
         "tip_force": tip_force, "max_penetration": float(a[:, 5].max()),
+        "n_unsettled": int(unsettled),   # positions whose residual speed stayed above settle_tol
         "positions": {"ell": a[:, 0].tolist(), "force": force.tolist(), "force_exact": a[:, 2].tolist(),
                       "force_sharp": a[:, 3].tolist()},
     }

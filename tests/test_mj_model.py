@@ -38,7 +38,9 @@ def test_built_model_names_and_warning_free_steps(system):
             assert mujoco.mj_name2id(m, kind, nm) >= 0, nm
     assert m.opt.integrator == mujoco.mjtIntegrator.mjINT_DISCRETE
     # bending stiffness B/ds per hinge and the real distributed mass
-    assert np.allclose(m.jnt_stiffness[built.hinge_qpos - 2 + 2], p.bending_stiffness / built.ds)
+    hinges = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"rod_hinge_{k}") for k in range(1, 40)]
+    assert len(hinges) == 39 and min(hinges) >= 0
+    assert np.allclose(m.jnt_stiffness[hinges], p.bending_stiffness / built.ds)
     rod_mass = sum(m.body_mass[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"rod_{k}")] for k in range(40))
     assert rod_mass == pytest.approx(max(p.rod_mass, 40e-9), rel=1e-9)
     sim = Simulation(built)

@@ -56,9 +56,26 @@ def eshelby_5n():
     return v.eshelby_static(ell=0.4, tip_force=5.0, n_cells=1)
 
 
+#: Loads of the issue's range theta_tip ~ 0.1-0.6 rad at ell = 0.4 m (benchmarks/bench_eshelby.txt has two
+#: cells and ds = 5 mm too). 1.8 N fails the 2 % cell average (-10 % measured): strict xfail, so it is
+#: noticed when it starts to pass.
+LOADS = [pytest.param(1.8, marks=pytest.mark.xfail(strict=True, reason="open: -10 % at 1.8 N (rod touches the "
+                                                                       "flare at one node at a time)")),
+         8.5, 12.0]
+
+
 @pytest.mark.slow
 def test_static_emergent_force_cell_average(eshelby_5n):
+    assert eshelby_5n["n_unsettled"] == 0
     assert abs(eshelby_5n["mean_rel_error"]) < ESHELBY_MEAN_RTOL
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("load", LOADS)
+def test_static_emergent_force_cell_average_across_loads(load):
+    r = v.eshelby_static(ell=0.4, tip_force=load, n_cells=1)
+    assert r["n_unsettled"] == 0
+    assert abs(r["mean_rel_error"]) < ESHELBY_MEAN_RTOL
 
 
 @pytest.mark.slow

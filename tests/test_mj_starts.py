@@ -10,10 +10,13 @@ from mjsim.builder import ModelSettings, build_model
 from mjsim.simulate import Simulation, run_mujoco
 
 #: Tip placed by the chord chain vs the elastica: chords shorten the curve by ~kappa^2 ds^2 / 24 per
-#: segment, 1e-6 m here; 0.5 mm covers the one-cell offset of nodes straddling the exit.
-TIP_ATOL = 5e-4
-#: Exit moment from the hinge angles vs the elastica's M (linear extrapolation over one cell).
-MOMENT_RTOL = 0.02
+#: segment, ~1e-6 m here (2e-6 m measured at N = 80); 10x margin.
+TIP_ATOL = 2e-5
+#: Exit moment from the hinge angles vs the elastica's M (linear extrapolation over one cell):
+#: 1.4e-4 measured at N = 80.
+MOMENT_RTOL = 2e-3
+#: Node velocities from reduced.elastica.rod_velocity: ~1e-5 m/s measured.
+VEL_ATOL = 1e-4
 
 LIGHT = get_preset("B", tip_mass=0.195, rod_mass=0.002)
 
@@ -28,8 +31,12 @@ def test_reduced_start_puts_the_chain_on_the_elastica():
     assert o["x_tip"] == pytest.approx(ini.x, abs=TIP_ATOL)
     assert o["y_tip"] == pytest.approx(ini.y, abs=TIP_ATOL)
     assert o["ell"] == pytest.approx(st.ell, abs=1e-12)
-    assert abs(o["moment"]) == pytest.approx(abs(st.moment), rel=MOMENT_RTOL)
-    assert o["vx_tip"] == pytest.approx(0.3, rel=0.02)
+    assert o["moment"] == pytest.approx(st.moment, rel=MOMENT_RTOL)      # sign included
+    assert o["vx_tip"] == pytest.approx(0.3, abs=VEL_ATOL)
+    assert o["vy_tip"] == pytest.approx(-0.05, abs=VEL_ATOL)
+    _, _, ell_dot = elastica.rod_velocity(ini.x, ini.y, 0.3, -0.05, [0.0])
+    b = sim.built
+    assert float(sim.d.qvel[sim.m.jnt_dofadr[sim.m.joint("rod_slide").id]]) == pytest.approx(ell_dot, abs=VEL_ATOL)
 
 
 def test_saved_state_continues_bitwise(tmp_path):
@@ -39,7 +46,10 @@ def test_saved_state_continues_bitwise(tmp_path):
     b = run_mujoco(LIGHT, 0.1, start=tmp_path / "s.npz", **kw)
     assert b.metadata["start"] == "saved"
     assert b.t[0] == pytest.approx(a.t[-1], abs=1e-12)
-    assert b.ell[0] == a.ell[-1] and b.x_tip[0] == a.x_tip[-1]
+    # the continued run equals an uninterrupted one bit for bit
+    whole = run_mujoco(LIGHT, 0.2, start="hold", ell_hold=0.44, hold_time=0.4, **kw)
+    n = len(a.t)
+    assert np.array_equal(whole.ell[n - 1:], b.ell) and np.array_equal(whole.x_tip[n - 1:], b.x_tip)
 
 
 def test_run_metadata_for_the_cli():
@@ -50,3 +60,17 @@ def test_run_metadata_for_the_cli():
     assert r.metadata["sim_time"] == pytest.approx(0.2, abs=1e-9)
     for key in ("axial_force", "moment", "eshelby_from_moment", "tracking_error", "max_penetration", "energy"):
         assert r.extra[key].shape == r.t.shape
+
+
+def test_low_frequency_start_shortens_the_rigid_root():
+    """At 1.5 Hz the start's ell (~0.63 m) is beyond the default root cap (0.75 L = 0.6 m)."""
+    p = get_preset("exp130", freq=1.5)
+    r = run_mujoco(p, 0.05, start="hold", hold_time=0.0, n_segments=40)
+    assert r.outcome == "sustained" and r.ell[0] > 0.6
+
+
+def test_bad_run_input_names_the_parameter():
+    for kw, word in ((dict(samples_per_period=0), "samples_per_period"), (dict(start="reduce"), "start"),
+                     (dict(start="hold", hold_time=-1.0), "hold_time")):
+        with pytest.raises(ValueError, match=word):
+            run_mujoco(LIGHT, 0.1, n_segments=40, **kw)

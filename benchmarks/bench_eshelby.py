@@ -14,7 +14,7 @@ Run: ``python benchmarks/bench_eshelby.py``; output: benchmarks/bench_eshelby.tx
 import math
 import time
 
-from mjsim.builder import ModelSettings, GuideSettings
+from mjsim.builder import GuideSettings
 from mjsim.simulate import eshelby_static
 
 N_CELLS = 2

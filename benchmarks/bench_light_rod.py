@@ -9,10 +9,8 @@ reduced model over the same window, and the spread of the stroboscopic samples e
 Run: ``python benchmarks/bench_light_rod.py [duration] [N ...]`` (default 40 s, N = 40 80 160);
 output committed as benchmarks/bench_light_rod.txt. With BENCH_OUT=dir the runs are saved there.
 """
-import math
 import os
 import sys
-import time
 
 import numpy as np
 

@@ -9,7 +9,6 @@ exp130 rod at N = 80 with the default model, and the scaling exponent of the def
 
 Run: ``python benchmarks/bench_mujoco.py [sim_seconds]``; output: benchmarks/bench_mujoco.txt.
 """
-import math
 import platform
 import sys
 

@@ -14,7 +14,6 @@ Prints outcome, time up, ell_mean (over the time up after SKIP s) and the strobo
 
 Run: ``python benchmarks/bench_real_rod.py``; output: benchmarks/bench_real_rod.txt.
 """
-import math
 import tempfile
 from pathlib import Path
 

@@ -13,8 +13,8 @@ import tempfile
 from pathlib import Path
 
 from reduced import get_preset
-from mjsim.builder import ModelSettings, GuideSettings
-from mjsim.simulate import run_mujoco, reduced_orbit_state, load_state, save_state
+from mjsim.builder import GuideSettings
+from mjsim.simulate import run_mujoco, reduced_orbit_state, load_state
 
 from bench_real_rod import line, TOTAL, STEP_TIME
 

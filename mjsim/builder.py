@@ -28,7 +28,7 @@ from typing import Optional
 import mujoco
 import numpy as np
 
-from reduced.parameters import SystemParameters
+from reduced.parameters import ParameterError, SystemParameters
 
 __all__ = ["GuideSettings", "ModelSettings", "BuiltModel", "build_model", "write_model", "MODEL_DIR",
            "SCENE_XML"]
@@ -62,7 +62,7 @@ _SOLVERS = {"newton": mujoco.mjtSolver.mjSOL_NEWTON, "pgs": mujoco.mjtSolver.mjS
 
 def _require(name: str, ok: bool, allowed: str, value) -> None:
     if not ok:
-        raise ValueError(f"{name} = {value!r} is outside the allowed range {allowed}")
+        raise ParameterError(f"{name} = {value!r} is outside the allowed range {allowed}")
 
 
 @dataclass(frozen=True)
@@ -154,7 +154,7 @@ class ModelSettings:
             object.__setattr__(self, "rigid_root_segments", max(1, int(ROOT_FRACTION * self.n_segments)))
         _require("rigid_root_segments", isinstance(self.rigid_root_segments, (int, np.integer))
                  and 1 <= self.rigid_root_segments <= self.n_segments - 3,
-                 f"integers [1, n_segments - 3]", self.rigid_root_segments)
+                 "integers [1, n_segments - 3]", self.rigid_root_segments)
         _require("collision", self.collision in ("nodes", "capsules"), "'nodes' or 'capsules'", self.collision)
         lo, hi = N_SEGMENTS_RANGE
         _require("n_segments", isinstance(self.n_segments, (int, np.integer)) and lo <= self.n_segments <= hi,

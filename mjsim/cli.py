@@ -123,10 +123,6 @@ def _out_dir(args):
     return out
 
 
-def _nan_to_none(d: dict) -> dict:
-    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d.items()}
-
-
 # ---------------------------------------------------------------------------------------------------
 # commands
 # ---------------------------------------------------------------------------------------------------
@@ -209,7 +205,7 @@ def cmd_run(args) -> int:
         if key in result.metadata:
             summary[key] = result.metadata[key]
     summary.setdefault("sim_time", float(result.t[-1] - result.t[0]))
-    summary = _nan_to_none(summary)
+    summary = _finite(summary)
     if out:
         result.save(out / "run")
         figs = _run_figures(result, out, args.average_periods)

@@ -12,7 +12,6 @@ import math
 import os
 import time
 from pathlib import Path
-from typing import Optional
 
 __all__ = ["render_run", "FRAME_DEFAULTS"]
 

@@ -23,7 +23,7 @@ from typing import Callable, Optional, Sequence
 
 import numpy as np
 
-from .analysis import Classification, classify
+from .analysis import classify
 from .dynamics import TipInitialState, counterphase_initial_state, final_state, simulate
 from .parameters import ParameterError, SystemParameters
 

@@ -1,5 +1,4 @@
 """MuJoCo model: compiles warning-free, names exist, inputs are validated, runs are deterministic."""
-import math
 
 import mujoco
 import numpy as np

@@ -1,5 +1,4 @@
 """MuJoCo starts: (a) from a reduced-model state, (b) hold-and-release, (c) a saved state; metadata."""
-import math
 
 import numpy as np
 import pytest
@@ -35,7 +34,6 @@ def test_reduced_start_puts_the_chain_on_the_elastica():
     assert o["vx_tip"] == pytest.approx(0.3, abs=VEL_ATOL)
     assert o["vy_tip"] == pytest.approx(-0.05, abs=VEL_ATOL)
     _, _, ell_dot = elastica.rod_velocity(ini.x, ini.y, 0.3, -0.05, [0.0])
-    b = sim.built
     assert float(sim.d.qvel[sim.m.jnt_dofadr[sim.m.joint("rod_slide").id]]) == pytest.approx(ell_dot, abs=VEL_ATOL)
 
 

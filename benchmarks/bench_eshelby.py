@@ -8,6 +8,9 @@ the sleeve axis. exit shift = (M_nominal - sqrt(2 B force_exact)) / P: how far a
 sharp exit would have to sit to give force_exact with the measured moment field (dM/ds ~ P);
 negative = below. When the rod wraps the flare (R_f < 1/kappa) this is no exit position: on a curved guide
 the axial force is M_dep^2/(2B) + P sin(theta_dep) at the departure point.
+-dPi/d(ell): the slope of the total potential (hinges + guide springs - P x_tip) over whole cells, the
+energy the guide releases per unit length; snap gap = (-dPi/d(ell) - force_mean) / force_exact, the energy
+released in snap-throughs between samples, which the sampled force cannot see.
 
 Run: ``python benchmarks/bench_eshelby.py``; output: benchmarks/bench_eshelby.txt.
 """
@@ -22,13 +25,14 @@ LOADS = (1.8, 5.0, 8.5, 12.0)   # [N]: theta_tip ~ 0.1, 0.27, 0.44, 0.58 rad at 
 SOFT = (0.99, 0.99, 0.001, 0.5, 2.0)
 SOFTER = (0.9, 0.9, 0.001, 0.5, 2.0)
 DESIGNS = {
-    "default: walls + flare R 0.6 m, d 0.9999": GuideSettings(),
-    "sharp exit (no flare), d 0.9999": GuideSettings(flare_radius=0.0),
-    "flare R 0.6 m, flare d 0.99": GuideSettings(flare_solimp=SOFT),
+    "default: walls topped at the vertex of a flare R 0.6 m, d 0.9999": GuideSettings(),
+    "previous default: walls topped 2 mm below the vertex": GuideSettings(wall_top=-0.002),
+    "capsule walls, lip R 0.6 m": GuideSettings(exit_shape="capsule"),
+    "capsule walls, lip R 2 m (unbounded: the rod wraps it)": GuideSettings(exit_shape="capsule", flare_radius=2.0),
     "flare R 1.0 m, flare d 0.99": GuideSettings(flare_radius=1.0, flare_solimp=SOFT),
-    "flare R 0.6 m + 30 mm soft mouth, d 0.9": GuideSettings(mouth_height=0.03, mouth_solimp=SOFTER,
-                                                            flare_solimp=SOFTER),
 }
+#: the designs of the first table (sharp exit, soft mouth) are in MOUTH_ONLY and in the committed history
+#: of bench_eshelby.txt; they snap or stick and were dropped from the default run
 
 
 def row(name, n, P, g):
@@ -40,7 +44,9 @@ def row(name, n, P, g):
     shift = (m_nom - math.sqrt(2 * B * r["force_exact"])) / P
     print(f"| {name} | {1e3 * r['ds']:.1f} | {P:.1f} | {r['theta_tip']:.3f} | {r['force_exact']:.4f} | "
           f"{r['force_sharp']:.4f} | {r['force_mean']:.4f} | {100 * r['mean_rel_error']:+.2f} % | "
-          f"{100 * r['detent_peak_to_peak_rel']:.1f} % | {1e3 * shift:+.1f} | {1e3 * r['max_penetration']:.4f} | "
+          f"{100 * r['detent_peak_to_peak_rel']:.1f} % | {100 * r['energy_rel_error']:+.2f} % | "
+          f"{100 * (r['force_energy'] - r['force_mean']) / r['force_exact']:+.2f} % | "
+          f"{1e3 * shift:+.1f} | {1e3 * r['max_penetration']:.4f} | "
           f"{time.perf_counter() - t:.0f} |", flush=True)
 
 
@@ -62,8 +68,9 @@ def main():
         return
     print(f"ell = 0.4 m, {N_CELLS} cells in 0.5 mm steps")
     print("| guide | ds [mm] | P [N] | theta_tip [rad] | force_exact [N] | force_sharp [N] | force_mean [N] "
-          "| mean vs exact | detent p-p | exit shift [mm] | max penetration [mm] | wall [s] |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+          "| mean vs exact | detent p-p | -dPi/d(ell) vs exact | snap gap | exit shift [mm] | max penetration [mm] "
+          "| wall [s] |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for name, g in DESIGNS.items():
         for P in LOADS:
             row(name, 80, P, g)

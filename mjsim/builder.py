@@ -79,6 +79,15 @@ class GuideSettings:
         Height of the flare above the exit [m]; nothing higher can touch the guide.
     solref, solimp : tuple
         MuJoCo contact reference and impedance of every guide contact (see models/README.md).
+    exit_shape : {'ellipsoid', 'capsule'}
+        'ellipsoid': box walls and a bounded ellipsoidal flare of vertex radius R_f, ``flare_height`` tall;
+        'capsule': each wall is one capsule of radius R_f whose rounded top is the exit lip (unbounded:
+        the lip is a half circle of radius R_f).
+    wall_top : float
+        Top of the box walls relative to the flare vertex [m], in [-0.005, 0]. At 0 the wall's top edge
+        hides behind the flare; below 0 a node pressing into the wall also presses into the flare's lower
+        half over the gap and then loses the wall abruptly: a snap-through per cell (-9.7 % cell mean at
+        P = 1.8 N with -2 mm, +0.2 % with 0; benchmarks/bench_eshelby.txt).
     """
 
     clearance: float = 0.0            # [m]
@@ -92,12 +101,18 @@ class GuideSettings:
     mouth_height: float = 0.0          # [m] softer last stretch of the walls below the exit (0: none)
     mouth_solref: Optional[tuple] = None
     mouth_solimp: Optional[tuple] = None
+    exit_shape: str = "ellipsoid"      # 'ellipsoid' (bounded flare) or 'capsule' (walls and lip one smooth geom)
+    wall_top: float = 0.0              # [m] top of the straight walls relative to the flare vertex (z = 0)
 
     def __post_init__(self) -> None:
         _require("clearance", 0.0 <= self.clearance <= 0.01, "[0, 0.01] m", self.clearance)
         _require("flare_radius", self.flare_radius >= 0.0, "[0, inf) m (0: sharp exit)", self.flare_radius)
         _require("flare_height", 0.0 < self.flare_height <= 0.5, "(0, 0.5] m", self.flare_height)
         _require("solref", len(self.solref) == 2, "two numbers", self.solref)
+        _require("wall_top", -0.005 <= self.wall_top <= 0.0, "[-0.005, 0] m", self.wall_top)
+        _require("exit_shape", self.exit_shape in ("ellipsoid", "capsule"), "'ellipsoid' or 'capsule'", self.exit_shape)
+        if self.exit_shape == "capsule":
+            _require("flare_radius", self.flare_radius > 0.0, "(0, inf) m for a capsule exit", self.flare_radius)
 
 
 @dataclass(frozen=True)
@@ -227,7 +242,7 @@ def _configure_guide(spec: mujoco.MjSpec, p: SystemParameters, g: GuideSettings,
     H = p.rod_thickness
     xw = 0.5 * H + g.clearance
     depth = ell_max_inside + 0.05
-    wall_top = -0.002 if g.flare_radius > 0 else 0.0   # keep the wall corner just under the flare vertex
+    wall_top = g.wall_top if g.flare_radius > 0 else 0.0
     for side, sgn in (("left", -1.0), ("right", 1.0)):
         wall = spec.geom(f"guide_wall_{side}")
         top = wall_top - g.mouth_height
@@ -246,7 +261,15 @@ def _configure_guide(spec: mujoco.MjSpec, p: SystemParameters, g: GuideSettings,
         housing.size = [0.006, 0.5 * p.rod_width + 0.01, 0.5 * depth]
         housing.pos = [sgn * (xw + 2 * g.wall_half_thickness + 0.006), 0.0, -0.5 * depth]
         flare = spec.geom(f"guide_flare_{side}")
-        if g.flare_radius > 0:
+        if g.exit_shape == "capsule":
+            # one geom per side: its straight side is the wall, its rounded top the exit lip of radius R_f,
+            # tangent to the wall at z = 0; no second geom overlaps the junction
+            half = 0.5 * depth
+            wall.type = mujoco.mjtGeom.mjGEOM_CAPSULE
+            wall.size = [g.flare_radius, half, 0.0]
+            wall.pos = [sgn * (xw + g.flare_radius), 0.0, -half]
+            spec.delete(flare)
+        elif g.flare_radius > 0:
             a = g.flare_height ** 2 / g.flare_radius   # ellipse vertex curvature c^2/a = R
             flare.size = [a, 0.5 * p.rod_width + 0.005, g.flare_height]
             flare.pos = [sgn * (xw + a), 0.0, 0.0]

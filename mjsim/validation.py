@@ -246,12 +246,17 @@ def eshelby_static(ell: float = 0.4, tip_force: float = 5.0, params: Optional[Sy
     n_pos = int(round(n_cells * ds / step))
     offsets = (np.arange(n_pos) - n_pos // 2) * (n_cells * ds / n_pos)
     rows = []
+    potential = []
     unsettled = 0
     mujoco.mj_forward(sim.m, sim.d)
-    for k, dq in enumerate(offsets):
+    # one extra position closes the last cell, so the potential difference spans whole cells exactly
+    for k, dq in enumerate(np.append(offsets, offsets[0] + n_cells * ds)):
         sim.m.eq_data[eq, 0] = dq
         unsettled += not _settle(sim, settle_time if k == 0 else 0.5 * settle_time, settle_tol)
         mujoco.mj_forward(sim.m, sim.d)
+        potential.append((sim.ell, _static_potential(sim, tip_force)))
+        if k == n_pos:
+            break
         o = sim.observe()
         rows.append((sim.ell, o["axial_force"], tip_force * math.sin(o["theta_tip"]), o["eshelby_from_moment"],
                      o["theta_tip"], o["max_penetration"]))
@@ -259,13 +264,31 @@ def eshelby_static(ell: float = 0.4, tip_force: float = 5.0, params: Optional[Sy
     force = a[:, 1]
     mean = float(force.mean())
     exact = float(a[:, 2].mean())
+    pot = np.array(potential)
+    # -dPi/d(ell) over whole cells: the energy the guide releases per unit length, snap-throughs included
+    force_energy = float(-(pot[-1, 1] - pot[0, 1]) / (pot[-1, 0] - pot[0, 0]))
     return {
         "force_exact": exact, "force_sharp": float(a[:, 3].mean()), "force_mean": mean,
         "mean_rel_error": mean / exact - 1.0,
         "detent_peak_to_peak_rel": float((force.max() - force.min()) / mean) if mean != 0 else float("inf"),
+        "force_energy": force_energy, "energy_rel_error": force_energy / exact - 1.0,
         "theta_tip": float(a[:, 4].mean()), "n_positions": int(n_pos), "ds": ds, "ell": ell,
         "tip_force": tip_force, "max_penetration": float(a[:, 5].max()),
         "n_unsettled": int(unsettled),   # positions whose residual speed stayed above settle_tol
         "positions": {"ell": a[:, 0].tolist(), "force": force.tolist(), "force_exact": a[:, 2].tolist(),
-                      "force_sharp": a[:, 3].tolist()},
+                      "force_sharp": a[:, 3].tolist(), "potential": pot[:-1, 1].tolist()},
     }
+
+
+def _static_potential(sim: Simulation, tip_force: float) -> float:
+    """Total potential Pi of the static rod [J]: hinge springs + guide contacts (each a spring of constant
+    impedance, energy f * penetration / 2) - P x_tip. The held axial force is -dPi/d(ell) wherever the
+    equilibrium branch is continuous; a jump of Pi between neighbouring positions is a snap-through."""
+    m, d, b = sim.m, sim.d, sim.built
+    hinge = 0.5 * float(np.sum(m.jnt_stiffness[m.dof_jntid[b.hinge_dof]] * d.qpos[b.hinge_qpos] ** 2))
+    contact = 0.0
+    for i in range(d.ncon):
+        c = d.contact[i]
+        if c.efc_address >= 0 and c.dist < 0.0:
+            contact += 0.5 * float(d.efc_force[c.efc_address]) * (-float(c.dist))
+    return hinge + contact - tip_force * float(d.site_xpos[m.site("tip").id][0])

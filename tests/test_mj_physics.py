@@ -3,7 +3,7 @@ emergent configurational force at one load (the full table is benchmarks/bench_e
 import pytest
 
 from reduced import get_preset
-from mjsim.builder import ModelSettings
+from mjsim.builder import GuideSettings, ModelSettings
 from mjsim import validation as v
 
 #: Clamped static tip deflection vs the exact elastica: issue 3 asks 1 %; the half-offset hinge layout
@@ -57,11 +57,11 @@ def eshelby_5n():
 
 
 #: Loads of the issue's range theta_tip ~ 0.1-0.6 rad at ell = 0.4 m (benchmarks/bench_eshelby.txt has two
-#: cells and ds = 5 mm too). 1.8 N fails the 2 % cell average (-10 % measured): strict xfail, so it is
-#: noticed when it starts to pass.
-LOADS = [pytest.param(1.8, marks=pytest.mark.xfail(strict=True, reason="open: -10 % at 1.8 N (rod touches the "
-                                                                       "flare at one node at a time)")),
-         8.5, 12.0]
+#: cells and ds = 5 mm too); 5 N is the fixture above.
+LOADS = [1.8, 8.5, 12.0]
+#: The sampled force and the potential's slope agree to 0.2-0.4 % on a continuous equilibrium branch
+#: (measured); a snap-through releases energy between two samples and opens a gap of ~10 %.
+SNAP_GAP_MAX = 0.02
 
 
 @pytest.mark.slow
@@ -76,11 +76,30 @@ def test_static_emergent_force_cell_average_across_loads(load):
     r = v.eshelby_static(ell=0.4, tip_force=load, n_cells=1)
     assert r["n_unsettled"] == 0
     assert abs(r["mean_rel_error"]) < ESHELBY_MEAN_RTOL
+    # the guide is conservative: the potential released per unit length is P sin(theta_L) as well
+    assert abs(r["energy_rel_error"]) < ESHELBY_MEAN_RTOL
+    assert abs(r["force_energy"] - r["force_mean"]) / r["force_exact"] < SNAP_GAP_MAX
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="open: the default guide (walls + R = 0.6 m flare) leaves a 49 % "
-                   "peak-to-peak detent over one cell at P = 5 N (62 % over two cells, benchmarks/"
-                   "bench_eshelby.txt); no design tried met 10 % at every load")
-def test_static_emergent_force_detent(eshelby_5n):
-    assert eshelby_5n["detent_peak_to_peak_rel"] < ESHELBY_DETENT_MAX
+def test_static_snap_through_detected_with_overlapping_wall():
+    """Walls topped 2 mm below the flare vertex (the previous default): a node pressing into the wall also
+    presses into the flare's lower half and then loses the wall abruptly. The chain snaps once per cell;
+    the sampled force misses that energy (-10 % at 1.8 N) while the potential still releases P sin(theta_L)."""
+    r = v.eshelby_static(ell=0.4, tip_force=1.8, n_cells=1,
+                         settings=ModelSettings(n_segments=55, guide=GuideSettings(wall_top=-0.002)))
+    assert abs(r["energy_rel_error"]) < ESHELBY_MEAN_RTOL
+    assert (r["force_energy"] - r["force_mean"]) / r["force_exact"] > 3 * SNAP_GAP_MAX
+
+
+_DETENT_OPEN = pytest.mark.xfail(strict=True, reason="open: with rigid contacts a node unloads over "
+                                 "~sqrt(2 R_f pen) + theta_0 R_f of travel, far below ds at low loads, so one node "
+                                 "at a time releases the energy (benchmarks/bench_eshelby.txt)")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("load", [pytest.param(1.8, marks=_DETENT_OPEN), pytest.param(5.0, marks=_DETENT_OPEN),
+                                  8.5, 12.0])
+def test_static_emergent_force_detent(load, eshelby_5n):
+    r = eshelby_5n if load == 5.0 else v.eshelby_static(ell=0.4, tip_force=load, n_cells=1)
+    assert r["detent_peak_to_peak_rel"] < ESHELBY_DETENT_MAX

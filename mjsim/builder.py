@@ -48,6 +48,7 @@ TIMESTEP_RANGE = (1e-6, 5e-4)
 #: (benchmarks/bench_real_rod_long.txt); 0.2 L cost 1.6x more than 0.3 L at N = 80; 0.25 L leaves 4 cm above
 #: every sustained ell seen (0.36-0.56 m).
 ROOT_FRACTION = 0.25
+ROOT_INNER_LENGTH = 0.08   # [m] flexible rod kept below the exit at the start of a run (benchmarks/bench_mujoco.txt)
 
 _INTEGRATORS = {
     "discrete": mujoco.mjtIntegrator.mjINT_DISCRETE,
@@ -158,6 +159,7 @@ class ModelSettings:
     tolerance: float = 1e-10
     tip_disk_radius: float = 0.02     # [m]
     rigid_root_segments: Optional[int] = None   # None: floor(ROOT_FRACTION * N)
+    root_inner_length: Optional[float] = ROOT_INNER_LENGTH   # [m]; None: keep rigid_root_segments as given
     collision: str = "nodes"
     guide: GuideSettings = field(default_factory=GuideSettings)
 
@@ -170,6 +172,8 @@ class ModelSettings:
         _require("rigid_root_segments", isinstance(self.rigid_root_segments, (int, np.integer))
                  and 1 <= self.rigid_root_segments <= self.n_segments - 3,
                  "integers [1, n_segments - 3]", self.rigid_root_segments)
+        _require("root_inner_length", self.root_inner_length is None or 0.02 <= self.root_inner_length <= 1.0,
+                 "None or [0.02, 1] m", self.root_inner_length)
         _require("collision", self.collision in ("nodes", "capsules"), "'nodes' or 'capsules'", self.collision)
         lo, hi = N_SEGMENTS_RANGE
         _require("n_segments", isinstance(self.n_segments, (int, np.integer)) and lo <= self.n_segments <= hi,

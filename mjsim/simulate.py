@@ -129,6 +129,21 @@ class Simulation:
             self._window = (-max(WINDOW_BELOW, 4.0 * ds), st.guide.flare_height + max(WINDOW_ABOVE, 2.0 * ds))
             self._contype0 = self.m.geom_contype[self._node_arr].copy()
         self._steps = 0
+        # views and constants of the per-step loop (MjData's arrays are fixed buffers)
+        self._ctrl = self.d.ctrl
+        self._qfrc = self.d.qfrc_applied
+        self._qpos = self.d.qpos
+        self._tip_xfrc = self.d.xfrc_applied[built.tip_body]
+        self._warning_number = self.d.warning.number
+        self._sleeve_dof = built.sleeve_dof
+        self._slide_qpos = built.slide_qpos
+        self._ell0 = built.ell0
+        self._tip_body = built.tip_body
+        self._m_lat0, self._m_lat1 = self.p.lateral_mass_coefficients
+
+    @property
+    def _damped(self) -> bool:
+        return self.damper and self.c_coef > 0.0
 
     # ---- kinematics --------------------------------------------------------------------------
     def u_g(self, t: float) -> tuple[float, float, float]:
@@ -144,40 +159,47 @@ class Simulation:
         return b.ell0 if b.slide_qpos is None else b.ell0 + float(self.d.qpos[b.slide_qpos])
 
     def _apply_controls(self) -> None:
-        d, b = self.d, self.built
-        u, v, a = self.u_g(d.time)
-        d.ctrl[0] = u
-        d.ctrl[1] = v
-        d.qfrc_applied[b.sleeve_dof] = self.drive_mass * a
-        f = d.xfrc_applied[b.tip_body]
+        d = self.d
+        amp, w = self.u_amp, self.omega      # u_g(t), inlined: this runs at every step
+        ph = w * d.time + self.phase
+        cph = math.cos(ph)
+        u, v, a = amp * cph, -amp * w * math.sin(ph), -amp * w * w * cph
+        ctrl = self._ctrl
+        ctrl[0] = u
+        ctrl[1] = v
+        self._qfrc[self._sleeve_dof] = self.drive_mass * a
+        f = self._tip_xfrc
         f[:3] = self.tip_force
-        if self.damper and self.c_coef > 0.0:
-            ell = max(self.ell, 1e-3)
+        if self._damped:
+            sq = self._slide_qpos
+            ell = max(self._ell0 if sq is None else self._ell0 + float(self._qpos[sq]), 1e-3)
             # c = 2 zeta sqrt(3 m B / ell^3) with the reduced model's lateral mass (m, or the rayleigh m_lat(ell))
-            c = self.c_coef * math.sqrt(self.p.lateral_mass(ell)) / ell ** 1.5
-            mujoco.mj_objectVelocity(self.m, d, mujoco.mjtObj.mjOBJ_BODY, b.tip_body, self._v6, 0)
-            f[0] += -c * self._v6[3]
-            f[1] += -c * self._v6[4]
-            f[2] += -c * self._v6[5]
+            c = self.c_coef * math.sqrt(self._m_lat0 + self._m_lat1 * ell) / ell ** 1.5
+            v6 = self._v6
+            mujoco.mj_objectVelocity(self.m, d, mujoco.mjtObj.mjOBJ_BODY, self._tip_body, v6, 0)
+            f[0] += -c * v6[3]
+            f[1] += -c * v6[4]
+            f[2] += -c * v6[5]
 
     def step(self, n: int = 1) -> bool:
         """Advance ``n`` steps; returns False (and sets ``failure``) when a guard trips."""
         m, d = self.m, self.d
         pen_lim = self._pen_limit
+        warn = self._warning_number
+        step = mujoco.mj_step
         for _ in range(n):
             if self._window is not None and self._steps % WINDOW_EVERY == 0:
                 self._move_window()
             self._steps += 1
             self._apply_controls()
             t_before = d.time          # MuJoCo may auto-reset the data (and its clock) on a bad state
-            mujoco.mj_step(m, d)
-            if d.warning.number.any():
-                w = [mujoco.mjtWarning(i).name for i in np.flatnonzero(d.warning.number)]
+            step(m, d)
+            if warn.any():
+                w = [mujoco.mjtWarning(i).name for i in np.flatnonzero(warn)]
                 self.failure = f"diverged: MuJoCo warning {', '.join(w)} in the step from t = {t_before:.6f} s"
                 return False
-            nc = d.ncon
-            if nc:
-                pen = -float(d.contact.dist[:nc].min())
+            if d.ncon:
+                pen = -float(d.contact.dist.min())
                 if pen > self.max_penetration:
                     self.max_penetration = pen
                     if pen > pen_lim:
@@ -193,8 +215,11 @@ class Simulation:
 
     def rod_energy(self) -> float:
         """Mechanical energy of rod and tip mass [J]: absolute kinetic energy, gravity (world z), hinge
-        springs; MuJoCo's total (mjENBL_ENERGY) less the driven sleeve's kinetic and gravity terms."""
+        springs; MuJoCo's total (mj_energyPos + mj_energyVel, evaluated here rather than at every step) less
+        the driven sleeve's kinetic and gravity terms. Call after :func:`mujoco.mj_forward`."""
         m, d, b = self.m, self.d, self.built
+        mujoco.mj_energyPos(m, d)
+        mujoco.mj_energyVel(m, d)
         sb = m.dof_bodyid[b.sleeve_dof]
         ms = m.body_mass[sb]
         sleeve = 0.5 * ms * d.qvel[b.sleeve_dof] ** 2 - ms * float(np.dot(m.opt.gravity, d.xipos[sb]))
@@ -381,12 +406,22 @@ ROOT_MARGIN = 0.05
 
 
 def _root_for(settings: ModelSettings, params: SystemParameters, ell_start: float) -> ModelSettings:
-    """Shorten the rigid root, if needed, so that its cap L - n_root ds lies ROOT_MARGIN above ell_start."""
+    """Size the rigid root for a run that starts at external length ``ell_start``.
+
+    With ``settings.root_inner_length`` set (default), the root's top sits that far below the exit: only
+    the rod that can touch the guide stays a chain of hinges (the straight inner rod between zero-clearance
+    walls carries no bending), which is what makes the model fast (benchmarks/bench_mujoco.txt). The run
+    then stops as ``diverged`` if ell grows past ell_start + root_inner_length. Otherwise the root is only
+    shortened, if needed, so that its cap L - n_root ds lies ROOT_MARGIN above ell_start.
+    """
     ds = params.rod_length / settings.n_segments
     n_max = int(math.floor((params.rod_length - ell_start - ROOT_MARGIN) / ds + 1e-9))
     if n_max < 1:
         raise ValueError(f"ell = {ell_start:.4g} m at the start leaves less than {ROOT_MARGIN} m of rod inside "
                          f"the sleeve (L = {params.rod_length} m)")
+    if settings.root_inner_length is not None:
+        n_root = int(math.floor((params.rod_length - ell_start - settings.root_inner_length) / ds + 1e-9))
+        return settings.replace(rigid_root_segments=max(1, min(n_root, n_max, settings.n_segments - 3)))
     if settings.rigid_root_segments > n_max:
         settings = settings.replace(rigid_root_segments=n_max)
     return settings
@@ -572,6 +607,8 @@ def run_mujoco(params: SystemParameters, duration: float, start: Union[str, Path
         "injection_length": inj, "samples_per_period": spp, "phase": sim.phase,
         "mujoco_version": mujoco.__version__, "versions": _versions(), "damper": "xfrc_applied -c(ell) v_tip, c = 2 zeta sqrt(3 m B / ell^3)",
         "max_penetration": sim.max_penetration,
+        "rigid_root_segments": built.settings.rigid_root_segments,
+        "ell_cap": params.rod_length - built.settings.rigid_root_segments * built.ds,
     }
     return SimulationResult(t=t, **main, outcome=outcome, message=message, params=params, engine="mujoco",
                             t_event=None if t_event is None else float(t_event), extra=cols, metadata=meta)

@@ -4,9 +4,9 @@
        builder (mjsim/builder.py) uses. Sizes are for the exp130 strip (2.04 x 25.33 mm, L = 0.8 m); the
        builder re-derives them from the parameters. Derivations: models/README.md. -->
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="1e-4" integrator="discrete" gravity="0 0 -9.81" cone="pyramidal">
-    <flag energy="enable"/>
-  </option>
+  <!-- energy is not enabled here: MuJoCo would compute it at every step (~1.1x the cost); mjsim evaluates
+       it at the output samples with mj_energyPos/mj_energyVel -->
+  <option timestep="1e-4" integrator="discrete" gravity="0 0 -9.81" cone="pyramidal"/>
 
   <visual>
     <global offwidth="1280" offheight="720"/>

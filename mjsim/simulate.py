@@ -405,6 +405,42 @@ def _versions() -> dict:
 ROOT_MARGIN = 0.05
 
 
+#: when ell comes this close to the rigid root's top (the cap L - n_root ds), the root is shortened [m]
+ROOT_RELEASE_AHEAD = 0.04
+
+
+def shorten_root(sim: Simulation, ell_cap: float) -> Simulation:
+    """The same state on a model whose rigid root ends at least ``ell_cap`` below the top of the rod.
+
+    The root is rigid and straight, so the hinges it gives back start at zero angle and zero rate: the
+    configuration and the velocities carry over exactly (the solver's warm start is not carried). Returns a
+    new :class:`Simulation` (the old one is left as it was)."""
+    b = sim.built
+    p, st = b.params, b.settings
+    n_new = max(1, int(math.floor((p.rod_length - ell_cap) / b.ds + 1e-9)))
+    if n_new >= st.rigid_root_segments:
+        return sim
+    nb = build_model(p, st.replace(rigid_root_segments=n_new), ell=b.ell0, hold=b.hold_equality is not None)
+    new = Simulation(nb, sim.phase, damper=sim.damper, drive=sim.drive, collision_window=sim._window is not None)
+    m0, d0, m1, d1 = sim.m, sim.d, new.m, new.d
+    d1.time = d0.time
+    for j in range(m1.njnt):
+        j0 = mujoco.mj_name2id(m0, mujoco.mjtObj.mjOBJ_JOINT, m1.joint(j).name)
+        if j0 >= 0:
+            d1.qpos[m1.jnt_qposadr[j]] = d0.qpos[m0.jnt_qposadr[j0]]
+            d1.qvel[m1.jnt_dofadr[j]] = d0.qvel[m0.jnt_dofadr[j0]]
+            d1.qacc_warmstart[m1.jnt_dofadr[j]] = d0.qacc_warmstart[m0.jnt_dofadr[j0]]
+    d1.act[:] = d0.act
+    d1.ctrl[:] = d0.ctrl
+    d1.eq_active[:] = d0.eq_active
+    new.tip_force = sim.tip_force.copy()
+    new.max_penetration = sim.max_penetration
+    new._pen_limit = sim._pen_limit
+    new._steps = sim._steps
+    mujoco.mj_forward(m1, d1)
+    return new
+
+
 def _root_for(settings: ModelSettings, params: SystemParameters, ell_start: float) -> ModelSettings:
     """Size the rigid root for a run that starts at external length ``ell_start``.
 
@@ -554,6 +590,7 @@ def run_mujoco(params: SystemParameters, duration: float, start: Union[str, Path
 
     inj = run.injection_length if run.injection_length is not None else max(INJECTION_LENGTH, 2 * ds)
     ejl = params.rod_length - built.settings.rigid_root_segments * ds
+    root_history = [(0.0, int(built.settings.rigid_root_segments))]
     n_samples = int(math.ceil(duration / (steps_per_sample * h) - 1e-9))
     t0 = sim.d.time
     rows = []
@@ -576,6 +613,14 @@ def run_mujoco(params: SystemParameters, duration: float, start: Union[str, Path
         rows.append(obs)
         if sample_callback is not None:
             sample_callback(sim)
+        if obs["ell"] > ejl - ROOT_RELEASE_AHEAD and built.settings.root_inner_length is not None \
+                and built.settings.rigid_root_segments > 1:
+            # the rod climbs toward the rigid root's top: give the root's top segments back to the chain
+            sim = shorten_root(sim, obs["ell"] + max(built.settings.root_inner_length, 2 * ROOT_RELEASE_AHEAD))
+            if sim.built is not built:
+                built = sim.built
+                ejl = params.rod_length - built.settings.rigid_root_segments * ds
+                root_history.append((float(sim.d.time - t0), int(built.settings.rigid_root_segments)))
         if obs["ell"] < inj:
             outcome, t_event = "injected", sim.d.time
             message = f"injected: external length fell below {inj:.4g} m"
@@ -608,6 +653,7 @@ def run_mujoco(params: SystemParameters, duration: float, start: Union[str, Path
         "mujoco_version": mujoco.__version__, "versions": _versions(), "damper": "xfrc_applied -c(ell) v_tip, c = 2 zeta sqrt(3 m B / ell^3)",
         "max_penetration": sim.max_penetration,
         "rigid_root_segments": built.settings.rigid_root_segments,
+        "rigid_root_history": root_history,   # (t - t_start [s], n_root) at the start and at each release
         "ell_cap": params.rod_length - built.settings.rigid_root_segments * built.ds,
     }
     return SimulationResult(t=t, **main, outcome=outcome, message=message, params=params, engine="mujoco",

@@ -57,8 +57,38 @@ MOUTH_ONLY = {f"no flare, 50 mm mouth, d {d}": GuideSettings(flare_radius=0.0, m
               for d in (0.99, 0.9, 0.7)}
 
 
+def compliant_rows():
+    """Every guide contact a linear spring of absolute stiffness K per node (solref = (-k, -b) with constant
+    impedance d = 0.5, k scaled by the node's MuJoCo inverse weight), capsule walls with a lip of R 0.6 m
+    (one geom per side, so no two geoms overlap a node). Run with ``python bench_eshelby.py compliant``."""
+    import mjsim.validation as V
+    orig = V.build_model
+    for K in (2e4, 5e4):
+        def patched(p, st, **kw):
+            b = orig(p, st, **kw)
+            m = b.model
+            node_body = m.geom_bodyid[b.node_geoms[len(b.node_geoms) // 2]]
+            a_hat = m.body_invweight0[node_body, 0] + m.body_invweight0[m.geom_bodyid[b.guide_geoms[0]], 0]
+            k = K * a_hat   # f = d k r / ((1 - d) A_hat) = K r with d = 0.5
+            for g in b.guide_geoms:
+                m.geom_solref[g] = (-k, -2.0 * math.sqrt(k))
+                m.geom_solimp[g] = (0.5, 0.5, 0.001, 0.5, 2.0)
+            return b
+        V.build_model = patched
+        try:
+            for P in (1.8, 5.0, 12.0):
+                row(f"compliant capsule walls, lip R 0.6 m, K = {K:.0e} N/m", 80, P, GuideSettings(exit_shape="capsule"))
+        finally:
+            V.build_model = orig
+
+
 def main():
     import sys
+    if sys.argv[1:] == ["compliant"]:
+        import mjsim.simulate as S
+        S.Simulation._pen_limit = 0.02   # the springs deflect up to ~0.5 mm by design
+        compliant_rows()
+        return
     if sys.argv[1:] == ["mouth"]:
         global N_CELLS
         N_CELLS = 1

@@ -259,7 +259,7 @@ def eshelby_static(ell: float = 0.4, tip_force: float = 5.0, params: Optional[Sy
             break
         o = sim.observe()
         rows.append((sim.ell, o["axial_force"], tip_force * math.sin(o["theta_tip"]), o["eshelby_from_moment"],
-                     o["theta_tip"], o["max_penetration"]))
+                     o["theta_tip"], o["max_penetration"], _axial_contacts(sim, 0.01 * tip_force * math.sin(o["theta_tip"]))))
     a = np.array(rows)
     force = a[:, 1]
     mean = float(force.mean())
@@ -275,9 +275,23 @@ def eshelby_static(ell: float = 0.4, tip_force: float = 5.0, params: Optional[Sy
         "theta_tip": float(a[:, 4].mean()), "n_positions": int(n_pos), "ds": ds, "ell": ell,
         "tip_force": tip_force, "max_penetration": float(a[:, 5].max()),
         "n_unsettled": int(unsettled),   # positions whose residual speed stayed above settle_tol
+        # how many guide contacts push the rod axially (> 1 % of P sin theta_L each), fewest and most
+        "axial_contacts_min": int(a[:, 6].min()), "axial_contacts_max": int(a[:, 6].max()),
         "positions": {"ell": a[:, 0].tolist(), "force": force.tolist(), "force_exact": a[:, 2].tolist(),
                       "force_sharp": a[:, 3].tolist(), "potential": pot[:-1, 1].tolist()},
     }
+
+
+def _axial_contacts(sim: Simulation, threshold: float) -> int:
+    """Number of guide contacts whose force on the rod has an axial component above ``threshold`` [N]."""
+    m, d = sim.m, sim.d
+    f6 = np.zeros(6)
+    n = 0
+    for i in range(d.ncon):
+        mujoco.mj_contactForce(m, d, i, f6)
+        if abs(f6[0] * d.contact[i].frame[2]) > threshold:
+            n += 1
+    return n
 
 
 def _static_potential(sim: Simulation, tip_force: float) -> float:

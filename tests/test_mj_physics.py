@@ -92,6 +92,18 @@ def test_static_snap_through_detected_with_overlapping_wall():
     assert (r["force_energy"] - r["force_mean"]) / r["force_exact"] > 3 * SNAP_GAP_MAX
 
 
+@pytest.mark.slow
+def test_detent_mechanism_one_node_at_low_load():
+    """Why the detent is large at low load (models/README.md): between hinge crossings only nodes on the
+    curved flare push axially; at 1.8 N at most one does at a time (none over part of the cell, where the
+    held force drops to ~0), at 12 N the rod wraps the flare and two to four share the release."""
+    low = v.eshelby_static(ell=0.4, tip_force=1.8, n_cells=1)
+    high = v.eshelby_static(ell=0.4, tip_force=12.0, n_cells=1)
+    assert low["axial_contacts_min"] == 0 and low["axial_contacts_max"] == 1
+    assert min(low["positions"]["force"]) < 0.05 * low["force_mean"]
+    assert high["axial_contacts_min"] >= 2
+
+
 _DETENT_OPEN = pytest.mark.xfail(strict=True, reason="open: with rigid contacts a node unloads over "
                                  "~sqrt(2 R_f pen) + theta_0 R_f of travel, far below ds at low loads, so one node "
                                  "at a time releases the energy (benchmarks/bench_eshelby.txt)")

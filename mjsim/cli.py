@@ -402,8 +402,16 @@ def cmd_model(args) -> int:
     _positive("--n-segments", args.n_segments, integer=True)
     if args.ell is not None and not (0 < args.ell < p.rod_length):
         raise CLIError(f"--ell = {args.ell!r} m must lie in (0, L = {p.rod_length})")
-    path = write_model(p, args.out, ModelSettings(n_segments=args.n_segments), ell=args.ell)
-    _emit(args, {"model": str(path), "n_segments": args.n_segments, "params": p.to_dict()}, [f"wrote {path}"])
+    from mjsim.simulate import run_settings, start_ell
+    if args.ell is None:
+        ell, start = start_ell(p)      # where `sleeve run --engine mujoco` would build it
+    else:
+        ell, start = args.ell, "given"
+    st = run_settings(p, ModelSettings(n_segments=args.n_segments), ell)
+    path = write_model(p, args.out, st, ell=ell)
+    _emit(args, {"model": str(path), "n_segments": args.n_segments, "ell": ell, "start": start,
+                 "rigid_root_segments": st.rigid_root_segments, "timestep": st.timestep, "params": p.to_dict()},
+          [f"wrote {path} (ell = {ell:.4f} m at the {start} start, rigid root {st.rigid_root_segments} segments)"])
     return 0
 
 
@@ -514,7 +522,7 @@ def build_parser() -> argparse.ArgumentParser:
     mo = sub.add_parser("model", help="write the compiled MuJoCo model a run would use")
     _add_system_args(mo, default_system="exp130")
     mo.add_argument("--n-segments", type=int, default=80)
-    mo.add_argument("--ell", type=float, help="external length at qpos = 0 [m]")
+    mo.add_argument("--ell", type=float, help="external length at qpos = 0 [m] (default: where `sleeve run --engine mujoco` starts)")
     mo.add_argument("--out", default="model.xml")
     mo.add_argument("--json", action="store_true")
     mo.set_defaults(func=cmd_model)

@@ -463,6 +463,30 @@ def _root_for(settings: ModelSettings, params: SystemParameters, ell_start: floa
     return settings
 
 
+def _trimmed_step(params: SystemParameters, timestep: float, samples_per_period: int) -> tuple[int, float]:
+    """(steps per sample, h): the largest step <= ``timestep`` that makes a drive period a whole number of
+    samples and steps."""
+    k = max(1, int(math.ceil(params.period / samples_per_period / timestep - 1e-9)))
+    return k, params.period / (samples_per_period * k)
+
+
+def start_ell(params: SystemParameters, settle_periods: int = 2000) -> tuple[float, str]:
+    """External length at which ``run_mujoco(start='auto')`` builds its model, and the start it uses."""
+    initial, _ = reduced_orbit_state(params, settle_periods)
+    if initial is not None:
+        return float(elastica.tip_state(initial.x, initial.y, params.bending_stiffness).ell), "reduced"
+    from reduced.asymptotics import asymptotics
+    a = asymptotics(params.mass, params.bending_stiffness, params.freq, params.u_amp, params.gravity)
+    return float(min(a.ell_m_minus, 0.9 * params.rod_length)), "hold"
+
+
+def run_settings(params: SystemParameters, settings: ModelSettings, ell_start: float,
+                 samples_per_period: int = SAMPLES_PER_PERIOD) -> ModelSettings:
+    """The settings a run starting at ``ell_start`` compiles: trimmed step, rigid root sized for the start."""
+    _, h = _trimmed_step(params, settings.timestep, samples_per_period)
+    return _root_for(settings.replace(timestep=h), params, ell_start)
+
+
 def run_mujoco(params: SystemParameters, duration: float, start: Union[str, Path] = "auto", *,
                n_segments: int = 80, timestep: float = 1e-4, samples_per_period: int = SAMPLES_PER_PERIOD,
                settings: Optional[ModelSettings] = None, run: RunSettings = RunSettings(),
@@ -517,8 +541,7 @@ def run_mujoco(params: SystemParameters, duration: float, start: Union[str, Path
         settings = ModelSettings(n_segments=n_segments, timestep=timestep)
     spp = int(samples_per_period)
     nominal_h = settings.timestep      # the requested step, before trimming to whole samples per period
-    steps_per_sample = max(1, int(math.ceil(params.period / spp / settings.timestep - 1e-9)))
-    h = params.period / (spp * steps_per_sample)
+    steps_per_sample, h = _trimmed_step(params, settings.timestep, spp)
     settings = settings.replace(timestep=h)
     start_info: dict = {}
     ds = params.rod_length / settings.n_segments

@@ -81,3 +81,18 @@ def test_deterministic_bitwise():
     assert a.outcome == b.outcome == "sustained"
     for name in a.extra:
         assert np.array_equal(a.extra[name], b.extra[name]), name
+
+
+def test_cli_model_is_the_model_a_run_compiles(tmp_path, capsys):
+    """`sleeve model` writes the MJCF that `sleeve run --engine mujoco` would use (same start ell, trimmed
+    step and rigid root), text for text."""
+    import json
+
+    from mjsim.cli import main
+    from mjsim.simulate import run_mujoco
+    p = get_preset("exp130")
+    assert main(["model", "--system", "exp130", "--out", str(tmp_path / "cli.xml"), "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    r = run_mujoco(p, 0.01, model_out=tmp_path / "run.xml")
+    assert r.metadata["rigid_root_segments"] == info["rigid_root_segments"]
+    assert (tmp_path / "cli.xml").read_text() == (tmp_path / "run.xml").read_text()

@@ -42,11 +42,9 @@ N_SEGMENTS_RANGE = (4, 640)
 #: Largest timestep at which the discrete integrator stayed stable with stiff contacts (NOTES) [s].
 TIMESTEP_RANGE = (1e-6, 5e-4)
 
-#: Default rigid root: the bottom 25 % of the rod is one body. It caps ell at 0.75 L (0.6 m for L = 0.8 m)
-#: and shortens the chain that the dense serial mass matrix makes cost ~N^2: 0.3 L (cap 0.56 m) was
-#: 2.3x faster than a one-segment root (development runs) but the real rod, once up, reached ell = 0.559 m
-#: (benchmarks/bench_real_rod_long.txt); 0.2 L cost 1.6x more than 0.3 L at N = 80; 0.25 L leaves 4 cm above
-#: every sustained ell seen (0.36-0.56 m).
+#: Rigid root of a model built directly (static tests, `build_model`): the bottom 25 % of the rod is one
+#: body. A run sizes its own root from ROOT_INNER_LENGTH instead (mjsim.simulate.run_settings) and releases
+#: it when the rod climbs toward it.
 ROOT_FRACTION = 0.25
 ROOT_INNER_LENGTH = 0.08   # [m] flexible rod kept below the exit at the start of a run (benchmarks/bench_mujoco.txt)
 
@@ -140,9 +138,12 @@ class ModelSettings:
     tip_disk_radius : float
         Radius of the tip disks (visual) [m]; their rotational inertia is neglected as in the paper.
     rigid_root_segments : int
-        Length of the rigid prismatic root ``rod_0`` in segments (default floor(0.25 N)). The bottom of the rod that never leaves
-        the sleeve need not bend; making it one body shortens the serial chain (cost ~ N^2.2). The run
-        stops when the root's top reaches the exit (ell > L - n_root ds).
+        Length of the rigid prismatic root ``rod_0`` in segments (default floor(0.25 N)). The bottom of the
+        rod that never leaves the sleeve need not bend; making it one body shortens the serial chain.
+    root_inner_length : float or None
+        For runs [m]: size the root so that this much chain lies inside the sleeve at the start, and
+        shorten it when ell comes within 4 cm of its top (default 0.08 m). None: keep
+        ``rigid_root_segments`` as given; a run then stops as ``diverged`` if the root reaches the exit.
     collision : {'nodes', 'capsules'}
         Colliding rod geometry: a sphere of radius H/2 at each node (default) or the segment capsules
         (the naive chain of the benchmark).
@@ -175,9 +176,6 @@ class ModelSettings:
         _require("root_inner_length", self.root_inner_length is None or 0.02 <= self.root_inner_length <= 1.0,
                  "None or [0.02, 1] m", self.root_inner_length)
         _require("collision", self.collision in ("nodes", "capsules"), "'nodes' or 'capsules'", self.collision)
-        lo, hi = N_SEGMENTS_RANGE
-        _require("n_segments", isinstance(self.n_segments, (int, np.integer)) and lo <= self.n_segments <= hi,
-                 f"integers [{lo}, {hi}]", self.n_segments)
         lo, hi = TIMESTEP_RANGE
         _require("timestep", lo <= self.timestep <= hi, f"[{lo}, {hi}] s", self.timestep)
         _require("integrator", self.integrator in _INTEGRATORS, sorted(_INTEGRATORS), self.integrator)

@@ -132,18 +132,9 @@ class Simulation:
         # views and constants of the per-step loop (MjData's arrays are fixed buffers)
         self._ctrl = self.d.ctrl
         self._qfrc = self.d.qfrc_applied
-        self._qpos = self.d.qpos
         self._tip_xfrc = self.d.xfrc_applied[built.tip_body]
         self._warning_number = self.d.warning.number
-        self._sleeve_dof = built.sleeve_dof
-        self._slide_qpos = built.slide_qpos
-        self._ell0 = built.ell0
-        self._tip_body = built.tip_body
         self._m_lat0, self._m_lat1 = self.p.lateral_mass_coefficients
-
-    @property
-    def _damped(self) -> bool:
-        return self.damper and self.c_coef > 0.0
 
     # ---- kinematics --------------------------------------------------------------------------
     def u_g(self, t: float) -> tuple[float, float, float]:
@@ -160,23 +151,19 @@ class Simulation:
 
     def _apply_controls(self) -> None:
         d = self.d
-        amp, w = self.u_amp, self.omega      # u_g(t), inlined: this runs at every step
-        ph = w * d.time + self.phase
-        cph = math.cos(ph)
-        u, v, a = amp * cph, -amp * w * math.sin(ph), -amp * w * w * cph
+        u, v, a = self.u_g(d.time)
         ctrl = self._ctrl
         ctrl[0] = u
         ctrl[1] = v
-        self._qfrc[self._sleeve_dof] = self.drive_mass * a
+        self._qfrc[self.built.sleeve_dof] = self.drive_mass * a
         f = self._tip_xfrc
         f[:3] = self.tip_force
-        if self._damped:
-            sq = self._slide_qpos
-            ell = max(self._ell0 if sq is None else self._ell0 + float(self._qpos[sq]), 1e-3)
+        if self.damper and self.c_coef > 0.0:
+            ell = max(self.ell, 1e-3)
             # c = 2 zeta sqrt(3 m B / ell^3) with the reduced model's lateral mass (m, or the rayleigh m_lat(ell))
             c = self.c_coef * math.sqrt(self._m_lat0 + self._m_lat1 * ell) / ell ** 1.5
             v6 = self._v6
-            mujoco.mj_objectVelocity(self.m, d, mujoco.mjtObj.mjOBJ_BODY, self._tip_body, v6, 0)
+            mujoco.mj_objectVelocity(self.m, d, mujoco.mjtObj.mjOBJ_BODY, self.built.tip_body, v6, 0)
             f[0] += -c * v6[3]
             f[1] += -c * v6[4]
             f[2] += -c * v6[5]
@@ -413,7 +400,8 @@ def shorten_root(sim: Simulation, ell_cap: float) -> Simulation:
     """The same state on a model whose rigid root ends at least ``ell_cap`` below the top of the rod.
 
     The root is rigid and straight, so the hinges it gives back start at zero angle and zero rate: the
-    configuration and the velocities carry over exactly (the solver's warm start is not carried). Returns a
+    configuration and the velocities carry over exactly (the solver's warm start too, for the degrees of
+    freedom both models have). Returns a
     new :class:`Simulation` (the old one is left as it was)."""
     b = sim.built
     p, st = b.params, b.settings
@@ -470,14 +458,20 @@ def _trimmed_step(params: SystemParameters, timestep: float, samples_per_period:
     return k, params.period / (samples_per_period * k)
 
 
+def default_ell_hold(params: SystemParameters) -> float:
+    """External length held by the hold-and-release start when none is given: the asymptotic
+    counter-phase ell_m^-, capped at 0.9 L [m]."""
+    from reduced.asymptotics import asymptotics
+    a = asymptotics(params.mass, params.bending_stiffness, params.freq, params.u_amp, params.gravity)
+    return float(min(a.ell_m_minus, 0.9 * params.rod_length))
+
+
 def start_ell(params: SystemParameters, settle_periods: int = 2000) -> tuple[float, str]:
     """External length at which ``run_mujoco(start='auto')`` builds its model, and the start it uses."""
     initial, _ = reduced_orbit_state(params, settle_periods)
     if initial is not None:
         return float(elastica.tip_state(initial.x, initial.y, params.bending_stiffness).ell), "reduced"
-    from reduced.asymptotics import asymptotics
-    a = asymptotics(params.mass, params.bending_stiffness, params.freq, params.u_amp, params.gravity)
-    return float(min(a.ell_m_minus, 0.9 * params.rod_length)), "hold"
+    return default_ell_hold(params), "hold"
 
 
 def run_settings(params: SystemParameters, settings: ModelSettings, ell_start: float,
@@ -591,9 +585,7 @@ def run_mujoco(params: SystemParameters, duration: float, start: Union[str, Path
                            "phase": initial.phase, "ell": ell_a})
     else:
         if ell_hold is None:
-            from reduced.asymptotics import asymptotics
-            a = asymptotics(params.mass, params.bending_stiffness, params.freq, params.u_amp, params.gravity)
-            ell_hold = min(a.ell_m_minus, 0.9 * params.rod_length)
+            ell_hold = default_ell_hold(params)
         settings = _root_for(settings, params, ell_hold)
         built = build_model(params, settings, ell=ell_hold)
         sim = Simulation(built, 0.0)

@@ -14,8 +14,10 @@ state file (:func:`save_state`). ``'auto'`` = (a) where the reduced model is sus
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
+import os
 import time
 from dataclasses import dataclass, asdict
 from pathlib import Path
@@ -25,6 +27,9 @@ import mujoco
 import numpy as np
 
 from reduced import elastica
+from reduced.dynamics import INJECTION_LENGTH
+from reduced.engine import EngineState, OrbitStart, default_ell_hold, injection_length, orbit_tip_state
+from reduced.io import write_json
 from reduced.parameters import SystemParameters
 from reduced.results import SimulationResult
 from .builder import BuiltModel, ModelSettings, GuideSettings, build_model
@@ -32,9 +37,7 @@ from .builder import BuiltModel, ModelSettings, GuideSettings, build_model
 __all__ = ["Simulation", "RunSettings", "run_mujoco", "reduced_orbit_state", "save_state", "load_state",
            "eshelby_static", "INJECTION_LENGTH", "PENETRATION_LIMIT"]
 
-#: External length [m] below which the rod counts as injected (the reduced engine uses 1 cm; the chain
-#: needs at least two segments outside to bend, so the larger of 1 cm and 2 ds is used).
-INJECTION_LENGTH = 0.01
+#: Injection: ell below :func:`reduced.engine.injection_length` (1 cm, and at least 2 ds for the chain).
 #: Largest admissible penetration of a node into the guide, as a fraction of the strip thickness H:
 #: beyond a quarter of H the contact no longer represents a rigid frictionless sleeve.
 PENETRATION_LIMIT = 0.25
@@ -220,6 +223,17 @@ class Simulation:
         self.m.geom_contype[self._node_arr] = np.where((z > lo) & (z < hi), self._contype0, 0)
 
     # ---- observables -------------------------------------------------------------------------
+    def observe_tip(self) -> dict:
+        """Tip position relative to the exit [m] and velocity relative to the sleeve [m/s] (after
+        :func:`mujoco.mj_forward`)."""
+        d, b = self.d, self.built
+        ex = d.site_xpos[b.exit_site]
+        tip = d.xpos[b.tip_body]
+        mujoco.mj_objectVelocity(self.m, d, mujoco.mjtObj.mjOBJ_BODY, b.tip_body, self._v6, 0)
+        vsl = float(d.qvel[b.sleeve_dof])
+        return {"x_tip": float(tip[0] - ex[0]), "y_tip": float(tip[2] - ex[2]),
+                "vx_tip": float(self._v6[3] - vsl), "vy_tip": float(self._v6[5])}
+
     def observe(self) -> dict:
         """Observables of the current state (call after :func:`mujoco.mj_forward`)."""
         m, d, b, p = self.m, self.d, self.built, self.p
@@ -334,29 +348,73 @@ class Simulation:
         mujoco.mj_forward(self.m, self.d)
 
 
-def save_state(sim: Simulation, path) -> Path:
-    """Save the full integration state of ``sim`` with what is needed to rebuild its model (.npz + .json)."""
+def _payload(sim: Simulation) -> dict:
+    """What is needed to rebuild ``sim``'s model and put it back in its state (in memory)."""
+    return {"state": sim.get_state(), "params": sim.p, "settings": sim.built.settings, "ell0": sim.built.ell0,
+            "phase": sim.phase, "time": sim.d.time}
+
+
+def engine_state(sim: Simulation, origin: Optional[dict] = None) -> EngineState:
+    """The engine-neutral :class:`~reduced.engine.EngineState` of ``sim`` (call after ``mj_forward``)."""
+    o = sim.observe_tip()
+    t = float(sim.d.time)
+    return EngineState("mujoco", t, float((sim.omega * t + sim.phase) % (2 * math.pi)), o["x_tip"], o["y_tip"],
+                       o["vx_tip"], o["vy_tip"], sim.p, payload=_payload(sim), origin=dict(origin or {}))
+
+
+def save_state(sim_or_state, path) -> Path:
+    """Save the full integration state of a :class:`Simulation` (or a MuJoCo
+    :class:`~reduced.engine.EngineState`) with what is needed to rebuild its model (.npz + .json)."""
+    pl = sim_or_state.payload if isinstance(sim_or_state, EngineState) else _payload(sim_or_state)
     path = Path(path).with_suffix(".npz")
     path.parent.mkdir(parents=True, exist_ok=True)
-    np.savez(path, state=sim.get_state())
-    meta = {"params": sim.p.to_dict(), "settings": _settings_dict(sim.built.settings), "ell0": sim.built.ell0,
-            "phase": sim.phase, "time": sim.d.time}
-    path.with_suffix(".json").write_text(json.dumps(meta, indent=2))
+    tmp = path.with_name(f".{path.stem}.tmp.npz")
+    np.savez(tmp, state=pl["state"])
+    os.replace(tmp, path)
+    meta = {"params": pl["params"].to_dict(), "settings": _settings_dict(pl["settings"]), "ell0": pl["ell0"],
+            "phase": pl["phase"], "time": pl["time"]}
+    if isinstance(sim_or_state, EngineState):
+        meta["origin"] = sim_or_state.origin
+    write_json(path.with_suffix(".json"), meta)
     return path
 
 
 def load_state(path) -> dict:
     """Read a file written by :func:`save_state`: dict with ``state``, ``params``, ``settings``, ``ell0``,
-    ``phase``, ``time``."""
+    ``phase``, ``time`` (and ``file``). Raises ValueError naming the file when it is missing, unreadable
+    or not such a state."""
     path = Path(path).with_suffix(".npz")
-    meta = json.loads(path.with_suffix(".json").read_text())
-    with np.load(path) as z:
-        meta["state"] = z["state"]
-    meta["params"] = SystemParameters.from_dict(meta["params"])
-    g = meta["settings"].pop("guide")
-    g = GuideSettings(**{k: tuple(v) if isinstance(v, list) else v for k, v in g.items()})
-    meta["settings"] = ModelSettings(**meta["settings"], guide=g)
+    try:
+        meta = json.loads(path.with_suffix(".json").read_text())
+        with np.load(path) as z:
+            meta["state"] = np.asarray(z["state"], dtype=float)
+        meta["params"] = SystemParameters.from_dict(meta["params"])
+        g = meta["settings"].pop("guide")
+        g = GuideSettings(**{k: tuple(v) if isinstance(v, list) else v for k, v in g.items()})
+        meta["settings"] = ModelSettings(**meta["settings"], guide=g)
+        meta["ell0"] = float(meta["ell0"])
+        meta["phase"] = float(meta["phase"])
+        meta["time"] = float(meta["time"])
+    except (OSError, ValueError, KeyError, TypeError, AttributeError, EOFError) as e:
+        raise ValueError(f"start = {str(path)!r} is not a readable saved state (.npz + .json written by "
+                         f"save_state): {type(e).__name__}: {e}") from None
+    meta["file"] = str(path)
     return meta
+
+
+def load_engine_state(path) -> EngineState:
+    """A saved state file as an :class:`~reduced.engine.EngineState` (rebuilds the model once to read
+    the tip)."""
+    saved = load_state(path)
+    built = build_model(saved["params"], saved["settings"], ell=saved["ell0"])
+    sim = Simulation(built, 0.0)
+    try:
+        sim.set_state(saved["state"])
+    except Exception as e:   # a state vector of the wrong size
+        raise ValueError(f"start = {str(path)!r}: the saved state does not fit its own model ({e})") from None
+    sim.phase = saved["phase"]
+    st = engine_state(sim, origin={"start": "saved", "file": str(path)})
+    return dataclasses.replace(st, payload={**st.payload, "time": saved["time"], "file": str(path)})
 
 
 def _settings_dict(st: ModelSettings) -> dict:
@@ -376,11 +434,7 @@ def reduced_orbit_state(params: SystemParameters, settle_periods: int = 2000, ph
     (TipInitialState or None, SimulationResult): None if the reduced model is not sustained. The state's
     ``phase`` is the drive phase omega t mod 2 pi at which it holds.
     """
-    from reduced import dynamics
-    res = dynamics.simulate(params, (settle_periods + phase_fraction) * params.period)
-    if res.outcome != "sustained":
-        return None, res
-    return dynamics.final_state(res), res
+    return orbit_tip_state(params, OrbitStart(settle_periods=settle_periods, phase_fraction=phase_fraction))
 
 
 def _versions() -> dict:
@@ -458,14 +512,6 @@ def _trimmed_step(params: SystemParameters, timestep: float, samples_per_period:
     return k, params.period / (samples_per_period * k)
 
 
-def default_ell_hold(params: SystemParameters) -> float:
-    """External length held by the hold-and-release start when none is given: the asymptotic
-    counter-phase ell_m^-, capped at 0.9 L [m]."""
-    from reduced.asymptotics import asymptotics
-    a = asymptotics(params.mass, params.bending_stiffness, params.freq, params.u_amp, params.gravity)
-    return float(min(a.ell_m_minus, 0.9 * params.rod_length))
-
-
 def start_ell(params: SystemParameters, settle_periods: int = 2000) -> tuple[float, str]:
     """External length at which ``run_mujoco(start='auto')`` builds its model, and the start it uses."""
     initial, _ = reduced_orbit_state(params, settle_periods)
@@ -487,7 +533,8 @@ def run_mujoco(params: SystemParameters, duration: float, start: Union[str, Path
                initial=None, ell_hold: Optional[float] = None, hold_time: float = 4.0,
                settle_periods: int = 2000, state_out: Optional[Path] = None,
                model_out: Optional[Path] = None, progress: bool = False,
-               sample_callback=None) -> SimulationResult:
+               sample_callback=None, saved: Optional[dict] = None,
+               whole_periods: bool = False) -> SimulationResult:
     """Simulate the MuJoCo rod for ``duration`` seconds of the drive u_g = u_amp cos(2 pi freq t + phase).
 
     Parameters
@@ -514,6 +561,12 @@ def run_mujoco(params: SystemParameters, duration: float, start: Union[str, Path
         Write the compiled MJCF used by the run.
     sample_callback : callable(Simulation), optional
         Called at every output sample (after ``mj_forward``), e.g. to render frames (:mod:`mjsim.render`).
+    saved : dict, optional
+        A state as :func:`load_state` returns it (or an :class:`~reduced.engine.EngineState`'s MuJoCo
+        payload), used as start (c) without a file; ``start`` is then ignored.
+    whole_periods : bool
+        Extend the run (by less than a period) so it ends at drive phase 0 (u_g = u_amp, u_g' = 0), where
+        sweeps and protocols change the frequency or amplitude.
 
     Returns
     -------
@@ -521,13 +574,15 @@ def run_mujoco(params: SystemParameters, duration: float, start: Union[str, Path
         engine 'mujoco'; ``extra``: tracking_error, vx_tip, vy_tip, moment (exit bending moment M [N m]),
         axial_force (measured configurational force: guide contact forces on the rod along the sleeve axis
         [N]), eshelby_from_moment (M^2/(2B) [N]), lateral_contact_force [N], max_penetration [m],
-        energy [J]; ``metadata``: wall_time, sim_time, n_segments, timestep, start, ...
+        energy [J]; ``metadata``: wall_time, sim_time, n_segments, timestep, start, ...; ``final_state``:
+        an :class:`~reduced.engine.EngineState` whose payload is the full MuJoCo state.
     """
     if not (isinstance(duration, (int, float)) and duration > 0 and math.isfinite(duration)):
         raise ValueError(f"duration = {duration!r} must be a positive number of seconds")
     if not (isinstance(samples_per_period, (int, np.integer)) and 1 <= samples_per_period <= 10000):
         raise ValueError(f"samples_per_period = {samples_per_period!r} is outside the allowed range [1, 10000]")
-    if isinstance(start, str) and start not in ("auto", "reduced", "hold") and not Path(start).exists():
+    if saved is None and isinstance(start, str) and start not in ("auto", "reduced", "hold") \
+            and not Path(start).exists():
         raise ValueError(f"start = {start!r} is neither 'auto', 'reduced', 'hold' nor an existing state file")
     if start == "hold" and not (math.isfinite(hold_time) and hold_time >= 0):
         raise ValueError(f"hold_time = {hold_time!r} s must be >= 0")
@@ -538,11 +593,13 @@ def run_mujoco(params: SystemParameters, duration: float, start: Union[str, Path
     steps_per_sample, h = _trimmed_step(params, settings.timestep, spp)
     settings = settings.replace(timestep=h)
     start_info: dict = {}
-    ds = params.rod_length / settings.n_segments
-    saved = None
-    if isinstance(start, Path) or (isinstance(start, str) and start not in ("auto", "reduced", "hold")):
+    if saved is not None:
+        start_used = "saved"
+        start_info["file"] = saved.get("file")
+    elif isinstance(start, Path) or (isinstance(start, str) and start not in ("auto", "reduced", "hold")):
         saved = load_state(start)
         start_used = "saved"
+        start_info["file"] = str(start)
     elif start == "auto":
         if initial is None:
             initial, red = reduced_orbit_state(params, settle_periods)
@@ -573,7 +630,7 @@ def run_mujoco(params: SystemParameters, duration: float, start: Union[str, Path
         if old.freq != params.freq or saved["phase"] != 0.0:
             sim.d.time = (old.omega * saved["time"] + saved["phase"]) / params.omega
         # (same drive: the saved clock is kept bit for bit; the runs are sensitive to 1-ulp changes)
-        start_info.update({"file": str(start), "saved_time": saved["time"], "saved_freq": old.freq})
+        start_info.update({"saved_time": saved["time"], "saved_freq": old.freq})
     elif start_used == "reduced":
         ell_a = elastica.tip_state(initial.x, initial.y, params.bending_stiffness).ell
         settings = _root_for(settings, params, ell_a)
@@ -603,11 +660,16 @@ def run_mujoco(params: SystemParameters, duration: float, start: Union[str, Path
         Path(model_out).parent.mkdir(parents=True, exist_ok=True)
         Path(model_out).write_text(built.xml())
 
-    inj = run.injection_length if run.injection_length is not None else max(INJECTION_LENGTH, 2 * ds)
+    ds = built.ds          # from the built model: a saved start keeps its own N whatever n_segments says
+    inj = run.injection_length if run.injection_length is not None else injection_length(ds)
     ejl = params.rod_length - built.settings.rigid_root_segments * ds
     root_history = [(0.0, int(built.settings.rigid_root_segments))]
     n_samples = int(math.ceil(duration / (steps_per_sample * h) - 1e-9))
     t0 = sim.d.time
+    if whole_periods:
+        # starts and saved states lie on the sample grid of the drive phase: round up to phase 0
+        k_now = int(round(((params.omega * t0 + sim.phase) % (2 * math.pi)) / (2 * math.pi / spp)))
+        n_samples += (spp - (k_now + n_samples) % spp) % spp
     rows = []
     mujoco.mj_forward(sim.m, sim.d)
     rows.append(sim.observe())
@@ -656,6 +718,9 @@ def run_mujoco(params: SystemParameters, duration: float, start: Union[str, Path
     wall = time.perf_counter() - wall0
     if state_out is not None:
         save_state(sim, state_out)
+    mujoco.mj_forward(sim.m, sim.d)
+    final = engine_state(sim, origin={"start": start_used, **{k: v for k, v in start_info.items()
+                                                             if isinstance(v, (str, int, float))}})
     cols = {k: np.array([r[k] for r in rows]) for k in rows[0]}
     t = cols.pop("t")
     main = {k: cols.pop(k) for k in ("ell", "theta_tip", "x_tip", "y_tip", "u_sleeve")}
@@ -672,7 +737,8 @@ def run_mujoco(params: SystemParameters, duration: float, start: Union[str, Path
         "ell_cap": params.rod_length - built.settings.rigid_root_segments * built.ds,
     }
     return SimulationResult(t=t, **main, outcome=outcome, message=message, params=params, engine="mujoco",
-                            t_event=None if t_event is None else float(t_event), extra=cols, metadata=meta)
+                            t_event=None if t_event is None else float(t_event), extra=cols, metadata=meta,
+                            final_state=final)
 
 
 def eshelby_static(ell: float = 0.4, tip_force: float = 5.0, *, n_segments: Optional[int] = None,

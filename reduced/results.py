@@ -11,7 +11,7 @@ import json
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Optional
+from typing import Any, Optional
 
 import numpy as np
 
@@ -51,6 +51,8 @@ class SimulationResult:
         ``'reduced'`` or ``'mujoco'``.
     metadata : dict
         Versions, time step, segment count, start used, ...
+    final_state : reduced.engine.EngineState or None
+        The state at the end of the run, to continue from (set by the engines' ``run``).
     """
 
     t: np.ndarray
@@ -66,6 +68,7 @@ class SimulationResult:
     t_event: Optional[float] = None
     extra: dict = field(default_factory=dict)
     metadata: dict = field(default_factory=dict)
+    final_state: Any = None
 
     def __post_init__(self) -> None:
         if self.outcome not in OUTCOMES:
@@ -92,6 +95,7 @@ class SimulationResult:
             "params": self.params.to_dict(),
             "metadata": self.metadata,
             "extra_observables": sorted(self.extra),
+            "final_state": None if self.final_state is None else self.final_state.header(),
         }
 
     def save(self, path: os.PathLike | str) -> Path:
@@ -113,9 +117,13 @@ class SimulationResult:
         with np.load(base.with_suffix(".npz")) as z:
             arrays = {k: z[k] for k in z.files}
         main = {name: arrays.pop(name) for name in ("t",) + OBSERVABLES}
+        fs = head.get("final_state")
+        if fs is not None:        # the engine-neutral part only (a MuJoCo payload lives in its state file)
+            from .engine import EngineState
+            fs = EngineState(**{**fs, "params": SystemParameters.from_dict(fs["params"])})
         return cls(**main, outcome=head["outcome"], message=head["message"],
                    params=SystemParameters.from_dict(head["params"]), engine=head["engine"],
-                   t_event=head["t_event"], extra=arrays, metadata=head["metadata"])
+                   t_event=head["t_event"], extra=arrays, metadata=head["metadata"], final_state=fs)
 
 
 def _json_default(o):

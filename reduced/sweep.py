@@ -10,7 +10,11 @@ Protocols (paper, section 2):
   (ii) frequency-controlled: fixed u_amp, f stepped by +-0.05 Hz every 15 s until injection -> f_cr.
 Both start from a sustained state held for 60 s, as in the experiments. Changes happen at whole periods
 (10 s and 15 s are rounded to whole periods of the current frequency). When the amplitude steps at
-u_g = u_amp, the sleeve jumps by the step (0.1 mm); the absolute tip position is kept continuous.
+u_g = u_amp, the sleeve jumps by the step (0.1 mm); the absolute tip position is kept continuous
+(:meth:`reduced.engine.EngineState.sleeve_jumped`).
+
+Everything here runs on any :class:`reduced.engine.Engine` (``engine=``; default the reduced model) and
+calls nothing but ``engine.run``.
 """
 from __future__ import annotations
 
@@ -24,7 +28,8 @@ from typing import Callable, Optional, Sequence
 import numpy as np
 
 from .analysis import classify
-from .dynamics import TipInitialState, counterphase_initial_state, final_state, simulate
+from .dynamics import TipInitialState
+from .engine import Engine, EngineState, HoldStart, ReducedEngine, Start, default_ell_hold
 from .parameters import ParameterError, SystemParameters
 
 __all__ = ["SweepPoint", "SweepResult", "sweep", "frequency_grid", "ProtocolResult", "amplitude_protocol",
@@ -129,10 +134,21 @@ class SweepResult:
         return summ
 
 
-def _point(params, freq, state, settle_periods, average_periods, steps_per_period):
+def _as_start(initial, params: SystemParameters):
+    """Accept a bare TipInitialState (at clock 0) wherever a start is expected."""
+    if isinstance(initial, TipInitialState):
+        return EngineState("reduced", 0.0, initial.phase, initial.x, initial.y, initial.vx, initial.vy, params)
+    return initial
+
+
+def _engine(engine: Optional[Engine], steps_per_period: int) -> Engine:
+    return engine if engine is not None else ReducedEngine(steps_per_period=steps_per_period)
+
+
+def _point(engine, params, freq, state, settle_periods, average_periods):
     p = params.replace(freq=float(freq))
     n_per = settle_periods + average_periods
-    res = simulate(p, n_per / p.freq, state, steps_per_period=steps_per_period, samples_per_period=100)
+    res = engine.run(p, n_per / p.freq, state, whole_periods=True)
     cls = classify(res.t, res.ell, p.freq, res.outcome, average_periods)
     theta_max = float("nan")
     if res.outcome == "sustained":
@@ -144,9 +160,9 @@ def _point(params, freq, state, settle_periods, average_periods, steps_per_perio
 
 
 def sweep(params: SystemParameters, freqs: Sequence[float], *, settle_periods: int = 200,
-          average_periods: int = 60, initial: Optional[TipInitialState] = None, stop_at_loss: bool = True,
+          average_periods: int = 60, initial: Optional[Start] = None, stop_at_loss: bool = True,
           steps_per_period: int = 100, progress: bool = True,
-          callback: Optional[Callable] = None) -> SweepResult:
+          callback: Optional[Callable] = None, engine: Optional[Engine] = None) -> SweepResult:
     """Continuation sweep over ``freqs`` (in the given order).
 
     Parameters
@@ -157,33 +173,39 @@ def sweep(params: SystemParameters, freqs: Sequence[float], *, settle_periods: i
         Drive frequencies [Hz], in sweep order (see :func:`frequency_grid`).
     settle_periods, average_periods : int
         Periods run before the analysis window, and periods in it (the paper's k = 60).
-    initial : TipInitialState, optional
-        Start of the first point; default: the asymptotic counter-phase solution at ``freqs[0]``.
+    initial : start, optional
+        Start of the first point (:mod:`reduced.engine`; a bare TipInitialState is accepted); default:
+        the engine's ``default_start`` at ``freqs[0]``.
     stop_at_loss : bool
         Stop at the first point that is not sustained.
+    steps_per_period : int
+        RK4 steps per period of the default reduced engine (ignored when ``engine`` is given).
     callback : callable(point, result), optional
         Called after every point (for logging or saving time histories).
+    engine : Engine, optional
+        Default :class:`reduced.engine.ReducedEngine`.
     """
     if settle_periods < 0 or average_periods < 2:
         raise ParameterError(f"settle_periods = {settle_periods} must be >= 0 and average_periods = "
                              f"{average_periods} >= 2")
     freqs = list(freqs)
-    state = initial if initial is not None else counterphase_initial_state(params.replace(freq=float(freqs[0])))
+    engine = _engine(engine, steps_per_period)
+    state = _as_start(initial, params) if initial is not None else engine.default_start
     out = SweepResult(params=params, settle_periods=settle_periods, average_periods=average_periods)
-    for f in _progress(freqs, total=len(freqs), desc="sweep", enabled=progress):
+    for f in _progress(freqs, total=len(freqs), desc=f"sweep ({engine.name})", enabled=progress):
         if state is None:
-            state = counterphase_initial_state(params.replace(freq=float(f)))
-        pt, res = _point(params, f, state, settle_periods, average_periods, steps_per_period)
+            state = engine.default_start
+        pt, res = _point(engine, params, f, state, settle_periods, average_periods)
         out.points.append(pt)
         if callback is not None:
             callback(pt, res)
         if res.outcome != "sustained":
             if stop_at_loss:
                 break
-            state = None      # restart the next point on its own asymptotic solution
+            state = None      # restart the next point on the engine's default start
             out.final_states.append(None)
         else:
-            state = final_state(res)
+            state = res.final_state
             out.final_states.append(state)
     return out
 
@@ -200,51 +222,72 @@ class ProtocolResult:
     critical_value: Optional[float]  # u_amp,cr [m] or f_cr [Hz]: the value in force when injection happened
     outcome: str                   # outcome that ended it ('injected', 'ejected', 'diverged' or 'sustained' at the limit)
     t_end: float                   # [s]
-    steps: list                    # per step: dict(value, ell_mean, ell_min, ell_max, outcome)
+    steps: list                    # per step: dict(value, ell_mean, ell_min, ell_max, outcome, periods, t_start)
     params: SystemParameters
+    engine: str = "reduced"
+    start: Optional[dict] = None   # the start's description (name, origin)
 
     def to_dict(self) -> dict:
         d = asdict(self)
         d["params"] = self.params.to_dict()
         return d
 
+    def summary(self) -> dict:
+        """The keys every command prints (``freq_critical`` or ``u_amp_critical``)."""
+        crit = "u_amp_critical" if self.kind == "amplitude" else "freq_critical"
+        return {"kind": self.kind, crit: self.critical_value, "outcome": self.outcome, "t_end": self.t_end,
+                "n_steps": len(self.steps), "engine": self.engine, "start": self.start,
+                "last_sustained_value": next((s["value"] for s in reversed(self.steps)
+                                              if s["outcome"] == "sustained"), None),
+                "params": self.params.to_dict()}
 
-def _run_steps(params, values, setter, hold_seconds, step_seconds, initial, kind, progress,
-               steps_per_period, record=None):
+
+#: Periods at the end of each protocol step over which its ell_mean/min/max are taken.
+STEP_WINDOW_PERIODS = 10
+
+
+def _run_steps(engine, params, values, setter, hold_seconds, step_seconds, initial, kind, progress, record=None):
     state = initial
     t = 0.0
     steps = []
-    for j, v in enumerate(_progress(values, total=len(values), desc=f"protocol ({kind})", enabled=progress)):
+    start_info = None
+    for j, v in enumerate(_progress(values, total=len(values), desc=f"protocol ({kind}, {engine.name})",
+                                    enabled=progress)):
         p_new = setter(params, v)
         if j > 0 and kind == "amplitude":
             # the sleeve jumps from u_old to u_new at phase 0: keep the absolute tip position continuous
-            du = steps[-1]["value"] - v
-            state = TipInitialState(state.x + du, state.y, state.vx, state.vy, state.phase)
+            state = state.sleeve_jumped(steps[-1]["value"] - v)
         seconds = hold_seconds if j == 0 else step_seconds
         if kind == "amplitude" and v == 0.0 and j > 0:
             seconds = max(seconds, ZERO_AMPLITUDE_SECONDS)   # undriven: it falls, give it the time
         n_per = max(1, int(round(seconds * p_new.freq)))
-        res = simulate(p_new, n_per / p_new.freq, state, steps_per_period=steps_per_period, t_start=t)
+        res = engine.run(p_new, n_per / p_new.freq, state, whole_periods=True)
+        if start_info is None:
+            start_info = res.metadata.get("start_info", {"start": res.metadata.get("start")})
         if record is not None:
             record(res)
         row = {"value": float(v), "outcome": res.outcome, "periods": n_per, "t_start": t}
-        sel = res.t >= res.t[-1] - min(n_per, 10) / p_new.freq - 1e-12
+        sel = res.t >= res.t[-1] - min(n_per, STEP_WINDOW_PERIODS) / p_new.freq - 1e-12
         row.update(ell_mean=float(res.ell[sel].mean()), ell_min=float(res.ell[sel].min()),
                    ell_max=float(res.ell[sel].max()))
         steps.append(row)
-        t = res.t_event if res.t_event is not None else t + n_per / p_new.freq
+        # protocol time; engines keep their own clocks (MuJoCo re-bases it when the frequency changes)
+        t = t + ((res.t_event if res.t_event is not None else float(res.t[-1])) - float(res.t[0]))
         if res.outcome != "sustained":
-            return ProtocolResult(kind, float(v), res.outcome, float(t), steps, params)
-        state = final_state(res)
-    return ProtocolResult(kind, None, "sustained", float(t), steps, params)
+            return ProtocolResult(kind, float(v), res.outcome, float(t), steps, params, engine.name, start_info)
+        state = res.final_state
+    return ProtocolResult(kind, None, "sustained", float(t), steps, params, engine.name, start_info)
 
 
 def amplitude_protocol(params: SystemParameters, u_start: Optional[float] = None, *, u_step: float = 1e-4,
                        step_seconds: float = 10.0, hold_seconds: float = 60.0,
-                       initial: Optional[TipInitialState] = None, steps_per_period: int = 100,
-                       progress: bool = True, record=None) -> ProtocolResult:
+                       initial: Optional[Start] = None, steps_per_period: int = 100,
+                       progress: bool = True, record=None, engine: Optional[Engine] = None) -> ProtocolResult:
     """Protocol (i): at fixed ``params.freq``, lower u_amp from ``u_start`` [m] by ``u_step`` [m] every
-    ``step_seconds`` until the rod is lost. ``critical_value`` is u_amp,cr [m]."""
+    ``step_seconds`` until the rod is lost. ``critical_value`` is u_amp,cr [m].
+
+    ``initial``: the start (default the engine's ``default_start``); ``engine``: default the reduced model
+    with ``steps_per_period`` RK4 steps per period."""
     u0 = params.u_amp if u_start is None else u_start
     if not (math.isfinite(u_step) and u_step > 0):
         raise ParameterError(f"u_step = {u_step!r} m must be > 0")
@@ -255,23 +298,35 @@ def amplitude_protocol(params: SystemParameters, u_start: Optional[float] = None
     values = [max(0.0, round(u0 - j * u_step, 12)) for j in range(n + 1)]
     if values[-1] > 0.0:
         values.append(0.0)
-    p0 = params.replace(u_amp=values[0])
-    state = initial if initial is not None else counterphase_initial_state(p0)
-    return _run_steps(params, values, lambda p, v: p.replace(u_amp=v), hold_seconds, step_seconds, state,
-                      "amplitude", progress, steps_per_period, record)
+    _check_seconds(step_seconds, hold_seconds)
+    engine = _engine(engine, steps_per_period)
+    state = _as_start(initial, params) if initial is not None else engine.default_start
+    return _run_steps(engine, params, values, lambda p, v: p.replace(u_amp=v), hold_seconds, step_seconds, state,
+                      "amplitude", progress, record)
+
+
+def _check_seconds(step_seconds: float, hold_seconds: float) -> None:
+    for name, v in (("step_seconds", step_seconds), ("hold_seconds", hold_seconds)):
+        if not (math.isfinite(v) and 0 < v <= 1e5):
+            raise ParameterError(f"{name} = {v!r} s must lie in (0, 1e5]")
 
 
 def frequency_protocol(params: SystemParameters, freq_stop: float, *, freq_start: Optional[float] = None,
                        freq_step: float = 0.05, step_seconds: float = 15.0, hold_seconds: float = 60.0,
-                       initial: Optional[TipInitialState] = None, steps_per_period: int = 100,
-                       progress: bool = True, record=None) -> ProtocolResult:
+                       initial: Optional[Start] = None, steps_per_period: int = 100,
+                       progress: bool = True, record=None, engine: Optional[Engine] = None) -> ProtocolResult:
     """Protocol (ii): at fixed u_amp, step the frequency from ``freq_start`` towards ``freq_stop`` by
-    ``freq_step`` [Hz] every ``step_seconds`` until the rod is lost. ``critical_value`` is f_cr [Hz]."""
+    ``freq_step`` [Hz] every ``step_seconds`` until the rod is lost. ``critical_value`` is f_cr [Hz].
+
+    ``initial``: the start at ``freq_start`` (default the engine's ``default_start``); ``engine``: default
+    the reduced model with ``steps_per_period`` RK4 steps per period."""
     f0 = params.freq if freq_start is None else freq_start
     values = list(frequency_grid(f0, freq_stop, freq_step))
-    state = initial if initial is not None else counterphase_initial_state(params.replace(freq=values[0]))
-    return _run_steps(params, values, lambda p, v: p.replace(freq=float(v)), hold_seconds, step_seconds, state,
-                      "frequency", progress, steps_per_period, record)
+    _check_seconds(step_seconds, hold_seconds)
+    engine = _engine(engine, steps_per_period)
+    state = _as_start(initial, params) if initial is not None else engine.default_start
+    return _run_steps(engine, params, values, lambda p, v: p.replace(freq=float(v)), hold_seconds, step_seconds,
+                      state, "frequency", progress, record)
 
 
 @dataclass
@@ -308,32 +363,32 @@ class CriticalCurve:
 
 
 def find_sustained_start(params: SystemParameters, amplitudes: Sequence[float], *, settle_periods: int = 300,
-                         candidates: Sequence[Optional[TipInitialState]] = ()):
+                         candidates: Sequence[Optional[Start]] = (), engine: Optional[Engine] = None):
     """A state at a whole period on a sustained orbit at ``params.freq``, trying each amplitude [m] in
-    turn with the given candidate states, then the asymptotic counter-phase start, then hold-and-release
-    at ell_m^-. Returns (state, u_amp, start_name) or (None, nan, None)."""
-    from .asymptotics import asymptotics
-    from .dynamics import hold_and_release
-
+    turn with the given candidate states, then the engine's default start, then hold-and-release at
+    ell_m^-. Returns (state, u_amp, start_name) or (None, nan, None)."""
+    engine = _engine(engine, 100)
     for u in amplitudes:
         p = params.replace(u_amp=float(u))
-        tries = [(c, "continuation") for c in candidates if c is not None]
-        tries.append((counterphase_initial_state(p), "counterphase"))
+        tries = [(_as_start(c, p), "continuation") for c in candidates if c is not None]
+        tries.append((engine.default_start, getattr(engine.default_start, "name", "default")))
         try:
-            a = asymptotics(p.mass, p.bending_stiffness, p.freq, p.u_amp, p.gravity)
-            tries.append((hold_and_release(p, min(a.ell_m_minus, 0.9 * p.rod_length)), "hold"))
+            tries.append((HoldStart(ell_hold=default_ell_hold(p)), "hold"))
         except ParameterError:
             pass
         for state, name in tries:
-            res = simulate(p, settle_periods / p.freq, state)
+            try:
+                res = engine.run(p, settle_periods / p.freq, state, whole_periods=True)
+            except ParameterError:     # a start that cannot be built here (e.g. beyond the rod's length)
+                continue
             if res.outcome == "sustained":
-                return final_state(res), float(u), name
+                return res.final_state, float(u), name
     return None, float("nan"), None
 
 
 def critical_curve(params: SystemParameters, freqs: Sequence[float], *, u_start: float = 0.005,
                    u_max: float = 0.010, settle_periods: int = 300, continuation_step: float = 0.05,
-                   progress: bool = True, **protocol_kw) -> CriticalCurve:
+                   progress: bool = True, engine: Optional[Engine] = None, **protocol_kw) -> CriticalCurve:
     """Trace u_amp,cr(f) from protocol-(i) runs, one per frequency in ``freqs``.
 
     Each run needs a sustained start. A continuation sweep at ``u_start`` [m] on a ``continuation_step``
@@ -343,22 +398,24 @@ def critical_curve(params: SystemParameters, freqs: Sequence[float], *, u_start:
     sustained motion there at any tried amplitude); that is a result, not a failure.
     """
     freqs = [float(f) for f in freqs]
+    engine = _engine(engine, 100)
     p = params.replace(u_amp=u_start)
     lo, hi = min(freqs), max(freqs)
     fine = frequency_grid(lo, hi, continuation_step)
-    cont = sweep(p, fine, settle_periods=settle_periods, stop_at_loss=False, progress=progress)
+    cont = sweep(p, fine, settle_periods=settle_periods, stop_at_loss=False, progress=progress, engine=engine)
     by_freq = {round(pt.freq, 6): st for pt, st in zip(cont.points, cont.final_states)}
     amplitudes = [u_start] + [u for u in (1.5 * u_start, 2.0 * u_start, u_max) if u_start < u <= u_max]
     u_cr, u_st, starts, outcomes = [], [], [], []
     for f in _progress(freqs, desc="critical curve", enabled=progress):
         pf = p.replace(freq=f)
         cand = by_freq.get(round(f, 6))
-        state, u0, how = find_sustained_start(pf, amplitudes, settle_periods=settle_periods, candidates=[cand])
+        state, u0, how = find_sustained_start(pf, amplitudes, settle_periods=settle_periods, candidates=[cand],
+                                              engine=engine)
         if state is None:
             u_cr.append(float("nan")); u_st.append(float("nan")); starts.append(None)
             outcomes.append(f"no sustained start for u_amp in [{u_start}, {u_max}] m")
             continue
-        pr = amplitude_protocol(pf, u0, initial=state, progress=False, **protocol_kw)
+        pr = amplitude_protocol(pf, u0, initial=state, progress=False, engine=engine, **protocol_kw)
         u_cr.append(pr.critical_value if pr.critical_value is not None else float("nan"))
         u_st.append(u0); starts.append(how); outcomes.append(pr.outcome)
     return CriticalCurve(np.array(freqs), np.array(u_cr, float), np.array(u_st, float), starts, outcomes,

@@ -36,7 +36,7 @@ def test_continuation_state_is_the_final_state():
     a = simulate(p, 50 * p.period)
     b = sweep(p, [30.0, 30.0], settle_periods=20, average_periods=30, progress=False)
     st = b.final_states[1]
-    assert st.y == pytest.approx(final_state(simulate(p, 100 * p.period)).y, rel=1e-12)
+    assert st.y_tip == pytest.approx(final_state(simulate(p, 100 * p.period)).y, rel=1e-12)
     assert a.outcome == "sustained"
 
 
@@ -54,11 +54,12 @@ def test_amplitude_protocol_finds_the_critical_amplitude():
 
 def test_amplitude_step_keeps_the_absolute_tip_position():
     from reduced.dynamics import counterphase_initial_state
+    from reduced.engine import CounterphaseStart, ReducedEngine
     from reduced.sweep import _run_steps
     p = get_preset("A").replace(freq=30.0)
     seen = []
-    _run_steps(p, [0.005, 0.004], lambda q, v: q.replace(u_amp=v), 1.0, 1.0, counterphase_initial_state(p),
-               "amplitude", False, 100, record=seen.append)
+    _run_steps(ReducedEngine(), p, [0.005, 0.004], lambda q, v: q.replace(u_amp=v), 1.0, 1.0, CounterphaseStart(),
+               "amplitude", False, record=seen.append)
     a, b = seen
     # X = x + u_g continuous across the step (the sleeve jumps by -1 mm at u_g = u_amp)
     assert a.x_tip[-1] + a.u_sleeve[-1] == pytest.approx(b.x_tip[0] + b.u_sleeve[0], abs=1e-12)

@@ -33,7 +33,27 @@ from reduced.parameters import ParameterError, SystemParameters
 __all__ = ["GuideSettings", "ModelSettings", "BuiltModel", "build_model", "write_model", "MODEL_DIR",
            "SCENE_XML"]
 
-MODEL_DIR = Path(__file__).resolve().parent.parent / "models"
+
+def _model_dir() -> Path:
+    """Folder holding the MJCF files ``sleeve.xml`` and ``scene.xml``.
+
+    The checkout keeps them in the top-level ``models/``; pyproject.toml installs that folder as the package
+    data ``mjsim.models`` (``package-dir``), so a wheel has them in ``mjsim/models/`` and an editable install
+    maps ``mjsim.models`` onto the checkout. ``importlib.resources`` finds either; a bare checkout (nothing
+    installed, or an editable install made before that mapping) falls back to ``../models``.
+    """
+    from importlib.resources import files
+
+    try:
+        scene = files("mjsim.models").joinpath("scene.xml")
+    except ModuleNotFoundError:                   # bare checkout, or a stale editable install
+        scene = None
+    if isinstance(scene, Path) and scene.is_file():    # a real file (MuJoCo resolves <include> on disk)
+        return scene.parent
+    return Path(__file__).resolve().parent.parent / "models"
+
+
+MODEL_DIR = _model_dir()
 SCENE_XML = MODEL_DIR / "scene.xml"
 
 #: Segment count limits: fewer than 4 segments cannot bend through the exit; above 640 the dense

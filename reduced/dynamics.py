@@ -35,7 +35,7 @@ from .results import SimulationResult
 
 __all__ = [
     "TipInitialState", "simulate", "simulate_direct", "counterphase_initial_state", "initial_from_ell_theta",
-    "hold_and_release", "INJECTION_LENGTH", "STATUS_MESSAGES", "energy",
+    "hold_and_release", "INJECTION_LENGTH", "STATUS_MESSAGES", "energy", "MAX_SAMPLES",
 ]
 
 #: Default injection threshold [m]: below 1 cm the rod is taken as fully injected (the paper's ell -> 0,
@@ -275,12 +275,37 @@ def energy(params: SystemParameters, t, z, ell, phase: float = 0.0, bending=None
     return kinetic + params.mass * params.gravity * z[:, Y] + bending
 
 
-def _check_run_args(duration: float, steps_per_period: int, samples_per_period: int) -> None:
+#: Most output samples one run may return. Memory, not time, sets it: the kernel writes 6 float64 columns
+#: (t, x, y, vx, vy, ell; 48 B per sample) and the result with its observables peaks at ~240 B per sample
+#: (tracemalloc, 2e6 samples of System B), so 2e7 samples peak near 5 GB. A longer run needs a smaller
+#: ``samples_per_period`` (or continuation with :func:`final_state`).
+MAX_SAMPLES = 2e7
+
+
+def _check_duration(duration: float, freq: float, samples_per_period: int) -> None:
+    """Raise ParameterError unless 0 < duration and the run's output fits :data:`MAX_SAMPLES` samples.
+
+    Checked before anything is allocated: ``simulate(p, 1e9)`` would otherwise ask for terabytes.
+    """
     if not (math.isfinite(duration) and duration > 0):
-        raise ParameterError(f"duration = {duration!r} s must be > 0")
+        raise ParameterError(f"duration = {duration!r} s must be finite and > 0")
+    if samples_per_period < 1:
+        raise ParameterError(f"samples_per_period = {samples_per_period} must be >= 1")
+    n_samples = duration * freq * samples_per_period      # float: no overflow for absurd durations
+    if n_samples > MAX_SAMPLES:
+        d_max = MAX_SAMPLES / (freq * samples_per_period)
+        raise ParameterError(
+            f"duration = {duration!r} s would give {n_samples:.3g} output samples (freq = {freq:.4g} Hz, "
+            f"samples_per_period = {samples_per_period}), above the cap MAX_SAMPLES = {MAX_SAMPLES:.0e} "
+            f"(~240 B of memory per sample); duration must lie in (0, {d_max:.4g}] s at these settings: "
+            "lower samples_per_period or continue a run from final_state(result)")
+
+
+def _check_run_args(duration: float, steps_per_period: int, samples_per_period: int, freq: float) -> None:
+    _check_duration(duration, freq, samples_per_period)
     if steps_per_period < 8:
         raise ParameterError(f"steps_per_period = {steps_per_period} must be >= 8")
-    if samples_per_period < 1 or steps_per_period % samples_per_period:
+    if steps_per_period % samples_per_period:
         raise ParameterError(
             f"samples_per_period = {samples_per_period} must divide steps_per_period = {steps_per_period}")
 
@@ -314,9 +339,17 @@ def simulate(params: SystemParameters, duration: float, initial: Optional[TipIni
     Returns
     -------
     SimulationResult with extra observables ``vx_tip``, ``vy_tip`` [m/s], ``moment`` [N m] (exit bending
-    moment M), ``axial_force`` [N] (configurational force M^2/(2B)) and ``energy`` [J].
+    moment M), ``eshelby_from_moment`` [N] (configurational force M^2/(2B)) and ``energy`` [J]; metadata
+    ``initial`` and ``final_state`` (dicts of :class:`TipInitialState`, see :func:`final_state`).
+
+    Raises
+    ------
+    ParameterError
+        For duration <= 0, or a duration whose output would exceed :data:`MAX_SAMPLES` samples
+        (duration > MAX_SAMPLES / (freq samples_per_period)); for steps_per_period < 8 or a
+        samples_per_period that does not divide it.
     """
-    _check_run_args(duration, steps_per_period, samples_per_period)
+    _check_run_args(duration, steps_per_period, samples_per_period, params.freq)
     if initial is None:
         initial = counterphase_initial_state(params)
     values, slopes, d_alpha, alpha_max = _table_arrays()
@@ -350,7 +383,7 @@ def simulate(params: SystemParameters, duration: float, initial: Optional[TipIni
         t_event=None if status == _RUNNING else float(t_event + t_start),
         params=params, engine="reduced",
         extra={"vx_tip": z[:, VX], "vy_tip": z[:, VY], "moment": moment,
-               "axial_force": moment ** 2 / (2 * params.bending_stiffness), "energy": e},
+               "eshelby_from_moment": moment ** 2 / (2 * params.bending_stiffness), "energy": e},
         metadata={"integrator": "RK4 fixed step (compiled), alpha-table elastica", "timestep": dt,
                   "versions": _versions(),
                   "steps_per_period": steps_per_period, "samples_per_period": samples_per_period,
@@ -439,6 +472,25 @@ def hold_and_release(params: SystemParameters, ell_hold: float) -> TipInitialSta
     return TipInitialState(x, y, vx0, 0.0, 0.0)
 
 
+#: Central-difference step [m] of the direct baseline's d ell/d(x, y) (lumping='rayleigh').
+_GRAD_STEP = 1e-6
+
+
+def _direct_ell_gradient(x: float, y: float, bending_stiffness: float, guess=None) -> tuple:
+    """(d ell/dx, d ell/dy) [-] at the tip (x, y) [m] by central differences of the direct solve.
+
+    Each of the four solves of :func:`reduced.elastica.solve_tip_direct` is warm-started at ``guess``
+    (the centre's (ell, theta_L, beta)). Step :data:`_GRAD_STEP` = 1e-6 m: at the exp130 counter-phase
+    start the truncation error is ~1e-12 and the round-off ~2e-11 (1e-7 m gave 1e-9 from round-off,
+    1e-5 m 1e-10 from truncation). The table's analytic gradient is not used, so the baseline stays
+    independent of the table.
+    """
+    h = _GRAD_STEP
+    ell = [elastica.solve_tip_direct(x + dx, y + dy, bending_stiffness, guess)[0].ell
+           for dx, dy in ((h, 0.0), (-h, 0.0), (0.0, h), (0.0, -h))]
+    return (ell[0] - ell[1]) / (2 * h), (ell[2] - ell[3]) / (2 * h)
+
+
 def simulate_direct(params: SystemParameters, duration: float, initial: Optional[TipInitialState] = None, *,
                     rtol: float = 1e-10, atol: float = 1e-13, samples_per_period: int = 100,
                     injection_length: float = INJECTION_LENGTH) -> SimulationResult:
@@ -446,13 +498,41 @@ def simulate_direct(params: SystemParameters, duration: float, initial: Optional
 
     No table and no use of k^2 = 1/2: :func:`reduced.elastica.solve_tip_direct` (fsolve, warm-started)
     is called at each evaluation. Slow (~10^4 x the compiled kernel); for verification and benchmarks.
+    Same equations as the compiled kernel, including, with lumping='rayleigh' (lateral mass
+    m_lat0 + m_lat1 ell), the Lagrange terms of the length-dependent lateral inertia.
+
+    Parameters
+    ----------
+    params : SystemParameters
+    duration : float
+        Simulated time [s]; rounded to whole samples.
+    initial : TipInitialState, optional
+        Start; default :func:`counterphase_initial_state`.
+    rtol, atol : float
+        DOP853 tolerances (relative; absolute in m and m/s).
+    samples_per_period : int
+        Output samples per drive period 1/freq (>= 1).
+    injection_length : float
+        ell [m] below which the rod counts as injected.
+
+    Returns
+    -------
+    SimulationResult with extra ``vx_tip``, ``vy_tip`` [m/s] and metadata ``initial`` and ``final_state``
+    (the state at the last sample, or at the injection/ejection event), so :func:`final_state` continues it.
+
+    Raises
+    ------
+    ParameterError
+        For duration <= 0 or one whose output would exceed :data:`MAX_SAMPLES` samples.
     """
     from scipy.integrate import solve_ivp
 
+    _check_duration(duration, params.freq, samples_per_period)
     if initial is None:
         initial = counterphase_initial_state(params)
     m, B, g, zeta = params.mass, params.bending_stiffness, params.gravity, params.zeta
     w, U, ph = params.omega, params.u_amp, initial.phase
+    m_lat0, m_lat1 = params.lateral_mass_coefficients
     guess = [None]
 
     def solve(x, y):
@@ -462,11 +542,20 @@ def simulate_direct(params: SystemParameters, duration: float, initial: Optional
 
     def rhs(t, s):
         st = solve(s[0], s[1])
-        m_lat = params.lateral_mass(st.ell)
+        m_lat = m_lat0 + m_lat1 * st.ell
         c = 2.0 * zeta * math.sqrt(3.0 * m_lat * B / st.ell ** 3)
         u_dot = -U * w * math.sin(w * t + ph)
         u_ddot = -U * w * w * math.cos(w * t + ph)
-        return [s[2], s[3], (-st.force_x - c * (s[2] + u_dot)) / m_lat - u_ddot, (-st.force_y - c * s[3]) / m - g]
+        vX = s[2] + u_dot                     # absolute lateral velocity X'
+        fx = -st.force_x - c * vX
+        fy = -st.force_y - c * s[3]
+        if m_lat1 != 0.0:
+            # Lagrange's equations for T = m_lat(ell) X'^2/2 + m y'^2/2 (as the kernel's _rhs)
+            lx, ly = _direct_ell_gradient(s[0], s[1], B, guess[0])
+            ell_dot = lx * s[2] + ly * s[3]
+            fx += -m_lat1 * ell_dot * vX + 0.5 * m_lat1 * vX * vX * lx
+            fy += 0.5 * m_lat1 * vX * vX * ly
+        return [s[2], s[3], fx / m_lat - u_ddot, fy / m - g]
 
     def inject(t, s):
         return solve(s[0], s[1]).ell - injection_length
@@ -486,17 +575,21 @@ def simulate_direct(params: SystemParameters, duration: float, initial: Optional
     states = [elastica.solve_tip_direct(x, y, B)[0] for x, y in z[:, :2]]
     ell = np.array([s.ell for s in states])
     theta = np.array([s.theta_tip for s in states])
+    t_final, z_final = float(sol.t[-1]), sol.y[:, -1]      # last sample, unless an event ended the run
     if sol.status == 1 and len(sol.t_events[0]):
         outcome, msg, te = "injected", STATUS_MESSAGES[_INJECTED], float(sol.t_events[0][0])
+        t_final, z_final = te, sol.y_events[0][0]
     elif sol.status == 1:
         outcome, msg, te = "ejected", STATUS_MESSAGES[_EJECTED], float(sol.t_events[1][0])
+        t_final, z_final = te, sol.y_events[1][0]
     elif sol.status < 0:
         outcome, msg, te = "diverged", f"diverged: {sol.message}", float(sol.t[-1])
     else:
         outcome, msg, te = "sustained", STATUS_MESSAGES[_RUNNING], None
+    final = TipInitialState(*map(float, z_final), phase=float((ph + w * t_final) % (2 * math.pi)))
     return SimulationResult(
         t=sol.t, ell=ell, theta_tip=theta, x_tip=z[:, X], y_tip=z[:, Y],
         u_sleeve=U * np.cos(w * sol.t + ph), outcome=outcome, message=msg, t_event=te, params=params,
         engine="reduced", extra={"vx_tip": z[:, VX], "vy_tip": z[:, VY]},
         metadata={"integrator": f"DOP853 rtol={rtol} + direct algebraic solve", "wall_time": wall,
-                  "nfev": int(sol.nfev)})
+                  "nfev": int(sol.nfev), "initial": initial.__dict__, "final_state": final.__dict__})

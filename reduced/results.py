@@ -39,7 +39,7 @@ class SimulationResult:
         External length [m], tip rotation theta_L [rad], tip position relative to the sleeve exit [m],
         sleeve displacement u_g [m].
     extra : dict of ndarray
-        Engine-specific observables on the same grid (e.g. ``vx_tip``, ``axial_force``).
+        Engine-specific observables on the same grid (e.g. ``vx_tip``, ``eshelby_from_moment``; MuJoCo adds the measured ``axial_contact_force``).
     outcome : str
         One of :data:`OUTCOMES`.
     message : str

@@ -1,13 +1,14 @@
 """Reduced-model dynamics against closed forms, conservation laws and the direct-DAE baseline."""
 import math
+import time
 
 import numpy as np
 import pytest
 
-from reduced import get_preset
+from reduced import ParameterError, dynamics, get_preset
 from reduced.asymptotics import asymptotics
-from reduced.dynamics import (INJECTION_LENGTH, TipInitialState, counterphase_initial_state, final_state,
-                              hold_and_release, simulate, simulate_direct)
+from reduced.dynamics import (INJECTION_LENGTH, MAX_SAMPLES, TipInitialState, counterphase_initial_state,
+                              final_state, hold_and_release, simulate, simulate_direct)
 
 
 def test_energy_is_conserved_without_damping_and_drive():
@@ -165,3 +166,67 @@ def test_rayleigh_lumping_conserves_energy():
     e = r.extra["energy"]
     assert r.outcome == "sustained" and r.ell.min() < 0.3
     assert np.max(np.abs(e - e[0])) < 1e-6 * abs(e[0])
+
+
+def test_rayleigh_direct_baseline_has_the_length_dependent_inertia_terms(monkeypatch):
+    """lumping='rayleigh' (m_lat = m_L + (33/140) gamma ell): the DOP853 baseline carries the kernel's
+    Lagrange terms -m_lat1 ell' X' + m_lat1 X'^2 grad(ell)/2 (grad from the direct solve), so table + RK4
+    converges to it as h^4, as for the paper lumping; without the terms it is off by millimetres."""
+    p = get_preset("exp130", lumping="rayleigh", freq=2.5)
+    assert p.lateral_mass_coefficients[1] > 0.0
+    ini = counterphase_initial_state(p)
+    slow = simulate_direct(p, p.period, ini, rtol=1e-12, atol=1e-14)
+    assert slow.outcome == "sustained"
+    errs, fast = [], {}
+    for n in (100, 200, 400):
+        fast[n] = simulate(p, p.period, ini, steps_per_period=n)
+        assert np.allclose(fast[n].t, slow.t)
+        errs.append(np.max(np.abs(fast[n].ell - slow.ell)))
+    # RK4 error of the default step bounds the agreement: 3.1e-7 m measured (ell; x_tip 2.1e-7 m)
+    tol = 1e-6
+    assert errs[0] < tol
+    assert np.max(np.abs(fast[100].x_tip - slow.x_tip)) < tol
+    assert errs[2] < 3e-9            # 1.06e-9 m measured (800 steps: 6e-11 m, the baseline is finer)
+    for a, b in zip(errs[:-1], errs[1:]):
+        assert 12 < a / b < 20       # fourth order: 17.4, 16.8 measured
+    # the same baseline with grad(ell) = 0, i.e. without the m_lat1 velocity terms: 7.9e-3 m measured
+    monkeypatch.setattr(dynamics, "_direct_ell_gradient", lambda *args: (0.0, 0.0))
+    bare = simulate_direct(p, p.period, ini)
+    assert np.max(np.abs(fast[100].ell - bare.ell)) > 1e3 * tol
+
+
+def test_direct_baseline_continues_from_its_final_state():
+    """simulate_direct stores 'initial' and 'final_state' (drive phase included) like simulate: 0.75 + 0.75
+    periods (a final phase of 3 pi/2, not a whole period) equal one run of 1.5 periods."""
+    p = get_preset("B")
+    full = simulate_direct(p, 1.5 * p.period)
+    half = simulate_direct(p, 0.75 * p.period)
+    assert half.metadata["initial"] == counterphase_initial_state(p).__dict__
+    fs = final_state(half)
+    assert (fs.x, fs.y, fs.vx, fs.vy) == (half.x_tip[-1], half.y_tip[-1], half.extra["vx_tip"][-1],
+                                          half.extra["vy_tip"][-1])
+    assert fs.phase == pytest.approx(1.5 * math.pi, abs=1e-12)
+    rest = simulate_direct(p, 0.75 * p.period, fs)
+    k = len(half.t) - 1
+    # DOP853 rtol 1e-10 on differently placed steps: 2.5e-11 m measured over the continued run
+    tol = 1e-9
+    assert np.max(np.abs(rest.ell - full.ell[k:])) < tol
+    assert np.max(np.abs(rest.x_tip - full.x_tip[k:])) < tol
+
+
+def test_absurd_duration_is_refused_before_allocating():
+    """simulate(p, 1e9) would allocate ~2.5e11 samples (terabytes): a ParameterError naming duration and
+    its allowed range comes at once instead, from both integrators."""
+    p = get_preset("B")
+    wall = time.perf_counter()
+    for run in (simulate, simulate_direct):
+        with pytest.raises(ParameterError, match=r"duration = 1000000000\.0 s .*must lie in \(0, .*\] s"):
+            run(p, 1e9)
+    assert time.perf_counter() - wall < 1.0       # nothing integrated or allocated (measured ~1 ms)
+    # the cap sits at MAX_SAMPLES output samples
+    d_max = MAX_SAMPLES / (p.freq * 100)
+    dynamics._check_duration(0.999 * d_max, p.freq, 100)
+    with pytest.raises(ParameterError, match="duration"):
+        dynamics._check_duration(1.001 * d_max, p.freq, 100)
+    with pytest.raises(ParameterError, match="duration"):
+        simulate_direct(p, -1.0)

@@ -51,7 +51,7 @@ def main():
             r.save(os.path.join(os.environ["BENCH_OUT"], f"light_rod_N{n}"))
         t_up = (r.t_event if r.t_event is not None else r.t[-1]) - r.t[0]
         ms = stats(r.t, r.ell, p.freq, t0 + SKIP) if r.t[-1] > t0 + SKIP + 1 else None
-        af = r.extra["axial_force"][r.t >= t0 + SKIP].mean() if ms else float("nan")
+        af = r.extra["axial_contact_force"][r.t >= t0 + SKIP].mean() if ms else float("nan")
         rate = r.metadata["wall_time"] / r.metadata["sim_time"]
         if ms:
             print(f"| {n} | {1e3 * p.rod_length / n:.1f} | {r.outcome} | {t_up:.2f} | {ms['mean']:.5f} | "

@@ -39,7 +39,7 @@ def line(label, r):
         k = np.abs(r.t * r.params.freq - np.round(r.t * r.params.freq)) < 1e-6
         s = r.ell[w & k]
         spread = (s.max() - s.min()) / s.mean() if s.size > 1 else float("nan")
-        af = r.extra["axial_force"][w].mean()
+        af = r.extra["axial_contact_force"][w].mean()
         stats = f"{e.mean():.4f} | {e.min():.4f}-{e.max():.4f} | {spread:.1e} | {af:.3f} | {np.abs(r.theta_tip[w]).max():.3f}"
     else:
         stats = "- | - | - | - | -"

@@ -6,7 +6,10 @@ inertial feed-forward M u_g'' applied to the slide). The tip damper of the reduc
 c(ell) = 2 zeta sqrt(3 m B / ell^3) (paper, after Eq. boundcond), acts on the tip mass's absolute
 velocity as an applied force (``xfrc_applied``); ell is the measured external length, m = params.mass.
 Nothing here knows about configurational forces: the force at the exit emerges from the guide's
-contact forces, recorded as ``axial_force`` (summed along the sleeve axis from ``mj_contactForce``).
+contact forces, recorded as ``axial_contact_force`` (summed along the sleeve axis from
+``mj_contactForce``); ``eshelby_from_moment`` is M^2/(2B) from the chain's own exit moment, the quantity
+the reduced model calls its configurational force. ``exit_contact_height`` is the height above the flare
+vertex of the highest guide contact that carries load: the effective exit.
 
 Starts: (a) ``'reduced'`` a reduced-model tip state (shape and velocities from the exact elastica,
 by default the settled reduced orbit at a whole period), (b) ``'hold'`` hold-and-release, (c) a saved
@@ -55,6 +58,10 @@ WINDOW_BELOW = 0.04
 WINDOW_ABOVE = 0.02
 #: Steps between moves of the window (a node moves ~ell' h WINDOW_EVERY < 1 mm in that time).
 WINDOW_EVERY = 10
+
+#: Normal force [N] above which a guide contact counts as carrying the rod (for the effective exit): the
+#: light rod's exit contacts carry ~0.1-10 N; 1e-4 N is below any load that shapes the rod.
+CONTACT_FORCE_FLOOR = 1e-4
 
 #: Samples per period when none are given (multiple of 4: includes t = k/f, (k + 1/4)/f, (k + 1/2)/f).
 SAMPLES_PER_PERIOD = 100
@@ -257,6 +264,7 @@ class Simulation:
             moment = 0.0
         axial = 0.0
         lateral = 0.0
+        top = -math.inf
         for i in range(d.ncon):
             c = d.contact[i]
             g1, g2 = int(c.geom1), int(c.geom2)
@@ -270,6 +278,8 @@ class Simulation:
             n = c.frame[:3]
             axial += sgn * self._f6[0] * n[2]
             lateral += sgn * self._f6[0] * n[0]
+            if self._f6[0] > CONTACT_FORCE_FLOOR:
+                top = max(top, float(c.pos[2]))
         u = float(d.qpos[b.sleeve_qpos])
         mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, b.tip_body, self._v6, 0)
         vsl = float(d.qvel[b.sleeve_dof])
@@ -277,7 +287,8 @@ class Simulation:
             "t": d.time, "ell": ell, "theta_tip": theta, "x_tip": tip[0] - ex[0], "y_tip": tip[2] - ex[2],
             "u_sleeve": u, "tracking_error": u - self.u_g(d.time)[0],
             "vx_tip": self._v6[3] - vsl, "vy_tip": self._v6[5],
-            "moment": moment, "axial_force": axial, "lateral_contact_force": lateral,
+            "moment": moment, "axial_contact_force": axial, "lateral_contact_force": lateral,
+            "exit_contact_height": top - ex[2] if top > -math.inf else math.nan,
             "eshelby_from_moment": moment ** 2 / (2 * p.bending_stiffness),
             "max_penetration": self.max_penetration, "energy": self.rod_energy(),
         }
@@ -572,9 +583,10 @@ def run_mujoco(params: SystemParameters, duration: float, start: Union[str, Path
     -------
     SimulationResult
         engine 'mujoco'; ``extra``: tracking_error, vx_tip, vy_tip, moment (exit bending moment M [N m]),
-        axial_force (measured configurational force: guide contact forces on the rod along the sleeve axis
-        [N]), eshelby_from_moment (M^2/(2B) [N]), lateral_contact_force [N], max_penetration [m],
-        energy [J]; ``metadata``: wall_time, sim_time, n_segments, timestep, start, ...; ``final_state``:
+        axial_contact_force (measured configurational force: guide contact forces on the rod along the
+        sleeve axis [N]), eshelby_from_moment (M^2/(2B) [N]), lateral_contact_force [N],
+        exit_contact_height [m] (highest loaded guide contact above the flare vertex; nan if none),
+        max_penetration [m], energy [J]; ``metadata``: wall_time, sim_time, n_segments, timestep, start, ...; ``final_state``:
         an :class:`~reduced.engine.EngineState` whose payload is the full MuJoCo state.
     """
     if not (isinstance(duration, (int, float)) and duration > 0 and math.isfinite(duration)):

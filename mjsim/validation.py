@@ -258,7 +258,7 @@ def eshelby_static(ell: float = 0.4, tip_force: float = 5.0, params: Optional[Sy
         if k == n_pos:
             break
         o = sim.observe()
-        rows.append((sim.ell, o["axial_force"], tip_force * math.sin(o["theta_tip"]), o["eshelby_from_moment"],
+        rows.append((sim.ell, o["axial_contact_force"], tip_force * math.sin(o["theta_tip"]), o["eshelby_from_moment"],
                      o["theta_tip"], o["max_penetration"], _axial_contacts(sim, 0.01 * tip_force * math.sin(o["theta_tip"]))))
     a = np.array(rows)
     force = a[:, 1]

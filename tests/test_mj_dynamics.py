@@ -27,4 +27,4 @@ def test_light_rod_stays_up_near_the_reduced_orbit():
     assert got == pytest.approx(ref, rel=ELL_MEAN_RTOL)
     # the chain carries the weight through the guide's contact forces alone
     # (over DURATION the mean of m y'' is ~m |dv_y| / T, < 0.5 % of the weight)
-    assert mj.extra["axial_force"].mean() == pytest.approx((p.tip_mass + p.rod_mass) * p.gravity, rel=0.01)
+    assert mj.extra["axial_contact_force"].mean() == pytest.approx((p.tip_mass + p.rod_mass) * p.gravity, rel=0.01)

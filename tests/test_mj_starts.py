@@ -56,7 +56,7 @@ def test_run_metadata_for_the_cli():
         assert key in r.metadata
     assert r.engine == "mujoco" and r.outcome == "sustained"
     assert r.metadata["sim_time"] == pytest.approx(0.2, abs=1e-9)
-    for key in ("axial_force", "moment", "eshelby_from_moment", "tracking_error", "max_penetration", "energy"):
+    for key in ("axial_contact_force", "exit_contact_height", "moment", "eshelby_from_moment", "tracking_error", "max_penetration", "energy"):
         assert r.extra[key].shape == r.t.shape
 
 

@@ -12,6 +12,7 @@ import math
 import sys
 from pathlib import Path
 
+from reduced.io import jsonable, write_json
 from reduced.parameters import LUMPING_RULES, PRESETS, ParameterError, SystemParameters, get_preset
 
 __all__ = ["main", "build_parser"]
@@ -82,45 +83,126 @@ def _positive(name, value, integer=False):
 
 def _emit(args, payload: dict, lines: list[str]) -> None:
     if getattr(args, "json", False):
-        print(json.dumps(_finite(payload), default=_jsonable, allow_nan=False))
+        print(json.dumps(jsonable(payload), allow_nan=False))
     else:
         for line in lines:
             print(line)
 
 
-def _jsonable(o):
-    try:
-        import numpy as np
-        if isinstance(o, (np.floating, np.integer)):
-            return o.item()
-        if isinstance(o, np.ndarray):
-            return o.tolist()
-    except ImportError:  # pragma: no cover
-        pass
-    if isinstance(o, Path):
-        return str(o)
-    raise TypeError(type(o))
-
-
-def _finite(o):
-    """Replace inf/nan by None recursively (JSON has no such numbers)."""
-    if isinstance(o, float):
-        return o if math.isfinite(o) else None
-    if isinstance(o, dict):
-        return {k: _finite(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple)):
-        return [_finite(v) for v in o]
-    return o
-
-
-def _out_dir(args):
-    """The --out directory, refused early if it names an existing file."""
+def _out_dir(args, required: bool = False):
+    """The --out directory, created and checked for writing before any work is done."""
     if not getattr(args, "out", None):
+        if required:
+            raise CLIError("--out DIR is required")
         return None
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise CLIError(f"--out = {args.out!r} is an existing file, not a directory")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".sleeve-write-test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as e:
+        raise CLIError(f"--out = {args.out!r} is not a writable directory ({e.strerror or e})")
     return out
+
+
+#: The engines the CLI offers, by name: "module:class" (imported only when chosen, so the reduced
+#: engine never loads MuJoCo).
+ENGINES = {"reduced": "reduced.engine:ReducedEngine", "mujoco": "mjsim.engine:MujocoEngine"}
+
+
+def _add_engine_args(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("engine")
+    g.add_argument("--engine", choices=tuple(ENGINES), default="reduced", help="which engine runs (default reduced)")
+    g.add_argument("--steps-per-period", type=int, default=100, help="reduced engine: RK4 steps per period (>= 8)")
+    g.add_argument("--n-segments", type=int, default=80, help="mujoco engine: capsules N, ds = L/N (8-640)")
+    g.add_argument("--timestep", type=float, default=1e-4, help="mujoco engine: time step h [s] (1e-6 to 5e-4)")
+
+
+def _engine(args):
+    """The engine object for ``--engine`` and its numerics."""
+    import importlib
+
+    mod, cls = ENGINES[args.engine].split(":")
+    Engine = getattr(importlib.import_module(mod), cls)
+    if args.engine == "reduced":
+        _positive("--steps-per-period", args.steps_per_period, integer=True)
+        if args.steps_per_period < 8 or args.steps_per_period % 100 and 100 % args.steps_per_period:
+            raise CLIError(f"--steps-per-period = {args.steps_per_period} must be >= 8 and a multiple of the "
+                           "100 samples per period")
+        return Engine(steps_per_period=args.steps_per_period)
+    _positive("--n-segments", args.n_segments, integer=True)
+    _positive("--timestep", args.timestep)
+    try:
+        return Engine(n_segments=args.n_segments, timestep=args.timestep)
+    except ParameterError as e:
+        raise CLIError(str(e).replace("n_segments", "--n-segments").replace("timestep", "--timestep"))
+
+
+def _add_start_args(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("start")
+    g.add_argument("--start", default="auto", help=(
+        "auto (reduced: counterphase; mujoco: orbit, or hold where the reduced model has no orbit) | orbit (the "
+        "reduced model's settled orbit, both engines) | counterphase | hold | mass-continuation (mujoco: from the "
+        "light rod, cached) | PATH of a saved MuJoCo state"))
+    g.add_argument("--ell-hold", type=float, help="external length held by the hold start [m]")
+    g.add_argument("--tip-offset", type=float, default=0.0,
+                   help="lateral tip offset of the start [m] (rounding-level perturbations, e.g. 1e-9)")
+
+
+def _start(args, engine, params):
+    """The start object for ``--start`` (None: the engine's default)."""
+    from reduced.engine import HoldStart, MassContinuationStart, OrbitStart, START_NAMES, orbit_tip_state, start_from_name
+
+    name = args.start
+    if not (math.isfinite(args.tip_offset) and abs(args.tip_offset) < 1e-3):
+        raise CLIError(f"--tip-offset = {args.tip_offset!r} m must be finite and below 1 mm")
+    if args.ell_hold is not None and not (0 < args.ell_hold < params.rod_length):
+        raise CLIError(f"--ell-hold = {args.ell_hold!r} m must lie in (0, L = {params.rod_length})")
+    if name == "reduced":               # the MuJoCo engine's older name for the orbit start
+        name = "orbit"
+    if name == "auto":
+        if engine.name == "reduced":
+            name = "counterphase"
+        else:
+            ini, _ = orbit_tip_state(params, OrbitStart())
+            name = "orbit" if ini is not None else "hold"
+    if name in START_NAMES:
+        if name == "mass-continuation":
+            if engine.name != "mujoco":
+                raise CLIError("--start mass-continuation is a MuJoCo start (--engine mujoco)")
+            return MassContinuationStart(tip_offset=args.tip_offset)
+        if name == "hold":
+            return HoldStart(ell_hold=args.ell_hold)
+        return start_from_name(name, tip_offset=args.tip_offset)
+    path = Path(name)
+    if not (path.exists() or path.with_suffix(".npz").exists()):
+        raise CLIError(f"--start = {name!r} is neither one of auto, {', '.join(START_NAMES)} nor an existing "
+                       "saved-state file")
+    from mjsim.simulate import load_engine_state
+    return load_engine_state(path)
+
+
+def _add_exec_args(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("execution")
+    g.add_argument("--jobs", type=int, help="local worker processes (default: the cores available)")
+    g.add_argument("--scheduler", help="Dask scheduler address tcp://HOST:PORT (default $SLEEVE_SCHEDULER); "
+                                       "runs the tasks on that cluster instead of local processes")
+
+
+def _exec(args):
+    if args.jobs is not None:
+        _positive("--jobs", args.jobs, integer=True)
+    sched = args.scheduler
+    if sched is not None and not sched.startswith(("tcp://", "tls://", "inproc://", "ucx://")):
+        raise CLIError(f"--scheduler = {sched!r} must be an address such as tcp://HOST:8786")
+    return {"jobs": args.jobs, "scheduler": sched}
+
+
+def _show(args) -> bool:
+    return not getattr(args, "json", False) and sys.stderr.isatty()
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -151,7 +233,7 @@ def _run_figures(result, out: Path, average_periods: int) -> list:
     from reduced import plots
 
     figs = [plots.time_series(result, out / "time_series.png")]
-    if result.outcome == "sustained" and result.t[-1] - result.t[0] >= 2 * average_periods / result.params.freq:
+    if result.outcome == "sustained" and result.t[-1] - result.t[0] >= 2 * average_periods / result.params.freq - 1e-9:
         figs.append(plots.time_series(result, out / "time_series_last.png", last_periods=10))
         figs.append(plots.phase_portraits(result, out / "phase_portraits.png", average_periods))
         figs.append(plots.spectra(result, out / "spectra.png", average_periods))
@@ -165,53 +247,33 @@ def cmd_run(args) -> int:
     _positive("--duration", args.duration)
     _positive("--average-periods", args.average_periods, integer=True)
     out = _out_dir(args)
-    if args.engine == "reduced":
-        from reduced import dynamics
-
-        start = args.start
-        if start in ("auto", "counterphase"):
-            initial, start_used = dynamics.counterphase_initial_state(p), "counterphase"
-        elif start == "hold":
-            ell_hold = args.ell_hold
-            if ell_hold is None:
-                from reduced.asymptotics import asymptotics
-                ell_hold = min(asymptotics(p.mass, p.bending_stiffness, p.freq, p.u_amp, p.gravity).ell_m_minus,
-                               0.9 * p.rod_length)
-            initial, start_used = dynamics.hold_and_release(p, ell_hold), "hold"
-        else:
-            raise CLIError(f"--start = {start!r}: the reduced engine takes 'auto', 'counterphase' or 'hold'")
-        result = dynamics.simulate(p, args.duration, initial, steps_per_period=args.steps_per_period)
-        result.metadata["start"] = start_used
-    else:
-        from mjsim.simulate import run_mujoco
-
-        start = args.start if args.start in ("auto", "reduced", "hold") else Path(args.start)
-        if isinstance(start, Path) and not start.exists():
-            raise CLIError(f"--start = {args.start!r} is neither 'auto', 'reduced', 'hold' nor an existing state file")
-        _positive("--n-segments", args.n_segments, integer=True)
-        _positive("--timestep", args.timestep)
-        result = run_mujoco(p, args.duration, start, n_segments=args.n_segments, timestep=args.timestep,
-                            ell_hold=args.ell_hold, progress=not args.json and sys.stderr.isatty(),
-                            state_out=(out / "final_state") if out else None,
-                            model_out=(out / "model.xml") if out else None)
+    engine = _engine(args)
+    start = _start(args, engine, p)
+    kw = {}
+    if engine.name == "mujoco":
+        kw = dict(progress=_show(args), model_out=(out / "model.xml") if out else None)
+    result = engine.run(p, args.duration, start, **kw)
     cls = classify(result.t, result.ell, p.freq, result.outcome, args.average_periods)
-    summary = {"engine": args.engine, "outcome": result.outcome, "message": result.message,
+    summary = {"engine": engine.name, "outcome": result.outcome, "message": result.message,
                "t_event": result.t_event,
                "regime": cls.regime, "ell_mean": cls.ell_mean, "ell_min": cls.ell_min, "ell_max": cls.ell_max,
                "poincare_spread": cls.poincare_spread, "settled": cls.settled, "converging": cls.converging,
-               "average_periods": cls.n_periods,
-               "start": result.metadata.get("start"), "params": p.to_dict()}
+               "average_periods": cls.n_periods, "start": result.metadata.get("start"),
+               "start_info": result.metadata.get("start_info"), "numerics": engine.describe(), "params": p.to_dict()}
     for key in ("wall_time", "sim_time", "n_segments", "timestep"):
         if key in result.metadata:
             summary[key] = result.metadata[key]
     summary.setdefault("sim_time", float(result.t[-1] - result.t[0]))
-    summary = _finite(summary)
     if out:
         result.save(out / "run")
-        figs = _run_figures(result, out, args.average_periods)
-        summary["files"] = [str(out / "run.npz"), str(out / "run.json")] + [str(f) for f in figs]
-        (out / "summary.json").write_text(json.dumps(summary, indent=2, default=_jsonable))
-    lines = [f"{args.engine}: {result.message}" + (f" at t = {result.t_event:.4f} s" if result.t_event else "")]
+        files = [out / "run.npz", out / "run.json"]
+        if engine.name == "mujoco" and result.final_state is not None:
+            from mjsim.simulate import save_state
+            files.append(save_state(result.final_state, out / "final_state"))
+        files += _run_figures(result, out, args.average_periods)
+        summary["files"] = [str(f) for f in files]
+        write_json(out / "summary.json", summary)
+    lines = [f"{engine.name}: {result.message}" + (f" at t = {result.t_event:.4f} s" if result.t_event else "")]
     if cls.regime in ("P", "QP"):
         lines.append(f"regime {cls.regime}: ell_mean = {cls.ell_mean:.6f} m, ell in [{cls.ell_min:.6f}, "
                      f"{cls.ell_max:.6f}] m over the last {cls.n_periods} periods")
@@ -221,17 +283,10 @@ def cmd_run(args) -> int:
     return 0
 
 
-def _engine_reduced_only(args, what: str) -> None:
-    if args.engine != "reduced":
-        raise CLIError(f"--engine = {args.engine!r}: {what} runs on the reduced engine only "
-                       "(a MuJoCo sweep costs hours; use 'sleeve run --engine mujoco' point by point)")
-
-
 def cmd_sweep(args) -> int:
     from reduced import plots
     from reduced.sweep import frequency_grid, sweep
 
-    _engine_reduced_only(args, "sweep")
     p = _params(args)
     out = _out_dir(args)
     try:
@@ -242,12 +297,15 @@ def cmd_sweep(args) -> int:
     if args.settle_periods < 0:
         raise CLIError(f"--settle-periods = {args.settle_periods} must be >= 0")
     _positive("--average-periods", args.average_periods, integer=True)
+    engine = _engine(args)
+    start = _start(args, engine, p.replace(freq=float(freqs[0])))
     res = sweep(p, freqs, settle_periods=args.settle_periods, average_periods=args.average_periods,
-                stop_at_loss=not args.no_stop, progress=not args.json and sys.stderr.isatty())
-    summary = res.summary()
+                stop_at_loss=not args.no_stop, progress=_show(args), engine=engine, initial=start)
+    summary = {**res.summary(), "engine": engine.name, "numerics": engine.describe()}
     if out:
-        summary = res.save(out)
-        plots.bifurcation(res, out / "bifurcation.png")
+        res.save(out)
+        write_json(out / "summary.json", summary)
+        plots.bifurcation(res, out / "bifurcation.png", title=f"{args.system} ({engine.name} engine)")
     lines = [f"{pt.freq:8.3f} Hz  {pt.regime:2s}  ell_mean = {pt.ell_mean:.5f} m  [{pt.ell_min:.5f}, {pt.ell_max:.5f}]"
              for pt in res.points]
     lines.append(f"last sustained: {summary['last_sustained_freq']} Hz; lost at {summary['lost_at_freq']} Hz "
@@ -259,33 +317,34 @@ def cmd_sweep(args) -> int:
 def cmd_protocol(args) -> int:
     from reduced.sweep import amplitude_protocol, frequency_protocol
 
-    _engine_reduced_only(args, "protocol")
     p = _params(args)
     _positive("--step-seconds", args.step_seconds)
     _positive("--hold-seconds", args.hold_seconds)
-    show = not args.json and sys.stderr.isatty()
+    out = _out_dir(args)
+    engine = _engine(args)
     if args.kind == "amplitude":
         _positive("--u-step", args.u_step)
         if args.u_start is not None:
             _positive("--u-start", args.u_start)
+        p0 = p.replace(u_amp=args.u_start) if args.u_start is not None else p
+        start = _start(args, engine, p0)
         res = amplitude_protocol(p, args.u_start, u_step=args.u_step, step_seconds=args.step_seconds,
-                                 hold_seconds=args.hold_seconds, progress=show)
+                                 hold_seconds=args.hold_seconds, progress=_show(args), engine=engine, initial=start)
         crit_name, unit = "u_amp_critical", "m"
     else:
         if args.freq_stop is None:
             raise CLIError("protocol frequency needs --freq-stop [Hz] (the direction comes from --freq to --freq-stop)")
         _positive("--freq-step", args.freq_step)
+        _positive("--freq-stop", args.freq_stop)
+        start = _start(args, engine, p)
         res = frequency_protocol(p, args.freq_stop, freq_step=args.freq_step, step_seconds=args.step_seconds,
-                                 hold_seconds=args.hold_seconds, progress=show)
+                                 hold_seconds=args.hold_seconds, progress=_show(args), engine=engine, initial=start)
         crit_name, unit = "freq_critical", "Hz"
-    summary = {"kind": res.kind, crit_name: res.critical_value, "outcome": res.outcome, "t_end": res.t_end,
-               "n_steps": len(res.steps), "params": p.to_dict()}
-    if args.out:
-        out = Path(args.out)
-        out.mkdir(parents=True, exist_ok=True)
-        (out / "protocol.json").write_text(json.dumps(res.to_dict(), indent=2, default=_jsonable))
-    _emit(args, summary, [f"protocol ({res.kind}): {res.outcome} at {crit_name} = {res.critical_value} {unit} "
-                          f"after {res.t_end:.1f} s"])
+    summary = {**res.summary(), "numerics": engine.describe()}
+    if out:
+        write_json(out / "protocol.json", {**res.to_dict(), "numerics": engine.describe()})
+    _emit(args, summary, [f"protocol ({res.kind}, {engine.name}): {res.outcome} at {crit_name} = "
+                          f"{res.critical_value} {unit} after {res.t_end:.1f} s"])
     return 0
 
 
@@ -293,12 +352,14 @@ def cmd_critical_curve(args) -> int:
     from reduced import plots
     from reduced.sweep import critical_curve, frequency_grid
 
-    _engine_reduced_only(args, "critical-curve")
     p = _params(args)
     out = _out_dir(args)
     for name in ("u_max", "u_step", "step_seconds", "hold_seconds"):
         _positive("--" + name.replace("_", "-"), getattr(args, name))
     _positive("--settle-periods", args.settle_periods, integer=True)
+    _positive("--average-periods", args.average_periods, integer=True)
+    if args.average_periods < 2:
+        raise CLIError(f"--average-periods = {args.average_periods} must be >= 2")
     if args.u_max < args.u_start:
         raise CLIError(f"--u-max = {args.u_max} m must be >= --u-start = {args.u_start} m")
     try:
@@ -306,15 +367,61 @@ def cmd_critical_curve(args) -> int:
     except ParameterError as e:
         raise CLIError(str(e).replace("freq_step", "--freq-step"))
     _positive("--u-start", args.u_start)
+    engine = _engine(args)
     curve = critical_curve(p, freqs, u_start=args.u_start, u_max=args.u_max, settle_periods=args.settle_periods,
-                           progress=not args.json and sys.stderr.isatty(), u_step=args.u_step,
-                           step_seconds=args.step_seconds, hold_seconds=args.hold_seconds)
-    summary = curve.summary()
+                           progress=_show(args), u_step=args.u_step, step_seconds=args.step_seconds,
+                           hold_seconds=args.hold_seconds, engine=engine, average_periods=args.average_periods)
+    summary = {**curve.summary(), "engine": engine.name, "numerics": engine.describe()}
     if out:
         curve.save(out)
+        write_json(out / "summary.json", summary)
         plots.critical_curve_plot(curve, out / "critical_curve.png")
     _emit(args, summary, [f"{pt['freq']:7.3f} Hz  u_cr = {pt['u_amp_critical']}  (start {pt['start']} at "
                           f"{pt['u_amp_start']} m; {pt['outcome']})" for pt in summary["points"]])
+    return 0
+
+
+def cmd_crosscheck(args) -> int:
+    """The main job: heights and island edges, MuJoCo against the reduced model (report.md, crosscheck.json)."""
+    from mjsim.crosscheck import CrosscheckConfig, run_crosscheck
+
+    out = _out_dir(args, required=True)
+    ex = _exec(args)
+    over = {}
+    if args.ensemble is not None:
+        _positive("--ensemble", args.ensemble, integer=True)
+        over["ensemble"] = args.ensemble
+    if args.n_segments is not None:
+        _positive("--n-segments", args.n_segments, integer=True)
+        over["n_segments"] = args.n_segments
+    if args.timestep is not None:
+        _positive("--timestep", args.timestep)
+        over["timestep"] = args.timestep
+    if args.no_real_rod:
+        over["real_rod"] = False
+    try:
+        cfg = CrosscheckConfig.quick_config(**over) if args.quick else CrosscheckConfig(**over)
+        cfg.mujoco()
+    except ParameterError as e:
+        raise CLIError(str(e).replace("n_segments", "--n-segments").replace("timestep", "--timestep")
+                       .replace("ensemble", "--ensemble"))
+    summary = run_crosscheck(cfg, out, progress=_show(args), **ex)
+    lr = summary["light_rod"]
+    lines = []
+    for row in lr["heights"].values():
+        d = row.get("ell_mean_rel_diff")
+        r, m = row.get("reduced") or {}, row.get("mujoco") or {}
+        lines.append(f"light rod {row['freq']:.2f} Hz: reduced {r.get('ell_mean') or r.get('outcome')}, mujoco "
+                     f"{m.get('ell_mean') or m.get('outcome')}" + (f" ({d * 100:+.2f} %)" if d is not None else ""))
+    for direction, ws in lr["edges"].items():
+        for who, d in ws.items():
+            lines.append(f"light rod edge {direction} ({who}): median {d['median']} Hz, range {d['min']}-{d['max']} "
+                         f"over {d['n']}")
+    for e in summary["execution"]:
+        lines.append(f"tasks: {e['done']}/{e['tasks']} done, {e['failed']} failed, wall {e['wall']:.0f} s, "
+                     f"speed-up {e['speedup'] or 0:.2f}x ({e['executor']})")
+    lines.append(f"wrote {out}/report.md, crosscheck.json, results.csv and figures")
+    _emit(args, summary, lines)
     return 0
 
 
@@ -347,9 +454,9 @@ def cmd_bifurcation(args) -> int:
         pts = [q for q in combined.points if (q.freq > 10) == (sub == "high")]
         part = SweepResult(params=p, points=pts)
         plots.bifurcation(part, out / f"bifurcation_{sub}.png", title=f"System {args.system}, {sub} branch")
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    write_json(out / "summary.json", summary)
     if args.json:
-        print(json.dumps(summary))
+        print(json.dumps(jsonable(summary)))
     else:
         print(f"wrote {out}/ (bifurcation_high.png, bifurcation_island.png, per-branch sweep.csv and summary.json)")
     return 0
@@ -428,37 +535,35 @@ def build_parser() -> argparse.ArgumentParser:
     a.add_argument("--json", action="store_true")
     a.set_defaults(func=cmd_asymptotics)
 
-    r = sub.add_parser("run", help="one time history")
-    r.add_argument("--engine", choices=("reduced", "mujoco"), default="reduced")
+    r = sub.add_parser("run", help="one time history (either engine)")
+    _add_engine_args(r)
     _add_system_args(r)
+    _add_start_args(r)
     r.add_argument("--duration", type=float, default=60.0, help="simulated time [s] (default 60)")
-    r.add_argument("--start", default="auto", help="auto | counterphase (reduced) | reduced (mujoco) | hold | saved-state path (mujoco)")
-    r.add_argument("--ell-hold", type=float, help="external length held by the hold-and-release start [m]")
     r.add_argument("--average-periods", type=int, default=60, help="periods in the analysis window (paper: 60)")
-    r.add_argument("--steps-per-period", type=int, default=100, help="reduced engine: RK4 steps per period")
-    r.add_argument("--n-segments", type=int, default=80, help="mujoco engine: capsules N")
-    r.add_argument("--timestep", type=float, default=1e-4, help="mujoco engine: time step [s]")
     r.add_argument("--out", help="output directory (data, figures, summary.json)")
     r.add_argument("--json", action="store_true")
     r.set_defaults(func=cmd_run)
 
-    s = sub.add_parser("sweep", help="frequency sweep with continuation; bifurcation diagram")
-    s.add_argument("--engine", choices=("reduced", "mujoco"), default="reduced")
+    s = sub.add_parser("sweep", help="frequency sweep with continuation; bifurcation diagram (either engine)")
+    _add_engine_args(s)
     _add_system_args(s, freq=False)
+    _add_start_args(s)
     s.add_argument("--freq-start", type=float, required=True, help="first frequency [Hz]")
     s.add_argument("--freq-stop", type=float, required=True, help="last frequency [Hz]")
     s.add_argument("--freq-step", type=float, default=0.05, help="step magnitude [Hz] (> 0)")
     s.add_argument("--settle-periods", type=int, default=200)
     s.add_argument("--average-periods", type=int, default=60)
-    s.add_argument("--no-stop", action="store_true", help="go on after a loss (restarting on the asymptotic solution)")
+    s.add_argument("--no-stop", action="store_true", help="go on after a loss (restarting on the engine's default start)")
     s.add_argument("--out")
     s.add_argument("--json", action="store_true")
     s.set_defaults(func=cmd_sweep)
 
     pr = sub.add_parser("protocol", help="the experimental protocols of section 2")
     pr.add_argument("kind", choices=("frequency", "amplitude"))
-    pr.add_argument("--engine", choices=("reduced", "mujoco"), default="reduced")
+    _add_engine_args(pr)
     _add_system_args(pr)
+    _add_start_args(pr)
     pr.add_argument("--u-start", type=float, help="amplitude protocol: starting amplitude [m] (default --u-amp)")
     pr.add_argument("--u-step", type=float, default=1e-4, help="amplitude step [m] (paper: 0.1 mm)")
     pr.add_argument("--freq-stop", type=float, help="frequency protocol: frequency to step towards [Hz]")
@@ -470,7 +575,7 @@ def build_parser() -> argparse.ArgumentParser:
     pr.set_defaults(func=cmd_protocol)
 
     c = sub.add_parser("critical-curve", help="u_amp,cr(f) from protocol-(i) runs (Fig. 3)")
-    c.add_argument("--engine", choices=("reduced", "mujoco"), default="reduced")
+    _add_engine_args(c)
     _add_system_args(c, default_system="exp130", freq=False)
     c.add_argument("--freq-start", type=float, default=2.5)
     c.add_argument("--freq-stop", type=float, default=17.0)
@@ -481,11 +586,25 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--step-seconds", type=float, default=10.0)
     c.add_argument("--hold-seconds", type=float, default=60.0)
     c.add_argument("--settle-periods", type=int, default=300)
+    c.add_argument("--average-periods", type=int, default=60, help="periods averaged at each continuation point")
     c.add_argument("--out")
     c.add_argument("--json", action="store_true")
     c.set_defaults(func=cmd_critical_curve)
 
-    b = sub.add_parser("bifurcation", help="main job: bifurcation diagram of System B (both branches)")
+    x = sub.add_parser("crosscheck", help="main job: heights and island edges, MuJoCo against the reduced model")
+    x.add_argument("--quick", action="store_true",
+                   help="fewer frequencies, short runs, coarse protocol steps (minutes; thresholds not converged)")
+    x.add_argument("--ensemble", type=int, help="MuJoCo members per protocol, starts 1e-9 m apart (default 4, quick 2)")
+    x.add_argument("--n-segments", type=int, help="MuJoCo N (default 80)")
+    x.add_argument("--timestep", type=float, help="MuJoCo h [s] (default 1e-4)")
+    x.add_argument("--no-real-rod", action="store_true", help="light rod only")
+    _add_exec_args(x)
+    x.add_argument("--out", default="results/crosscheck",
+                   help="study directory; running again on it resumes (finished tasks are kept)")
+    x.add_argument("--json", action="store_true")
+    x.set_defaults(func=cmd_crosscheck)
+
+    b = sub.add_parser("bifurcation", help="System B's bifurcation diagram (reduced model, both branches)")
     _add_system_args(b, freq=False)
     b.add_argument("--high-start", type=float, default=32.0)
     b.add_argument("--high-stop", type=float, default=24.0)
@@ -541,6 +660,14 @@ def main(argv=None) -> int:
         return 2
     except ValueError as e:   # validation errors raised deeper (they name the parameter)
         print(f"sleeve {args.command}: error: {e}", file=sys.stderr)
+        return 2
+    except OSError as e:     # unreadable input, unwritable output, full disk
+        where = f" ({e.filename})" if getattr(e, "filename", None) else ""
+        print(f"sleeve {args.command}: error: {e.strerror or e}{where}", file=sys.stderr)
+        return 2
+    except MemoryError:
+        print(f"sleeve {args.command}: error: out of memory; shorten --duration or coarsen the sampling",
+              file=sys.stderr)
         return 2
     except (ArithmeticError, OverflowError) as e:   # e.g. --freq 1e-300
         print(f"sleeve {args.command}: error: the inputs are outside the range this model can evaluate ({e})",

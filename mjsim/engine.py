@@ -27,7 +27,7 @@ import numpy as np
 
 from reduced.dynamics import TipInitialState, counterphase_initial_state
 from reduced.engine import (CounterphaseStart, EngineState, HoldStart, MassContinuationStart, OrbitStart, Start,
-                            orbit_tip_state)
+                            orbit_tip_state, start_info_of)
 from reduced.parameters import ParameterError, SystemParameters
 from reduced.results import SimulationResult
 
@@ -120,7 +120,7 @@ class MujocoEngine:
             else:
                 ini = TipInitialState(start.x_tip, start.y_tip, start.vx_tip, start.vy_tip, start.phase)
                 res = run_mujoco(params, duration, "reduced", initial=ini, **kw)
-            info = info or {"start": "state", "state_engine": start.engine, **start.origin}
+            info = info or start_info_of(start)
         elif isinstance(start, OrbitStart):
             ini, red = orbit_tip_state(params, start)
             if ini is None:

@@ -593,6 +593,9 @@ def run_mujoco(params: SystemParameters, duration: float, start: Union[str, Path
         raise ValueError(f"duration = {duration!r} must be a positive number of seconds")
     if not (isinstance(samples_per_period, (int, np.integer)) and 1 <= samples_per_period <= 10000):
         raise ValueError(f"samples_per_period = {samples_per_period!r} is outside the allowed range [1, 10000]")
+    # the same output cap as the reduced engine (a MuJoCo sample row holds ~20 observables)
+    from reduced.dynamics import _check_duration
+    _check_duration(duration, params.freq, int(samples_per_period))
     if saved is None and isinstance(start, str) and start not in ("auto", "reduced", "hold") \
             and not Path(start).exists():
         raise ValueError(f"start = {start!r} is neither 'auto', 'reduced', 'hold' nor an existing state file")

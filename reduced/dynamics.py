@@ -35,7 +35,7 @@ from .results import SimulationResult
 
 __all__ = [
     "TipInitialState", "simulate", "simulate_direct", "counterphase_initial_state", "initial_from_ell_theta",
-    "hold_and_release", "INJECTION_LENGTH", "STATUS_MESSAGES", "energy", "MAX_SAMPLES",
+    "hold_and_release", "INJECTION_LENGTH", "STATUS_MESSAGES", "energy", "family_ell", "MAX_SAMPLES",
 ]
 
 #: Default injection threshold [m]: below 1 cm the rod is taken as fully injected (the paper's ell -> 0,
@@ -263,6 +263,22 @@ def observables(params: SystemParameters, z, ell):
     sgn = np.where(x < 0.0, -1.0, 1.0)
     B = params.bending_stiffness
     return sgn * v[:, 0], sgn * B * v[:, 1] / ell, B * v[:, 2] / ell
+
+
+def family_ell(x, y) -> np.ndarray:
+    """External length [m] of the configurational elastica through the tip (x, y) [m] (arrays): the
+    length the reduced model assigns to a tip position, ell = r / rho(alpha). Applied to another engine's
+    tip, ``ell - family_ell(x_tip, y_tip)`` is the arc length that engine's rod spends differently from
+    the configurational shape (e.g. wrapped on a curved exit)."""
+    values, slopes, d_alpha, _ = _table_arrays()
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    q = np.clip(np.arctan2(np.abs(x), y) / d_alpha, 0, values.shape[0] - 1 - 1e-9)
+    i = q.astype(int)
+    t = q - i
+    t2, t3 = t * t, t * t * t
+    rho = ((2 * t3 - 3 * t2 + 1) * values[i, 2] + (t3 - 2 * t2 + t) * d_alpha * slopes[i, 2]
+           + (-2 * t3 + 3 * t2) * values[i + 1, 2] + (t3 - t2) * d_alpha * slopes[i + 1, 2])
+    return np.hypot(x, y) / rho
 
 
 def energy(params: SystemParameters, t, z, ell, phase: float = 0.0, bending=None):

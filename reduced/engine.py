@@ -36,7 +36,7 @@ from .results import SimulationResult
 
 __all__ = ["Engine", "EngineState", "OrbitStart", "CounterphaseStart", "HoldStart", "MassContinuationStart",
            "Start", "ReducedEngine", "ORBIT_SETTLE_PERIODS", "START_NAMES", "start_from_name",
-           "default_ell_hold", "injection_length", "orbit_tip_state", "state_of"]
+           "default_ell_hold", "injection_length", "orbit_tip_state", "state_of", "start_info_of"]
 
 #: Periods the reduced model settles from the counter-phase start before an :class:`OrbitStart` is taken:
 #: with zeta = 0.005 the island's transient decays over ~1000-3000 periods (``reduced.analysis``).
@@ -281,7 +281,7 @@ class ReducedEngine:
             start = self.default_start
         if isinstance(start, EngineState):
             ini = dynamics.TipInitialState(start.x_tip, start.y_tip, start.vx_tip, start.vy_tip, start.phase)
-            return ini, start.time, {"start": "state", "state_engine": start.engine, **start.origin}
+            return ini, start.time, start_info_of(start)
         if isinstance(start, OrbitStart):
             ini, res = orbit_tip_state(params, start)
             if ini is None:
@@ -316,6 +316,15 @@ class ReducedEngine:
         res.metadata["start_info"] = info
         res.final_state = state_of(res)
         return res
+
+
+def start_info_of(state: EngineState) -> dict:
+    """Run metadata for a start from ``state``: 'state', and where the state came from (its origin's
+    scalar entries, prefixed ``state_``)."""
+    info = {"start": "state", "state_engine": state.engine, "state_time": state.time}
+    info.update({f"state_{k}": v for k, v in state.origin.items()
+                 if isinstance(v, (int, float, str, bool)) or v is None})
+    return info
 
 
 def _to_phase_zero(phase: float) -> float:

@@ -195,7 +195,18 @@ def sweep(params: SystemParameters, freqs: Sequence[float], *, settle_periods: i
     for f in _progress(freqs, total=len(freqs), desc=f"sweep ({engine.name})", enabled=progress):
         if state is None:
             state = engine.default_start
-        pt, res = _point(engine, params, f, state, settle_periods, average_periods)
+        try:
+            pt, res = _point(engine, params, f, state, settle_periods, average_periods)
+        except ParameterError as e:       # the engine's default start does not exist at this frequency
+            if isinstance(state, EngineState):
+                raise
+            nan = float("nan")
+            out.points.append(SweepPoint(float(f), "UN", nan, nan, nan, nan, 0, nan, f"no start: {e}", None))
+            out.final_states.append(None)
+            if stop_at_loss:
+                break
+            state = None
+            continue
         out.points.append(pt)
         if callback is not None:
             callback(pt, res)
@@ -266,13 +277,15 @@ def _run_steps(engine, params, values, setter, hold_seconds, step_seconds, initi
             start_info = res.metadata.get("start_info", {"start": res.metadata.get("start")})
         if record is not None:
             record(res)
-        row = {"value": float(v), "outcome": res.outcome, "periods": n_per, "t_start": t}
+        # seconds actually run (the first step may be longer by < 1 period: starts off phase 0 run up to it)
+        ran = (res.t_event if res.t_event is not None else float(res.t[-1])) - float(res.t[0])
+        row = {"value": float(v), "outcome": res.outcome, "periods": n_per, "seconds": ran, "t_start": t}
         sel = res.t >= res.t[-1] - min(n_per, STEP_WINDOW_PERIODS) / p_new.freq - 1e-12
         row.update(ell_mean=float(res.ell[sel].mean()), ell_min=float(res.ell[sel].min()),
                    ell_max=float(res.ell[sel].max()))
         steps.append(row)
         # protocol time; engines keep their own clocks (MuJoCo re-bases it when the frequency changes)
-        t = t + ((res.t_event if res.t_event is not None else float(res.t[-1])) - float(res.t[0]))
+        t = t + ran
         if res.outcome != "sustained":
             return ProtocolResult(kind, float(v), res.outcome, float(t), steps, params, engine.name, start_info)
         state = res.final_state
@@ -388,7 +401,8 @@ def find_sustained_start(params: SystemParameters, amplitudes: Sequence[float], 
 
 def critical_curve(params: SystemParameters, freqs: Sequence[float], *, u_start: float = 0.005,
                    u_max: float = 0.010, settle_periods: int = 300, continuation_step: float = 0.05,
-                   progress: bool = True, engine: Optional[Engine] = None, **protocol_kw) -> CriticalCurve:
+                   progress: bool = True, engine: Optional[Engine] = None, average_periods: int = 60,
+                   **protocol_kw) -> CriticalCurve:
     """Trace u_amp,cr(f) from protocol-(i) runs, one per frequency in ``freqs``.
 
     Each run needs a sustained start. A continuation sweep at ``u_start`` [m] on a ``continuation_step``
@@ -402,7 +416,8 @@ def critical_curve(params: SystemParameters, freqs: Sequence[float], *, u_start:
     p = params.replace(u_amp=u_start)
     lo, hi = min(freqs), max(freqs)
     fine = frequency_grid(lo, hi, continuation_step)
-    cont = sweep(p, fine, settle_periods=settle_periods, stop_at_loss=False, progress=progress, engine=engine)
+    cont = sweep(p, fine, settle_periods=settle_periods, average_periods=average_periods, stop_at_loss=False,
+                 progress=progress, engine=engine)
     by_freq = {round(pt.freq, 6): st for pt, st in zip(cont.points, cont.final_states)}
     amplitudes = [u_start] + [u for u in (1.5 * u_start, 2.0 * u_start, u_max) if u_start < u <= u_max]
     u_cr, u_st, starts, outcomes = [], [], [], []

@@ -25,10 +25,15 @@ SERIES_EXTRAS = ("theta_tip", "eshelby_from_moment", "axial_contact_force", "exi
 
 
 def window_ell(res, freq: float, periods: int) -> dict:
-    """ell_mean/min/max [m] and the mean configurational forces [N] over the last ``periods`` periods."""
+    """ell_mean/min/max [m], the family length of the tip positions (:func:`reduced.dynamics.family_ell`)
+    and the mean configurational forces [N] over the last ``periods`` periods."""
+    from .dynamics import family_ell
+
     sel = res.t >= res.t[-1] - periods / freq - 1e-12
     out = {"ell_mean": float(res.ell[sel].mean()), "ell_min": float(res.ell[sel].min()),
-           "ell_max": float(res.ell[sel].max())}
+           "ell_max": float(res.ell[sel].max()),
+           # the length the reduced model's configurational family gives the run's own tip positions
+           "ell_family_mean": float(family_ell(res.x_tip[sel], res.y_tip[sel]).mean())}
     for name in ("eshelby_from_moment", "axial_contact_force"):
         if name in res.extra:
             out[f"{name}_mean"] = float(np.mean(res.extra[name][sel]))

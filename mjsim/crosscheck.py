@@ -1,0 +1,431 @@
+"""The cross-check: suspended height and island edges, the MuJoCo chain against the reduced model.
+
+Two rods (SI units, paper symbols):
+
+* the **light rod** (m_L = 195 g, gamma L = 2 g): the reduced model's own limit, where the engines must
+  agree. Heights at each of ``height_freqs`` start both engines from the *same* reduced-model state (its
+  settled orbit, or where no fresh orbit exists, its continuation from ``protocol_freq``), and the edges
+  of the low-frequency island come from protocol (ii) up and down from ``protocol_freq`` (0.05 Hz every
+  15 s after a 60 s hold), both engines from the same settled orbit, as distributions over
+  ``ensemble`` starts perturbed by k * 1e-9 m at the tip.
+* the **real rod** (exp130: m_L = 130 g, gamma L = 67 g): MuJoCo from mass continuation (one per
+  ensemble member, which also measures that route's reliability), against the reduced model under
+  ``paper``, ``rayleigh`` and ``none`` lumping, plus the uniform Delta m that reproduces the chain's
+  ell_mean at each frequency.
+
+The light rod's height residual gets an error budget (:func:`error_budget`): the effective exit (the
+highest loaded guide contact above the flare vertex, measured), the integrator's damping (the reduced
+model rerun with zeta + zeta_num, zeta_num = pi f h measured by free decay in
+``benchmarks/bench_validation.txt``), the 2 g rod's distributed inertia (reduced model under
+``rayleigh``), and the chain's ds (a run at 2N).
+
+Everything is a set of tasks for :func:`reduced.execution.run_tasks` (local processes, or Dask), stored
+in the output directory and resumable. :func:`write_report` turns the store into ``crosscheck.json``,
+``report.md`` and figures.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import statistics
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+
+from reduced.engine import EngineState, MassContinuationStart, OrbitStart, ReducedEngine, orbit_tip_state
+from reduced.execution import Task, run_tasks
+from reduced.io import write_json, write_text_atomic
+from reduced.parameters import ParameterError, SystemParameters, get_preset
+
+from .engine import MujocoEngine
+from .report import write_report
+
+__all__ = ["CrosscheckConfig", "run_crosscheck", "common_start", "write_report", "error_budget",
+           "best_fit_delta_mass", "PERTURBATION"]
+
+#: Tip offset between ensemble members [m]: rounding level for a 0.4 m rod (a few ulp of its coordinates
+#: times 1e6); enough to decorrelate the chain's quasi-periodic motion within seconds, far too small to
+#: change anything physical.
+PERTURBATION = 1e-9
+
+#: Periods the reduced model settles at each frequency of its own continuation when no fresh orbit exists.
+CONTINUATION_SETTLE_PERIODS = 400
+
+
+@dataclass(frozen=True)
+class CrosscheckConfig:
+    """What the cross-check runs (SI units). ``quick()`` is the 4-minute version.
+
+    Parameters
+    ----------
+    light_tip_mass, light_rod_mass : float
+        m_L and gamma L of the light rod [kg].
+    real_system : str
+        Preset of the real rod (m_L, gamma L) [-].
+    real_tip_mass, real_rod_mass : float, optional
+        Overrides of the preset's m_L and gamma L [kg].
+    u_amp : float
+        bar u_g [m].
+    height_freqs, real_freqs : tuple of float
+        Frequencies of the height rows [Hz] for the light and the real rod.
+    height_seconds : float
+        Length of each height run [s]; statistics over the last ``average_periods`` periods.
+    protocol_freq, freq_step, step_seconds, hold_seconds, freq_up_stop, freq_down_stop : float
+        Protocol (ii): start [Hz], step [Hz], seconds per step, initial hold [s], limits [Hz].
+    ensemble : int
+        MuJoCo members per protocol (starts perturbed by k * PERTURBATION).
+    reduced_ensemble : int
+        Reduced members per protocol (the reduced model's edges do not move with rounding-level
+        perturbations; one member shows it, more cost little).
+    n_segments, timestep : int, float
+        The chain's numerics N and h [s].
+    budget_ds : bool
+        Include a run at 2N for the error budget.
+    real_rod : bool
+        Run the real-rod section.
+    lumpings : tuple of str
+        Reduced-model rules compared with the real rod.
+    quick : bool
+        Marks a quick (not converged) run in the report.
+    """
+
+    light_tip_mass: float = 0.195
+    light_rod_mass: float = 0.002
+    real_system: str = "exp130"
+    real_tip_mass: Optional[float] = None
+    real_rod_mass: Optional[float] = None
+    u_amp: float = 0.005
+    zeta: float = 0.005
+    height_freqs: tuple = (1.5, 2.0, 2.5, 3.0, 3.5)
+    real_freqs: tuple = (2.3, 2.5, 2.7)
+    height_seconds: float = 40.0
+    average_periods: int = 60
+    protocol_freq: float = 2.5
+    freq_step: float = 0.05
+    step_seconds: float = 15.0
+    hold_seconds: float = 60.0
+    freq_up_stop: float = 4.5
+    freq_down_stop: float = 0.8
+    ensemble: int = 4
+    reduced_ensemble: int = 2
+    n_segments: int = 80
+    timestep: float = 1e-4
+    budget_ds: bool = True
+    real_rod: bool = True
+    real_edges: bool = True
+    lumpings: tuple = ("paper", "rayleigh", "none")
+    mass_step: float = 0.010
+    mass_settle_seconds: float = 5.0
+    quick: bool = False
+
+    def __post_init__(self) -> None:
+        for name in ("height_seconds", "freq_step", "step_seconds", "hold_seconds", "u_amp", "timestep",
+                     "protocol_freq", "mass_settle_seconds", "mass_step"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ParameterError(f"{name} = {v!r} must be > 0")
+        if not (isinstance(self.ensemble, int) and 1 <= self.ensemble <= 256):
+            raise ParameterError(f"ensemble = {self.ensemble!r} must be an integer in [1, 256]")
+        if not (isinstance(self.reduced_ensemble, int) and 1 <= self.reduced_ensemble <= 256):
+            raise ParameterError(f"reduced_ensemble = {self.reduced_ensemble!r} must be an integer in [1, 256]")
+        if not (self.freq_down_stop < self.protocol_freq < self.freq_up_stop):
+            raise ParameterError(f"freq_down_stop = {self.freq_down_stop} Hz < protocol_freq = {self.protocol_freq}"
+                                 f" Hz < freq_up_stop = {self.freq_up_stop} Hz must hold")
+        if not self.height_freqs:
+            raise ParameterError("height_freqs must name at least one frequency [Hz]")
+        for f in tuple(self.height_freqs) + tuple(self.real_freqs):
+            if not (math.isfinite(f) and 0.1 <= f <= 100):
+                raise ParameterError(f"frequency {f!r} Hz is outside [0.1, 100] Hz")
+
+    @classmethod
+    def quick_config(cls, **over) -> "CrosscheckConfig":
+        """Fewer frequencies, shorter runs and coarser protocol steps at today's numerics (N = 80,
+        h = 1e-4 s): about 3-4 minutes on 2 cores. Its thresholds are not converged."""
+        base = dict(height_freqs=(2.0, 2.5, 3.0), real_freqs=(2.5,), height_seconds=12.0, average_periods=20,
+                    freq_step=0.1, step_seconds=5.0, hold_seconds=12.0, ensemble=2, reduced_ensemble=1,
+                    budget_ds=False, real_edges=False, lumpings=("paper", "rayleigh"), quick=True)
+        base.update(over)
+        return cls(**base)
+
+    def light_params(self) -> SystemParameters:
+        return get_preset("B", tip_mass=self.light_tip_mass, rod_mass=self.light_rod_mass, u_amp=self.u_amp,
+                          zeta=self.zeta, freq=self.protocol_freq)
+
+    def real_params(self, lumping="paper") -> SystemParameters:
+        over = {k: v for k, v in (("tip_mass", self.real_tip_mass), ("rod_mass", self.real_rod_mass)) if v is not None}
+        return get_preset(self.real_system, u_amp=self.u_amp, zeta=self.zeta, freq=self.protocol_freq,
+                          lumping=lumping, **over)
+
+    def mujoco(self, n_segments: Optional[int] = None) -> MujocoEngine:
+        return MujocoEngine(n_segments=n_segments or self.n_segments, timestep=self.timestep)
+
+    def protocol_kw(self, direction: str) -> dict:
+        stop = self.freq_up_stop if direction == "up" else self.freq_down_stop
+        return dict(freq_stop=stop, freq_step=self.freq_step, step_seconds=self.step_seconds,
+                    hold_seconds=self.hold_seconds)
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+# ---------------------------------------------------------------------------------------------------
+# starts shared by both engines
+# ---------------------------------------------------------------------------------------------------
+
+def common_start(params: SystemParameters, freq: float, via_freq: float, step: float = 0.05):
+    """A reduced-model state at ``freq`` that both engines start from, and how it was reached.
+
+    The settled orbit (:class:`~reduced.engine.OrbitStart`) where the reduced model has one from its
+    counter-phase start; otherwise its own continuation from ``via_freq`` in steps of ``step`` [Hz]
+    (:data:`CONTINUATION_SETTLE_PERIODS` each), then a quarter period more, so the chain starts near
+    straight as with the orbit. Returns (EngineState or None, description).
+    """
+    from reduced.sweep import frequency_grid, sweep
+
+    eng = ReducedEngine()
+    p = params.replace(freq=freq)
+    ini, _ = orbit_tip_state(p, OrbitStart())
+    if ini is not None:
+        return (EngineState("reduced", ini.phase / p.omega, ini.phase, ini.x, ini.y, ini.vx, ini.vy, p,
+                            origin={"start": "orbit"}), "reduced orbit (2000 periods from counter-phase)")
+    grid = frequency_grid(via_freq, freq, step)
+    sw = sweep(params, grid, settle_periods=CONTINUATION_SETTLE_PERIODS, initial=OrbitStart(), progress=False,
+               engine=eng)
+    if sw.points[-1].outcome != "sustained" or abs(sw.points[-1].freq - freq) > 1e-9:
+        return None, f"no reduced orbit at {freq} Hz, fresh or by continuation from {via_freq} Hz"
+    res = eng.run(p, 0.25 * p.period, sw.final_states[-1])
+    st = dataclasses.replace(res.final_state, origin={"start": "reduced continuation", "via_freq": via_freq})
+    return st, f"reduced continuation from {via_freq} Hz ({step} Hz steps, {CONTINUATION_SETTLE_PERIODS} periods)"
+
+
+def continuation_task(params: SystemParameters, engine: MujocoEngine, start: MassContinuationStart) -> dict:
+    """Mass continuation to ``params`` (fills the start cache); row: success, final ell, steps taken."""
+    from .engine import MassContinuationFailed, mass_continuation
+    try:
+        state, path, cache = mass_continuation(params, engine, start)
+    except MassContinuationFailed as e:
+        return {"row": {"ok": False, "reason": str(e), "steps": len(e.path)}, "path": e.path}
+    ok_steps = [s for s in path if s["ok"]]
+    return {"row": {"ok": True, "reason": "reached", "steps": len(path),
+                    "retries": sum(not s["ok"] for s in path),
+                    "ell_mean_last_step": ok_steps[-1]["ell_mean"] if ok_steps else None},
+            "path": path, "cache": cache}
+
+
+# ---------------------------------------------------------------------------------------------------
+# the study
+# ---------------------------------------------------------------------------------------------------
+
+def _fkey(f: float) -> str:
+    return f"{f:.2f}"
+
+
+def light_tasks(cfg: CrosscheckConfig) -> tuple[list, dict]:
+    """Tasks of the light-rod section, and the shared starts' descriptions."""
+    p = cfg.light_params()
+    red, mj = ReducedEngine(), cfg.mujoco()
+    tasks, starts = [], {}
+    for f in cfg.height_freqs:
+        st, how = common_start(p, f, cfg.protocol_freq)
+        starts[_fkey(f)] = how
+        if st is None:
+            continue
+        for eng in (red, mj):
+            tasks.append(Task(f"light-height-{eng.name}-{_fkey(f)}", "reduced.tasks:height",
+                              dict(engine=eng, params=p.replace(freq=f), start=st, duration=cfg.height_seconds,
+                                   average_periods=cfg.average_periods, label="light")))
+    if cfg.budget_ds:
+        f = cfg.protocol_freq
+        st, _ = common_start(p, f, cfg.protocol_freq)
+        n2 = 2 * cfg.n_segments
+        tasks.append(Task(f"light-height-mujoco-N{n2}-{_fkey(f)}", "reduced.tasks:height",
+                          dict(engine=cfg.mujoco(n2), params=p.replace(freq=f), start=st,
+                               duration=cfg.height_seconds, average_periods=cfg.average_periods,
+                               label=f"light N={n2}")))
+    for direction in ("up", "down"):
+        for eng, k_max in ((red, cfg.reduced_ensemble), (mj, cfg.ensemble)):
+            for k in range(k_max):
+                tasks.append(Task(f"light-{direction}-{eng.name}-k{k}", "reduced.tasks:protocol",
+                                  dict(engine=eng, params=p, kind="frequency",
+                                       start=OrbitStart(tip_offset=k * PERTURBATION), label=f"light {direction}",
+                                       **cfg.protocol_kw(direction))))
+    return tasks, starts
+
+
+def _mass_start(cfg: CrosscheckConfig, k: int) -> MassContinuationStart:
+    return MassContinuationStart(mass_step=cfg.mass_step, settle_seconds=cfg.mass_settle_seconds,
+                                 tip_offset=k * PERTURBATION)
+
+
+def real_tasks(cfg: CrosscheckConfig) -> tuple[list, list]:
+    """(continuation tasks, tasks that start from their cached states or from reduced orbits)."""
+    mj, red = cfg.mujoco(), ReducedEngine()
+    pm = cfg.real_params("paper")
+    first = [Task(f"real-continuation-mujoco-k{k}", "mjsim.crosscheck:continuation_task",
+                  dict(params=pm, engine=mj, start=_mass_start(cfg, k))) for k in range(cfg.ensemble)]
+    second = []
+    for f in cfg.real_freqs:
+        second.append(Task(f"real-height-mujoco-{_fkey(f)}", "mjsim.crosscheck:real_height_task",
+                           dict(cfg=cfg, freq=f, k=0)))
+        for rule in cfg.lumpings:
+            second.append(Task(f"real-height-reduced-{rule}-{_fkey(f)}", "reduced.tasks:height",
+                               dict(engine=red, params=cfg.real_params(rule).replace(freq=f), start=OrbitStart(),
+                                    duration=cfg.height_seconds, average_periods=cfg.average_periods,
+                                    label=f"real {rule}")))
+    if cfg.real_edges:
+        for direction in ("up", "down"):
+            for k in range(cfg.ensemble):
+                second.append(Task(f"real-{direction}-mujoco-k{k}", "mjsim.crosscheck:real_protocol_task",
+                                   dict(cfg=cfg, direction=direction, k=k)))
+            for rule in cfg.lumpings:
+                second.append(Task(f"real-{direction}-reduced-{rule}", "reduced.tasks:protocol",
+                                   dict(engine=red, params=cfg.real_params(rule), kind="frequency", start=OrbitStart(),
+                                        label=f"real {direction} {rule}", **cfg.protocol_kw(direction))))
+    return first, second
+
+
+def real_height_task(cfg: CrosscheckConfig, freq: float, k: int = 0) -> dict:
+    """Real-rod height at ``freq`` from member k's mass-continuation state at ``protocol_freq``."""
+    from reduced.tasks import height
+    from .engine import mass_continuation
+    state, _, _ = mass_continuation(cfg.real_params("paper"), cfg.mujoco(), _mass_start(cfg, k))
+    return height(cfg.mujoco(), cfg.real_params("paper").replace(freq=freq), state, cfg.height_seconds,
+                  cfg.average_periods, label="real")
+
+
+def real_protocol_task(cfg: CrosscheckConfig, direction: str, k: int) -> dict:
+    """Protocol (ii) on the real rod from member k's mass-continuation state."""
+    from reduced.tasks import protocol
+    from .engine import mass_continuation
+    state, _, _ = mass_continuation(cfg.real_params("paper"), cfg.mujoco(), _mass_start(cfg, k))
+    return protocol(cfg.mujoco(), cfg.real_params("paper"), "frequency", state, label=f"real {direction}",
+                    **cfg.protocol_kw(direction))
+
+
+def run_crosscheck(cfg: CrosscheckConfig, out_dir, *, jobs: Optional[int] = None, scheduler: Optional[str] = None,
+                   progress: bool = False) -> dict:
+    """Run (or resume) the cross-check into ``out_dir`` and write its report; returns ``crosscheck.json``."""
+    out = Path(out_dir)
+    tasks, starts = light_tasks(cfg)
+    manifest = {"study": "crosscheck", "config": cfg.to_dict()}
+    runs = []
+    if cfg.real_rod:
+        first, second = real_tasks(cfg)
+        runs.append(run_tasks(tasks + first, out, jobs=jobs, scheduler=scheduler, progress=progress,
+                              manifest=manifest, desc="crosscheck (1/2)"))
+        runs.append(run_tasks(tasks + first + second, out, jobs=jobs, scheduler=scheduler, progress=progress,
+                              manifest=manifest, desc="crosscheck (2/2)"))
+    else:
+        runs.append(run_tasks(tasks, out, jobs=jobs, scheduler=scheduler, progress=progress, manifest=manifest,
+                              desc="crosscheck"))
+    final = runs[-1]
+    summary = write_report(cfg, out, {o.key: o for o in final.outcomes}, starts)
+    summary["execution"] = [r.summary() for r in runs]
+    write_json(out / "crosscheck.json", summary)
+    return summary
+
+
+# ---------------------------------------------------------------------------------------------------
+# analysis
+# ---------------------------------------------------------------------------------------------------
+
+def _dist(values) -> dict:
+    v = [x for x in values if x is not None and math.isfinite(x)]
+    if not v:
+        return {"n": 0, "median": None, "min": None, "max": None, "values": list(values)}
+    return {"n": len(v), "median": statistics.median(v), "min": min(v), "max": max(v), "values": list(values)}
+
+
+def _edges(outcomes: dict, prefix: str) -> dict:
+    """{direction: {engine/rule: distribution of f_cr}} from protocol tasks whose keys start with prefix."""
+    out: dict = {}
+    for key, o in outcomes.items():
+        if not key.startswith(prefix) or o.status != "done" or "steps" not in (o.value or {}):
+            continue
+        parts = key[len(prefix):].split("-")      # e.g. up-mujoco-k0, down-reduced-paper
+        direction, who = parts[0], "-".join(p for p in parts[1:] if not p.startswith("k"))
+        out.setdefault(direction, {}).setdefault(who, []).append(o.value["row"]["freq_critical"])
+    return {d: {w: _dist(v) for w, v in ws.items()} for d, ws in out.items()}
+
+
+def best_fit_delta_mass(cfg: CrosscheckConfig, freq: float, ell_target: float, tol: float = 1e-6):
+    """The uniform Delta m [kg] with which the reduced model's ell_mean matches ``ell_target`` [m] at
+    ``freq``, by bisection on [0, 2 gamma L] (ell_mean grows with m); None when outside that range."""
+    from reduced.tasks import height
+
+    def ell(dm):
+        p = cfg.real_params(float(dm)).replace(freq=freq)
+        r = height(ReducedEngine(), p, OrbitStart(), cfg.height_seconds, cfg.average_periods)["row"]
+        return r.get("ell_mean", math.nan) if r["outcome"] == "sustained" else math.nan
+
+    lo, hi = 0.0, 2.0 * cfg.real_params().rod_mass
+    e_lo, e_hi = ell(lo) - ell_target, ell(hi) - ell_target
+    if not (math.isfinite(e_lo) and math.isfinite(e_hi)) or e_lo * e_hi > 0:
+        return None
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        e = ell(mid) - ell_target
+        if not math.isfinite(e):
+            return None
+        if abs(e) < tol:
+            return mid
+        if (e < 0) == (e_lo < 0):
+            lo, e_lo = mid, e
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+def error_budget(cfg: CrosscheckConfig, outcomes: dict) -> list:
+    """Term-by-term account of the light rod's height residual (MuJoCo - reduced) at each frequency."""
+    from reduced.tasks import height
+
+    rows = []
+    p = cfg.light_params()
+    h = cfg.mujoco().model_settings().timestep
+    for f in cfg.height_freqs:
+        k_mj, k_red = f"light-height-mujoco-{_fkey(f)}", f"light-height-reduced-{_fkey(f)}"
+        if k_mj not in outcomes or k_red not in outcomes:
+            continue
+        mj, red = outcomes[k_mj].value, outcomes[k_red].value
+        if mj is None or red is None or mj["row"]["outcome"] != "sustained" or red["row"]["outcome"] != "sustained":
+            continue
+        ell_red = red["row"]["ell_mean"]
+        ell_mj = mj["row"]["ell_mean"]
+        st, _ = common_start(p, f, cfg.protocol_freq)
+        n = mj["row"]["average_periods"]
+        # the chain's integrator damping as extra tip damping (zeta_num = pi f h, free decay)
+        zeta_num = math.pi * f * h
+        r_damp = height(ReducedEngine(), p.replace(freq=f, zeta=p.zeta + zeta_num), st, cfg.height_seconds, n)["row"]
+        # the 2 g rod's distributed lateral inertia
+        r_rod = height(ReducedEngine(), p.replace(freq=f, lumping="rayleigh"), st, cfg.height_seconds, n)["row"]
+        ser = mj["series"]
+        t = np.asarray(ser["t"], float)
+        sel = t >= t[-1] - n / f - 1e-12
+        hx = np.asarray([np.nan if v is None else v for v in ser.get("exit_contact_height", [])], float)
+        exit_shift = float(np.nanmean(hx[sel])) if hx.size else math.nan
+        row = {"freq": f, "ell_reduced": ell_red, "ell_mujoco": ell_mj, "residual": ell_mj - ell_red,
+               "residual_rel": (ell_mj - ell_red) / ell_red,
+               # measured: the highest loaded guide contact above the vertex (where the rod leaves the guide)
+               "exit_height_mean": exit_shift,
+               "ell_mujoco_from_effective_exit": ell_mj - exit_shift if math.isfinite(exit_shift) else None,
+               # geometry: arc length the chain spends beyond the configurational shape through its own tip
+               "term_geometry": ell_mj - mj["row"]["ell_family_mean"],
+               "zeta_num": zeta_num,
+               "term_damping": r_damp.get("ell_mean", math.nan) - ell_red,
+               "term_rod_inertia": r_rod.get("ell_mean", math.nan) - ell_red,
+               "term_ds": None}
+        k_ds = f"light-height-mujoco-N{2 * cfg.n_segments}-{_fkey(f)}"
+        if k_ds in outcomes and outcomes[k_ds].value and outcomes[k_ds].value["row"]["outcome"] == "sustained":
+            # the chain's sensitivity to ds (N -> 2N); not extrapolated: the heights at N = 40/80/160 are not
+            # monotone (benchmarks/bench_light_rod.txt), the quasi-periodic scatter is of the same size
+            row["ell_mujoco_2N"] = outcomes[k_ds].value["row"]["ell_mean"]
+            row["term_ds"] = ell_mj - row["ell_mujoco_2N"]
+        terms = [row["term_geometry"], row["term_damping"], row["term_rod_inertia"], row["term_ds"]]
+        row["explained"] = float(sum(x for x in terms if x is not None and math.isfinite(x)))
+        row["unexplained"] = row["residual"] - row["explained"]
+        row["unexplained_rel"] = row["unexplained"] / ell_red
+        rows.append(row)
+    return rows

@@ -1,0 +1,280 @@
+"""The cross-check's report: ``crosscheck.json``, ``report.md`` and figures from the study's store.
+
+Figures (PNG, SI units on the axes):
+
+* ``heights.png``: ell_mean with ell_min/ell_max bars against bar f for every engine and lumping rule, with
+  the asymptotic ell_m^+- and ell_c; light rod and real rod;
+* ``edges.png``: the island's edges under protocol (ii), each member a dot, the median a bar;
+* ``ell_t.png``: ell(t) of both engines from the same start at ``protocol_freq``;
+* ``eshelby.png``: the chain's measured axial contact force against M^2/(2B) from its own exit moment.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from reduced.io import write_text_atomic
+
+__all__ = ["write_report"]
+
+_COLORS = {"reduced": "tab:blue", "mujoco": "tab:red", "paper": "tab:blue", "rayleigh": "tab:green",
+           "none": "tab:purple"}
+
+
+def _fmt(v, spec=".4f", none="–"):
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return none
+    return format(v, spec)
+
+
+def _rows(outcomes: dict, prefix: str) -> list:
+    return [(k, o.value["row"]) for k, o in outcomes.items()
+            if k.startswith(prefix) and o.status == "done" and o.value and "row" in o.value]
+
+
+def write_report(cfg, out: Path, outcomes: dict, starts: dict) -> dict:
+    """Write figures and ``report.md`` in ``out``; return the summary that goes to ``crosscheck.json``."""
+    from .crosscheck import _edges, _fkey, best_fit_delta_mass, error_budget
+
+    out = Path(out)
+    light = {}
+    for f in cfg.height_freqs:
+        row = {"freq": f, "start": starts.get(_fkey(f))}
+        for eng in ("reduced", "mujoco"):
+            o = outcomes.get(f"light-height-{eng}-{_fkey(f)}")
+            row[eng] = o.value["row"] if o is not None and o.status == "done" else None
+        r, m = row["reduced"], row["mujoco"]
+        if r and m and r.get("ell_mean") and m.get("ell_mean"):
+            row["ell_mean_rel_diff"] = m["ell_mean"] / r["ell_mean"] - 1.0
+        light[_fkey(f)] = row
+    edges_light = _edges(outcomes, "light-")
+    budget = error_budget(cfg, outcomes)
+    real = {}
+    real_edges = _edges(outcomes, "real-") if cfg.real_rod else {}
+    cont = {k: o.value["row"] for k, o in outcomes.items()
+            if k.startswith("real-continuation") and o.status == "done" and o.value}
+    if cfg.real_rod:
+        for f in cfg.real_freqs:
+            o = outcomes.get(f"real-height-mujoco-{_fkey(f)}")
+            row = {"freq": f, "mujoco": o.value["row"] if o is not None and o.status == "done" else None}
+            for rule in cfg.lumpings:
+                o = outcomes.get(f"real-height-reduced-{rule}-{_fkey(f)}")
+                row[rule] = o.value["row"] if o is not None and o.status == "done" else None
+            mj = row["mujoco"]
+            if mj and mj.get("ell_mean"):
+                for rule in cfg.lumpings:
+                    rr = row[rule]
+                    if rr and rr.get("ell_mean"):
+                        row[f"{rule}_rel_error"] = rr["ell_mean"] / mj["ell_mean"] - 1.0
+                row["best_fit_delta_mass"] = best_fit_delta_mass(cfg, f, mj["ell_mean"])
+            real[_fkey(f)] = row
+    summary = {"config": cfg.to_dict(), "quick": cfg.quick, "light_rod": {"heights": light, "edges": edges_light,
+               "error_budget": budget}, "real_rod": {"heights": real, "edges": real_edges,
+                                                     "mass_continuation": cont}}
+    figs = _figures(cfg, out, outcomes, light, real, edges_light, real_edges)
+    summary["figures"] = [str(f.name) for f in figs]
+    write_text_atomic(out / "report.md", _markdown(cfg, summary))
+    return summary
+
+
+# ---------------------------------------------------------------------------------------------------
+
+def _figures(cfg, out, outcomes, light, real, edges_light, real_edges) -> list:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from reduced.asymptotics import asymptotics
+    from .crosscheck import _fkey
+
+    figs = []
+    # heights
+    ncol = 2 if real else 1
+    fig, axes = plt.subplots(1, ncol, figsize=(6.2 * ncol, 4.4), squeeze=False)
+    panels = [("light rod (m_L = %.0f g, γL = %.0f g)" % (cfg.light_tip_mass * 1e3, cfg.light_rod_mass * 1e3),
+               light, ("reduced", "mujoco"), cfg.light_params())]
+    if real:
+        panels.append((f"real rod ({cfg.real_system})", real, ("mujoco",) + tuple(cfg.lumpings), cfg.real_params()))
+    for ax, (title, table, who, p) in zip(axes[0], panels):
+        fgrid = np.linspace(min(min(cfg.height_freqs), min(cfg.real_freqs)) * 0.9,
+                            max(max(cfg.height_freqs), max(cfg.real_freqs)) * 1.05, 200)
+        lp, lm, lc = [], [], []
+        for f in fgrid:
+            try:
+                a = asymptotics(p.mass, p.bending_stiffness, f, p.u_amp, p.gravity)
+                lp.append(a.ell_m_plus); lm.append(a.ell_m_minus); lc.append(a.ell_c)
+            except Exception:
+                lp.append(np.nan); lm.append(np.nan); lc.append(np.nan)
+        ax.plot(fgrid, lm, "k--", lw=0.8, label="ℓ_m⁻ (asymptotic)")
+        ax.plot(fgrid, lp, "k:", lw=0.8, label="ℓ_m⁺")
+        ax.plot(fgrid, lc, color="0.6", lw=0.8, label="ℓ_c")
+        for j, w in enumerate(who):
+            xs, ys, lo, hi = [], [], [], []
+            for row in table.values():
+                r = row.get(w)
+                if r and r.get("ell_mean") is not None:
+                    xs.append(row["freq"] + 0.015 * (j - (len(who) - 1) / 2)); ys.append(r["ell_mean"])
+                    lo.append(r["ell_mean"] - r["ell_min"]); hi.append(r["ell_max"] - r["ell_mean"])
+            lab = w if w in ("reduced", "mujoco") else f"reduced, {w} lumping"
+            ax.errorbar(xs, ys, yerr=[lo, hi], fmt="o", ms=4, capsize=3, color=_COLORS.get(w, None), label=lab)
+        ax.set_xlabel("f̄ [Hz]"); ax.set_ylabel("ℓ [m]"); ax.set_title(title, fontsize=10)
+        ax.set_ylim(0.2, 0.8); ax.grid(alpha=0.3); ax.legend(fontsize=7)
+    fig.tight_layout(); f = out / "heights.png"; fig.savefig(f, dpi=120); plt.close(fig); figs.append(f)
+
+    # edges
+    fig, ax = plt.subplots(figsize=(7, 3.6))
+    groups = [("light", edges_light), ("real", real_edges)] if real_edges else [("light", edges_light)]
+    y, labels = 0, []
+    for name, ed in groups:
+        for direction in ("down", "up"):
+            for who, dist in sorted(ed.get(direction, {}).items()):
+                vals = [v for v in dist["values"] if v is not None]
+                ax.plot(vals, [y] * len(vals), "o", color=_COLORS.get(who.split("-")[-1], "k"), alpha=0.6)
+                if dist["median"] is not None:
+                    ax.plot([dist["median"]] * 2, [y - 0.3, y + 0.3], "k-", lw=2)
+                labels.append(f"{name} {direction}: {who}")
+                y += 1
+    ax.set_yticks(range(len(labels))); ax.set_yticklabels(labels, fontsize=7)
+    ax.set_xlabel("f_cr: frequency in force at injection [Hz]")
+    ax.set_title("island edges, protocol (ii): members (dots), median (bar)", fontsize=10)
+    ax.grid(alpha=0.3, axis="x"); fig.tight_layout()
+    f = out / "edges.png"; fig.savefig(f, dpi=120); plt.close(fig); figs.append(f)
+
+    # ell(t) and the emergent force at protocol_freq
+    key = _fkey(cfg.protocol_freq)
+    mj, rd = outcomes.get(f"light-height-mujoco-{key}"), outcomes.get(f"light-height-reduced-{key}")
+    if mj is not None and rd is not None and mj.status == "done" and rd.status == "done":
+        fig, ax = plt.subplots(figsize=(7.5, 3.4))
+        for o, name in ((rd, "reduced"), (mj, "mujoco")):
+            s = o.value["series"]
+            ax.plot(s["t"], s["ell"], lw=0.7, color=_COLORS[name], label=name)
+        ax.set_xlabel("t [s]"); ax.set_ylabel("ℓ [m]"); ax.grid(alpha=0.3); ax.legend(fontsize=8)
+        ax.set_title(f"light rod at {cfg.protocol_freq} Hz, both from the same reduced-orbit state", fontsize=10)
+        fig.tight_layout(); f = out / "ell_t.png"; fig.savefig(f, dpi=120); plt.close(fig); figs.append(f)
+        s = mj.value["series"]
+        if "axial_contact_force" in s and "eshelby_from_moment" in s:
+            fig, ax = plt.subplots(figsize=(4.6, 4.2))
+            a = np.asarray(s["axial_contact_force"], float)
+            e = np.asarray(s["eshelby_from_moment"], float)
+            ax.plot(e, a, ".", ms=1.5, alpha=0.4, color="tab:red")
+            hi = float(np.nanpercentile(np.r_[a, e], 99.5))
+            ax.plot([0, hi], [0, hi], "k-", lw=0.8, label="measured = M²/(2B)")
+            ax.set_xlim(0, hi); ax.set_ylim(min(0, float(np.nanmin(a))), hi)
+            ax.set_xlabel("M²/(2B) from the chain's exit moment [N]")
+            ax.set_ylabel("axial guide contact force [N]")
+            ax.set_title(f"emergent configurational force, {cfg.protocol_freq} Hz\nmeans {np.nanmean(a):.3f} vs "
+                         f"{np.nanmean(e):.3f} N", fontsize=9)
+            ax.legend(fontsize=7); ax.grid(alpha=0.3); fig.tight_layout()
+            f = out / "eshelby.png"; fig.savefig(f, dpi=120); plt.close(fig); figs.append(f)
+    return figs
+
+
+def _markdown(cfg, s: dict) -> str:
+    L = []
+    L.append("# Cross-check: MuJoCo chain against the reduced model\n")
+    if cfg.quick:
+        L.append("**Quick run** (`--quick`): fewer frequencies, short runs, protocol steps of "
+                 f"{cfg.freq_step} Hz every {cfg.step_seconds} s after a {cfg.hold_seconds} s hold, "
+                 f"{cfg.ensemble} MuJoCo members. **Its thresholds are not converged** and not the paper's protocol; "
+                 "run without `--quick` for those.\n")
+    L.append(f"Numerics: MuJoCo N = {cfg.n_segments} (ds = {0.8 / cfg.n_segments * 1e3:.1f} mm), h = {cfg.timestep:g} s; "
+             f"reduced model RK4, 100 steps per period. Drive ū = {cfg.u_amp * 1e3:g} mm, ζ = {cfg.zeta}. "
+             f"Protocol (ii): {cfg.freq_step} Hz every {cfg.step_seconds} s after a {cfg.hold_seconds} s hold "
+             f"from {cfg.protocol_freq} Hz; MuJoCo members start {1e-9:g} m apart at the tip.\n")
+    lr = s["light_rod"]
+    L.append(f"## Light rod (m_L = {cfg.light_tip_mass * 1e3:g} g, γL = {cfg.light_rod_mass * 1e3:g} g)\n")
+    L.append(f"Both engines start from the same reduced-model state at each frequency; statistics over the last "
+             f"{cfg.average_periods} periods of {cfg.height_seconds} s.\n")
+    L.append("| f̄ [Hz] | start | reduced ℓ_mean [m] (range) | regime | MuJoCo ℓ_mean [m] (range) | regime | MuJoCo − reduced |")
+    L.append("|---|---|---|---|---|---|---|")
+    for row in lr["heights"].values():
+        r, m = row.get("reduced") or {}, row.get("mujoco") or {}
+        def cell(x):
+            if not x:
+                return "–", "–"
+            if x.get("ell_mean") is None:
+                return f"{x['outcome']} at {_fmt(x.get('t_event'), '.1f')} s", x.get("regime", "–")
+            return (f"{x['ell_mean']:.4f} ({x['ell_min']:.4f}–{x['ell_max']:.4f})", x.get("regime", "–"))
+        rc, rr = cell(r); mc, mr = cell(m)
+        d = row.get("ell_mean_rel_diff")
+        L.append(f"| {row['freq']:.2f} | {row['start']} | {rc} | {rr} | {mc} | {mr} | {_fmt(d * 100 if d is not None else None, '+.2f')} % |")
+    L.append("")
+    L.append("### Island edges, protocol (ii)\n")
+    L.append("f_cr is the frequency in force when the rod was injected (or ejected); median and range over the members.\n")
+    L.append("| direction | engine | members | median f_cr [Hz] | min–max [Hz] | values |")
+    L.append("|---|---|---|---|---|---|")
+    for direction in ("down", "up"):
+        for who, d in sorted(lr["edges"].get(direction, {}).items()):
+            L.append(f"| {direction} | {who} | {d['n']} | {_fmt(d['median'], '.2f')} | {_fmt(d['min'], '.2f')}–"
+                     f"{_fmt(d['max'], '.2f')} | {', '.join(_fmt(v, '.2f', 'none') for v in d['values'])} |")
+    L.append("")
+    ed = lr["edges"]
+    for direction in ("down", "up"):
+        dm, dr = ed.get(direction, {}).get("mujoco"), ed.get(direction, {}).get("reduced")
+        if dm and dr and dm["median"] is not None and dr["median"] is not None:
+            L.append(f"* {direction}: MuJoCo median {dm['median']:.2f} Hz against the reduced model's "
+                     f"{dr['median']:.2f} Hz: {dm['median'] - dr['median']:+.2f} Hz "
+                     f"({'within' if abs(dm['median'] - dr['median']) <= 0.1 + 1e-9 else 'outside'} the 0.1 Hz acceptance).")
+    L.append("")
+    if lr["error_budget"]:
+        L.append("### Error budget of the light-rod height residual\n")
+        L.append("Terms [mm], each measured: *geometry*, the chain's ℓ minus the length the reduced model's "
+                 "configurational family gives the chain's own tip positions (arc length spent on the flare or in a "
+                 "shape other than the configurational one); *damping*, the reduced model rerun with ζ + ζ_num, "
+                 "ζ_num = π f̄ h (the discrete integrator's damping, measured by free decay in "
+                 "`benchmarks/bench_validation.txt`); *rod inertia*, the reduced model under `rayleigh` for the 2 g "
+                 "rod; *ds*, the chain at N against 2N (where run). *exit* is the mean height of the highest loaded "
+                 "guide contact above the flare vertex (reported, not a term: a rod on a curved flare leaves it "
+                 "tilted, so its free length is not ℓ − exit), and ℓ − exit is the length from that contact.\n")
+        L.append("| f̄ [Hz] | MuJoCo − reduced | geometry | damping | rod inertia | ds | unexplained | unexplained [%] | exit | ℓ from exit contact [m] |")
+        L.append("|---|---|---|---|---|---|---|---|---|---|")
+        for b in lr["error_budget"]:
+            mm = lambda v: _fmt(None if v is None else v * 1e3, "+.2f")  # noqa: E731
+            L.append(f"| {b['freq']:.2f} | {mm(b['residual'])} | {mm(b['term_geometry'])} | {mm(b['term_damping'])} | "
+                     f"{mm(b['term_rod_inertia'])} | {mm(b['term_ds'])} | {mm(b['unexplained'])} | "
+                     f"{_fmt(b['unexplained_rel'] * 100, '+.2f')} | {mm(b['exit_height_mean'])} | "
+                     f"{_fmt(b['ell_mujoco_from_effective_exit'])} |")
+        L.append("")
+    if cfg.real_rod:
+        rr = s["real_rod"]
+        L.append(f"## Real rod ({cfg.real_system})\n")
+        cont = rr["mass_continuation"]
+        if cont:
+            ok = sum(1 for c in cont.values() if c.get("ok"))
+            L.append(f"Mass continuation (light rod → {cfg.real_params().rod_mass * 1e3:g} g of rod, steps ≤ "
+                     f"{cfg.mass_step * 1e3:g} g, {cfg.mass_settle_seconds} s each, halved on a loss): **{ok} of "
+                     f"{len(cont)}** perturbed members reached the real rod.\n")
+            for k, c in sorted(cont.items()):
+                L.append(f"* {k}: {'reached' if c.get('ok') else 'failed'}; {c.get('steps')} steps, "
+                         f"{c.get('retries', '–')} retried; {c.get('reason')}")
+            L.append("")
+        L.append("| f̄ [Hz] | MuJoCo ℓ_mean [m] (range) | " + " | ".join(f"reduced `{r}` [m] (error)" for r in cfg.lumpings)
+                 + " | best-fit uniform Δm [g] |")
+        L.append("|---|---|" + "---|" * len(cfg.lumpings) + "---|")
+        for row in rr["heights"].values():
+            m = row.get("mujoco") or {}
+            mc = (f"{m['ell_mean']:.4f} ({m['ell_min']:.4f}–{m['ell_max']:.4f})" if m.get("ell_mean") is not None
+                  else (f"{m.get('outcome')} at {_fmt(m.get('t_event'), '.1f')} s" if m else "–"))
+            cells = []
+            for rule in cfg.lumpings:
+                x = row.get(rule) or {}
+                e = row.get(f"{rule}_rel_error")
+                cells.append(f"{_fmt(x.get('ell_mean'))} ({_fmt(None if e is None else e * 100, '+.1f')} %)"
+                             if x.get("ell_mean") is not None else (x.get("outcome", "–") if x else "–"))
+            bf = row.get("best_fit_delta_mass")
+            L.append(f"| {row['freq']:.2f} | {mc} | " + " | ".join(cells) + f" | {_fmt(None if bf is None else bf * 1e3, '.1f')} |")
+        L.append("")
+        if rr["edges"]:
+            L.append("| direction | engine / rule | members | median f_cr [Hz] | min–max [Hz] |")
+            L.append("|---|---|---|---|---|")
+            for direction in ("down", "up"):
+                for who, d in sorted(rr["edges"].get(direction, {}).items()):
+                    L.append(f"| {direction} | {who} | {d['n']} | {_fmt(d['median'], '.2f')} | {_fmt(d['min'], '.2f')}–"
+                             f"{_fmt(d['max'], '.2f')} |")
+            L.append("")
+    L.append("## Figures\n")
+    for f in s.get("figures", []):
+        L.append(f"![{f}]({f})")
+    L.append("")
+    return "\n".join(L) + "\n"

@@ -118,6 +118,7 @@ class CrosscheckConfig:
     lumpings: tuple = ("paper", "rayleigh", "none")
     mass_step: float = 0.010
     mass_settle_seconds: float = 5.0
+    mass_drift_tol: float = 0.02
     quick: bool = False
 
     def __post_init__(self) -> None:
@@ -256,7 +257,7 @@ def light_tasks(cfg: CrosscheckConfig) -> tuple[list, dict]:
 
 def _mass_start(cfg: CrosscheckConfig, k: int) -> MassContinuationStart:
     return MassContinuationStart(mass_step=cfg.mass_step, settle_seconds=cfg.mass_settle_seconds,
-                                 tip_offset=k * PERTURBATION)
+                                 tip_offset=k * PERTURBATION, drift_tol=cfg.mass_drift_tol)
 
 
 def real_tasks(cfg: CrosscheckConfig) -> tuple[list, list]:
@@ -352,7 +353,8 @@ def _edges(outcomes: dict, prefix: str) -> dict:
 
 def best_fit_delta_mass(cfg: CrosscheckConfig, freq: float, ell_target: float, tol: float = 1e-6):
     """The uniform Delta m [kg] with which the reduced model's ell_mean matches ``ell_target`` [m] at
-    ``freq``, by bisection on [0, 2 gamma L] (ell_mean grows with m); None when outside that range."""
+    ``freq``, by bisection on [0, m_L + 2 gamma L] (ell_mean falls as m grows, like ell_c ~ m^(-1/3));
+    None when the target lies outside what that range gives (e.g. a chain longer than Delta m = 0 gives)."""
     from reduced.tasks import height
 
     def ell(dm):
@@ -360,7 +362,7 @@ def best_fit_delta_mass(cfg: CrosscheckConfig, freq: float, ell_target: float, t
         r = height(ReducedEngine(), p, OrbitStart(), cfg.height_seconds, cfg.average_periods)["row"]
         return r.get("ell_mean", math.nan) if r["outcome"] == "sustained" else math.nan
 
-    lo, hi = 0.0, 2.0 * cfg.real_params().rod_mass
+    lo, hi = 0.0, cfg.real_params().tip_mass + 2.0 * cfg.real_params().rod_mass
     e_lo, e_hi = ell(lo) - ell_target, ell(hi) - ell_target
     if not (math.isfinite(e_lo) and math.isfinite(e_hi)) or e_lo * e_hi > 0:
         return None

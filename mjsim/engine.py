@@ -8,7 +8,7 @@ puts the chain on the exact elastica through its tip) or :class:`~reduced.engine
 Mass continuation (:func:`mass_continuation`): the real rod (exp130: 67 g of rod under a 130 g tip) has
 no sustained state reachable from the reduced orbit or from hold-and-release, but the light rod does.
 Starting there, mass is moved from the tip to the rod in steps, each run for a settle time and checked
-(sustained, and ell not drifting between the last two quarters of the step by more than
+(sustained, and ell_mean not drifting between the last two windows of whole periods by more than
 :data:`DRIFT_TOL`); a step that fails is retried from the last good state with half the increment and
 twice the settle, as a numerical continuation shortens its step. The path is recorded.
 """
@@ -35,8 +35,8 @@ from .builder import ModelSettings
 
 __all__ = ["MujocoEngine", "mass_continuation", "MassContinuationFailed", "DRIFT_TOL", "cache_dir"]
 
-#: Largest relative change of ell_mean between the last two quarters of a continuation step that still
-#: counts as settled: the light rod's sustained ell wanders by ~0.3 % between quarters (quasi-periodic,
+#: Largest relative change of ell_mean between the last two windows of k whole periods (k = a quarter of
+#: the periods of a continuation step) that still counts as settled: the light rod's sustained ell wanders by ~0.3 % between quarters (quasi-periodic,
 #: strobe spread 0.15 at N = 80); a state that is being lost drifts by several % before it falls in.
 DRIFT_TOL = 0.02
 
@@ -149,16 +149,24 @@ class MujocoEngine:
 # mass continuation
 # ---------------------------------------------------------------------------------------------------
 
-def _settled(res: SimulationResult) -> tuple[bool, float, str]:
-    """(ok, ell_mean over the last quarter, reason) for one continuation step."""
+def _settled(res: SimulationResult, drift_tol: float = None) -> tuple[bool, float, str]:
+    """(ok, ell_mean over the last window, reason) for one continuation step: sustained, and ell_mean over
+    the last k whole periods within :data:`DRIFT_TOL` of the k before (k = a quarter of the periods run;
+    a step shorter than two periods is judged by its outcome alone)."""
     if res.outcome != "sustained":
         return False, float("nan"), res.message
-    n = len(res.ell)
-    q3, q4 = res.ell[n // 2: 3 * n // 4], res.ell[3 * n // 4:]
-    m3, m4 = float(q3.mean()), float(q4.mean())
+    f = res.params.freq
+    n_per = int(math.floor((res.t[-1] - res.t[0]) * f + 1e-9))
+    if n_per < 2:
+        return True, float(res.ell.mean()), "settled (too short to judge drift)"
+    k = max(1, n_per // 4)
+    t_end = res.t[-1]
+    last = res.ell[res.t > t_end - k / f + 1e-12]
+    before = res.ell[(res.t > t_end - 2 * k / f + 1e-12) & (res.t <= t_end - k / f + 1e-12)]
+    m3, m4 = float(before.mean()), float(last.mean())
     drift = abs(m4 - m3) / m4
-    if drift > DRIFT_TOL:
-        return False, m4, f"drifting: ell_mean moved {drift * 100:.1f} % between the last two quarters"
+    if drift > (DRIFT_TOL if drift_tol is None else drift_tol):
+        return False, m4, f"drifting: ell_mean moved {drift * 100:.1f} % between the last two {k}-period windows"
     return True, m4, "settled"
 
 
@@ -213,7 +221,7 @@ def mass_continuation(params: SystemParameters, engine: MujocoEngine,
 
     path: list = []
     res = engine.run(at(light), start.settle_seconds, OrbitStart(tip_offset=start.tip_offset))
-    ok, ell, why = _settled(res)
+    ok, ell, why = _settled(res, start.drift_tol)
     path.append({"rod_mass": light, "step": 0.0, "settle": start.settle_seconds, "ok": ok, "ell_mean": ell,
                  "reason": why})
     if not ok:
@@ -224,7 +232,7 @@ def mass_continuation(params: SystemParameters, engine: MujocoEngine,
     while rod < target - 1e-12:
         nxt = min(target, rod + step)
         res = engine.run(at(nxt), settle, good)
-        ok, ell, why = _settled(res)
+        ok, ell, why = _settled(res, start.drift_tol)
         path.append({"rod_mass": nxt, "step": nxt - rod, "settle": settle, "ok": ok, "ell_mean": ell,
                      "reason": why})
         if progress:

@@ -1,0 +1,96 @@
+"""The cross-check end to end on a tiny configuration, and the adaptive mass-continuation start."""
+import json
+import math
+
+import pytest
+
+from mjsim import engine as mj_engine
+from mjsim.crosscheck import CrosscheckConfig, best_fit_delta_mass, run_crosscheck
+from mjsim.engine import MassContinuationFailed, MujocoEngine, mass_continuation
+from reduced.engine import MassContinuationStart, OrbitStart, ReducedEngine
+from reduced.parameters import get_preset
+from reduced.tasks import height
+
+TINY = dict(height_freqs=(2.5,), real_freqs=(2.5,), height_seconds=0.8, average_periods=2, hold_seconds=0.4,
+            step_seconds=0.4, freq_step=0.5, freq_up_stop=3.6, freq_down_stop=1.4, ensemble=1, reduced_ensemble=1,
+            budget_ds=False, real_rod=True, real_edges=False, real_tip_mass=0.191, real_rod_mass=0.006,
+            mass_step=0.004, mass_settle_seconds=0.8, mass_drift_tol=0.2, lumpings=("paper", "rayleigh"), quick=True)
+
+
+def test_crosscheck_smoke(tmp_path, monkeypatch):
+    monkeypatch.setenv("SLEEVE_CACHE", str(tmp_path / "cache"))
+    cfg = CrosscheckConfig(**TINY)
+    s = run_crosscheck(cfg, tmp_path / "cc", jobs=2)
+    out = tmp_path / "cc"
+    js = json.loads((out / "crosscheck.json").read_text())
+    assert js["quick"] is True
+    for f in ("report.md", "results.csv", "manifest.json", "heights.png", "edges.png", "ell_t.png", "eshelby.png"):
+        assert (out / f).exists(), f
+    assert "not converged" in (out / "report.md").read_text()
+    row = s["light_rod"]["heights"]["2.50"]
+    assert row["reduced"]["outcome"] == row["mujoco"]["outcome"] == "sustained"
+    assert abs(row["ell_mean_rel_diff"]) < 0.05          # 0.8 s from the same state: a few % at most
+    b = s["light_rod"]["error_budget"][0]
+    assert b["explained"] + b["unexplained"] == pytest.approx(b["residual"], abs=1e-15)
+    assert set(s["light_rod"]["edges"]) == {"up", "down"}
+    cont = s["real_rod"]["mass_continuation"]["real-continuation-mujoco-k0"]
+    assert cont["ok"] is True and cont["steps"] == 2      # 2 g -> 6 g in one 4 g step, after the light start
+    real = s["real_rod"]["heights"]["2.50"]
+    assert "best_fit_delta_mass" in real and real["mujoco"]["outcome"] == "sustained"
+    # a second run on the same directory recomputes nothing
+    again = run_crosscheck(cfg, out, jobs=1)
+    assert all(e["resumed"] == e["tasks"] for e in again["execution"][-1:])
+
+
+def test_best_fit_delta_mass_reproduces_its_target():
+    """Bisection recovers a known Delta m from the ell_mean it produces (tolerance: the bisection's 1e-6 m
+    on ell, times |d ell / d Delta m| ~ 0.3 m/kg here, is ~3e-6 kg)."""
+    cfg = CrosscheckConfig(**TINY)
+    target = height(ReducedEngine(), cfg.real_params(0.004), OrbitStart(), cfg.height_seconds,
+                    cfg.average_periods)["row"]["ell_mean"]
+    dm = best_fit_delta_mass(cfg, 2.5, target)
+    assert dm == pytest.approx(0.004, abs=1e-5)
+    r = height(ReducedEngine(), cfg.real_params(dm), OrbitStart(), cfg.height_seconds, cfg.average_periods)["row"]
+    assert r["ell_mean"] == pytest.approx(target, abs=1e-6)
+    assert best_fit_delta_mass(cfg, 2.5, 10.0) is None          # no Delta m >= 0 gives a 10 m rod
+
+
+def test_mass_continuation_halves_the_step_on_a_loss_and_caches(tmp_path, monkeypatch):
+    p = get_preset("B", tip_mass=0.191, rod_mass=0.006)
+    eng = MujocoEngine()
+    start = MassContinuationStart(mass_step=0.004, min_mass_step=0.001, settle_seconds=0.8, cache=str(tmp_path))
+    real = mj_engine._settled
+    calls = []
+
+    def flaky(res, tol):     # the first step after the light start "loses" the state once
+        calls.append(res.params.rod_mass)
+        ok, ell, why = real(res, 0.2)
+        if len(calls) == 2:
+            return False, ell, "forced loss (test)"
+        return ok, ell, why
+
+    monkeypatch.setattr(mj_engine, "_settled", flaky)
+    state, path, cache = mass_continuation(p, eng, start)
+    assert [round(s["rod_mass"], 6) for s in path] == [0.002, 0.006, 0.004, 0.006]
+    assert [s["ok"] for s in path] == [True, False, True, True]
+    assert path[2]["step"] == pytest.approx(0.002) and path[2]["settle"] == pytest.approx(1.6)
+    assert state.params.rod_mass == pytest.approx(0.006) and state.params.tip_mass == pytest.approx(0.191)
+    assert cache is not None
+    again, path2, _ = mass_continuation(p, eng, start)
+    assert again.origin.get("cache_hit") is True and path2 == json.loads(json.dumps(path))
+    assert again.x_tip == state.x_tip and again.time == state.time
+
+
+def test_mass_continuation_gives_up_below_the_smallest_step(tmp_path, monkeypatch):
+    p = get_preset("B", tip_mass=0.191, rod_mass=0.006)
+    start = MassContinuationStart(mass_step=0.004, min_mass_step=0.002, settle_seconds=0.8, cache=None)
+    n = []
+
+    def never(res, tol):
+        n.append(1)
+        return (len(n) == 1), 0.44, "forced"
+    monkeypatch.setattr(mj_engine, "_settled", never)
+    with pytest.raises(MassContinuationFailed) as e:
+        mass_continuation(p, MujocoEngine(), start)
+    assert [s["ok"] for s in e.value.path] == [True, False, False]
+    assert not math.isnan(e.value.path[0]["ell_mean"])

@@ -18,7 +18,7 @@ import math
 import time
 
 from mjsim.builder import GuideSettings
-from mjsim.simulate import eshelby_static
+from mjsim.validation import eshelby_static_for_rod as eshelby_static
 
 N_CELLS = 2
 LOADS = (1.8, 5.0, 8.5, 12.0)   # [N]: theta_tip ~ 0.1, 0.27, 0.44, 0.58 rad at ell = 0.4 m

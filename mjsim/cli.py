@@ -181,7 +181,7 @@ def _start(args, engine, params):
     if not (path.exists() or path.with_suffix(".npz").exists()):
         raise CLIError(f"--start = {name!r} is neither one of auto, {', '.join(START_NAMES)} nor an existing "
                        "saved-state file")
-    from mjsim.simulate import load_engine_state
+    from mjsim.state import load_engine_state
     return load_engine_state(path)
 
 
@@ -249,6 +249,8 @@ def cmd_run(args) -> int:
     out = _out_dir(args)
     engine = _engine(args)
     start = _start(args, engine, p)
+    if args.ensemble is not None:
+        return _run_ensemble(args, engine, p, start, out)
     kw = {}
     if engine.name == "mujoco":
         kw = dict(progress=_show(args), model_out=(out / "model.xml") if out else None)
@@ -268,7 +270,7 @@ def cmd_run(args) -> int:
         result.save(out / "run")
         files = [out / "run.npz", out / "run.json"]
         if engine.name == "mujoco" and result.final_state is not None:
-            from mjsim.simulate import save_state
+            from mjsim.state import save_state
             files.append(save_state(result.final_state, out / "final_state"))
         files += _run_figures(result, out, args.average_periods)
         summary["files"] = [str(f) for f in files]
@@ -280,6 +282,26 @@ def cmd_run(args) -> int:
     if out:
         lines.append(f"wrote {out}/")
     _emit(args, summary, lines)
+    return 0
+
+
+def _ensemble_members(args, out) -> int:
+    _positive("--ensemble", args.ensemble, integer=True)
+    if out is None:
+        raise CLIError("--ensemble needs --out DIR (the members' store; running again resumes it)")
+    return int(args.ensemble)
+
+
+def _run_ensemble(args, engine, p, start, out) -> int:
+    from reduced.ensemble import run_ensemble
+
+    k = _ensemble_members(args, out)
+    s = run_ensemble(engine, p, start, args.duration, k, out, average_periods=args.average_periods,
+                     progress=_show(args), **_exec(args))
+    lm = s["ell_mean_survivors"]
+    _emit(args, s, [f"{engine.name}: {s['sustained']} of {k} members sustained {args.duration:g} s; "
+                    f"losses at {s['t_loss']['values']} s; ell_mean over survivors: median {lm['median']}, "
+                    f"range {lm['min']}-{lm['max']} m", f"wrote {out}/ (ensemble.json, results.csv, survival.png)"])
     return 0
 
 
@@ -328,6 +350,9 @@ def cmd_protocol(args) -> int:
             _positive("--u-start", args.u_start)
         p0 = p.replace(u_amp=args.u_start) if args.u_start is not None else p
         start = _start(args, engine, p0)
+        if args.ensemble is not None:
+            return _protocol_ensemble(args, engine, p, start, out, u_start=args.u_start, u_step=args.u_step,
+                                      step_seconds=args.step_seconds, hold_seconds=args.hold_seconds)
         res = amplitude_protocol(p, args.u_start, u_step=args.u_step, step_seconds=args.step_seconds,
                                  hold_seconds=args.hold_seconds, progress=_show(args), engine=engine, initial=start)
         crit_name, unit = "u_amp_critical", "m"
@@ -337,6 +362,9 @@ def cmd_protocol(args) -> int:
         _positive("--freq-step", args.freq_step)
         _positive("--freq-stop", args.freq_stop)
         start = _start(args, engine, p)
+        if args.ensemble is not None:
+            return _protocol_ensemble(args, engine, p, start, out, freq_stop=args.freq_stop, freq_step=args.freq_step,
+                                      step_seconds=args.step_seconds, hold_seconds=args.hold_seconds)
         res = frequency_protocol(p, args.freq_stop, freq_step=args.freq_step, step_seconds=args.step_seconds,
                                  hold_seconds=args.hold_seconds, progress=_show(args), engine=engine, initial=start)
         crit_name, unit = "freq_critical", "Hz"
@@ -345,6 +373,18 @@ def cmd_protocol(args) -> int:
         write_json(out / "protocol.json", {**res.to_dict(), "numerics": engine.describe()})
     _emit(args, summary, [f"protocol ({res.kind}, {engine.name}): {res.outcome} at {crit_name} = "
                           f"{res.critical_value} {unit} after {res.t_end:.1f} s"])
+    return 0
+
+
+def _protocol_ensemble(args, engine, p, start, out, **kw) -> int:
+    from reduced.ensemble import protocol_ensemble
+
+    k = _ensemble_members(args, out)
+    s = protocol_ensemble(engine, p, args.kind, start, k, out, progress=_show(args), **_exec(args), **kw)
+    crit = "freq_critical" if args.kind == "frequency" else "u_amp_critical"
+    d = s[crit]
+    _emit(args, s, [f"protocol ({args.kind}, {engine.name}), {k} members: {crit} median {d['median']}, range "
+                    f"{d['min']}-{d['max']} (values {d['values']})", f"wrote {out}/ (ensemble.json, results.csv)"])
     return 0
 
 
@@ -405,7 +445,7 @@ def cmd_crosscheck(args) -> int:
     except ParameterError as e:
         raise CLIError(str(e).replace("n_segments", "--n-segments").replace("timestep", "--timestep")
                        .replace("ensemble", "--ensemble"))
-    summary = run_crosscheck(cfg, out, progress=_show(args), **ex)
+    summary = run_crosscheck(cfg, out, progress=_show(args), report_only=args.report_only, **ex)
     lr = summary["light_rod"]
     lines = []
     for row in lr["heights"].values():
@@ -420,6 +460,8 @@ def cmd_crosscheck(args) -> int:
     for e in summary["execution"]:
         lines.append(f"tasks: {e['done']}/{e['tasks']} done, {e['failed']} failed, wall {e['wall']:.0f} s, "
                      f"speed-up {e['speedup'] or 0:.2f}x ({e['executor']})")
+    if summary.get("missing_tasks"):
+        lines.append(f"{len(summary['missing_tasks'])} task(s) not yet run (see report.md)")
     lines.append(f"wrote {out}/report.md, crosscheck.json, results.csv and figures")
     _emit(args, summary, lines)
     return 0
@@ -492,7 +534,7 @@ def cmd_video(args) -> int:
 
 
 def cmd_eshelby(args) -> int:
-    from mjsim.simulate import eshelby_static
+    from mjsim.validation import eshelby_static_for_rod as eshelby_static
 
     _positive("--ell", args.ell)
     _positive("--tip-force", args.tip_force)
@@ -509,7 +551,7 @@ def cmd_model(args) -> int:
     _positive("--n-segments", args.n_segments, integer=True)
     if args.ell is not None and not (0 < args.ell < p.rod_length):
         raise CLIError(f"--ell = {args.ell!r} m must lie in (0, L = {p.rod_length})")
-    from mjsim.simulate import run_settings, start_ell
+    from mjsim.starts import run_settings, start_ell
     if args.ell is None:
         ell, start = start_ell(p)      # where `sleeve run --engine mujoco` would build it
     else:
@@ -541,6 +583,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_start_args(r)
     r.add_argument("--duration", type=float, default=60.0, help="simulated time [s] (default 60)")
     r.add_argument("--average-periods", type=int, default=60, help="periods in the analysis window (paper: 60)")
+    r.add_argument("--ensemble", type=int, help="K members from starts 1e-9 m apart at the tip (needs --out): "
+                                                "survival curve, ell_mean over survivors")
+    _add_exec_args(r)
     r.add_argument("--out", help="output directory (data, figures, summary.json)")
     r.add_argument("--json", action="store_true")
     r.set_defaults(func=cmd_run)
@@ -570,6 +615,9 @@ def build_parser() -> argparse.ArgumentParser:
     pr.add_argument("--freq-step", type=float, default=0.05, help="frequency step magnitude [Hz] (paper: 0.05)")
     pr.add_argument("--step-seconds", type=float, default=None, help="seconds per step (paper: 10 amplitude, 15 frequency)")
     pr.add_argument("--hold-seconds", type=float, default=60.0, help="initial hold [s] (paper: 60)")
+    pr.add_argument("--ensemble", type=int, help="K members from starts 1e-9 m apart (needs --out): the critical "
+                                                 "value as a distribution")
+    _add_exec_args(pr)
     pr.add_argument("--out")
     pr.add_argument("--json", action="store_true")
     pr.set_defaults(func=cmd_protocol)
@@ -598,6 +646,8 @@ def build_parser() -> argparse.ArgumentParser:
     x.add_argument("--n-segments", type=int, help="MuJoCo N (default 80)")
     x.add_argument("--timestep", type=float, help="MuJoCo h [s] (default 1e-4)")
     x.add_argument("--no-real-rod", action="store_true", help="light rod only")
+    x.add_argument("--report-only", action="store_true",
+                   help="run nothing: write the report from the tasks --out already holds (a study in progress)")
     _add_exec_args(x)
     x.add_argument("--out", default="results/crosscheck",
                    help="study directory; running again on it resumes (finished tasks are kept)")

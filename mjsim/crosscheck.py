@@ -28,7 +28,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import statistics
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional
 
@@ -36,7 +36,7 @@ import numpy as np
 
 from reduced.engine import EngineState, MassContinuationStart, OrbitStart, ReducedEngine, orbit_tip_state
 from reduced.execution import Task, run_tasks
-from reduced.io import write_json, write_text_atomic
+from reduced.io import write_json
 from reduced.parameters import ParameterError, SystemParameters, get_preset
 
 from .engine import MujocoEngine
@@ -142,11 +142,13 @@ class CrosscheckConfig:
 
     @classmethod
     def quick_config(cls, **over) -> "CrosscheckConfig":
-        """Fewer frequencies, shorter runs and coarser protocol steps at today's numerics (N = 80,
-        h = 1e-4 s): about 3-4 minutes on 2 cores. Its thresholds are not converged."""
-        base = dict(height_freqs=(2.0, 2.5, 3.0), real_freqs=(2.5,), height_seconds=12.0, average_periods=20,
-                    freq_step=0.1, step_seconds=5.0, hold_seconds=12.0, ensemble=2, reduced_ensemble=1,
-                    budget_ds=False, real_edges=False, lumpings=("paper", "rayleigh"), quick=True)
+        """Fewer frequencies, 8 s runs, protocol steps of 0.1 Hz every 4 s after an 8 s hold, 2 members, the
+        real rod's height at 2.5 Hz only, at today's numerics (N = 80, h = 1e-4 s): about 210 simulated
+        seconds of the chain. Its thresholds are not converged."""
+        base = dict(height_freqs=(2.0, 2.5, 3.0), real_freqs=(2.5,), height_seconds=8.0, average_periods=16,
+                    freq_step=0.1, step_seconds=4.0, hold_seconds=8.0, ensemble=2, reduced_ensemble=1,
+                    budget_ds=False, real_edges=False, lumpings=("paper", "rayleigh", "none"),
+                    mass_settle_seconds=3.0, quick=True)
         base.update(over)
         return cls(**base)
 
@@ -306,11 +308,22 @@ def real_protocol_task(cfg: CrosscheckConfig, direction: str, k: int) -> dict:
 
 
 def run_crosscheck(cfg: CrosscheckConfig, out_dir, *, jobs: Optional[int] = None, scheduler: Optional[str] = None,
-                   progress: bool = False) -> dict:
-    """Run (or resume) the cross-check into ``out_dir`` and write its report; returns ``crosscheck.json``."""
+                   progress: bool = False, report_only: bool = False) -> dict:
+    """Run (or resume) the cross-check into ``out_dir`` and write its report; returns ``crosscheck.json``.
+
+    ``report_only``: run nothing; write the report from the tasks the store already holds (a study in
+    progress or interrupted), listing the ones still missing."""
     out = Path(out_dir)
     tasks, starts = light_tasks(cfg)
     manifest = {"study": "crosscheck", "config": cfg.to_dict()}
+    if report_only:
+        from reduced.execution import read_store
+        every = tasks + (sum(real_tasks(cfg), []) if cfg.real_rod else [])
+        outcomes = read_store(out, [t.key for t in every])
+        summary = write_report(cfg, out, outcomes, starts, missing=[t.key for t in every if t.key not in outcomes])
+        summary["execution"] = []
+        write_json(out / "crosscheck.json", summary)
+        return summary
     runs = []
     if cfg.real_rod:
         first, second = real_tasks(cfg)

@@ -199,7 +199,7 @@ def mass_continuation(params: SystemParameters, engine: MujocoEngine,
     MassContinuationFailed
         When a step of ``min_mass_step`` with the longest settle still loses the state.
     """
-    from .simulate import load_engine_state, save_state
+    from .state import load_engine_state, save_state
 
     total = params.tip_mass + params.rod_mass
     target = params.rod_mass

@@ -58,7 +58,7 @@ def render_run(params, duration: float, path, *, fps: int = 30, width: int = 640
     for name, v in (("fps", fps), ("width", width), ("height", height)):
         if not (isinstance(v, int) and 0 < v <= 8192):
             raise ValueError(f"{name} = {v!r} must be an integer in [1, 8192]")
-    from .simulate import SAMPLES_PER_PERIOD
+    from .starts import SAMPLES_PER_PERIOD
 
     period = 1.0 / params.freq
     # keep the run's own sampling (and so its time step and trajectory) unless the video needs more

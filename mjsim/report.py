@@ -34,8 +34,9 @@ def _rows(outcomes: dict, prefix: str) -> list:
             if k.startswith(prefix) and o.status == "done" and o.value and "row" in o.value]
 
 
-def write_report(cfg, out: Path, outcomes: dict, starts: dict) -> dict:
-    """Write figures and ``report.md`` in ``out``; return the summary that goes to ``crosscheck.json``."""
+def write_report(cfg, out: Path, outcomes: dict, starts: dict, missing=None) -> dict:
+    """Write figures and ``report.md`` in ``out``; return the summary that goes to ``crosscheck.json``.
+    ``missing``: keys of tasks not yet finished (listed in the report)."""
     from .crosscheck import _edges, _fkey, best_fit_delta_mass, error_budget
 
     out = Path(out)
@@ -73,6 +74,8 @@ def write_report(cfg, out: Path, outcomes: dict, starts: dict) -> dict:
     summary = {"config": cfg.to_dict(), "quick": cfg.quick, "light_rod": {"heights": light, "edges": edges_light,
                "error_budget": budget}, "real_rod": {"heights": real, "edges": real_edges,
                                                      "mass_continuation": cont}}
+    if missing:
+        summary["missing_tasks"] = list(missing)
     figs = _figures(cfg, out, outcomes, light, real, edges_light, real_edges)
     summary["figures"] = [str(f.name) for f in figs]
     write_text_atomic(out / "report.md", _markdown(cfg, summary))
@@ -273,6 +276,11 @@ def _markdown(cfg, s: dict) -> str:
                     L.append(f"| {direction} | {who} | {d['n']} | {_fmt(d['median'], '.2f')} | {_fmt(d['min'], '.2f')}–"
                              f"{_fmt(d['max'], '.2f')} |")
             L.append("")
+    missing = s.get("missing_tasks")
+    if missing:
+        L.append(f"## Not yet run\n\nThis report was written from a partial store (`--report-only`): {len(missing)} "
+                 "task(s) had not finished, and the tables above leave them out: " + ", ".join(f"`{k}`" for k in missing)
+                 + ". Run the same command without `--report-only` to complete them.\n")
     L.append("## Figures\n")
     for f in s.get("figures", []):
         L.append(f"![{f}]({f})")

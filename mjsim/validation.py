@@ -22,8 +22,8 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 from reduced.parameters import SystemParameters, get_preset
-from .builder import ModelSettings, build_model
-from .simulate import Simulation
+from .builder import GuideSettings, ModelSettings, build_model
+from .simulation import Simulation
 
 __all__ = ["elastica_cantilever", "cantilever_static", "euler_bernoulli_frequency", "cantilever_frequency",
            "free_fall_time", "eshelby_static", "STATIC_SETTLE_TOL"]
@@ -306,3 +306,37 @@ def _static_potential(sim: Simulation, tip_force: float) -> float:
         if c.efc_address >= 0 and c.dist < 0.0:
             contact += 0.5 * float(d.efc_force[c.efc_address]) * (-float(c.dist))
     return hinge + contact - tip_force * float(d.site_xpos[m.site("tip").id][0])
+
+
+def eshelby_static_for_rod(ell: float = 0.4, tip_force: float = 5.0, *, n_segments: Optional[int] = None,
+                   params: Optional[SystemParameters] = None, **kwargs) -> dict:
+    """Static emergent configurational force (:func:`eshelby_static`) for a full-length rod's ds, for the CLI.
+
+    Parameters
+    ----------
+    ell : float
+        Nominal external length [m].
+    tip_force : float
+        Dead transverse tip load P [N].
+    n_segments : int, optional
+        N of the full-length rod of ``params`` (default exp130, L = 0.8 m): ds = L / N (default 80,
+        ds = 10 mm). The static model keeps ds and shortens the rod to ell + 0.15 m.
+    **kwargs
+        ``guide`` (GuideSettings) or passed on (``step``, ``n_cells``, ``settings``, ``damping``).
+
+    Returns
+    -------
+    dict with force_exact, force_sharp, force_mean, mean_rel_error, detent_peak_to_peak_rel, theta_tip,
+    n_positions (and ds, per-position arrays).
+    """
+    from reduced.parameters import get_preset
+    base = params if params is not None else get_preset("exp130")
+    n = 80 if n_segments is None else int(n_segments)
+    if not (4 <= n <= 640):
+        raise ValueError(f"n_segments = {n_segments!r} is outside the allowed range [4, 640]")
+    ds = base.rod_length / n
+    L = ell + 0.15
+    short = base.replace(rod_length=L, rod_mass=base.rod_density * L)
+    guide = kwargs.pop("guide", None) or GuideSettings()
+    settings = kwargs.pop("settings", None) or ModelSettings(n_segments=max(4, int(round(L / ds))), guide=guide)
+    return eshelby_static(ell, tip_force, short, settings, **kwargs)

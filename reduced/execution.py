@@ -36,7 +36,7 @@ from typing import Callable, Optional, Sequence
 from .io import jsonable, write_json, write_text_atomic
 from .parameters import ParameterError
 
-__all__ = ["Task", "TaskOutcome", "StudyRun", "run_tasks", "available_cores", "SCHEDULER_ENV"]
+__all__ = ["Task", "TaskOutcome", "StudyRun", "run_tasks", "read_store", "available_cores", "SCHEDULER_ENV"]
 
 #: Environment variable naming a Dask scheduler address when ``--scheduler`` is not given.
 SCHEDULER_ENV = "SLEEVE_SCHEDULER"
@@ -181,6 +181,17 @@ def _load(store: Path, key: str) -> Optional[dict]:
         return json.loads(f.read_text())
     except (OSError, ValueError):
         return None          # a damaged record counts as not finished
+
+
+def read_store(store: os.PathLike, keys: Sequence[str]) -> dict:
+    """{key: TaskOutcome} of the finished tasks among ``keys`` in a study directory (nothing is run)."""
+    out = {}
+    for k in keys:
+        rec = _load(Path(store), k)
+        if rec is not None and rec.get("status") == "done":
+            out[k] = TaskOutcome(k, "done", rec.get("value"), None, int(rec.get("attempts", 1)),
+                                 float(rec.get("wall", 0.0)), resumed=True)
+    return out
 
 
 def write_results_csv(store: Path, outcomes: Sequence[TaskOutcome]) -> Path:

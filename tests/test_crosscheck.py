@@ -81,16 +81,42 @@ def test_mass_continuation_halves_the_step_on_a_loss_and_caches(tmp_path, monkey
     assert again.x_tip == state.x_tip and again.time == state.time
 
 
-def test_mass_continuation_gives_up_below_the_smallest_step(tmp_path, monkeypatch):
+def test_mass_continuation_gives_up_below_the_smallest_step(monkeypatch):
+    """Logic only (a fake engine): after a good light start, every step is lost; the step halves once
+    (4 g -> 2 g, settle 0.8 -> 1.6 s) and then the continuation gives up with the path recorded."""
+    import numpy as np
+    from reduced.engine import EngineState
+    from reduced.results import SimulationResult
+
+    class Fake:
+        name = "mujoco"
+
+        def run(self, params, duration, start):
+            t = np.linspace(0.0, duration, 11)
+            fs = EngineState("mujoco", duration, 0.0, 0.0, 0.44, 0.0, 0.0, params, payload={})
+            return SimulationResult(t, np.full(11, 0.44), *(np.zeros(11),) * 4, "sustained", "", params, "mujoco",
+                                    final_state=fs)
+
     p = get_preset("B", tip_mass=0.191, rod_mass=0.006)
     start = MassContinuationStart(mass_step=0.004, min_mass_step=0.002, settle_seconds=0.8, cache=None)
     n = []
 
     def never(res, tol):
-        n.append(1)
+        n.append(res.params.rod_mass)
         return (len(n) == 1), 0.44, "forced"
     monkeypatch.setattr(mj_engine, "_settled", never)
     with pytest.raises(MassContinuationFailed) as e:
-        mass_continuation(p, MujocoEngine(), start)
+        mass_continuation(p, Fake(), start)
     assert [s["ok"] for s in e.value.path] == [True, False, False]
+    assert [s["settle"] for s in e.value.path] == [0.8, 0.8, 1.6]
+    assert [round(s["rod_mass"], 6) for s in e.value.path] == [0.002, 0.006, 0.004]
     assert not math.isnan(e.value.path[0]["ell_mean"])
+
+
+def test_report_only_lists_what_is_missing(tmp_path, capsys):
+    from mjsim.cli import main
+    out = tmp_path / "empty"
+    assert main(f"crosscheck --quick --report-only --out {out} --json".split()) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert "light-up-mujoco-k0" in d["missing_tasks"] and "real-continuation-mujoco-k1" in d["missing_tasks"]
+    assert "Not yet run" in (out / "report.md").read_text()

@@ -93,7 +93,7 @@ def test_one_output_schema_from_both_engines(tmp_path, capsys):
     "protocol amplitude --engine mujoco --tip-mass 0.195 --rod-mass 0.002 --freq 2.5 --u-amp 0.0002 --u-step 0.0001 "
     "--hold-seconds 0.4 --step-seconds 0.4 --json",
     "critical-curve --engine mujoco --tip-mass 0.195 --rod-mass 0.002 --freq-start 2.5 --freq-stop 2.5 "
-    "--u-start 0.005 --u-max 0.005 --u-step 0.0025 --settle-periods 1 --average-periods 2 --hold-seconds 0.4 "
+    "--u-start 0.005 --u-max 0.005 --u-step 0.005 --settle-periods 1 --average-periods 2 --hold-seconds 0.4 "
     "--step-seconds 0.4 --json",
 ])
 def test_engine_mujoco_is_accepted_where_offered(argv, capsys):

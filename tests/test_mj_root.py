@@ -22,7 +22,7 @@ def settled():
     ini, _ = S.reduced_orbit_state(LIGHT, 300)
     ell_a = elastica.tip_state(ini.x, ini.y, LIGHT.bending_stiffness).ell
     h = LIGHT.period / (100 * math.ceil(LIGHT.period / 100 / 1e-4 - 1e-9))
-    st = S._root_for(ModelSettings(n_segments=80, timestep=h), LIGHT, ell_a)
+    st = S.root_for(ModelSettings(n_segments=80, timestep=h), LIGHT, ell_a)
     sim = S.Simulation(build_model(LIGHT, st, ell=ell_a), 0.0)
     sim.set_reduced_state(ini.x, ini.y, ini.vx, ini.vy, t_start=(ini.phase % (2 * math.pi)) / LIGHT.omega)
     assert sim.step(5000)

@@ -53,7 +53,6 @@ def test_amplitude_protocol_finds_the_critical_amplitude():
 
 
 def test_amplitude_step_keeps_the_absolute_tip_position():
-    from reduced.dynamics import counterphase_initial_state
     from reduced.engine import CounterphaseStart, ReducedEngine
     from reduced.sweep import _run_steps
     p = get_preset("A").replace(freq=30.0)

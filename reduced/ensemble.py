@@ -1,0 +1,128 @@
+"""Ensembles: K runs of one engine from starts perturbed at rounding level, summarised as distributions.
+
+Member k starts with its tip moved laterally by ``k * perturbation`` (default 1e-9 m; member 0 is the
+unperturbed start), so the ensemble is reproducible. The chain's sustained state and thresholds change
+with such perturbations (the real rod at 2.7 Hz falls in after 15 s in one run and stays up in another),
+so a single run does not measure them. Outputs: the fraction of members still sustained against time
+(a survival curve), ell_mean over the survivors, thresholds as median and min-max. Members run through
+:func:`reduced.execution.run_tasks` (local processes or Dask, resumable).
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import statistics
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+
+from .engine import CounterphaseStart, Engine, MassContinuationStart, OrbitStart, Start
+from .execution import Task, run_tasks
+from .io import write_json
+from .parameters import ParameterError, SystemParameters
+
+__all__ = ["perturbed", "run_ensemble", "protocol_ensemble", "survival", "DEFAULT_PERTURBATION"]
+
+#: Lateral tip offset between members [m]: rounding level for a 0.4 m rod.
+DEFAULT_PERTURBATION = 1e-9
+
+
+def perturbed(start: Optional[Start], k: int, perturbation: float = DEFAULT_PERTURBATION) -> Start:
+    """Member k's start: ``start`` with its tip offset increased by k * perturbation."""
+    if start is None:
+        start = OrbitStart()
+    if isinstance(start, (OrbitStart, CounterphaseStart, MassContinuationStart)):
+        return dataclasses.replace(start, tip_offset=start.tip_offset + k * perturbation)
+    raise ParameterError(f"an ensemble needs a start that can be perturbed (orbit, counterphase, "
+                         f"mass-continuation), not {getattr(start, 'name', type(start).__name__)!r}")
+
+
+def survival(t_events, t_end: float, n: int = 200):
+    """(t, fraction still sustained) on ``n`` times over [0, t_end] from the members' loss times
+    (None: survived the whole run); times are relative to each member's start."""
+    t = np.linspace(0.0, t_end, n)
+    lost = np.array([math.inf if e is None else e for e in t_events], float)
+    return t, np.array([(lost > x).mean() for x in t])
+
+
+def _dist(v) -> dict:
+    x = [a for a in v if a is not None and math.isfinite(a)]
+    return {"n": len(x), "median": statistics.median(x) if x else None, "min": min(x) if x else None,
+            "max": max(x) if x else None, "values": list(v)}
+
+
+def run_ensemble(engine: Engine, params: SystemParameters, start: Optional[Start], duration: float, k: int,
+                 out_dir, *, average_periods: int = 60, perturbation: float = DEFAULT_PERTURBATION,
+                 jobs: Optional[int] = None, scheduler: Optional[str] = None, progress: bool = False) -> dict:
+    """K members of one run; writes ``results.csv``, ``ensemble.json`` and ``survival.png`` in ``out_dir``."""
+    if not (isinstance(k, int) and 1 <= k <= 1024):
+        raise ParameterError(f"ensemble = {k!r} must be an integer in [1, 1024]")
+    tasks = [Task(f"member-{j:03d}", "reduced.tasks:height",
+                  dict(engine=engine, params=params, start=perturbed(start, j, perturbation), duration=duration,
+                       average_periods=average_periods, label=f"member {j}")) for j in range(k)]
+    run = run_tasks(tasks, out_dir, jobs=jobs, scheduler=scheduler, progress=progress,
+                    manifest={"study": "ensemble run", "engine": engine.describe(), "params": params.to_dict(),
+                              "duration": duration, "members": k, "perturbation": perturbation})
+    rows = [o.value["row"] if o.status == "done" else None for o in run.outcomes]
+    t0 = [o.value["series"]["t"][0] if o.status == "done" else 0.0 for o in run.outcomes]
+    events = [None if r is None or r["t_event"] is None else r["t_event"] - t for r, t in zip(rows, t0)]
+    done = [r for r in rows if r is not None]
+    t, frac = survival([e for r, e in zip(rows, events) if r is not None], duration)
+    surv = [r for r in done if r["outcome"] == "sustained"]
+    summary = {"engine": engine.name, "members": k, "perturbation": perturbation, "duration": duration,
+               "sustained": len(surv), "failed_tasks": len(run.failed),
+               "fraction_sustained": len(surv) / len(done) if done else None,
+               "t_loss": _dist([e for e in events if e is not None]),
+               "ell_mean_survivors": _dist([r.get("ell_mean") for r in surv]),
+               "outcomes": [None if r is None else r["outcome"] for r in rows],
+               "execution": run.summary(), "params": params.to_dict()}
+    _plot_survival(Path(out_dir) / "survival.png", t, frac,
+                   f"{engine.name}: {len(surv)} of {len(done)} members sustained {duration:g} s")
+    write_json(Path(out_dir) / "ensemble.json", summary)
+    return summary
+
+
+def protocol_ensemble(engine: Engine, params: SystemParameters, kind: str, start: Optional[Start], k: int,
+                      out_dir, *, perturbation: float = DEFAULT_PERTURBATION, jobs: Optional[int] = None,
+                      scheduler: Optional[str] = None, progress: bool = False, **protocol_kw) -> dict:
+    """K members of one protocol; the critical value as a distribution (``ensemble.json``, ``results.csv``)."""
+    if not (isinstance(k, int) and 1 <= k <= 1024):
+        raise ParameterError(f"ensemble = {k!r} must be an integer in [1, 1024]")
+    tasks = [Task(f"member-{j:03d}", "reduced.tasks:protocol",
+                  dict(engine=engine, params=params, kind=kind, start=perturbed(start, j, perturbation),
+                       label=f"member {j}", **protocol_kw)) for j in range(k)]
+    run = run_tasks(tasks, out_dir, jobs=jobs, scheduler=scheduler, progress=progress,
+                    manifest={"study": f"ensemble protocol ({kind})", "engine": engine.describe(),
+                              "params": params.to_dict(), "members": k, "perturbation": perturbation,
+                              "protocol": protocol_kw})
+    crit = "freq_critical" if kind == "frequency" else "u_amp_critical"
+    rows = [o.value["row"] if o.status == "done" else None for o in run.outcomes]
+    done = [r for r in rows if r is not None]
+    t_end = max((r["t_end"] for r in done), default=0.0)
+    t, frac = survival([r["t_end"] if r["outcome"] != "sustained" else None for r in done], t_end)
+    summary = {"engine": engine.name, "kind": kind, "members": k, "perturbation": perturbation,
+               crit: _dist([r[crit] for r in done]), "outcomes": [None if r is None else r["outcome"] for r in rows],
+               "t_end": _dist([r["t_end"] for r in done]), "failed_tasks": len(run.failed),
+               "execution": run.summary(), "params": params.to_dict()}
+    _plot_survival(Path(out_dir) / "survival.png", t, frac, f"{engine.name}, protocol ({kind}): members still up")
+    write_json(Path(out_dir) / "ensemble.json", summary)
+    return summary
+
+
+def _plot_survival(path: Path, t, frac, title: str) -> Path:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5.5, 3.2))
+    ax.step(t, frac, where="post", color="tab:red")
+    ax.set_ylim(-0.03, 1.03)
+    ax.set_xlabel("t since the start [s]")
+    ax.set_ylabel("fraction still sustained")
+    ax.set_title(title, fontsize=9)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path

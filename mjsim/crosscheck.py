@@ -34,6 +34,7 @@ from typing import Optional
 
 import numpy as np
 
+from reduced.detent import Detent
 from reduced.engine import EngineState, MassContinuationStart, OrbitStart, ReducedEngine, orbit_tip_state
 from reduced.execution import Task, run_tasks
 from reduced.io import write_json
@@ -87,6 +88,9 @@ class CrosscheckConfig:
         Run the real-rod section.
     lumpings : tuple of str
         Reduced-model rules compared with the real rod.
+    detent_phases : int
+        Hinge phases psi = 2 pi k / K over which the reduced model with the chain's cell detent
+        (:mod:`reduced.detent`) runs the light rod's protocols (0: none).
     quick : bool
         Marks a quick (not converged) run in the report.
     """
@@ -119,6 +123,7 @@ class CrosscheckConfig:
     mass_step: float = 0.010
     mass_settle_seconds: float = 5.0
     mass_drift_tol: float = 0.02
+    detent_phases: int = 8
     quick: bool = False
 
     def __post_init__(self) -> None:
@@ -148,7 +153,7 @@ class CrosscheckConfig:
         base = dict(height_freqs=(2.0, 2.5, 3.0), real_freqs=(2.5,), height_seconds=8.0, average_periods=16,
                     freq_step=0.1, step_seconds=4.0, hold_seconds=8.0, ensemble=2, reduced_ensemble=1,
                     budget_ds=False, real_edges=False, lumpings=("paper", "rayleigh", "none"),
-                    mass_settle_seconds=3.0, quick=True)
+                    mass_settle_seconds=3.0, detent_phases=4, quick=True)
         base.update(over)
         return cls(**base)
 
@@ -254,6 +259,13 @@ def light_tasks(cfg: CrosscheckConfig) -> tuple[list, dict]:
                                   dict(engine=eng, params=p, kind="frequency",
                                        start=OrbitStart(tip_offset=k * PERTURBATION), label=f"light {direction}",
                                        **cfg.protocol_kw(direction))))
+        # the reduced model with the chain's measured cell detent (reduced.detent), over the hinge phase psi
+        for k in range(cfg.detent_phases):
+            det = ReducedEngine(detent=Detent.for_chain(cfg.light_params().rod_length / cfg.n_segments,
+                                                        psi=2 * math.pi * k / cfg.detent_phases))
+            tasks.append(Task(f"light-{direction}-reduced_detent-k{k}", "reduced.tasks:protocol",
+                              dict(engine=det, params=p, kind="frequency", start=OrbitStart(),
+                                   label=f"light {direction} detent", **cfg.protocol_kw(direction))))
     return tasks, starts
 
 

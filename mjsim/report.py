@@ -20,7 +20,7 @@ from reduced.io import write_text_atomic
 __all__ = ["write_report"]
 
 _COLORS = {"reduced": "tab:blue", "mujoco": "tab:red", "paper": "tab:blue", "rayleigh": "tab:green",
-           "none": "tab:purple"}
+           "none": "tab:purple", "reduced_detent": "tab:orange"}
 
 
 def _fmt(v, spec=".4f", none="–"):
@@ -215,11 +215,18 @@ def _markdown(cfg, s: dict) -> str:
     ed = lr["edges"]
     for direction in ("down", "up"):
         dm, dr = ed.get(direction, {}).get("mujoco"), ed.get(direction, {}).get("reduced")
+        dd = ed.get(direction, {}).get("reduced_detent")
         if dm and dr and dm["median"] is not None and dr["median"] is not None:
             L.append(f"* {direction}: MuJoCo median {dm['median']:.2f} Hz against the reduced model's "
                      f"{dr['median']:.2f} Hz: {dm['median'] - dr['median']:+.2f} Hz "
-                     f"({'within' if abs(dm['median'] - dr['median']) <= 0.1 + 1e-9 else 'outside'} the 0.1 Hz acceptance).")
+                     f"({'within' if abs(dm['median'] - dr['median']) <= 0.1 + 1e-9 else 'outside'} the 0.1 Hz acceptance)"
+                     + (f"; the reduced model with the chain's measured cell detent (`reduced_detent`, "
+                        f"{dd['n']} hinge phases): median {dd['median']:.2f} Hz ({dm['median'] - dd['median']:+.2f} Hz "
+                        "from the chain)." if dd and dd["median"] is not None else "."))
     L.append("")
+    L.append("`reduced_detent` is the reduced model with the axial force M²/(2B) modulated with the chain's cell "
+             "period ds and its measured static peak-to-peak detent (`reduced.detent`, from `sleeve eshelby`; "
+             "not fitted to any edge), over hinge phases ψ = 2πk/K.\n")
     if lr["error_budget"]:
         L.append("### Error budget of the light-rod height residual\n")
         L.append("Terms [mm], each measured: *geometry*, the chain's ℓ minus the length the reduced model's "

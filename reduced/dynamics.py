@@ -145,8 +145,27 @@ def _ell_gradient(x, y, values, slopes, d_alpha):
     return lx, ly
 
 
+@njit(cache=True)
+def _detent_amplitude(det, th):
+    """Relative detent amplitude scale * pp(theta) / 2, log-log interpolation in the table of ``det``."""
+    n = 4
+    if th <= det[3]:
+        pp = det[3 + n]
+    elif th >= det[3 + n - 1]:
+        pp = det[3 + 2 * n - 1]
+    else:
+        j = 0
+        while th > det[3 + j + 1]:
+            j += 1
+        ta, tb = det[3 + j], det[3 + j + 1]
+        pa, pb = det[3 + n + j], det[3 + n + j + 1]
+        w = (math.log(th) - math.log(ta)) / (math.log(tb) - math.log(ta))
+        pp = math.exp(math.log(pa) + w * (math.log(pb) - math.log(pa)))
+    return 0.5 * det[1] * pp
+
+
 @njit(cache=True, fastmath=_FASTMATH)
-def _rhs(t, z, m, m_lat0, m_lat1, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max):
+def _rhs(t, z, m, m_lat0, m_lat1, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max, det):
     """Accelerations. m: axial mass and weight; lateral mass m_lat0 + m_lat1 ell.
 
     With m_lat1 != 0 ('rayleigh') the equations are Lagrange's for T = m_lat(ell) X'^2 / 2 + m y'^2 / 2
@@ -161,6 +180,13 @@ def _rhs(t, z, m, m_lat0, m_lat1, B, g, zeta, u_amp, omega, phase, values, slope
     vX = z[2] + u_dot
     fx = -nx - c * vX
     fy = -ny - c * z[3]
+    if det[0] > 0.0 and st == _RUNNING:
+        # cell detent (reduced.detent): the axial force M^2/(2B) modulated with period ds in ell
+        i, tt = _cell(math.atan2(abs(z[0]), z[1]), d_alpha, values.shape[0])
+        th = abs(_hermite(values, slopes, d_alpha, i, tt, 3))
+        mom = B * _hermite(values, slopes, d_alpha, i, tt, 4) / ell
+        fe = 0.5 * mom * mom / B
+        fy += -fe * _detent_amplitude(det, th) * math.sin(2.0 * math.pi * ell / det[0] + det[2])
     if m_lat1 != 0.0 and st == _RUNNING:
         lx, ly = _ell_gradient(z[0], z[1], values, slopes, d_alpha)
         ell_dot = lx * z[2] + ly * z[3]
@@ -171,7 +197,7 @@ def _rhs(t, z, m, m_lat0, m_lat1, B, g, zeta, u_amp, omega, phase, values, slope
 
 @njit(cache=True, fastmath=_FASTMATH)
 def _integrate(z0, t0, dt, n_steps, sample_every, m, m_lat0, m_lat1, B, g, zeta, L, u_amp, omega, phase, ell_inject,
-               max_phase, values, slopes, d_alpha, alpha_max, out_t, out_z, out_ell):
+               max_phase, values, slopes, d_alpha, alpha_max, out_t, out_z, out_ell, det):
     """RK4 from t0 for n_steps of dt; writes samples every ``sample_every`` steps.
 
     Each step is subdivided so that h sqrt(3B/(m_lat ell^3)) <= max_phase and |y'| h <= ell_inject / 4
@@ -200,19 +226,19 @@ def _integrate(z0, t0, dt, n_steps, sample_every, m, m_lat0, m_lat1, B, g, zeta,
         for sub in range(n_sub):
             ts = t0 + step * dt + sub * h
             ell_prev = ell
-            a0, a1, a2, a3, _, s1 = _rhs(ts, z, m, m_lat0, m_lat1, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max)
+            a0, a1, a2, a3, _, s1 = _rhs(ts, z, m, m_lat0, m_lat1, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max, det)
             k1[0] = a0; k1[1] = a1; k1[2] = a2; k1[3] = a3
             for j in range(4):
                 tmp[j] = z[j] + 0.5 * h * k1[j]
-            a0, a1, a2, a3, _, s2 = _rhs(ts + 0.5 * h, tmp, m, m_lat0, m_lat1, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max)
+            a0, a1, a2, a3, _, s2 = _rhs(ts + 0.5 * h, tmp, m, m_lat0, m_lat1, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max, det)
             k2[0] = a0; k2[1] = a1; k2[2] = a2; k2[3] = a3
             for j in range(4):
                 tmp[j] = z[j] + 0.5 * h * k2[j]
-            a0, a1, a2, a3, _, s3 = _rhs(ts + 0.5 * h, tmp, m, m_lat0, m_lat1, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max)
+            a0, a1, a2, a3, _, s3 = _rhs(ts + 0.5 * h, tmp, m, m_lat0, m_lat1, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max, det)
             k3[0] = a0; k3[1] = a1; k3[2] = a2; k3[3] = a3
             for j in range(4):
                 tmp[j] = z[j] + h * k3[j]
-            a0, a1, a2, a3, _, s4 = _rhs(ts + h, tmp, m, m_lat0, m_lat1, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max)
+            a0, a1, a2, a3, _, s4 = _rhs(ts + h, tmp, m, m_lat0, m_lat1, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max, det)
             k4[0] = a0; k4[1] = a1; k4[2] = a2; k4[3] = a3
             if s1 + s2 + s3 + s4 != 0:
                 return ns, _FOLDED, ts, z, ts       # z: the last valid state, at ts
@@ -329,7 +355,7 @@ def _check_run_args(duration: float, steps_per_period: int, samples_per_period: 
 def simulate(params: SystemParameters, duration: float, initial: Optional[TipInitialState] = None, *,
              steps_per_period: int = 100, samples_per_period: int = 100,
              injection_length: float = INJECTION_LENGTH, t_start: float = 0.0,
-             max_step_phase: float = MAX_STEP_PHASE) -> SimulationResult:
+             max_step_phase: float = MAX_STEP_PHASE, detent=None) -> SimulationResult:
     """Integrate the reduced model for ``duration`` seconds.
 
     Parameters
@@ -351,6 +377,8 @@ def simulate(params: SystemParameters, duration: float, initial: Optional[TipIni
     max_step_phase : float
         Largest step times the local lateral frequency sqrt(3B/(m ell^3)); steps are subdivided to
         respect it (only at short external lengths, far below resonance).
+    detent : reduced.detent.Detent, optional
+        The cell detent of a chain's exit, an extension of the paper's model (default: none).
 
     Returns
     -------
@@ -377,13 +405,15 @@ def simulate(params: SystemParameters, duration: float, initial: Optional[TipIni
     out_z = np.empty((n_out, 4))
     out_ell = np.empty(n_out)
     z0 = initial.as_array().astype(float)
+    from .detent import OFF
+    det = OFF if detent is None else detent.as_array()
     # the kernel's drive is u_amp cos(omega (t - t_start) + phase)
     wall = time.perf_counter()
     ns, status, t_event, z_final, t_final = _integrate(
         z0, 0.0, dt, n_steps, every, params.mass, *params.lateral_mass_coefficients,
         params.bending_stiffness, params.gravity, params.zeta,
         params.rod_length, params.u_amp, params.omega, initial.phase, injection_length, max_step_phase,
-        values, slopes, d_alpha, alpha_max, out_t, out_z, out_ell)
+        values, slopes, d_alpha, alpha_max, out_t, out_z, out_ell, det)
     wall = time.perf_counter() - wall
     t_rel = out_t[:ns].copy()
     z = out_z[:ns].copy()
@@ -404,7 +434,10 @@ def simulate(params: SystemParameters, duration: float, initial: Optional[TipIni
                   "versions": _versions(),
                   "steps_per_period": steps_per_period, "samples_per_period": samples_per_period,
                   "injection_length": injection_length, "wall_time": wall,
-                  "initial": initial.__dict__, "final_state": final.__dict__},
+                  "initial": initial.__dict__, "final_state": final.__dict__,
+                  "detent": None if detent is None else {"ds": detent.ds, "psi": detent.psi, "scale": detent.scale,
+                                                         "theta_table": list(detent.theta_table),
+                                                         "pp_table": list(detent.pp_table)}},
     )
 
 

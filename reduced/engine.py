@@ -261,10 +261,13 @@ class ReducedEngine:
         RK4 steps per drive period.
     samples_per_period : int
         Output samples per period (must divide ``steps_per_period``).
+    detent : reduced.detent.Detent, optional
+        The cell detent of a chain's exit (an extension of the paper's model; default none).
     """
 
     steps_per_period: int = 100
     samples_per_period: int = 100
+    detent: Optional[Any] = None
     name: str = field(default="reduced", init=False)
 
     @property
@@ -274,8 +277,11 @@ class ReducedEngine:
         return CounterphaseStart()
 
     def describe(self) -> dict:
-        return {"engine": self.name, "steps_per_period": self.steps_per_period,
-                "samples_per_period": self.samples_per_period}
+        d = {"engine": self.name, "steps_per_period": self.steps_per_period,
+             "samples_per_period": self.samples_per_period}
+        if self.detent is not None:
+            d["detent"] = {"ds": self.detent.ds, "psi": self.detent.psi, "scale": self.detent.scale}
+        return d
 
     def initial(self, params: SystemParameters, start: Optional[Start]):
         """(TipInitialState, t_start [s], start metadata) for ``start``."""
@@ -315,7 +321,7 @@ class ReducedEngine:
         if whole_periods:
             duration += _to_phase_zero(ini.phase + params.omega * duration) / params.omega
         res = dynamics.simulate(params, duration, ini, steps_per_period=self.steps_per_period,
-                                samples_per_period=self.samples_per_period, t_start=t0)
+                                samples_per_period=self.samples_per_period, t_start=t0, detent=self.detent)
         res.metadata["start"] = info.get("start")
         res.metadata["start_info"] = info
         res.final_state = state_of(res)

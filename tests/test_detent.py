@@ -1,0 +1,47 @@
+"""The cell-detent extension of the reduced model (reduced.detent): off means off, the amplitude law is
+the measured table, and with the chain's measured amplitude the light rod's upper island edge moves from
+the paper model's 3.65 Hz to where the MuJoCo chain loses it (2.75-2.95 Hz over perturbed starts)."""
+import math
+
+import numpy as np
+import pytest
+
+from reduced.detent import CHAIN_DETENT_PP_DS10, CHAIN_DETENT_THETA, Detent
+from reduced.dynamics import simulate
+from reduced.engine import OrbitStart, ReducedEngine
+from reduced.parameters import ParameterError, get_preset
+from reduced.sweep import frequency_protocol
+
+LIGHT = get_preset("B", tip_mass=0.195, rod_mass=0.002)
+
+
+def test_zero_amplitude_is_the_paper_model_bit_for_bit():
+    a = simulate(LIGHT, 4.0)
+    b = simulate(LIGHT, 4.0, detent=Detent(ds=0.01, scale=0.0))
+    np.testing.assert_array_equal(a.ell, b.ell)
+
+
+def test_amplitude_is_half_the_measured_peak_to_peak_interpolated_log_log():
+    d = Detent()
+    for th, pp in zip(CHAIN_DETENT_THETA, CHAIN_DETENT_PP_DS10):
+        assert d.relative_amplitude(th) == pytest.approx(pp / 2, rel=1e-12)
+    mid = math.sqrt(CHAIN_DETENT_THETA[1] * CHAIN_DETENT_THETA[2])       # geometric midpoint
+    assert d.relative_amplitude(mid) == pytest.approx(math.sqrt(CHAIN_DETENT_PP_DS10[1] * CHAIN_DETENT_PP_DS10[2]) / 2,
+                                                      rel=1e-12)
+    assert d.relative_amplitude(0.01) == pytest.approx(CHAIN_DETENT_PP_DS10[0] / 2)   # clamped at the ends
+    assert d.relative_amplitude(1.2) == pytest.approx(CHAIN_DETENT_PP_DS10[-1] / 2)
+    with pytest.raises(ParameterError, match="ds"):
+        Detent(ds=0.0)
+
+
+def test_the_detent_sets_the_upper_island_edge():
+    plain = frequency_protocol(LIGHT, 4.5, engine=ReducedEngine(), initial=OrbitStart(), progress=False)
+    det = frequency_protocol(LIGHT, 4.5, engine=ReducedEngine(detent=Detent.for_chain(0.01)), initial=OrbitStart(),
+                             progress=False)
+    assert plain.critical_value >= 3.55
+    # the chain: 2.75-2.95 Hz over five perturbed starts (N = 80); one 0.05 Hz step either side
+    assert 2.70 <= det.critical_value <= 3.00, det.critical_value
+    # and the orbit at 2.5 Hz becomes as wide as the chain's (0.398-0.484 m at N = 80; paper model 0.432-0.443)
+    r = ReducedEngine(detent=Detent.for_chain(0.01)).run(LIGHT, 40.0, OrbitStart())
+    sel = r.t > r.t[-1] - 16.0
+    assert r.ell[sel].max() - r.ell[sel].min() > 0.06

@@ -88,6 +88,8 @@ class CrosscheckConfig:
         Run the real-rod section.
     lumpings : tuple of str
         Reduced-model rules compared with the real rod.
+    audit_periods : int
+        Periods of the chain's dissipation audit at each light-rod height frequency (0: none).
     detent_phases : int
         Hinge phases psi = 2 pi k / K over which the reduced model with the chain's cell detent
         (:mod:`reduced.detent`) runs the light rod's protocols (0: none).
@@ -124,6 +126,7 @@ class CrosscheckConfig:
     mass_settle_seconds: float = 5.0
     mass_drift_tol: float = 0.02
     detent_phases: int = 8
+    audit_periods: int = 8
     quick: bool = False
 
     def __post_init__(self) -> None:
@@ -153,7 +156,7 @@ class CrosscheckConfig:
         base = dict(height_freqs=(2.0, 2.5, 3.0), real_freqs=(2.5,), height_seconds=8.0, average_periods=16,
                     freq_step=0.1, step_seconds=4.0, hold_seconds=8.0, ensemble=2, reduced_ensemble=1,
                     budget_ds=False, real_edges=False, lumpings=("paper", "rayleigh", "none"),
-                    mass_settle_seconds=3.0, detent_phases=4, quick=True)
+                    mass_settle_seconds=3.0, detent_phases=4, audit_periods=0, quick=True)
         base.update(over)
         return cls(**base)
 
@@ -208,6 +211,15 @@ def common_start(params: SystemParameters, freq: float, via_freq: float, step: f
     return st, f"reduced continuation from {via_freq} Hz ({step} Hz steps, {CONTINUATION_SETTLE_PERIODS} periods)"
 
 
+def audit_task(params: SystemParameters, periods: int, n_segments: int, timestep: float) -> dict:
+    """The chain's dissipation audit (:func:`mjsim.energy.dissipation_audit`) at ``params.freq``."""
+    from .energy import dissipation_audit
+    try:
+        return {"row": dissipation_audit(params, periods, n_segments=n_segments, timestep=timestep).to_dict()}
+    except ValueError as e:
+        return {"row": {"freq": params.freq, "error": str(e)}}
+
+
 def continuation_task(params: SystemParameters, engine: MujocoEngine, start: MassContinuationStart) -> dict:
     """Mass continuation to ``params`` (fills the start cache); row: success, final ell, steps taken."""
     from .engine import MassContinuationFailed, mass_continuation
@@ -244,6 +256,12 @@ def light_tasks(cfg: CrosscheckConfig) -> tuple[list, dict]:
             tasks.append(Task(f"light-height-{eng.name}-{_fkey(f)}", "reduced.tasks:height",
                               dict(engine=eng, params=p.replace(freq=f), start=st, duration=cfg.height_seconds,
                                    average_periods=cfg.average_periods, label="light")))
+    if cfg.audit_periods:
+        for f in cfg.height_freqs:
+            if starts.get(_fkey(f), "").startswith("reduced orbit"):
+                tasks.append(Task(f"light-audit-mujoco-{_fkey(f)}", "mjsim.crosscheck:audit_task",
+                                  dict(params=p.replace(freq=f), periods=cfg.audit_periods,
+                                       n_segments=cfg.n_segments, timestep=cfg.timestep)))
     if cfg.budget_ds:
         f = cfg.protocol_freq
         st, _ = common_start(p, f, cfg.protocol_freq)
@@ -403,6 +421,24 @@ def best_fit_delta_mass(cfg: CrosscheckConfig, freq: float, ell_target: float, t
         else:
             hi = mid
     return 0.5 * (lo + hi)
+
+
+def damping_corrected_edges(cfg: CrosscheckConfig, outcomes: dict) -> Optional[dict]:
+    """The reduced model's protocol-(ii) edges with zeta + zeta_extra, zeta_extra the chain's measured
+    extra dissipation (audit) at the lowest audited frequency, where the lower edge lies; None without
+    audits."""
+    from reduced.tasks import protocol
+    audits = sorted((o.value["row"] for k, o in outcomes.items()
+                     if k.startswith("light-audit") and o.status == "done" and "zeta_extra" in o.value["row"]),
+                    key=lambda r: r["freq"])
+    if not audits:
+        return None
+    a = audits[0]
+    p = cfg.light_params().replace(zeta=cfg.zeta + a["zeta_extra"])
+    out = {"zeta_extra": a["zeta_extra"], "audit_freq": a["freq"]}
+    for direction in ("up", "down"):
+        out[direction] = protocol(ReducedEngine(), p, "frequency", OrbitStart(), **cfg.protocol_kw(direction))["row"]["freq_critical"]
+    return out
 
 
 def error_budget(cfg: CrosscheckConfig, outcomes: dict) -> list:

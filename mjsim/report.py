@@ -37,7 +37,7 @@ def _rows(outcomes: dict, prefix: str) -> list:
 def write_report(cfg, out: Path, outcomes: dict, starts: dict, missing=None) -> dict:
     """Write figures and ``report.md`` in ``out``; return the summary that goes to ``crosscheck.json``.
     ``missing``: keys of tasks not yet finished (listed in the report)."""
-    from .crosscheck import _edges, _fkey, best_fit_delta_mass, error_budget
+    from .crosscheck import _edges, _fkey, best_fit_delta_mass, damping_corrected_edges, error_budget
 
     out = Path(out)
     light = {}
@@ -52,6 +52,9 @@ def write_report(cfg, out: Path, outcomes: dict, starts: dict, missing=None) -> 
         light[_fkey(f)] = row
     edges_light = _edges(outcomes, "light-")
     budget = error_budget(cfg, outcomes)
+    audits = sorted((o.value["row"] for k, o in outcomes.items()
+                     if k.startswith("light-audit") and o.status == "done"), key=lambda r: r["freq"])
+    corrected = damping_corrected_edges(cfg, outcomes)
     real = {}
     real_edges = _edges(outcomes, "real-") if cfg.real_rod else {}
     cont = {k: o.value["row"] for k, o in outcomes.items()
@@ -72,7 +75,7 @@ def write_report(cfg, out: Path, outcomes: dict, starts: dict, missing=None) -> 
                 row["best_fit_delta_mass"] = best_fit_delta_mass(cfg, f, mj["ell_mean"])
             real[_fkey(f)] = row
     summary = {"config": cfg.to_dict(), "quick": cfg.quick, "light_rod": {"heights": light, "edges": edges_light,
-               "error_budget": budget}, "real_rod": {"heights": real, "edges": real_edges,
+               "error_budget": budget, "dissipation": audits, "damping_corrected_reduced_edges": corrected}, "real_rod": {"heights": real, "edges": real_edges,
                                                      "mass_continuation": cont}}
     if missing:
         summary["missing_tasks"] = list(missing)
@@ -227,6 +230,26 @@ def _markdown(cfg, s: dict) -> str:
     L.append("`reduced_detent` is the reduced model with the axial force M²/(2B) modulated with the chain's cell "
              "period ds and its measured static peak-to-peak detent (`reduced.detent`, from `sleeve eshelby`; "
              "not fitted to any edge), over hinge phases ψ = 2πk/K.\n")
+    if lr.get("dissipation"):
+        L.append("### Where the chain's energy goes (dissipation audit)\n")
+        L.append("Over whole periods of the sustained state: work of the sleeve on the rod + work of the tip damper = "
+                 "change of the rod's energy + D, D being what the reduced model does not dissipate (contact damping, "
+                 "the integrator). ζ_extra = ζ·D/|W_damper| is the extra tip damping that would dissipate as much; "
+                 "ζ_num = π f̄ h the integrator's free-decay damping.\n")
+        L.append("| f̄ [Hz] | periods | W_sleeve [J] | W_damper [J] | ΔE_rod [J] | D [J] | ζ_extra | ζ_num | contacts ζ_extra − ζ_num |")
+        L.append("|---|---|---|---|---|---|---|---|---|")
+        for a in lr["dissipation"]:
+            if "zeta_extra" not in a:
+                L.append(f"| {a['freq']:.2f} | – | {a.get('error')} | | | | | | |")
+                continue
+            L.append(f"| {a['freq']:.2f} | {a['periods']} | {a['work_sleeve']:.4f} | {a['work_damper']:.4f} | "
+                     f"{a['delta_energy']:+.4f} | {a['dissipated']:.4f} | {a['zeta_extra']:.5f} | "
+                     f"{a['zeta_numerical']:.5f} | {a['zeta_contacts']:+.5f} |")
+        c = lr.get("damping_corrected_reduced_edges")
+        if c:
+            L.append(f"\nThe reduced model with ζ + {c['zeta_extra']:.5f} (the audit at {c['audit_freq']} Hz) loses the "
+                     f"rod at {_fmt(c['down'], '.2f')} Hz going down and {_fmt(c['up'], '.2f')} Hz going up.")
+        L.append("")
     if lr["error_budget"]:
         L.append("### Error budget of the light-rod height residual\n")
         L.append("Terms [mm], each measured: *geometry*, the chain's ℓ minus the length the reduced model's "

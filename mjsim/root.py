@@ -51,6 +51,8 @@ def shorten_root(sim: Simulation, ell_cap: float) -> Simulation:
     d1.eq_active[:] = d0.eq_active
     new.tip_force = sim.tip_force.copy()
     new.max_penetration = sim.max_penetration
+    new._guard_max, new.grace_until, new.grace_limit, new._grace = (sim._guard_max, sim.grace_until,
+                                                                     sim.grace_limit, sim._grace)
     new._pen_limit = sim._pen_limit
     new._steps = sim._steps
     mujoco.mj_forward(m1, d1)

@@ -31,6 +31,14 @@ __all__ = ["Simulation", "RunSettings", "run_mujoco", "reduced_orbit_state", "sa
            "load_engine_state", "engine_state", "shorten_root", "start_ell", "run_settings", "PENETRATION_LIMIT"]
 
 
+#: Seconds after a start from a reduced-model state during which the penetration guard allows
+#: START_GRACE_LIMIT * H: the start's overlap with the flare (measured 0.53 mm at 1.5 Hz, ell = 0.59 m, in
+#: the first step) is pushed out within a few steps; 10 ms is 100 steps at h = 1e-4 s.
+START_GRACE = 0.01
+#: Penetration allowed during the start grace [fraction of H]: below a node radius, so nothing tunnels.
+START_GRACE_LIMIT = 0.5
+
+
 @dataclass(frozen=True)
 class RunSettings:
     """How a run is sampled and stopped.
@@ -191,6 +199,11 @@ def run_mujoco(params: SystemParameters, duration: float, start: Union[str, Path
         sim.d.eq_active[built.hold_equality] = 0
         start_info.update({"ell_hold": ell_hold, "hold_time": n_hold * h, "hold_ok": ok})
     sim._pen_limit = run.penetration_limit * params.rod_thickness
+    if start_used == "reduced":
+        # the chain is put on the elastica clamped vertically at the vertex; where the elastica's exit
+        # curvature exceeds the flare's 1/R_f (long ell, low f) its first nodes start up to ~H/4 inside the
+        # flare and the first steps push them out: allow that overlap, then guard as usual
+        sim.start_grace(START_GRACE, START_GRACE_LIMIT * params.rod_thickness)
     if model_out is not None:
         Path(model_out).parent.mkdir(parents=True, exist_ok=True)
         Path(model_out).write_text(built.xml())
@@ -267,6 +280,7 @@ def run_mujoco(params: SystemParameters, duration: float, start: Union[str, Path
         "injection_length": inj, "samples_per_period": spp, "phase": sim.phase,
         "mujoco_version": mujoco.__version__, "versions": _versions(), "damper": "xfrc_applied -c(ell) v_tip, c = 2 zeta sqrt(3 m B / ell^3)",
         "max_penetration": sim.max_penetration,
+        "start_grace": [START_GRACE, START_GRACE_LIMIT] if start_used == "reduced" else None,
         "rigid_root_segments": built.settings.rigid_root_segments,
         "rigid_root_history": root_history,   # (t - t_start [s], n_root) at the start and at each release
         "ell_cap": params.rod_length - built.settings.rigid_root_segments * built.ds,

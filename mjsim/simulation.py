@@ -81,6 +81,12 @@ class Simulation:
         self._f6 = np.zeros(6)
         self.failure: Optional[str] = None
         self.max_penetration = 0.0
+        self._guard_max = 0.0
+        # start grace: until ``grace_until`` [s] the penetration guard allows ``grace_limit`` [m] (see
+        # mjsim.simulate.START_GRACE); afterwards the normal limit, counted from zero again
+        self.grace_until = -math.inf
+        self.grace_limit = 0.0
+        self._grace = False
         self.tip_force = np.zeros(3)   # extra dead load on the tip (static tests) [N]
         self._guide = set(int(g) for g in built.guide_geoms)
         self._nodes = set(int(g) for g in built.node_geoms)
@@ -150,13 +156,19 @@ class Simulation:
                 w = [mujoco.mjtWarning(i).name for i in np.flatnonzero(warn)]
                 self.failure = f"diverged: MuJoCo warning {', '.join(w)} in the step from t = {t_before:.6f} s"
                 return False
+            if self._grace and d.time >= self.grace_until:
+                self._grace = False          # the start's overlap is resolved: guard from zero again
+                self._guard_max = 0.0
             if d.ncon:
                 pen = -float(d.contact.dist.min())
-                if pen > self.max_penetration:
-                    self.max_penetration = pen
-                    if pen > pen_lim:
+                if pen > self._guard_max:
+                    self._guard_max = pen
+                    if pen > self.max_penetration:
+                        self.max_penetration = pen
+                    lim = self.grace_limit if self._grace else pen_lim
+                    if pen > lim:
                         self.failure = (f"diverged: penetration {pen * 1e3:.3f} mm exceeds "
-                                        f"{pen_lim * 1e3:.3f} mm at t = {d.time:.6f} s")
+                                        f"{lim * 1e3:.3f} mm at t = {d.time:.6f} s")
                         return False
         if not np.isfinite(d.qpos).all() or not np.isfinite(d.qvel).all():
             self.failure = f"diverged: non-finite state at t = {d.time:.6f} s"
@@ -164,6 +176,12 @@ class Simulation:
         return True
 
     _pen_limit = PENETRATION_LIMIT * 2.04e-3
+
+    def start_grace(self, seconds: float, limit: float) -> None:
+        """Allow penetrations up to ``limit`` [m] for the next ``seconds`` [s] (a start's initial overlap)."""
+        self.grace_until = self.d.time + seconds
+        self.grace_limit = limit
+        self._grace = seconds > 0
 
     def rod_energy(self) -> float:
         """Mechanical energy of rod and tip mass [J]: absolute kinetic energy, gravity (world z), hinge

@@ -27,7 +27,7 @@ import numpy as np
 
 from reduced.dynamics import TipInitialState, counterphase_initial_state
 from reduced.engine import (CounterphaseStart, EngineState, HoldStart, MassContinuationStart, OrbitStart, Start,
-                            orbit_tip_state, start_info_of)
+                            orbit_start, start_info_of)
 from reduced.parameters import ParameterError, SystemParameters
 from reduced.results import SimulationResult
 
@@ -122,13 +122,8 @@ class MujocoEngine:
                 res = run_mujoco(params, duration, "reduced", initial=ini, **kw)
             info = info or start_info_of(start)
         elif isinstance(start, OrbitStart):
-            ini, red = orbit_tip_state(params, start)
-            if ini is None:
-                raise ParameterError(f"start = 'orbit': the reduced model is {red.outcome} within "
-                                     f"{start.settle_periods} periods at freq = {params.freq} Hz, u_amp = "
-                                     f"{params.u_amp} m; no orbit to start on (try 'hold')")
+            ini, info = orbit_start(params, start)
             res = run_mujoco(params, duration, "reduced", initial=ini, **kw)
-            info = {"start": "orbit", "settle_periods": start.settle_periods, "tip_offset": start.tip_offset}
         elif isinstance(start, CounterphaseStart):
             ini = counterphase_initial_state(params)
             if start.tip_offset:

@@ -176,6 +176,17 @@ def _figures(cfg, out, outcomes, light, real, edges_light, real_edges) -> list:
     return figs
 
 
+def _edge_table(L: list, edges: dict, who_title: str) -> None:
+    """Protocol-(ii) edges as a table: one row per direction and engine (or rule)."""
+    L.append(f"| direction | {who_title} | members | median f_cr [Hz] | min–max [Hz] | values |")
+    L.append("|---|---|---|---|---|---|")
+    for direction in ("down", "up"):
+        for who, d in sorted(edges.get(direction, {}).items()):
+            L.append(f"| {direction} | {who} | {d['n']} | {_fmt(d['median'], '.2f')} | {_fmt(d['min'], '.2f')}–"
+                     f"{_fmt(d['max'], '.2f')} | {', '.join(_fmt(v, '.2f', 'none') for v in d['values'])} |")
+    L.append("")
+
+
 def _markdown(cfg, s: dict) -> str:
     L = []
     L.append("# Cross-check: MuJoCo chain against the reduced model\n")
@@ -208,13 +219,7 @@ def _markdown(cfg, s: dict) -> str:
     L.append("")
     L.append("### Island edges, protocol (ii)\n")
     L.append("f_cr is the frequency in force when the rod was injected (or ejected); median and range over the members.\n")
-    L.append("| direction | engine | members | median f_cr [Hz] | min–max [Hz] | values |")
-    L.append("|---|---|---|---|---|---|")
-    for direction in ("down", "up"):
-        for who, d in sorted(lr["edges"].get(direction, {}).items()):
-            L.append(f"| {direction} | {who} | {d['n']} | {_fmt(d['median'], '.2f')} | {_fmt(d['min'], '.2f')}–"
-                     f"{_fmt(d['max'], '.2f')} | {', '.join(_fmt(v, '.2f', 'none') for v in d['values'])} |")
-    L.append("")
+    _edge_table(L, lr["edges"], "engine")
     ed = lr["edges"]
     for direction in ("down", "up"):
         dm, dr = ed.get(direction, {}).get("mujoco"), ed.get(direction, {}).get("reduced")
@@ -299,13 +304,7 @@ def _markdown(cfg, s: dict) -> str:
             L.append(f"| {row['freq']:.2f} | {mc} | " + " | ".join(cells) + f" | {_fmt(None if bf is None else bf * 1e3, '.1f')} |")
         L.append("")
         if rr["edges"]:
-            L.append("| direction | engine / rule | members | median f_cr [Hz] | min–max [Hz] |")
-            L.append("|---|---|---|---|---|")
-            for direction in ("down", "up"):
-                for who, d in sorted(rr["edges"].get(direction, {}).items()):
-                    L.append(f"| {direction} | {who} | {d['n']} | {_fmt(d['median'], '.2f')} | {_fmt(d['min'], '.2f')}–"
-                             f"{_fmt(d['max'], '.2f')} |")
-            L.append("")
+            _edge_table(L, rr["edges"], "engine / rule")
     missing = s.get("missing_tasks")
     if missing:
         L.append(f"## Not yet run\n\nThis report was written from a partial store (`--report-only`): {len(missing)} "

@@ -36,7 +36,7 @@ from .results import SimulationResult
 
 __all__ = ["Engine", "EngineState", "OrbitStart", "CounterphaseStart", "HoldStart", "MassContinuationStart",
            "Start", "ReducedEngine", "ORBIT_SETTLE_PERIODS", "START_NAMES", "start_from_name",
-           "default_ell_hold", "injection_length", "orbit_tip_state", "state_of", "start_info_of"]
+           "default_ell_hold", "injection_length", "orbit_tip_state", "orbit_start", "state_of", "start_info_of"]
 
 #: Periods the reduced model settles from the counter-phase start before an :class:`OrbitStart` is taken:
 #: with zeta = 0.005 the island's transient decays over ~1000-3000 periods (``reduced.analysis``).
@@ -238,6 +238,17 @@ def injection_length(ds: float = 0.0) -> float:
     return max(INJECTION_LENGTH, 2.0 * ds)
 
 
+def orbit_start(params: SystemParameters, start: OrbitStart):
+    """(TipInitialState, start metadata) of an :class:`OrbitStart`, for every engine; ParameterError
+    when the reduced model has no sustained orbit there (try a hold-and-release start)."""
+    ini, res = orbit_tip_state(params, start)
+    if ini is None:
+        raise ParameterError(f"start = 'orbit': the reduced model is {res.outcome} within {start.settle_periods} "
+                             f"periods at freq = {params.freq} Hz, u_amp = {params.u_amp} m; no orbit to start on "
+                             "(try 'hold')")
+    return ini, {"start": "orbit", "settle_periods": start.settle_periods, "tip_offset": start.tip_offset}
+
+
 def orbit_tip_state(params: SystemParameters, start: OrbitStart):
     """(TipInitialState or None, SimulationResult of the settling run) for an :class:`OrbitStart`."""
     from . import dynamics
@@ -293,13 +304,8 @@ class ReducedEngine:
             ini = dynamics.TipInitialState(start.x_tip, start.y_tip, start.vx_tip, start.vy_tip, start.phase)
             return ini, start.time, start_info_of(start)
         if isinstance(start, OrbitStart):
-            ini, res = orbit_tip_state(params, start)
-            if ini is None:
-                raise ParameterError(f"start = 'orbit': the reduced model is {res.outcome} within "
-                                     f"{start.settle_periods} periods at freq = {params.freq} Hz, u_amp = "
-                                     f"{params.u_amp} m; no orbit to start on")
-            return ini, 0.0, {"start": "orbit", "settle_periods": start.settle_periods,
-                              "tip_offset": start.tip_offset}
+            ini, info = orbit_start(params, start)
+            return ini, 0.0, info
         if isinstance(start, CounterphaseStart):
             ini = dynamics.counterphase_initial_state(params)
             if start.tip_offset:

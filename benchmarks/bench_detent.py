@@ -1,0 +1,46 @@
+"""The light rod's island edges in the reduced model with and without the chain's cell detent.
+
+Protocol (ii) from the settled orbit at 2.5 Hz (60 s hold, 0.05 Hz every 15 s), up to 4.5 and down to 0.8 Hz;
+the detent at ds = 10 mm (and 5 mm) over 8 hinge phases psi = 2 pi k / 8. Also the damping rows: zeta +
+dzeta for the chain's measured extra dissipation (benchmarks/bench_dissipation.txt) and for the 0.002 that
+the chain's lower edge would need. Writes benchmarks/bench_detent.txt.
+"""
+import math
+import statistics
+from pathlib import Path
+
+from reduced.detent import Detent
+from reduced.engine import OrbitStart, ReducedEngine
+from reduced.parameters import get_preset
+from reduced.sweep import frequency_protocol
+
+LIGHT = get_preset("B", tip_mass=0.195, rod_mass=0.002)
+
+
+def edges(engine, params=LIGHT):
+    up = frequency_protocol(params, 4.5, engine=engine, initial=OrbitStart(), progress=False).critical_value
+    down = frequency_protocol(params, 0.8, engine=engine, initial=OrbitStart(), progress=False).critical_value
+    return up, down
+
+
+def main(out="benchmarks/bench_detent.txt"):
+    lines = ["light rod, protocol (ii) from the 2.5 Hz orbit: lost going up / down [Hz]"]
+    lines.append("paper model: up %.2f down %.2f" % edges(ReducedEngine()))
+    for dz in (0.00092, 0.002):
+        lines.append(f"paper model, zeta + {dz}: up %.2f down %.2f" % edges(ReducedEngine(), LIGHT.replace(zeta=0.005 + dz)))
+    for ds in (0.01, 0.005):
+        ups, downs = [], []
+        for k in range(8):
+            u, d = edges(ReducedEngine(detent=Detent.for_chain(ds, psi=2 * math.pi * k / 8)))
+            ups.append(u), downs.append(d)
+        lines.append(f"detent ds = {ds * 1e3:g} mm, 8 phases: up {ups} (median {statistics.median(ups):.3f}), "
+                     f"down {downs} (median {statistics.median(downs):.3f})")
+        print(lines[-1], flush=True)
+    lines.append("chain (N = 80, h = 1e-4 s): up 2.85 / 2.90 (crosscheck members k0, k1), 2.75-2.95 over 5 earlier "
+                 "starts; N = 160: 3.0; down 1.45")
+    Path(out).write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()

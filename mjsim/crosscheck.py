@@ -124,7 +124,7 @@ class CrosscheckConfig:
     lumpings: tuple = ("paper", "rayleigh", "none")
     mass_step: float = 0.010
     mass_settle_seconds: float = 5.0
-    mass_drift_tol: float = 0.02
+    mass_drift_tol: float = 0.05
     detent_phases: int = 8
     audit_periods: int = 8
     quick: bool = False
@@ -156,7 +156,7 @@ class CrosscheckConfig:
         base = dict(height_freqs=(2.0, 2.5, 3.0), real_freqs=(2.5,), height_seconds=8.0, average_periods=16,
                     freq_step=0.1, step_seconds=4.0, hold_seconds=8.0, ensemble=2, reduced_ensemble=1,
                     budget_ds=False, real_edges=False, lumpings=("paper", "rayleigh", "none"),
-                    mass_settle_seconds=3.0, detent_phases=4, audit_periods=0, quick=True)
+                    mass_settle_seconds=4.0, detent_phases=4, audit_periods=0, quick=True)
         base.update(over)
         return cls(**base)
 

@@ -35,10 +35,11 @@ from .builder import ModelSettings
 
 __all__ = ["MujocoEngine", "mass_continuation", "MassContinuationFailed", "DRIFT_TOL", "cache_dir"]
 
-#: Largest relative change of ell_mean between the last two windows of k whole periods (k = a quarter of
-#: the periods of a continuation step) that still counts as settled: the light rod's sustained ell wanders by ~0.3 % between quarters (quasi-periodic,
-#: strobe spread 0.15 at N = 80); a state that is being lost drifts by several % before it falls in.
-DRIFT_TOL = 0.02
+#: Largest relative change of ell_mean between the two halves (whole periods) of a continuation step that
+#: still counts as settled. The chain is quasi-periodic (strobe spread 0.15 at N = 80): one-period means of
+#: the light rod just after its start differ by up to 6.8 % (measured), means over >= 3 periods by ~1-3 %;
+#: a state that is being lost falls in within the step, which the outcome catches first.
+DRIFT_TOL = 0.05
 
 
 class MassContinuationFailed(RuntimeError):
@@ -146,15 +147,15 @@ class MujocoEngine:
 
 def _settled(res: SimulationResult, drift_tol: float = None) -> tuple[bool, float, str]:
     """(ok, ell_mean over the last window, reason) for one continuation step: sustained, and ell_mean over
-    the last k whole periods within :data:`DRIFT_TOL` of the k before (k = a quarter of the periods run;
-    a step shorter than two periods is judged by its outcome alone)."""
+    the last k whole periods within :data:`DRIFT_TOL` of the k before (k = half the periods run; a step
+    shorter than two periods is judged by its outcome alone)."""
     if res.outcome != "sustained":
         return False, float("nan"), res.message
     f = res.params.freq
     n_per = int(math.floor((res.t[-1] - res.t[0]) * f + 1e-9))
     if n_per < 2:
         return True, float(res.ell.mean()), "settled (too short to judge drift)"
-    k = max(1, n_per // 4)
+    k = max(1, n_per // 2)
     t_end = res.t[-1]
     last = res.ell[res.t > t_end - k / f + 1e-12]
     before = res.ell[(res.t > t_end - 2 * k / f + 1e-12) & (res.t <= t_end - k / f + 1e-12)]
@@ -215,9 +216,10 @@ def mass_continuation(params: SystemParameters, engine: MujocoEngine,
         return params.replace(tip_mass=total - rod, rod_mass=rod)
 
     path: list = []
-    res = engine.run(at(light), start.settle_seconds, OrbitStart(tip_offset=start.tip_offset))
+    # the light start settles twice as long: the chain leaves the reduced orbit's shape in its first periods
+    res = engine.run(at(light), 2.0 * start.settle_seconds, OrbitStart(tip_offset=start.tip_offset))
     ok, ell, why = _settled(res, start.drift_tol)
-    path.append({"rod_mass": light, "step": 0.0, "settle": start.settle_seconds, "ok": ok, "ell_mean": ell,
+    path.append({"rod_mass": light, "step": 0.0, "settle": 2.0 * start.settle_seconds, "ok": ok, "ell_mean": ell,
                  "reason": why})
     if not ok:
         raise MassContinuationFailed(f"mass continuation: the light rod ({light * 1e3:.1f} g) is not sustained "

@@ -155,8 +155,8 @@ class MassContinuationStart:
 
     The run starts at ``light_rod_mass`` [kg] of rod (the tip carrying the rest of m_L + gamma L) on the
     reduced orbit, and moves mass from the tip to the rod in steps of at most ``mass_step`` [kg], each
-    settled ``settle_seconds`` [s]; a step that loses the state is retried from the last good state with
-    half the increment and twice the settle, down to ``min_mass_step``. A step counts as settled when
+    settled ``settle_seconds`` [s] (the light start twice that); a step that loses the state is retried from
+    the last good state with half the increment and twice the settle, down to ``min_mass_step``. A step counts as settled when
     it stays sustained and its ell_mean moves by less than ``drift_tol`` (relative) between its last two
     windows of whole periods (``mjsim.engine.DRIFT_TOL``). ``cache`` (a directory, 'auto' for
     ``$SLEEVE_CACHE`` or ``~/.cache/sliding-sleeve``, or None) keeps the final state keyed by every
@@ -169,7 +169,7 @@ class MassContinuationStart:
     settle_seconds: float = 5.0
     tip_offset: float = 0.0
     cache: Optional[str] = "auto"
-    drift_tol: float = 0.02
+    drift_tol: float = 0.05
     name: str = field(default="mass-continuation", init=False)
 
     def __post_init__(self) -> None:

@@ -13,10 +13,12 @@ models are rebuilt. A continuation chain (a protocol run, a sweep branch) is one
   cluster, through ``Client.submit(..., retries=...)`` and ``as_completed``.
 
 Each task returns a JSON-ready dict. With a store directory, every finished task is written at once
-(atomically) to ``DIR/tasks/<key>.json``; ``DIR/results.csv`` is rewritten from the stored tasks in
-the tasks' own order (independent of completion order) and ``DIR/manifest.json`` records the study's
-parameters, the code and package versions and the task list. Running the same study on the same
-directory again (``resume``) recomputes nothing that finished and retries what failed. A failing task
+(atomically) to ``DIR/tasks/<key>.json`` with a fingerprint of its function and parameters;
+``DIR/results.csv`` is rewritten from the stored tasks in the tasks' own order (independent of
+completion order) and ``DIR/manifest.json`` records the study's parameters, the code and package
+versions and the task list. Running the same study on the same directory again (``resume``) recomputes
+nothing that finished with the same parameters, reruns a key whose parameters changed, and retries
+what failed. A failing task
 is retried up to ``retries`` times, then recorded with its error; the study goes on.
 """
 from __future__ import annotations
@@ -69,6 +71,13 @@ class Task:
     fn: str
     kwargs: dict = field(default_factory=dict)
 
+    @property
+    def fingerprint(self) -> str:
+        """Hash of ``fn`` and ``kwargs``: a stored result counts as this task's only when it matches."""
+        import hashlib
+        blob = json.dumps({"fn": self.fn, "kwargs": jsonable(self.kwargs)}, sort_keys=True, default=str)
+        return hashlib.sha256(blob.encode()).hexdigest()[:20]
+
     def __post_init__(self) -> None:
         ok = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789-_.=")
         if not self.key or not set(self.key) <= ok:
@@ -89,9 +98,11 @@ class TaskOutcome:
     wall: float               # [s] wall time of the successful (or last) attempt
     resumed: bool = False     # True when read back from the store instead of run
 
+    fingerprint: Optional[str] = None
+
     def to_dict(self) -> dict:
         return {"key": self.key, "status": self.status, "value": self.value, "error": self.error,
-                "attempts": self.attempts, "wall": self.wall}
+                "attempts": self.attempts, "wall": self.wall, "fingerprint": self.fingerprint}
 
 
 @dataclass
@@ -273,6 +284,8 @@ def run_tasks(tasks: Sequence[Task], store: Optional[os.PathLike] = None, *, job
             "tasks": [{"key": t.key, "fn": t.fn, "kwargs": jsonable(t.kwargs)} for t in tasks]})
         for t in tasks:
             rec = _load(store_p, t.key)
+            if rec is not None and rec.get("fingerprint") not in (None, t.fingerprint):
+                rec = None                     # stored under this key for other parameters: stale, rerun
             if rec is not None and rec.get("status") == "done":
                 outcomes[t.key] = TaskOutcome(t.key, "done", rec.get("value"), None, int(rec.get("attempts", 1)),
                                               float(rec.get("wall", 0.0)), resumed=True)
@@ -285,9 +298,9 @@ def run_tasks(tasks: Sequence[Task], store: Optional[os.PathLike] = None, *, job
 
     def finish(t: Task, res: dict, attempts: int) -> None:
         if res["ok"]:
-            o = TaskOutcome(t.key, "done", res["value"], None, attempts, res["wall"])
+            o = TaskOutcome(t.key, "done", res["value"], None, attempts, res["wall"], fingerprint=t.fingerprint)
         else:
-            o = TaskOutcome(t.key, "failed", None, res["error"], attempts, 0.0)
+            o = TaskOutcome(t.key, "failed", None, res["error"], attempts, 0.0, fingerprint=t.fingerprint)
         outcomes[t.key] = o
         if store_p is not None:
             write_json(store_p / "tasks" / f"{t.key}.json", o.to_dict())

@@ -14,7 +14,7 @@ from reduced.tasks import height
 TINY = dict(height_freqs=(2.5,), real_freqs=(2.5,), height_seconds=0.8, average_periods=2, hold_seconds=0.4,
             step_seconds=0.4, freq_step=0.5, freq_up_stop=3.6, freq_down_stop=1.4, ensemble=1, reduced_ensemble=1,
             budget_ds=False, real_rod=True, real_edges=False, real_tip_mass=0.191, real_rod_mass=0.006,
-            mass_step=0.004, mass_settle_seconds=0.8, mass_drift_tol=0.2, lumpings=("paper", "rayleigh"), quick=True)
+            mass_step=0.004, mass_settle_seconds=0.8, lumpings=("paper", "rayleigh"), quick=True)
 
 
 def test_crosscheck_smoke(tmp_path, monkeypatch):
@@ -108,7 +108,7 @@ def test_mass_continuation_gives_up_below_the_smallest_step(monkeypatch):
     with pytest.raises(MassContinuationFailed) as e:
         mass_continuation(p, Fake(), start)
     assert [s["ok"] for s in e.value.path] == [True, False, False]
-    assert [s["settle"] for s in e.value.path] == [0.8, 0.8, 1.6]
+    assert [s["settle"] for s in e.value.path] == [1.6, 0.8, 1.6]      # the light start settles twice as long
     assert [round(s["rod_mass"], 6) for s in e.value.path] == [0.002, 0.006, 0.004]
     assert not math.isnan(e.value.path[0]["ell_mean"])
 

@@ -97,6 +97,17 @@ def test_killed_study_resumes_without_rerunning_finished_tasks(tmp_path, jobs):
     assert len(table(store)) == 9
 
 
+def test_changed_parameters_under_a_stored_key_are_rerun(tmp_path):
+    counter = str(tmp_path / "c.txt")
+    sys.path.insert(0, str(Path(__file__).parent))
+    a = [Task("t", "test_execution:counted", dict(counter=counter, key="t", seconds=0.0))]
+    run_tasks(a, tmp_path / "s", jobs=1)
+    assert run_tasks(a, tmp_path / "s", jobs=1)["t"].resumed          # same parameters: read back
+    b = [Task("t", "test_execution:counted", dict(counter=counter, key="t", seconds=0.01))]
+    assert not run_tasks(b, tmp_path / "s", jobs=1)["t"].resumed      # other parameters: stale, rerun
+    assert Path(counter).read_text().split().count("t") == 2
+
+
 def test_failing_task_is_retried_and_recorded(tmp_path):
     counter = str(tmp_path / "c.txt")
     tasks = [Task("ok", "test_execution:counted", dict(counter=counter, key="ok", seconds=0.0)),

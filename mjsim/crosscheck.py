@@ -391,7 +391,8 @@ def _edges(outcomes: dict, prefix: str) -> dict:
         parts = key[len(prefix):].split("-")      # e.g. up-mujoco-k0, down-reduced-paper
         direction, who = parts[0], "-".join(p for p in parts[1:] if not p.startswith("k"))
         out.setdefault(direction, {}).setdefault(who, []).append(o.value["row"]["freq_critical"])
-    return {d: {w: _dist(v) for w, v in ws.items()} for d, ws in out.items()}
+    # a member still sustained at the protocol's last frequency has no f_cr (censored: the edge lies beyond)
+    return {d: {w: {**_dist(v), "censored": sum(x is None for x in v)} for w, v in ws.items()} for d, ws in out.items()}
 
 
 def best_fit_delta_mass(cfg: CrosscheckConfig, freq: float, ell_target: float, tol: float = 1e-6):

@@ -182,8 +182,9 @@ def _edge_table(L: list, edges: dict, who_title: str) -> None:
     L.append("|---|---|---|---|---|---|")
     for direction in ("down", "up"):
         for who, d in sorted(edges.get(direction, {}).items()):
-            L.append(f"| {direction} | {who} | {d['n']} | {_fmt(d['median'], '.2f')} | {_fmt(d['min'], '.2f')}–"
-                     f"{_fmt(d['max'], '.2f')} | {', '.join(_fmt(v, '.2f', 'none') for v in d['values'])} |")
+            cens = f" (+{d['censored']} sustained to the limit)" if d.get("censored") else ""
+            L.append(f"| {direction} | {who} | {d['n']}{cens} | {_fmt(d['median'], '.2f')} | {_fmt(d['min'], '.2f')}–"
+                     f"{_fmt(d['max'], '.2f')} | {', '.join(_fmt(v, '.2f', 'beyond the limit') for v in d['values'])} |")
     L.append("")
 
 
@@ -218,7 +219,8 @@ def _markdown(cfg, s: dict) -> str:
         L.append(f"| {row['freq']:.2f} | {row['start']} | {rc} | {rr} | {mc} | {mr} | {_fmt(d * 100 if d is not None else None, '+.2f')} % |")
     L.append("")
     L.append("### Island edges, protocol (ii)\n")
-    L.append("f_cr is the frequency in force when the rod was injected (or ejected); median and range over the members.\n")
+    L.append("f_cr is the frequency in force when the rod was injected (or ejected); median and range over the members "
+             "that lost it (a member still sustained at the protocol's last frequency is counted apart).\n")
     _edge_table(L, lr["edges"], "engine")
     ed = lr["edges"]
     for direction in ("down", "up"):

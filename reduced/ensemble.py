@@ -71,14 +71,18 @@ def run_ensemble(engine: Engine, params: SystemParameters, start: Optional[Start
     t, frac = survival([e for r, e in zip(rows, events) if r is not None], duration)
     surv = [r for r in done if r["outcome"] == "sustained"]
     summary = {"engine": engine.name, "members": k, "perturbation": perturbation, "duration": duration,
+               # a member whose start could not be made (e.g. a mass continuation that lost the state) counts
+               # as not sustained; its error is in results.csv
                "sustained": len(surv), "failed_tasks": len(run.failed),
-               "fraction_sustained": len(surv) / len(done) if done else None,
+               "failures": {o.key: o.error for o in run.failed},
+               "fraction_sustained": len(surv) / k,
                "t_loss": _dist([e for e in events if e is not None]),
                "ell_mean_survivors": _dist([r.get("ell_mean") for r in surv]),
                "outcomes": [None if r is None else r["outcome"] for r in rows],
                "execution": run.summary(), "params": params.to_dict()}
     _plot_survival(Path(out_dir) / "survival.png", t, frac,
-                   f"{engine.name}: {len(surv)} of {len(done)} members sustained {duration:g} s")
+                   f"{engine.name}: {len(surv)} of {k} members sustained {duration:g} s"
+                   + (f" ({len(run.failed)} could not start)" if run.failed else ""))
     write_json(Path(out_dir) / "ensemble.json", summary)
     return summary
 

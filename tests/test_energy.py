@@ -11,8 +11,8 @@ LIGHT = get_preset("B", tip_mass=0.195, rod_mass=0.002, freq=2.5)
 
 
 def test_extra_dissipation_is_the_integrators_and_halves_with_h():
-    a = dissipation_audit(LIGHT, periods=2, settle_seconds=0.8, timestep=1e-4)
-    b = dissipation_audit(LIGHT, periods=2, settle_seconds=0.8, timestep=5e-5)
+    a = dissipation_audit(LIGHT, periods=2, settle_seconds=0.4, timestep=1e-4)
+    b = dissipation_audit(LIGHT, periods=2, settle_seconds=0.4, timestep=5e-5)
     assert a.work_damper < 0 and a.dissipated > 0
     # zeta_num = pi f h (free decay of the clamped chain, benchmarks/bench_validation.txt); the contacts add
     # 1.0-1.4e-4 over 8 periods at 2.0-3.0 Hz: allow 0 to +50 % of zeta_num over two short periods

@@ -43,7 +43,10 @@ DRIFT_TOL = 0.05
 
 
 class MassContinuationFailed(RuntimeError):
-    """No step of at least ``min_mass_step`` kept the state; carries the path taken."""
+    """No step of at least ``min_mass_step`` kept the state; carries the path taken. A physical outcome
+    of the parameters, not a transient error: the execution layer does not retry it."""
+
+    deterministic = True
 
     def __init__(self, message: str, path: list):
         super().__init__(message)

@@ -19,7 +19,8 @@ completion order) and ``DIR/manifest.json`` records the study's parameters, the 
 versions and the task list. Running the same study on the same directory again (``resume``) recomputes
 nothing that finished with the same parameters, reruns a key whose parameters changed, and retries
 what failed. A failing task
-is retried up to ``retries`` times, then recorded with its error; the study goes on.
+is retried up to ``retries`` times (not when its exception is marked ``deterministic``, a result of its
+parameters), then recorded with its error; the study goes on.
 """
 from __future__ import annotations
 
@@ -152,7 +153,10 @@ def _call_safe(fn: str, kwargs: dict) -> dict:
     try:
         return {"ok": True, **call(fn, kwargs)}
     except Exception as e:   # recorded, not raised: one failing task must not end the study
-        return {"ok": False, "error": f"{type(e).__name__}: {e}", "trace": traceback.format_exc(limit=8)}
+        # an exception marked ``deterministic`` is a result of the parameters (e.g. a continuation that
+        # loses the state): running it again would give the same, so it is not retried
+        return {"ok": False, "error": f"{type(e).__name__}: {e}", "trace": traceback.format_exc(limit=8),
+                "retry": not getattr(e, "deterministic", False)}
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -318,7 +322,7 @@ def run_tasks(tasks: Sequence[Task], store: Optional[os.PathLike] = None, *, job
             n = earlier_attempts.get(t.key, 0)
             for a in range(retries + 1):
                 res = _call_safe(t.fn, t.kwargs)
-                if res["ok"]:
+                if res["ok"] or not res["retry"]:
                     break
             finish(t, res, n + a + 1)
     else:
@@ -346,7 +350,7 @@ def _run_pool(todo, jobs, retries, finish, earlier) -> None:
                 for fut in done:
                     t, tries = pending.pop(fut)
                     res = fut.result()
-                    if not res["ok"] and tries < retries:
+                    if not res["ok"] and res["retry"] and tries < retries:
                         attempts[t.key] += 1
                         pending[ex.submit(_call_safe, t.fn, t.kwargs)] = (t, tries + 1)
                         continue
@@ -377,7 +381,7 @@ def _run_dask(todo, scheduler, retries, finish, earlier) -> None:
         for f in ac:
             t, tries = futs.pop(f)
             res = f.result()
-            if not res["ok"] and tries < retries:
+            if not res["ok"] and res["retry"] and tries < retries:
                 g = client.submit(_call_safe, t.fn, t.kwargs, key=f"{t.key}-{tries + 1}", pure=False)
                 futs[g] = (t, tries + 1)
                 ac.add(g)

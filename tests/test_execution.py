@@ -97,6 +97,24 @@ def test_killed_study_resumes_without_rerunning_finished_tasks(tmp_path, jobs):
     assert len(table(store)) == 9
 
 
+class Lost(RuntimeError):
+    deterministic = True
+
+
+def lost(counter: str) -> dict:
+    with open(counter, "a") as fh:
+        fh.write("lost\n")
+    raise Lost("the state was lost (a result, not a glitch)")
+
+
+def test_deterministic_failures_are_not_retried(tmp_path):
+    counter = str(tmp_path / "c.txt")
+    sys.path.insert(0, str(Path(__file__).parent))
+    run = run_tasks([Task("x", "test_execution:lost", dict(counter=counter))], tmp_path / "s", jobs=1, retries=3)
+    assert run["x"].status == "failed" and run["x"].attempts == 1
+    assert Path(counter).read_text().split() == ["lost"]
+
+
 def test_changed_parameters_under_a_stored_key_are_rerun(tmp_path):
     counter = str(tmp_path / "c.txt")
     sys.path.insert(0, str(Path(__file__).parent))

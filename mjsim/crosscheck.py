@@ -26,6 +26,7 @@ in the output directory and resumable. :func:`write_report` turns the store into
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import statistics
 from dataclasses import dataclass
@@ -185,13 +186,15 @@ class CrosscheckConfig:
 # starts shared by both engines
 # ---------------------------------------------------------------------------------------------------
 
+@functools.lru_cache(maxsize=64)
 def common_start(params: SystemParameters, freq: float, via_freq: float, step: float = 0.05):
     """A reduced-model state at ``freq`` that both engines start from, and how it was reached.
 
     The settled orbit (:class:`~reduced.engine.OrbitStart`) where the reduced model has one from its
     counter-phase start; otherwise its own continuation from ``via_freq`` in steps of ``step`` [Hz]
     (:data:`CONTINUATION_SETTLE_PERIODS` each), then a quarter period more, so the chain starts near
-    straight as with the orbit. Returns (EngineState or None, description).
+    straight as with the orbit. Returns (EngineState or None, description); memoized, since the
+    tasks, the error budget and the report all ask for the same starts.
     """
     from reduced.sweep import frequency_grid, sweep
 

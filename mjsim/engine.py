@@ -99,7 +99,7 @@ class MujocoEngine:
 
     def describe(self) -> dict:
         st = self.model_settings()
-        return {"engine": self.name, "n_segments": st.n_segments, "ds": None, "timestep": st.timestep,
+        return {"engine": self.name, "n_segments": st.n_segments, "timestep": st.timestep,
                 "samples_per_period": self.samples_per_period, "integrator": st.integrator,
                 "solver": st.solver}
 

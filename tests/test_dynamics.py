@@ -230,3 +230,10 @@ def test_absurd_duration_is_refused_before_allocating():
         dynamics._check_duration(1.001 * d_max, p.freq, 100)
     with pytest.raises(ParameterError, match="duration"):
         simulate_direct(p, -1.0)
+
+
+def test_family_ell_of_the_reduced_tip_is_its_ell():
+    """family_ell(x_tip, y_tip) is the reduced model's own ell map (same table): round-off only."""
+    from reduced.dynamics import family_ell
+    r = simulate(get_preset("B"), 4.0)
+    assert np.abs(family_ell(r.x_tip, r.y_tip) - r.ell).max() < 1e-12

@@ -72,3 +72,16 @@ def test_bad_run_input_names_the_parameter():
                      (dict(start="hold", hold_time=-1.0), "hold_time")):
         with pytest.raises(ValueError, match=word):
             run_mujoco(LIGHT, 0.1, n_segments=40, **kw)
+
+
+def test_start_overlap_at_long_ell_is_allowed_then_guarded():
+    """At 1.5 Hz (ell = 0.59 m) the elastica start overlaps the flare by more than the H/4 guard in its first
+    steps (measured 0.53-0.72 mm); the start grace lets it push out, and the run stays up."""
+    from reduced.engine import OrbitStart
+    from mjsim.engine import MujocoEngine
+    from mjsim.simulate import START_GRACE, START_GRACE_LIMIT
+    p = get_preset("B").replace(tip_mass=0.195, rod_mass=0.002, freq=1.5)
+    r = MujocoEngine().run(p, 0.4, OrbitStart())
+    assert r.outcome == "sustained", r.message
+    assert 0.25 * p.rod_thickness < r.metadata["max_penetration"] <= START_GRACE_LIMIT * p.rod_thickness
+    assert r.metadata["start_grace"] == [START_GRACE, START_GRACE_LIMIT]

@@ -504,32 +504,171 @@ def cmd_bifurcation(args) -> int:
     return 0
 
 
-def cmd_video(args) -> int:
-    """Off-screen video of a MuJoCo run (EGL by default; MUJOCO_GL=osmesa for software OSMesa)."""
-    import os
+#: The cameras ``sleeve video`` and ``sleeve strobe`` offer ('auto' frames the recorded motion).
+RENDER_CAMERAS = ("auto", "front", "exit_closeup")
 
-    p = _params(args)
-    _positive("--duration", args.duration)
-    for name in ("fps", "width", "height", "n_segments"):
-        _positive("--" + name.replace("_", "-"), getattr(args, name), integer=True)
-    if Path(args.out).suffix not in (".mp4", ".gif"):
-        raise CLIError(f"--out = {args.out!r} must end in .mp4 or .gif")
-    os.environ.setdefault("MUJOCO_GL", "egl")       # read by mujoco at its first import, which is below
-    from mjsim.render import render_run
+
+def _add_render_args(p: argparse.ArgumentParser, *, width: int = 640, height: int = 480) -> None:
+    """Flags shared by ``video`` and ``strobe`` (look of the frames, back end, numerics)."""
+    g = p.add_argument_group("picture")
+    g.add_argument("--width", type=int, default=width, help=f"frame width [px], 16-4096 (default {width})")
+    g.add_argument("--height", type=int, default=height, help=f"frame height [px], 16-4096 (default {height})")
+    g.add_argument("--camera", default="auto", choices=RENDER_CAMERAS,
+                   help="auto: frames the recorded tip range and ell (default); front, exit_closeup: the fixed "
+                        "cameras of models/sleeve.xml")
+    g.add_argument("--rod-scale", type=float, default=3.0,
+                   help="visual thickness of the rod over its real thickness H [-], 0.5-20 (default 3: the "
+                        "2 mm strip is under two pixels otherwise)")
+    g.add_argument("--no-trace", action="store_true", help="do not draw the tip's path (a green line)")
+    g.add_argument("--no-hud", action="store_true", help="no heads-up text (t, f, u_g, ell, theta_tip, outcome)")
+    g.add_argument("--ghost", choices=("none", "reduced"), default="none",
+                   help="reduced: draw the reduced model's elastica at the same instant (translucent orange), "
+                        "from a reduced run with the same parameters and start (orbit or counterphase)")
+    g.add_argument("--quality", choices=("fast", "high"), default="fast",
+                   help="fast: no shadows or multisampling (software rendering, default); high: shadows and "
+                        "4x multisampling (for a GPU)")
+    g.add_argument("--gl", choices=("auto", "egl", "osmesa"), default="auto",
+                   help="OpenGL back end: auto = $MUJOCO_GL if set, else EGL, then OSMesa (default auto)")
+    n = p.add_argument_group("MuJoCo numerics")
+    n.add_argument("--n-segments", type=int, default=80, help="capsules N of the chain, ds = L/N, 8-640 (default 80)")
+    n.add_argument("--timestep", type=float, default=1e-4, help="time step h [s], 1e-6 to 5e-4 (default 1e-4)")
+
+
+def _render_settings(args, **kw):
+    """RenderSettings from the shared flags (errors name the flag)."""
+    from mjsim.render import RenderSettings
+
+    for flag, v in (("--width", args.width), ("--height", args.height)):
+        if not (16 <= v <= 4096):
+            raise CLIError(f"{flag} = {v} px must lie in [16, 4096]")
+    if not (math.isfinite(args.rod_scale) and 0.5 <= args.rod_scale <= 20):
+        raise CLIError(f"--rod-scale = {args.rod_scale!r} must lie in [0.5, 20]")
+    if not (isinstance(args.n_segments, int) and 8 <= args.n_segments <= 640):
+        raise CLIError(f"--n-segments = {args.n_segments} must be an integer in [8, 640]")
+    if not (math.isfinite(args.timestep) and 1e-6 <= args.timestep <= 5e-4):
+        raise CLIError(f"--timestep = {args.timestep!r} s must lie in [1e-6, 5e-4]")
+    return RenderSettings(width=args.width, height=args.height, camera=args.camera, rod_scale=args.rod_scale,
+                          trace=not args.no_trace, hud=not args.no_hud,
+                          ghost=None if args.ghost == "none" else args.ghost, quality=args.quality, **kw)
+
+
+def _render_out(text: str, suffixes: tuple) -> Path:
+    """The output file, checked for its suffix and for writing before anything runs."""
+    out = Path(text)
+    if out.suffix.lower() not in suffixes:
+        raise CLIError(f"--out = {text!r} must end in {' or '.join(suffixes)}")
+    if out.is_dir():
+        raise CLIError(f"--out = {text!r} is a directory, not a file")
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        probe = out.parent / f".sleeve-write-test-{out.name}"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as e:
+        raise CLIError(f"--out = {text!r} is not writable ({e.strerror or e})")
+    return out
+
+
+def _render_start(args, params):
+    """The start (and a check that the ghost can share it)."""
+    from mjsim.engine import MujocoEngine
+
+    start = _start(args, MujocoEngine(n_segments=args.n_segments, timestep=args.timestep), params)
+    name = getattr(start, "name", "state")
+    if args.ghost == "reduced" and name not in ("orbit", "counterphase"):
+        raise CLIError(f"--ghost reduced needs a start both engines share (--start orbit or counterphase; "
+                       f"this one is {name!r})")
+    return start
+
+
+def _render_backend(args) -> str:
+    """Choose the OpenGL back end before mujoco is imported (one line and exit 2 when none works)."""
+    from mjsim.gl import RenderingUnavailable, select_backend
 
     try:
-        result, meta = render_run(p, args.duration, args.out, fps=args.fps, width=args.width, height=args.height,
-                                  camera=args.camera, start=args.start, n_segments=args.n_segments,
-                                  progress=not args.json and sys.stderr.isatty())
-    except Exception as e:  # an OpenGL context that cannot be made is an environment problem, not a bug
-        if type(e).__name__ in ("FatalError", "ArgumentError") or "GL" in str(e) or "EGL" in str(e):
-            raise CLIError(f"off-screen rendering is unavailable with MUJOCO_GL={os.environ.get('MUJOCO_GL')}"
-                           f" ({type(e).__name__}: {e}); install libegl1/libegl-mesa0 or libosmesa6")
-        raise
-    summary = {"outcome": result.outcome, "message": result.message, **meta,
-               "wall_time": result.metadata.get("wall_time"), "params": p.to_dict()}
-    _emit(args, summary, [f"wrote {meta['video']}: {meta['frames']} frames ({meta['seconds_per_frame'] * 1e3:.0f} ms "
-                          f"each, {meta['gl_backend']}); run {result.outcome}"])
+        return select_backend(args.gl)
+    except RenderingUnavailable as e:
+        raise CLIError(str(e))
+
+
+def cmd_video(args) -> int:
+    """Off-screen video of a MuJoCo run: framed camera, tip trace, heads-up data, optional reduced ghost."""
+    p = _params(args)
+    _positive("--duration", args.duration)
+    if not (isinstance(args.fps, int) and 1 <= args.fps <= 240):
+        raise CLIError(f"--fps = {args.fps} must be an integer in [1, 240]")
+    if not (math.isfinite(args.slow_motion) and 0.01 <= args.slow_motion <= 1000):
+        raise CLIError(f"--slow-motion = {args.slow_motion!r} must lie in [0.01, 1000]")
+    if args.trace_length is not None and not (math.isfinite(args.trace_length) and args.trace_length > 0):
+        raise CLIError(f"--trace-length = {args.trace_length!r} s must be > 0")
+    out = _render_out(args.out, (".mp4", ".gif"))
+    if out.suffix.lower() == ".mp4" and (args.width % 2 or args.height % 2):
+        raise CLIError(f"--width and --height must be even for MP4 (got {args.width} x {args.height})")
+    settings = _render_settings(args, fps=args.fps, slow_motion=args.slow_motion, trace_length=args.trace_length)
+    frames = int(math.floor(args.duration * args.fps * args.slow_motion + 1e-9))
+    if frames > 100000:
+        raise CLIError(f"--duration x --fps x --slow-motion = {frames} frames; at most 100000")
+    if frames < 1:
+        raise CLIError(f"--duration = {args.duration} s is shorter than one frame (1/(fps x slow-motion) s)")
+    backend = _render_backend(args)     # before anything imports mujoco
+    start = _render_start(args, p)
+    from mjsim.render import record_run, video_offsets, write_video
+
+    rec = record_run(p, args.duration, start, frame_offsets=video_offsets(args.duration, settings),
+                     n_segments=args.n_segments, timestep=args.timestep, ghost=settings.ghost, progress=_show(args))
+    meta = write_video(rec, settings, out, progress=_show(args))
+    r = rec.result
+    summary = {"outcome": r.outcome, "message": r.message, **meta, "gl_backend": backend,
+               "start": rec.info.get("start"), "wall_time": r.metadata.get("wall_time"),
+               "ghost_outcome": None if rec.ghost is None else rec.ghost.outcome, "params": p.to_dict()}
+    _emit(args, summary, [f"wrote {meta['video']}: {meta['frames']} frames {meta['width']}x{meta['height']} "
+                          f"({meta['seconds_per_frame'] * 1e3:.0f} ms each to render, {backend}); run {r.outcome}"])
+    return 0
+
+
+def cmd_strobe(args) -> int:
+    """Stroboscopic photo (superimposed exposures with the tip's path) of a run, or a gallery over frequencies."""
+    p = _params(args)
+    _positive("--duration", args.duration)
+    if not (isinstance(args.periods, int) and 1 <= args.periods <= 1000):
+        raise CLIError(f"--periods = {args.periods} must be an integer in [1, 1000]")
+    if not (isinstance(args.exposures, int) and 2 <= args.exposures <= 200):
+        raise CLIError(f"--exposures = {args.exposures} must be an integer in [2, 200] (per period)")
+    freqs = [p.freq]
+    if args.gallery:
+        try:
+            freqs = [float(f) for f in args.gallery.split(",") if f.strip()]
+        except ValueError:
+            raise CLIError(f"--gallery = {args.gallery!r} must be frequencies in Hz separated by commas, e.g. 2,2.5,3")
+        if not (1 <= len(freqs) <= 12) or not all(math.isfinite(f) and f > 0 for f in freqs):
+            raise CLIError(f"--gallery = {args.gallery!r} must list 1 to 12 positive frequencies [Hz]")
+    plist = [p.replace(freq=f) for f in freqs] if args.gallery else [p]
+    for q in plist:
+        if args.periods * q.period > args.duration + 1e-9:
+            raise CLIError(f"--periods = {args.periods} periods of {q.freq:g} Hz ({args.periods * q.period:.3g} s) "
+                           f"do not fit in --duration = {args.duration} s")
+    out = _render_out(args.out, (".png",))
+    settings = _render_settings(args)
+    backend = _render_backend(args)     # before anything imports mujoco
+    starts = [_render_start(args, q) for q in plist]
+    from mjsim.strobe import gallery_image, record_strobe, strobe_image, write_png
+
+    recs = []
+    for q, st in zip(plist, starts):
+        recs.append(record_strobe(q, args.duration, st, periods=args.periods, exposures=args.exposures,
+                                  n_segments=args.n_segments, timestep=args.timestep, ghost=settings.ghost,
+                                  progress=_show(args)))
+    img = gallery_image(recs, settings) if args.gallery else strobe_image(recs[0], settings)
+    write_png(img, out)
+    panels = [{"freq": r.result.params.freq, "outcome": r.result.outcome, "message": r.result.message,
+               "exposure_times": [float(t - r.t0) for t in r.frame_t],
+               "ell_min": float(r.result.ell.min()), "ell_max": float(r.result.ell.max()),
+               "ghost_outcome": None if r.ghost is None else r.ghost.outcome} for r in recs]
+    summary = {"image": str(out), "width": int(img.shape[1]), "height": int(img.shape[0]), "gl_backend": backend,
+               "periods": args.periods, "exposures_per_period": args.exposures, "camera": args.camera,
+               "panels": panels, "params": p.to_dict()}
+    _emit(args, summary, [f"wrote {out}: {len(recs)} panel(s), {img.shape[1]}x{img.shape[0]} px ({backend}); "
+                          + ", ".join(f"{q['freq']:g} Hz {q['outcome']}" for q in panels)])
     return 0
 
 
@@ -668,18 +807,42 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--json", action="store_true")
     b.set_defaults(func=cmd_bifurcation)
 
-    v = sub.add_parser("video", help="off-screen rendered video of a MuJoCo run (EGL/OSMesa)")
+    v = sub.add_parser("video", help="off-screen video of a MuJoCo run: traced tip, heads-up data, reduced ghost",
+                       description="Simulate a MuJoCo run and render it headless (EGL, else OSMesa) to MP4 or GIF. "
+                                   "Frames come from the recorded states every 1/(fps x slow-motion) s of simulated "
+                                   "time; the 'auto' camera frames the recorded motion.")
     _add_system_args(v, default_system="exp130")
-    v.add_argument("--duration", type=float, default=10.0, help="simulated time [s]")
-    v.add_argument("--start", default="auto", help="auto | reduced | hold | saved-state path")
-    v.add_argument("--fps", type=int, default=30)
-    v.add_argument("--width", type=int, default=640)
-    v.add_argument("--height", type=int, default=480)
-    v.add_argument("--camera", default="front", help="front | exit_closeup")
-    v.add_argument("--n-segments", type=int, default=80)
-    v.add_argument("--out", default="results/sleeve.mp4", help="output .mp4 or .gif")
-    v.add_argument("--json", action="store_true")
+    _add_start_args(v)
+    v.add_argument("--duration", type=float, default=10.0, help="simulated time [s] (default 10)")
+    v.add_argument("--fps", type=int, default=30, help="video frames per second of video time [1/s], 1-240 (default 30)")
+    v.add_argument("--slow-motion", type=float, default=1.0,
+                   help="video seconds per simulated second [-], 0.01-1000 (default 1; 4 plays 4x slower)")
+    v.add_argument("--trace-length", type=float,
+                   help="simulated time the fading tip trace covers [s] (default two drive periods)")
+    _add_render_args(v)
+    v.add_argument("--out", default="results/sleeve.mp4", help="output file, .mp4 (H.264 via imageio-ffmpeg) or .gif "
+                                                               "(default results/sleeve.mp4)")
+    v.add_argument("--json", action="store_true", help="print a JSON summary (frames, ms per frame, camera pose)")
     v.set_defaults(func=cmd_video)
+
+    st = sub.add_parser("strobe", help="stroboscopic photo of a MuJoCo run (superimposed exposures, traced tip); "
+                                       "--gallery for one panel per frequency",
+                        description="Simulate a MuJoCo run and superimpose EXPOSURES frames per drive period over its "
+                                    "last PERIODS periods (per-pixel minimum: dark rods on the light wall) with the "
+                                    "tip's path in green, to a PNG. With --gallery, one panel per frequency through "
+                                    "one shared camera.")
+    _add_system_args(st, default_system="exp130")
+    _add_start_args(st)
+    st.add_argument("--duration", type=float, default=4.0,
+                    help="simulated time of each run [s]; the exposures are its last --periods periods (default 4)")
+    st.add_argument("--periods", type=int, default=1, help="drive periods superimposed, 1-1000 (default 1)")
+    st.add_argument("--exposures", type=int, default=12, help="exposures per drive period, 2-200 (default 12)")
+    st.add_argument("--gallery", help="frequencies [Hz] separated by commas, e.g. 2,2.5,3: one panel each "
+                                      "(overrides --freq; each panel is a run of --duration s)")
+    _add_render_args(st)
+    st.add_argument("--out", default="results/strobe.png", help="output .png (default results/strobe.png)")
+    st.add_argument("--json", action="store_true", help="print a JSON summary (panels, outcomes, exposure times)")
+    st.set_defaults(func=cmd_strobe)
 
     e = sub.add_parser("eshelby", help="MuJoCo static check of the emergent configurational force")
     e.add_argument("--ell", type=float, default=0.4, help="external length [m]")

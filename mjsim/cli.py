@@ -663,6 +663,7 @@ def cmd_strobe(args) -> int:
     panels = [{"freq": r.result.params.freq, "outcome": r.result.outcome, "message": r.result.message,
                "exposure_times": [float(t - r.t0) for t in r.frame_t],
                "ell_min": float(r.result.ell.min()), "ell_max": float(r.result.ell.max()),
+               "camera_pose": r.info.get("camera_pose"),
                "ghost_outcome": None if r.ghost is None else r.ghost.outcome} for r in recs]
     summary = {"image": str(out), "width": int(img.shape[1]), "height": int(img.shape[0]), "gl_backend": backend,
                "periods": args.periods, "exposures_per_period": args.exposures, "camera": args.camera,

@@ -73,6 +73,7 @@ def strobe_image(rec: Recording, settings: RenderSettings, camera_pos=None, came
                                               left_reserve=min(0.7, (w + 2 * max(3, settings.height // 60))
                                                                / settings.width) if w else 0.0)
     fm = FrameMaker(rec, settings, camera_pos, camera_fovy)
+    rec.info["camera_pose"] = fm.camera_pose().to_dict()
     out = None
     try:
         for k in range(len(rec.frame_t)):

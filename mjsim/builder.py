@@ -149,10 +149,21 @@ class ModelSettings:
     hinge_damping : float
         Material damping as a fraction c of the hinge stiffness: each hinge gets damping c*B/ds
         [N m s/rad], modal zeta_n = c omega_n / 2. 0 = none (the reduced model has tip damping only).
+    drive : {'oscillator', 'servo'}
+        How the sleeve follows u_g(t) = u_amp cos(omega t + phase). 'oscillator' (default): the sleeve is
+        a heavy body (``oscillator_mass``) on its slide with joint stiffness M omega^2, a free harmonic
+        oscillator at the drive frequency that MuJoCo steps on its own; :class:`mjsim.simulation.Simulation`
+        puts it back on u_g, u_g' at the start of every stepping chunk (every output sample), so MuJoCo can
+        run whole samples in one ``mj_step(m, d, nstep)`` call. 'servo': the ``sleeve_drive`` PD loop (gains
+        from ``sleeve_mass`` and ``drive_frequency``) with velocity and inertial feed-forward set from Python
+        at every step. Both leave the actuators in the model, so states of either load into the other.
+    oscillator_mass : float
+        Mass of the sleeve in the 'oscillator' drive [kg]. Between two re-phasings the rod's reaction
+        F ~ 2 N moves it by F dt^2 / (2 M) ~ 1e-9 m over a 4 ms sample (the servo's tracking error is ~4e-6 m).
     sleeve_mass : float
-        Mass of the sleeve body on its slide [kg].
+        Mass of the sleeve body in the 'servo' drive [kg].
     drive_frequency : float
-        Bandwidth of the sleeve_drive PD loop [Hz]; kp = M (2 pi f)^2, kv = 2 M (2 pi f).
+        Bandwidth of the 'servo' drive's PD loop [Hz]; kp = M (2 pi f)^2, kv = 2 M (2 pi f).
     solver : str
         'newton', 'pgs' or 'cg'.
     tip_disk_radius : float
@@ -173,6 +184,8 @@ class ModelSettings:
     timestep: float = 1e-4
     integrator: str = "discrete"
     hinge_damping: float = 0.0        # c [s]
+    drive: str = "oscillator"         # 'oscillator' or 'servo'
+    oscillator_mass: float = 1e4      # [kg]
     sleeve_mass: float = 5.0          # [kg]
     drive_frequency: float = 50.0     # [Hz]
     solver: str = "newton"
@@ -201,6 +214,8 @@ class ModelSettings:
         _require("integrator", self.integrator in _INTEGRATORS, sorted(_INTEGRATORS), self.integrator)
         _require("solver", self.solver in _SOLVERS, sorted(_SOLVERS), self.solver)
         _require("hinge_damping", 0.0 <= self.hinge_damping <= 1.0, "[0, 1] s", self.hinge_damping)
+        _require("drive", self.drive in ("oscillator", "servo"), "'oscillator' or 'servo'", self.drive)
+        _require("oscillator_mass", 1.0 <= self.oscillator_mass <= 1e8, "[1, 1e8] kg", self.oscillator_mass)
         _require("sleeve_mass", self.sleeve_mass > 0.0, "(0, inf) kg", self.sleeve_mass)
         _require("drive_frequency", self.drive_frequency > 0.0, "(0, inf) Hz", self.drive_frequency)
 
@@ -343,13 +358,22 @@ def build_model(params: SystemParameters, settings: ModelSettings = ModelSetting
         spec.delete(key)
 
     sleeve = spec.body("sleeve")
-    sleeve.mass = st.sleeve_mass
-    wn = 2 * math.pi * st.drive_frequency
-    total_mass = st.sleeve_mass + p.tip_mass + p.rod_mass
-    spec.actuator("sleeve_drive").gainprm[0] = total_mass * wn ** 2
-    spec.actuator("sleeve_drive").biasprm[1] = -total_mass * wn ** 2
-    spec.actuator("sleeve_drive_velocity").gainprm[0] = 2 * total_mass * wn
-    spec.actuator("sleeve_drive_velocity").biasprm[2] = -2 * total_mass * wn
+    if st.drive == "servo":
+        sleeve.mass = st.sleeve_mass
+        wn = 2 * math.pi * st.drive_frequency
+        total_mass = st.sleeve_mass + p.tip_mass + p.rod_mass
+        spec.actuator("sleeve_drive").gainprm[0] = total_mass * wn ** 2
+        spec.actuator("sleeve_drive").biasprm[1] = -total_mass * wn ** 2
+        spec.actuator("sleeve_drive_velocity").gainprm[0] = 2 * total_mass * wn
+        spec.actuator("sleeve_drive_velocity").biasprm[2] = -2 * total_mass * wn
+    else:
+        # a free oscillator at the drive frequency; the actuators stay (same state layout) with zero gains,
+        # so no velocity feedback enters the discrete integrator's implicit (M - h D) factorization
+        sleeve.mass = st.oscillator_mass
+        spec.joint("sleeve_slide").stiffness = [st.oscillator_mass * p.omega ** 2, 0.0, 0.0]
+        for name in ("sleeve_drive", "sleeve_drive_velocity"):
+            spec.actuator(name).gainprm[0] = 0.0
+            spec.actuator(name).biasprm[:3] = [0.0, 0.0, 0.0]
 
     H, W = p.rod_thickness, p.rod_width
     gamma = p.rod_density

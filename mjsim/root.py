@@ -55,6 +55,7 @@ def shorten_root(sim: Simulation, ell_cap: float) -> Simulation:
                                                                      sim.grace_limit, sim._grace)
     new._pen_limit = sim._pen_limit
     new._steps = sim._steps
+    new.chunk = sim.chunk
     mujoco.mj_forward(m1, d1)
     return new
 

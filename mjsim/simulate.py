@@ -199,6 +199,7 @@ def run_mujoco(params: SystemParameters, duration: float, start: Union[str, Path
         sim.d.eq_active[built.hold_equality] = 0
         start_info.update({"ell_hold": ell_hold, "hold_time": n_hold * h, "hold_ok": ok})
     sim._pen_limit = run.penetration_limit * params.rod_thickness
+    sim.chunk = steps_per_sample          # the oscillator drive runs one output sample per mj_step call
     if start_used == "reduced":
         # the chain is put on the elastica clamped vertically at the vertex; where the elastica's exit
         # curvature exceeds the flare's 1/R_f (long ell, low f) its first nodes start up to ~H/4 inside the

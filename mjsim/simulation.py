@@ -1,11 +1,17 @@
 """Stepping the MuJoCo rod: the drive, the tip damper, every-step guards and the observables.
 
-The sleeve follows u_g(t) = u_amp cos(omega t + phase) (paper, Eq. of X = x + u_g) through the
-position actuator ``sleeve_drive`` (PD with velocity feed-forward in ``sleeve_drive_velocity`` and an
-inertial feed-forward M u_g'' applied to the slide). The tip damper of the reduced model,
+The sleeve follows u_g(t) = u_amp cos(omega t + phase) (paper, Eq. of X = x + u_g). With the default
+``drive='oscillator'`` (:class:`mjsim.builder.ModelSettings`) it is a heavy free oscillator at omega that
+is put back on (u_g, u_g') at the start of every stepping chunk, and MuJoCo runs the chunk (one output
+sample) in one ``mj_step(m, d, nstep)`` call; with ``drive='servo'`` the position actuator
+``sleeve_drive`` (PD with velocity feed-forward in ``sleeve_drive_velocity`` and an inertial feed-forward
+M u_g'' applied to the slide) is driven from Python at every step. The tip damper of the reduced model,
 c(ell) = 2 zeta sqrt(3 m B / ell^3) (paper, after Eq. boundcond), acts on the tip mass's absolute
 velocity as an applied force (``xfrc_applied``); ell is the measured external length and m the reduced
-model's lateral mass. Nothing here knows about configurational forces: the force at the exit emerges
+model's lateral mass. The servo drive updates the damper at every step; the oscillator drive at the start
+of every chunk, holding -c v for the chunk: over a sample of 1/100 period that lags the force by
+omega dt / 2 = 0.031 rad, which changes the work it dissipates by 5e-4 of itself and adds a stiffness of
+~3e-4 of the rod's lateral 3B/ell^3 (benchmarks/bench_stepping.txt measures the effect on the heights). Nothing here knows about configurational forces: the force at the exit emerges
 from the guide's contact forces, recorded as ``axial_contact_force`` (summed along the sleeve axis from
 ``mj_contactForce``); ``eshelby_from_moment`` is M^2/(2B) from the chain's own exit moment, the quantity
 the reduced model calls its configurational force. ``exit_contact_height`` is the height above the flare
@@ -42,6 +48,9 @@ WINDOW_ABOVE = 0.02
 #: Steps between moves of the window (a node moves ~ell' h WINDOW_EVERY < 1 mm in that time).
 WINDOW_EVERY = 10
 
+#: Chunks per drive period of the oscillator drive when nothing else sets :attr:`Simulation.chunk`.
+CHUNKS_PER_PERIOD = 100
+
 #: Normal force [N] above which a guide contact counts as carrying the rod (for the effective exit): the
 #: light rod's exit contacts carry ~0.1-10 N; 1e-4 N is below any load that shapes the rod.
 CONTACT_FORCE_FLOOR = 1e-4
@@ -75,6 +84,7 @@ class Simulation:
         self.u_amp = self.p.u_amp if drive else 0.0
         self.omega = self.p.omega
         st = built.settings
+        self.oscillator = st.drive == "oscillator"
         self.drive_mass = st.sleeve_mass + self.p.tip_mass + self.p.rod_mass
         self.c_coef = 2.0 * self.p.zeta * math.sqrt(3.0 * self.p.bending_stiffness)
         self._v6 = np.zeros(6)
@@ -91,6 +101,12 @@ class Simulation:
         self._guide = set(int(g) for g in built.guide_geoms)
         self._nodes = set(int(g) for g in built.node_geoms)
         self._node_arr = built.node_geoms
+        # sign of a contact's force on the rod by geom pair: +1 (guide, node), -1 (node, guide), 0 otherwise
+        ng = built.model.ngeom
+        self._sign_table = np.zeros((ng, ng))
+        if len(built.guide_geoms) and len(built.node_geoms):
+            self._sign_table[np.ix_(built.guide_geoms, built.node_geoms)] = 1.0
+            self._sign_table[np.ix_(built.node_geoms, built.guide_geoms)] = -1.0
         self._xw = 0.5 * self.p.rod_thickness + st.guide.clearance
         # Collision window: only nodes between WINDOW_BELOW below the exit and the flare top (+ margin)
         # are tested against the guide; it is moved every WINDOW_EVERY steps.
@@ -100,6 +116,9 @@ class Simulation:
             self._window = (-max(WINDOW_BELOW, 4.0 * ds), st.guide.flare_height + max(WINDOW_ABOVE, 2.0 * ds))
             self._contype0 = self.m.geom_contype[self._node_arr].copy()
         self._steps = 0
+        #: Most steps the oscillator drive runs in one mj_step call (drive phase and damper are set at the
+        #: start of each): the steps of 1/CHUNKS_PER_PERIOD of a period; run_mujoco sets one output sample.
+        self.chunk = max(1, int(round(self.p.period / (CHUNKS_PER_PERIOD * self.m.opt.timestep))))
         # views and constants of the per-step loop (MjData's arrays are fixed buffers)
         self._ctrl = self.d.ctrl
         self._qfrc = self.d.qfrc_applied
@@ -121,12 +140,20 @@ class Simulation:
         return b.ell0 if b.slide_qpos is None else b.ell0 + float(self.d.qpos[b.slide_qpos])
 
     def _apply_controls(self) -> None:
+        """Drive and damper for the next step (servo) or the next chunk of steps (oscillator)."""
         d = self.d
         u, v, a = self.u_g(d.time)
-        ctrl = self._ctrl
-        ctrl[0] = u
-        ctrl[1] = v
-        self._qfrc[self.built.sleeve_dof] = self.drive_mass * a
+        b = self.built
+        if self.oscillator:
+            # back on the drive's orbit (the rod's reaction moved the heavy sleeve by ~1e-9 m since)
+            d.qpos[b.sleeve_qpos] = u
+            d.qvel[b.sleeve_dof] = v
+            self._qfrc[b.sleeve_dof] = 0.0
+        else:
+            ctrl = self._ctrl
+            ctrl[0] = u
+            ctrl[1] = v
+            self._qfrc[b.sleeve_dof] = self.drive_mass * a
         f = self._tip_xfrc
         f[:3] = self.tip_force
         if self.damper and self.c_coef > 0.0:
@@ -140,7 +167,14 @@ class Simulation:
             f[2] += -c * v6[5]
 
     def step(self, n: int = 1) -> bool:
-        """Advance ``n`` steps; returns False (and sets ``failure``) when a guard trips."""
+        """Advance ``n`` steps; returns False (and sets ``failure``) when a guard trips.
+
+        Servo drive: controls, damper and guards at every step. Oscillator drive: chunks of at most
+        :attr:`chunk` steps, each with the drive phase and the damper set at its start, one
+        ``mj_step(m, d, nstep=k)`` and the guards at its end (a warning or a penetration beyond the limit
+        ends the run at the chunk's end; penetrations are sampled there); single steps during a start grace."""
+        if self.oscillator:
+            return self._step_chunk(n)
         m, d = self.m, self.d
         pen_lim = self._pen_limit
         warn = self._warning_number
@@ -175,6 +209,48 @@ class Simulation:
             return False
         return True
 
+    def _step_chunk(self, n: int) -> bool:
+        # chunks of at most self.chunk steps; single steps during a start grace, so the guard sees the
+        # start's overlap being pushed out step by step as with the servo drive
+        while n > 0:
+            k = 1 if self._grace else min(n, self.chunk)
+            if not self._run_chunk(k):
+                return False
+            n -= k
+        return True
+
+    def _run_chunk(self, n: int) -> bool:
+        m, d = self.m, self.d
+        if self._window is not None:
+            self._move_window()
+        self._steps += n
+        self._apply_controls()
+        t_before = d.time
+        mujoco.mj_step(m, d, nstep=n)
+        warn = self._warning_number
+        if warn.any():
+            w = [mujoco.mjtWarning(i).name for i in np.flatnonzero(warn)]
+            self.failure = (f"diverged: MuJoCo warning {', '.join(w)} in the {n} steps from t = {t_before:.6f} s")
+            return False
+        if self._grace and d.time >= self.grace_until:
+            self._grace = False
+            self._guard_max = 0.0
+        if d.ncon:
+            pen = -float(d.contact.dist.min())
+            if pen > self._guard_max:
+                self._guard_max = pen
+                if pen > self.max_penetration:
+                    self.max_penetration = pen
+                lim = self.grace_limit if self._grace else self._pen_limit
+                if pen > lim:
+                    self.failure = (f"diverged: penetration {pen * 1e3:.3f} mm exceeds "
+                                    f"{lim * 1e3:.3f} mm at t = {d.time:.6f} s")
+                    return False
+        if not np.isfinite(d.qpos).all() or not np.isfinite(d.qvel).all():
+            self.failure = f"diverged: non-finite state at t = {d.time:.6f} s"
+            return False
+        return True
+
     _pen_limit = PENETRATION_LIMIT * 2.04e-3
 
     def start_grace(self, seconds: float, limit: float) -> None:
@@ -186,13 +262,15 @@ class Simulation:
     def rod_energy(self) -> float:
         """Mechanical energy of rod and tip mass [J]: absolute kinetic energy, gravity (world z), hinge
         springs; MuJoCo's total (mj_energyPos + mj_energyVel, evaluated here rather than at every step) less
-        the driven sleeve's kinetic and gravity terms. Call after :func:`mujoco.mj_forward`."""
+        the driven sleeve's kinetic, gravity and (oscillator drive) spring terms. Call after :func:`mujoco.mj_forward`."""
         m, d, b = self.m, self.d, self.built
         mujoco.mj_energyPos(m, d)
         mujoco.mj_energyVel(m, d)
         sb = m.dof_bodyid[b.sleeve_dof]
         ms = m.body_mass[sb]
-        sleeve = 0.5 * ms * d.qvel[b.sleeve_dof] ** 2 - ms * float(np.dot(m.opt.gravity, d.xipos[sb]))
+        j = m.dof_jntid[b.sleeve_dof]
+        spring = 0.5 * m.jnt_stiffness[j] * (d.qpos[b.sleeve_qpos] - m.qpos_spring[b.sleeve_qpos]) ** 2
+        sleeve = 0.5 * ms * d.qvel[b.sleeve_dof] ** 2 - ms * float(np.dot(m.opt.gravity, d.xipos[sb])) + spring
         return float(d.energy[0] + d.energy[1] - sleeve)
 
     def _move_window(self) -> None:
@@ -235,24 +313,7 @@ class Simulation:
             moment = p.bending_stiffness * kap / b.ds
         else:
             moment = 0.0
-        axial = 0.0
-        lateral = 0.0
-        top = -math.inf
-        for i in range(d.ncon):
-            c = d.contact[i]
-            g1, g2 = int(c.geom1), int(c.geom2)
-            if g1 in self._guide and g2 in self._nodes:
-                sgn = 1.0
-            elif g2 in self._guide and g1 in self._nodes:
-                sgn = -1.0
-            else:
-                continue
-            mujoco.mj_contactForce(m, d, i, self._f6)
-            n = c.frame[:3]
-            axial += sgn * self._f6[0] * n[2]
-            lateral += sgn * self._f6[0] * n[0]
-            if self._f6[0] > CONTACT_FORCE_FLOOR:
-                top = max(top, float(c.pos[2]))
+        axial, lateral, top = self._guide_contact_forces()
         u = float(d.qpos[b.sleeve_qpos])
         mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, b.tip_body, self._v6, 0)
         vsl = float(d.qvel[b.sleeve_dof])
@@ -265,6 +326,28 @@ class Simulation:
             "eshelby_from_moment": moment ** 2 / (2 * p.bending_stiffness),
             "max_penetration": self.max_penetration, "energy": self.rod_energy(),
         }
+
+    def _guide_contact_forces(self) -> tuple[float, float, float]:
+        """(axial, lateral, top): the guide's contact forces on the rod summed along the sleeve axis (z) and
+        across it (x) [N], and the world height of the highest contact carrying more than
+        CONTACT_FORCE_FLOOR [m] (-inf if none). Every guide contact is frictionless (condim 1), so its
+        force is its normal force, ``efc_force`` at the contact's row (what ``mj_contactForce`` returns)."""
+        d = self.d
+        if d.ncon == 0:
+            return 0.0, 0.0, -math.inf
+        con = d.contact
+        g = con.geom
+        sgn = self._sign_table[g[:, 0], g[:, 1]]
+        adr = con.efc_address
+        use = (sgn != 0.0) & (adr >= 0)
+        if not use.any():
+            return 0.0, 0.0, -math.inf
+        fn = d.efc_force[adr[use]]
+        frame = con.frame[use]
+        s = sgn[use] * fn
+        loaded = fn > CONTACT_FORCE_FLOOR
+        top = float(con.pos[use][loaded, 2].max()) if loaded.any() else -math.inf
+        return float(s @ frame[:, 2]), float(s @ frame[:, 0]), top
 
     def tunnelled(self) -> Optional[str]:
         """Reason string if a node below the exit lies outside the guide line (tunnelled), else None."""

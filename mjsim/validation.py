@@ -59,11 +59,14 @@ def elastica_cantilever(ell: float, tip_force: float, bending_stiffness: float) 
 
 
 def _settle(sim: Simulation, max_time: float, tol: float = STATIC_SETTLE_TOL, chunk: int = 200) -> bool:
+    """Step until every degree of freedom of the rod moves slower than ``tol`` (the sleeve's own creep
+    between re-phasings of the oscillator drive, ~F dt / M ~ 4e-7 m/s, is not the rod's)."""
     n = int(max_time / sim.m.opt.timestep)
+    rod = np.setdiff1d(np.arange(sim.m.nv), [sim.built.sleeve_dof])
     for _ in range(0, n, chunk):
         if not sim.step(chunk):
             raise RuntimeError(sim.failure)
-        if np.abs(sim.d.qvel).max() < tol:
+        if np.abs(sim.d.qvel[rod]).max() < tol:
             return True
     return False
 

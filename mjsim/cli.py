@@ -552,20 +552,20 @@ def _render_settings(args, **kw):
                           ghost=None if args.ghost == "none" else args.ghost, quality=args.quality, **kw)
 
 
-def _render_out(text: str, suffixes: tuple) -> Path:
+def _render_out(text: str, suffixes: tuple, flag: str = "--out") -> Path:
     """The output file, checked for its suffix and for writing before anything runs."""
     out = Path(text)
     if out.suffix.lower() not in suffixes:
-        raise CLIError(f"--out = {text!r} must end in {' or '.join(suffixes)}")
+        raise CLIError(f"{flag} = {text!r} must end in {' or '.join(suffixes)}")
     if out.is_dir():
-        raise CLIError(f"--out = {text!r} is a directory, not a file")
+        raise CLIError(f"{flag} = {text!r} is a directory, not a file")
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
         probe = out.parent / f".sleeve-write-test-{out.name}"
         probe.write_text("")
         probe.unlink()
     except OSError as e:
-        raise CLIError(f"--out = {text!r} is not writable ({e.strerror or e})")
+        raise CLIError(f"{flag} = {text!r} is not writable ({e.strerror or e})")
     return out
 
 
@@ -602,6 +602,7 @@ def cmd_video(args) -> int:
     if args.trace_length is not None and not (math.isfinite(args.trace_length) and args.trace_length > 0):
         raise CLIError(f"--trace-length = {args.trace_length!r} s must be > 0")
     out = _render_out(args.out, (".mp4", ".gif"))
+    snapshot = _render_out(args.snapshot, (".png",), "--snapshot") if args.snapshot else None
     if out.suffix.lower() == ".mp4" and (args.width % 2 or args.height % 2):
         raise CLIError(f"--width and --height must be even for MP4 (got {args.width} x {args.height})")
     settings = _render_settings(args, fps=args.fps, slow_motion=args.slow_motion, trace_length=args.trace_length)
@@ -616,7 +617,7 @@ def cmd_video(args) -> int:
 
     rec = record_run(p, args.duration, start, frame_offsets=video_offsets(args.duration, settings),
                      n_segments=args.n_segments, timestep=args.timestep, ghost=settings.ghost, progress=_show(args))
-    meta = write_video(rec, settings, out, progress=_show(args))
+    meta = write_video(rec, settings, out, progress=_show(args), snapshot=snapshot)
     r = rec.result
     summary = {"outcome": r.outcome, "message": r.message, **meta, "gl_backend": backend,
                "start": rec.info.get("start"), "wall_time": r.metadata.get("wall_time"),
@@ -823,6 +824,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_render_args(v)
     v.add_argument("--out", default="results/sleeve.mp4", help="output file, .mp4 (H.264 via imageio-ffmpeg) or .gif "
                                                                "(default results/sleeve.mp4)")
+    v.add_argument("--snapshot", help="also write the last frame to this .png (e.g. a still for a README)")
     v.add_argument("--json", action="store_true", help="print a JSON summary (frames, ms per frame, camera pose)")
     v.set_defaults(func=cmd_video)
 

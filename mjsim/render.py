@@ -56,7 +56,7 @@ class RenderSettings:
     rod_scale : float
         Visual thickness of the rod over its real thickness H [-], 0.5-20.
     trace : bool
-        Draw the tip's path as a green line fading into the wall colour.
+        Draw the tip's path as a green line fading into the wall along its length.
     trace_length : float, optional
         Simulated time the trace covers [s] (default two drive periods), > 0.
     hud : bool
@@ -291,13 +291,20 @@ def auto_camera(rec: Recording, settings: RenderSettings, t_from: Optional[float
                         left_reserve=left_reserve, top_reserve=top_reserve)
 
 
+#: RGBA the trace's oldest segments fade to: the wall's colour as it comes out of the lighting, divided by
+#: the brighter shading of the emissive trace (a translucent fade would look right too, but sorted
+#: transparent geoms cost llvmpipe about 0.4 ms each: more than the whole frame budget for a long trace).
+TRACE_FADE_TO = (0.60, 0.60, 0.58, 1.0)
+
+
 def _trace_colors(age: np.ndarray, length: float) -> np.ndarray:
+    """Per-segment RGBA of the trace: green, fading into the wall over the trace length."""
     from .render_scene import COLORS
 
-    wall = np.array(COLORS["wall"], dtype=np.float32)
     green = np.array(COLORS["trace"], dtype=np.float32)
-    a = np.clip(1.0 - age / length, 0.04, 1.0)[:, None].astype(np.float32)
-    c = wall + (green - wall) * a
+    end = np.array(TRACE_FADE_TO, dtype=np.float32)
+    a = np.clip(1.0 - age / length, 0.0, 1.0)[:, None].astype(np.float32)
+    c = end + (green - end) * a
     c[:, 3] = 1.0
     return c
 
@@ -443,8 +450,10 @@ def _writer(path: Path, fps: int):
                               ffmpeg_log_level="error")
 
 
-def write_video(rec: Recording, settings: RenderSettings, path, progress: bool = False) -> dict:
-    """Render every recorded frame to ``path`` (.mp4 through imageio's ffmpeg plugin, or .gif).
+def write_video(rec: Recording, settings: RenderSettings, path, progress: bool = False,
+                snapshot=None) -> dict:
+    """Render every recorded frame to ``path`` (.mp4 through imageio's ffmpeg plugin, or .gif); with
+    ``snapshot`` (a .png path) also write the last frame as a still.
 
     Returns
     -------
@@ -479,7 +488,10 @@ def write_video(rec: Recording, settings: RenderSettings, path, progress: bool =
         fm.close()
         if bar is not None:
             bar.close()
-    return {"video": str(path), "frames": n, "fps": settings.fps, "slow_motion": settings.slow_motion,
+    if snapshot is not None:
+        from PIL import Image
+        Image.fromarray(buf).save(str(snapshot), optimize=True)
+    return {"video": str(path), "snapshot": None if snapshot is None else str(snapshot), "frames": n, "fps": settings.fps, "slow_motion": settings.slow_motion,
             "width": settings.width, "height": settings.height, "camera": settings.camera,
             "camera_pose": pose.to_dict(), "trace": settings.trace, "trace_length": fm.trace_length,
             "hud": settings.hud, "ghost": settings.ghost, "quality": settings.quality,

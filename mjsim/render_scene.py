@@ -6,7 +6,7 @@ trajectory are untouched. The copy gets a plain light background (a lab wall), a
 ``rod_scale`` times its real thickness (the 2 mm edge of the strip is under two pixels at a framing
 that shows the whole rod), no floor and no skybox. Decorations are ``mjvScene`` user geoms added after
 :func:`mujoco.mjv_updateScene`: the wall, the roller sleeve (rails and rollers moving with the exit),
-the tip mass as the rig's pair of disks, the tip trace (a green line fading into the wall colour) and the
+the tip mass as the rig's pair of disks, the tip trace (a green line fading into the wall with age) and the
 reduced model's ghost (a translucent band along its elastica).
 """
 from __future__ import annotations
@@ -254,6 +254,7 @@ class Look:
             mujoco.mjv_connector(g, cap, radius, a, b)
             g.emission = emission
             g.specular = 0.0
+            g.castshadow = 0         # a drawn path and a ghost throw no shadow in 'high' quality
             scn.ngeom += 1
 
     def _wall(self, scn) -> None:

@@ -192,17 +192,19 @@ def test_ghost_lies_along_the_reduced_rod(clip):
 
 # ---- back ends ----------------------------------------------------------------------------------
 
-def test_osmesa_renders_a_gif_through_the_cli(tmp_path):
+def test_osmesa_renders_a_gif_in_slow_motion_and_high_quality(tmp_path):
     require_backend("osmesa")
-    out = tmp_path / "clip.gif"
+    out, still = tmp_path / "clip.gif", tmp_path / "still.png"
     p = run_cli(["video", *LIGHT_ROD, *TINY, "--duration", "0.3", "--fps", "10", "--slow-motion", "2",
-                 "--no-hud", "--gl", "osmesa", "--out", str(out), "--json"])
+                 "--quality", "high", "--gl", "osmesa", "--out", str(out), "--snapshot", str(still), "--json"])
     assert p.returncode == 0, p.stderr
     d = json.loads(p.stdout)
-    assert d["gl_backend"] == "osmesa" and d["frames"] == 6 and d["frame_times"][1] == pytest.approx(0.05)
+    assert d["gl_backend"] == "osmesa" and d["quality"] == "high"
+    assert d["frames"] == 6 and d["frame_times"][1] == pytest.approx(0.05)     # 0.3 s x 10 fps x 2
     import imageio.v2 as imageio
     frames = [f for f in imageio.get_reader(str(out))]
     assert len(frames) == 6 and frames[0].shape[:2] == (120, 160)
+    assert imageio.imread(str(still)).shape == (120, 160, 3)
 
 
 def test_no_working_back_end_is_one_line_and_exit_2(tmp_path):

@@ -24,7 +24,7 @@ def _tip_world(duration: float):
 def test_strobe_png_traces_the_recorded_tip_path(tmp_path):
     require_any_backend()
     out = tmp_path / "strobe.png"
-    p = run_cli(["strobe", *LIGHT_ROD, *TINY, "--duration", "0.6", "--periods", "1", "--exposures", "6",
+    p = run_cli(["strobe", *LIGHT_ROD, *TINY, "--duration", "0.45", "--periods", "1", "--exposures", "6",
                  "--out", str(out), "--json"])
     assert p.returncode == 0, p.stderr
     d = json.loads(p.stdout)
@@ -34,7 +34,7 @@ def test_strobe_png_traces_the_recorded_tip_path(tmp_path):
     import imageio.v2 as imageio
     img = imageio.imread(str(out))
     assert img.shape == (120, 160, 3) and img.std() > 5
-    t, tip = _tip_world(0.6)
+    t, tip = _tip_world(0.45)
     a, b = panel["exposure_times"][0], panel["exposure_times"][-1]
     sel = (t >= a - 1e-9) & (t <= b + 1e-9)
     px = project(tip[sel], panel["camera_pose"], 160, 120)

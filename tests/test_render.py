@@ -190,6 +190,46 @@ def test_ghost_lies_along_the_reduced_rod(clip):
     assert fraction_found(is_orange(clip["no_ghost"]), px) <= ABSENT
 
 
+
+REBUILD_SCRIPT = r"""
+import json, types
+import numpy as np
+import mujoco
+from reduced.parameters import get_preset
+from mjsim.builder import ModelSettings, build_model
+from mjsim.render import FrameMaker, Recording, RenderSettings
+from mjsim.root import shorten_root
+from mjsim.simulation import Simulation
+
+p = get_preset("exp130", tip_mass=0.195, rod_mass=0.002, freq=2.5)
+sim = Simulation(build_model(p, ModelSettings(n_segments=40, rigid_root_segments=16), ell=0.44))
+sim.set_reduced_state(0.06, 0.43)
+new = shorten_root(sim, 0.55)          # the same state on a model with a shorter rigid root
+assert new.built is not sim.built and new.m.nq != sim.m.nq
+res = types.SimpleNamespace(params=p, t=np.array([0.0, 0.1]), ell=np.array([0.44, 0.44]),
+                            theta_tip=np.zeros(2), outcome="sustained", t_event=None)
+tip = sim.d.xpos[sim.built.tip_body].copy()
+ex = sim.d.site_xpos[sim.built.exit_site].copy()
+rec = Recording(result=res, models=[sim.built, new.built], t0=0.0, frame_t=np.array([0.0, 0.1]),
+                frame_model=np.array([0, 1]), frame_qpos=[sim.d.qpos.copy(), new.d.qpos.copy()],
+                sample_t=np.array([0.0, 0.1]), tip_world=np.array([tip, tip]), exit_world=np.array([ex, ex]))
+fm = FrameMaker(rec, RenderSettings(width=160, height=120, hud=False, camera="front"))
+a, b = fm.frame(0).astype(float), fm.frame(1).astype(float)
+fm.close()
+print(json.dumps({"diff": float(np.abs(a - b).mean()), "std": float(a.std())}))
+"""
+
+
+def test_frames_across_a_rebuilt_model_show_the_same_rod():
+    """A run that releases its rigid root switches to a rebuilt model mid-video: the frames before and
+    after show the same configuration (mean pixel difference below 0.5 of 255: measured 0.0)."""
+    require_backend("egl")
+    env = dict(os.environ, MUJOCO_GL="egl")
+    p = subprocess.run([sys.executable, "-c", REBUILD_SCRIPT], capture_output=True, text=True, env=env, timeout=300)
+    assert p.returncode == 0, p.stderr[-3000:]
+    d = json.loads(p.stdout.strip().splitlines()[-1])
+    assert d["std"] > 5 and d["diff"] < 0.5
+
 # ---- back ends ----------------------------------------------------------------------------------
 
 def test_osmesa_renders_a_gif_in_slow_motion_and_high_quality(tmp_path):

@@ -5,7 +5,7 @@ A video is made in two passes. :func:`record_run` simulates the run (``MujocoEng
 rendering) and keeps the joint positions at the frame times (interpolated linearly between the two
 output samples around each frame time; every joint of the chain is a scalar hinge or slide), the tip
 and exit positions at every output sample and, with ``ghost='reduced'``, the reduced model's run from the
-same parameters and start. :func:`render_frames` then poses a styled copy of the compiled model
+same parameters and start. :class:`FrameMaker` then poses a styled copy of the compiled model
 (:mod:`mjsim.render_scene`) at each frame, adds the trace, the ghost (the reduced model's exact
 elastica through its tip, :func:`reduced.elastica.rod_shape`) and the heads-up data
 (:mod:`mjsim.overlay`). The camera 'auto' frames the recorded tip range and ell; 'front' and
@@ -25,8 +25,8 @@ from typing import Optional
 
 import numpy as np
 
-__all__ = ["RenderSettings", "Recording", "record_run", "render_frames", "write_video", "render_run",
-           "FRAME_DEFAULTS", "GHOST_STARTS"]
+__all__ = ["RenderSettings", "Recording", "Ghost", "FrameMaker", "record_run", "auto_camera", "video_offsets",
+           "write_video", "render_run", "FRAME_DEFAULTS", "GHOST_STARTS"]
 
 #: Default video settings: frames per second, size [px], camera.
 FRAME_DEFAULTS = {"fps": 30, "width": 640, "height": 480, "camera": "auto"}

@@ -39,6 +39,8 @@ ROLLER_PITCH = 0.016
 #: Slices and stacks of curved geoms in 'fast' quality (MuJoCo's defaults: 28 and 16).
 FAST_SLICES = 12
 FAST_STACKS = 6
+#: Geom of the trace's segments.
+TRACE_GEOM = mujoco.mjtGeom.mjGEOM_CAPSULE
 #: Distance of the wall behind the rod [m].
 WALL_DISTANCE = 0.25
 #: Camera field of view of the 'auto' framing [deg] and the margin around the recorded motion [-].
@@ -318,7 +320,8 @@ class Look:
         front = -(0.5 * self.W + 0.012)       # drawn in front of the disks, toward the camera
         if trace is not None and len(trace) >= 2:
             pts = trace + np.array([0.0, front, 0.0])
-            self._segments(scn, pts, trace_radius, COLORS["trace"] if trace_rgba is None else trace_rgba, 0.6)
+            self._segments(scn, pts, trace_radius, COLORS["trace"] if trace_rgba is None else trace_rgba, 0.6,
+                           TRACE_GEOM)
         if ghost is not None and len(ghost) >= 2:
             gr = ghost_radius if ghost_radius is not None else 1.1 * self.H_vis
             pts = ghost + np.array([0.0, -(0.5 * self.W + 0.004), 0.0])

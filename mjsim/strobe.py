@@ -8,7 +8,6 @@ such panel per frequency with one shared camera, so the self-tuned height reads 
 """
 from __future__ import annotations
 
-import math
 from dataclasses import replace
 from typing import Optional, Sequence
 

@@ -296,6 +296,17 @@ def test_bad_input_exits_2_with_one_line_naming_the_flag(capsys, tmp_path, argv,
     assert len(err.splitlines()) == 1 and word in err, err
 
 
+@pytest.mark.parametrize("kw, name", [
+    (dict(width=8), "width"), (dict(fps=0), "fps"), (dict(slow_motion=0.0), "slow_motion"),
+    (dict(rod_scale=50.0), "rod_scale"), (dict(trace_length=-1.0), "trace_length"),
+    (dict(ghost="chain"), "ghost"), (dict(quality="ultra"), "quality"),
+])
+def test_render_settings_reject_bad_values_naming_the_field(kw, name):
+    from mjsim.render import RenderSettings
+    with pytest.raises(ValueError, match=name):
+        RenderSettings(**kw)
+
+
 #: The unit each flag's help must state.
 UNITS = {"--width": "[px]", "--height": "[px]", "--duration": "[s]", "--fps": "[1/s]", "--slow-motion": "[-]",
          "--trace-length": "[s]", "--rod-scale": "[-]", "--timestep": "[s]", "--freq": "[Hz]",

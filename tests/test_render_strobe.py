@@ -4,7 +4,6 @@ chooses (EGL, else OSMesa); skipped, with the reason, where neither makes a cont
 import json
 
 import numpy as np
-import pytest
 
 from test_render import FOUND, LIGHT_ROD, TINY, fraction_found, is_green, project, require_any_backend, run_cli
 

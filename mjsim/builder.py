@@ -5,9 +5,10 @@ This module adds the rod with :class:`mujoco.MjSpec`:
 
 * a prismatic root ``rod_0`` (the "piston", slide joint ``rod_slide`` along the sleeve axis) that is a
   child of the sleeve body, so the rod inside the sleeve stays straight and has no second exit;
-* N - 1 further segments ``rod_1 .. rod_{N-1}`` of length ds = L/N joined by hinges ``rod_hinge_k``
-  about the y axis with stiffness B/ds (discrete elastica: a hinge of stiffness k_h = B/ds at each node
-  carries M = B theta' with theta' ~ (jump of angle)/ds);
+* further segments ``rod_k`` of length ds = L/N joined by hinges ``rod_hinge_k`` about the y axis with
+  stiffness B/ds (discrete elastica: a hinge of stiffness k_h = B/ds at each node carries M = B theta'
+  with theta' ~ (jump of angle)/ds); a graded chain (``ModelSettings.fine_band``) cuts the stretch of rod
+  that passes the exit finer, each hinge with B / ((a + b) / 2) for the segments a, b it joins;
 * the real distributed mass gamma*ds per segment with the 2.04 x 25.33 mm strip's inertia;
 * collision geometry: one sphere of radius H/2 at every node (capsules are visual only), the evidence
   in ``../shared/NOTES.md`` (a node skin against continuous walls ending in a short bounded flare was the
@@ -30,8 +31,8 @@ import numpy as np
 
 from reduced.parameters import ParameterError, SystemParameters
 
-__all__ = ["GuideSettings", "ModelSettings", "BuiltModel", "build_model", "write_model", "MODEL_DIR",
-           "SCENE_XML"]
+__all__ = ["GuideSettings", "ModelSettings", "BuiltModel", "build_model", "write_model", "segment_lengths",
+           "MODEL_DIR", "SCENE_XML"]
 
 
 def _model_dir() -> Path:
@@ -178,6 +179,13 @@ class ModelSettings:
     collision : {'nodes', 'capsules'}
         Colliding rod geometry: a sphere of radius H/2 at each node (default) or the segment capsules
         (the naive chain of the benchmark).
+    fine_band : (float, float) or None
+        Graded chain: the external lengths (ell_lo, ell_hi) [m] between which the rod that passes the exit
+        is cut finer. The rod at arc length s from its bottom is at the exit when ell = L - s, so every
+        segment of the uniform grid ds = L/N that overlaps s in [L - ell_hi, L - ell_lo] is split into
+        ``fine_factor`` equal segments; the rest keeps ds. None (default): the uniform chain.
+    fine_factor : int
+        Segments of the band per segment of the uniform grid (ds_fine = ds / fine_factor), in [2, 8].
     """
 
     n_segments: int = 80
@@ -196,6 +204,8 @@ class ModelSettings:
     root_inner_length: Optional[float] = ROOT_INNER_LENGTH   # [m]; None: keep rigid_root_segments as given
     collision: str = "nodes"
     guide: GuideSettings = field(default_factory=GuideSettings)
+    fine_band: Optional[tuple] = None  # (ell_lo, ell_hi) [m]
+    fine_factor: int = 2
 
     def __post_init__(self) -> None:
         lo, hi = N_SEGMENTS_RANGE
@@ -214,6 +224,13 @@ class ModelSettings:
         _require("integrator", self.integrator in _INTEGRATORS, sorted(_INTEGRATORS), self.integrator)
         _require("solver", self.solver in _SOLVERS, sorted(_SOLVERS), self.solver)
         _require("hinge_damping", 0.0 <= self.hinge_damping <= 1.0, "[0, 1] s", self.hinge_damping)
+        if self.fine_band is not None:
+            band = tuple(float(x) for x in self.fine_band)
+            _require("fine_band", len(band) == 2 and 0.0 < band[0] < band[1], "(ell_lo, ell_hi) with 0 < ell_lo < ell_hi [m]",
+                     self.fine_band)
+            object.__setattr__(self, "fine_band", band)
+        _require("fine_factor", isinstance(self.fine_factor, (int, np.integer)) and 2 <= self.fine_factor <= 8,
+                 "integers [2, 8]", self.fine_factor)
         _require("drive", self.drive in ("oscillator", "servo"), "'oscillator' or 'servo'", self.drive)
         _require("oscillator_mass", 1.0 <= self.oscillator_mass <= 1e8, "[1, 1e8] kg", self.oscillator_mass)
         _require("sleeve_mass", self.sleeve_mass > 0.0, "(0, inf) kg", self.sleeve_mass)
@@ -235,8 +252,13 @@ class BuiltModel:
     ----------
     ell0 : float
         External length ell at qpos(rod_slide) = 0 [m]; ell = ell0 + q_slide.
+    ds : float
+        The uniform grid's segment length L/N [m] (the rigid root, the injection length and the root
+        release count in it); a graded chain's band has ds / fine_factor.
     node_s : ndarray
-        Arc length of node k (hinge k, k = 1..N-1, then the tip k = N) from the rod's bottom end [m].
+        Arc length of the chain's nodes from the rod's bottom end: the bottom, every hinge, the tip [m].
+    hinge_dual : ndarray
+        Dual cell of each hinge, (a + b) / 2 for the segments a, b it joins [m]: curvature = angle / dual.
     """
 
     spec: mujoco.MjSpec
@@ -253,6 +275,7 @@ class BuiltModel:
     hinge_qpos: np.ndarray
     hinge_dof: np.ndarray
     hinge_s: np.ndarray       # arc length of each hinge from the rod bottom [m]
+    hinge_dual: np.ndarray    # length of each hinge's dual cell (half the two segments it joins) [m]: k = B / dual
     node_s: np.ndarray        # arc length of the chain's nodes: bottom, hinges, tip [m]
     tip_body: int
     tip_segment_body: int
@@ -264,6 +287,27 @@ class BuiltModel:
     def xml(self) -> str:
         """The compiled model as MJCF text (exactly what a run uses)."""
         return self.spec.to_xml()
+
+
+def _band_pieces(rod_length: float, n_segments: int, fine_band: Optional[tuple], fine_factor: int) -> list:
+    """Segments each grid segment of ds = L/N is cut into: ``fine_factor`` where it overlaps the material band
+    s in [L - ell_hi, L - ell_lo] of ``fine_band = (ell_lo, ell_hi)`` (the rod at the exit while ell is in the
+    band), else 1."""
+    L, N = rod_length, int(n_segments)
+    if fine_band is None:
+        return [1] * N
+    ds = L / N
+    s_lo, s_hi = L - fine_band[1], L - fine_band[0]
+    return [fine_factor if ((k + 1) * ds > s_lo and k * ds < s_hi) else 1 for k in range(N)]
+
+
+def segment_lengths(rod_length: float, n_segments: int, fine_band: Optional[tuple] = None,
+                    fine_factor: int = 2) -> list:
+    """Lengths of the chain's segments from the rod's bottom end [m]: the grid ds = L/N, each grid segment
+    overlapping ``fine_band``'s material band split into ``fine_factor`` equal parts. Grid nodes stay nodes,
+    so a rigid root of whole grid segments is the same body in the graded and the uniform chain."""
+    ds = rod_length / int(n_segments)
+    return [ds / k for k in _band_pieces(rod_length, n_segments, fine_band, fine_factor) for _ in range(k)]
 
 
 def _strip_inertia(mass: float, length: float, width: float, thickness: float) -> list:
@@ -378,11 +422,10 @@ def build_model(params: SystemParameters, settings: ModelSettings = ModelSetting
     H, W = p.rod_thickness, p.rod_width
     gamma = p.rod_density
     k_hinge = p.bending_stiffness / ds
-    c_hinge = st.hinge_damping * k_hinge
     seg_min_mass = 1e-9   # MuJoCo rejects massless moving bodies; a nanogram is physically nothing
     node_r = 0.5 * H
 
-    def add_segment(parent, name, pos, length, joint):
+    def add_segment(parent, name, pos, length, joint, dual=None):
         body = parent.add_body(name=name, pos=pos)
         m = max(gamma * length, seg_min_mass)
         body.mass = m
@@ -393,8 +436,9 @@ def build_model(params: SystemParameters, settings: ModelSettings = ModelSetting
             body.add_joint(name="rod_slide", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, 0, 1])
         elif joint is not None:
             j = body.add_joint(name=joint, type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 1, 0])
-            j.stiffness = [k_hinge, 0.0, 0.0]
-            j.damping = [c_hinge, 0.0, 0.0]
+            k = k_hinge if dual is None else p.bending_stiffness / dual    # B / ds, or B / dual cell (graded)
+            j.stiffness = [k, 0.0, 0.0]
+            j.damping = [st.hinge_damping * k, 0.0, 0.0]
         body.add_geom(name=f"{name}_capsule", default=spec.find_default("rod_visual"),
                       type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0, 0, 0, 0, 0, length], size=[0.5 * H, 0, 0])
         return body
@@ -415,6 +459,7 @@ def build_model(params: SystemParameters, settings: ModelSettings = ModelSetting
             hinge_names.append(jn)
             parent, z = body, length
         hinge_s = (L - ell) + 0.5 * ds + ds * np.arange(n)
+        hinge_dual = [ds] * n
         last = parent
         tip_pos = lengths[-1]
         for side in ("left", "right"):
@@ -427,11 +472,17 @@ def build_model(params: SystemParameters, settings: ModelSettings = ModelSetting
         _configure_guide(spec, p, st.guide, L - 2 * ds)
         z_bottom = ell - L
         n_root = int(st.rigid_root_segments)
+        lengths = segment_lengths(L, N, st.fine_band, st.fine_factor)
+        # the root is the first n_root grid segments (any band below its top is inside the rigid body)
+        j_root = sum(_band_pieces(L, N, st.fine_band, st.fine_factor)[:n_root])
         root = add_segment(sleeve, "rod_0", [0, 0, z_bottom], n_root * ds, "slide")
         parent, z = root, n_root * ds
-        for k in range(n_root, N):
+        hinge_dual = []
+        for k in range(j_root, len(lengths)):
             jn = f"rod_hinge_{k}"
-            body = add_segment(parent, f"rod_{k}", [0, 0, z], ds, jn)
+            seg = lengths[k]
+            dual = 0.5 * (lengths[k - 1] + seg)
+            body = add_segment(parent, f"rod_{k}", [0, 0, z], seg, jn, None if st.fine_band is None else dual)
             body.add_geom(name=f"rod_node_{k}", default=spec.find_default("rod_node"),
                           type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[node_r, 0, 0],
                           contype=1 if st.collision == "nodes" else 0)
@@ -439,10 +490,15 @@ def build_model(params: SystemParameters, settings: ModelSettings = ModelSetting
                 cap = spec.geom(f"rod_{k}_capsule")
                 cap.contype, cap.condim = 1, 1
             hinge_names.append(jn)
-            parent, z = body, ds
-        hinge_s = ds * np.arange(n_root, N)
+            hinge_dual.append(dual)
+            parent, z = body, seg
+        if st.fine_band is None:
+            hinge_s = ds * np.arange(n_root, N)
+        else:
+            hinge_s = np.cumsum([0.0] + lengths)[j_root:len(lengths)]
         last = parent
-        tip_pos = ds
+        tip_pos = z
+        n_nodes = len(lengths)
 
     tip = last.add_body(name="tip_mass", pos=[0, 0, tip_pos])
     tip.mass = max(p.tip_mass, seg_min_mass)
@@ -455,7 +511,7 @@ def build_model(params: SystemParameters, settings: ModelSettings = ModelSetting
     tip.add_geom(name="tip_disks", default=spec.find_default("tip_mass"), type=mujoco.mjtGeom.mjGEOM_CYLINDER,
                  size=[st.tip_disk_radius, 0.004, 0], quat=[math.cos(math.pi / 4), math.sin(math.pi / 4), 0, 0])
     if not clamped:
-        tip.add_geom(name=f"rod_node_{N}", default=spec.find_default("rod_node"),
+        tip.add_geom(name=f"rod_node_{n_nodes}", default=spec.find_default("rod_node"),
                      type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[node_r, 0, 0],
                      contype=1 if st.collision == "nodes" else 0)
     tip.add_site(name="tip", size=[0.003, 0, 0])
@@ -481,9 +537,9 @@ def build_model(params: SystemParameters, settings: ModelSettings = ModelSetting
         slide_qpos=None if slide is None else int(model.jnt_qposadr[slide]),
         slide_dof=None if slide is None else int(model.jnt_dofadr[slide]),
         hinge_qpos=model.jnt_qposadr[hinge_ids].astype(int), hinge_dof=model.jnt_dofadr[hinge_ids].astype(int),
-        hinge_s=np.asarray(hinge_s, dtype=float),
+        hinge_s=np.asarray(hinge_s, dtype=float), hinge_dual=np.asarray(hinge_dual, dtype=float),
         node_s=np.concatenate([[0.0] if not clamped else [L - ell], np.asarray(hinge_s, dtype=float), [L]]),
-        tip_body=bid("tip_mass"), tip_segment_body=bid(f"rod_{len(hinge_names) if clamped else N - 1}"),
+        tip_body=bid("tip_mass"), tip_segment_body=bid(f"rod_{len(hinge_names) if clamped else n_nodes - 1}"),
         exit_site=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "sleeve_exit"),
         node_geoms=node_geoms, guide_geoms=guide_geoms,
         hold_equality=None if (clamped or not hold) else mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_EQUALITY, "rod_hold"),

@@ -285,7 +285,12 @@ def run_mujoco(params: SystemParameters, duration: float, start: Union[str, Path
         "rigid_root_segments": built.settings.rigid_root_segments,
         "rigid_root_history": root_history,   # (t - t_start [s], n_root) at the start and at each release
         "ell_cap": params.rod_length - built.settings.rigid_root_segments * built.ds,
+        "fine_band": built.settings.fine_band, "fine_factor": built.settings.fine_factor,
     }
+    if built.settings.fine_band is not None:
+        # a graded chain is fine only while the exit is in its band: how often it was not
+        lo, hi = built.settings.fine_band
+        meta["outside_band_fraction"] = float(np.mean((main["ell"] < lo) | (main["ell"] > hi)))
     return SimulationResult(t=t, **main, outcome=outcome, message=message, params=params, engine="mujoco",
                             t_event=None if t_event is None else float(t_event), extra=cols, metadata=meta,
                             final_state=final)

@@ -300,17 +300,16 @@ class Simulation:
         R = d.xmat[b.tip_segment_body]
         theta = math.atan2(R[2], R[8])     # tip tangent (z axis of the last segment) from vertical
         ell = self.ell
-        # exit moment: hinge moments (B/ds) q_k extrapolated linearly to the exit from the first two nodes
-        # whose cell [s_k - ds/2, s_k + ds/2] lies wholly outside (a hinge straddling the exit carries only
+        # exit moment: hinge curvatures q_k / dual_k extrapolated linearly to the exit from the first two
+        # nodes whose dual cell lies wholly outside (a hinge straddling the exit carries only
         # the curvature of the part of its cell that is outside)
         sig = b.hinge_s - (p.rod_length - ell)
         q = d.qpos[b.hinge_qpos]
-        k_out = np.flatnonzero(sig >= (0.0 if b.clamped else 0.5 * b.ds))
+        k_out = np.flatnonzero(sig >= (0.0 if b.clamped else 0.5 * b.hinge_dual))
         if len(k_out) >= 2:
             i1, i2 = k_out[0], k_out[1]
-            M1, M2 = q[i1], q[i2]
-            kap = M1 - sig[i1] * (M2 - M1) / (sig[i2] - sig[i1])
-            moment = p.bending_stiffness * kap / b.ds
+            k1, k2 = q[i1] / b.hinge_dual[i1], q[i2] / b.hinge_dual[i2]   # curvatures at the two hinges
+            moment = p.bending_stiffness * (k1 - sig[i1] * (k2 - k1) / (sig[i2] - sig[i1]))
         else:
             moment = 0.0
         axial, lateral, top = self._guide_contact_forces()

@@ -61,3 +61,59 @@ def test_oscillator_drive_has_no_velocity_feedback():
     sleeve = b.model.jnt_bodyid[j]
     assert b.model.jnt_stiffness[j] == pytest.approx(b.model.body_mass[sleeve] * LIGHT.omega ** 2)
     assert math.isclose(b.model.body_mass[sleeve], ModelSettings().oscillator_mass)
+
+
+# ---- graded chain ------------------------------------------------------------------------------------
+
+def _held_static(settings, tip_force=2.0, ell=0.4):
+    """Tip position [m] and exit contact force [N] of the rod held at ``ell`` (gravity off, sleeve still,
+    dead transverse tip load), settled with hinge damping."""
+    from mjsim.validation import _settle
+    p = LIGHT.replace(gravity=0.0, u_amp=0.0, zeta=0.0)
+    b = build_model(p, settings.replace(hinge_damping=0.05), ell=ell)
+    sim = Simulation(b, damper=False, drive=False)
+    sim.d.eq_active[b.hold_equality] = 1
+    sim.tip_force = np.array([tip_force, 0.0, 0.0])
+    mujoco.mj_forward(sim.m, sim.d)
+    assert _settle(sim, 5.0, tol=1e-6)
+    mujoco.mj_forward(sim.m, sim.d)
+    o = sim.observe()
+    return o["x_tip"], o["y_tip"], o["axial_contact_force"], b
+
+
+def test_graded_chain_over_the_whole_rod_is_the_fine_uniform_chain():
+    """A band over all of the rod above the root makes the graded N = 40 chain the uniform N = 80 one
+    (same segments, masses and B / ds stiffnesses; only the hinge at the root's top, inside the straight
+    walls, may differ): the held static shapes agree to the settle tolerance."""
+    fine = ModelSettings(n_segments=80)
+    graded = ModelSettings(n_segments=40, fine_band=(0.0001, 0.8 - 0.2 + 1e-9), fine_factor=2)
+    xa, ya, fa, ba = _held_static(fine)
+    xb, yb, fb, bb = _held_static(graded)
+    assert ba.model.nv == bb.model.nv
+    assert np.allclose(bb.node_s[-41:], ba.node_s[-41:], atol=1e-12)
+    assert abs(xa - xb) < 1e-6 and abs(ya - yb) < 1e-6, (xa, xb, ya, yb)
+    assert fb == pytest.approx(fa, rel=1e-3)
+
+
+def test_graded_chain_band_cuts_only_the_rod_that_passes_the_exit():
+    """With ell in (0.40, 0.48) m only the grid segments over s in [L - 0.48, L - 0.40] are halved; each
+    hinge has B / ((a + b) / 2); the total mass is unchanged."""
+    from mjsim.builder import segment_lengths
+    L = LIGHT.rod_length
+    lengths = np.array(segment_lengths(L, 80, (0.40, 0.48), 2))
+    assert lengths.sum() == pytest.approx(L, abs=1e-12)
+    s = np.cumsum(np.concatenate([[0.0], lengths]))
+    mid = 0.5 * (s[1:] + s[:-1])
+    fine = lengths < 0.0099
+    assert np.all((mid[fine] > L - 0.48 - 0.01) & (mid[fine] < L - 0.40 + 0.01))
+    assert fine.sum() >= 16
+    b = build_model(LIGHT, ModelSettings(fine_band=(0.40, 0.48)), ell=0.44)
+    u = build_model(LIGHT, ModelSettings(), ell=0.44)
+    assert b.model.body_mass.sum() == pytest.approx(u.model.body_mass.sum(), rel=1e-12)
+    k = np.array([b.model.jnt_stiffness[b.model.dof_jntid[i]] for i in b.hinge_dof])
+    assert np.allclose(k, LIGHT.bending_stiffness / b.hinge_dual)
+    assert b.hinge_dual.min() == pytest.approx(0.005) and b.hinge_dual.max() == pytest.approx(0.01)
+    with pytest.raises(ValueError, match="fine_band"):
+        ModelSettings(fine_band=(0.5, 0.4))
+    with pytest.raises(ValueError, match="fine_factor"):
+        ModelSettings(fine_band=(0.4, 0.5), fine_factor=1)

@@ -119,6 +119,25 @@ def _add_engine_args(p: argparse.ArgumentParser) -> None:
     g.add_argument("--steps-per-period", type=int, default=100, help="reduced engine: RK4 steps per period (>= 8)")
     g.add_argument("--n-segments", type=int, default=80, help="mujoco engine: capsules N, ds = L/N (8-640)")
     g.add_argument("--timestep", type=float, default=1e-4, help="mujoco engine: time step h [s] (1e-6 to 5e-4)")
+    g.add_argument("--fine-band", metavar="ELL_LO,ELL_HI", help="mujoco engine: graded chain, the rod that passes "
+                   "the exit while the external length ell [m] is in this band gets segments of ds / --fine-factor")
+    g.add_argument("--fine-factor", type=int, default=2, help="mujoco engine: band segments per ds (2-8, default 2)")
+    g.add_argument("--drive", choices=("oscillator", "servo"), default="oscillator",
+                   help="mujoco engine: sleeve drive, a free oscillator re-phased every sample (default, fast) or "
+                        "the per-step PD servo (previous default)")
+
+
+def _fine_band(text):
+    """(ell_lo, ell_hi) [m] from '--fine-band LO,HI', or None."""
+    if text is None:
+        return None
+    try:
+        lo, hi = (float(x) for x in text.split(","))
+    except ValueError:
+        raise CLIError(f"--fine-band = {text!r} must be two lengths in m, 'ELL_LO,ELL_HI' (e.g. 0.39,0.49)")
+    if not (0.0 < lo < hi and math.isfinite(hi)):
+        raise CLIError(f"--fine-band = {text!r} must satisfy 0 < ELL_LO < ELL_HI [m]")
+    return lo, hi
 
 
 def _engine(args):
@@ -135,10 +154,16 @@ def _engine(args):
         return Engine(steps_per_period=args.steps_per_period)
     _positive("--n-segments", args.n_segments, integer=True)
     _positive("--timestep", args.timestep)
+    band = _fine_band(getattr(args, "fine_band", None))
     try:
-        return Engine(n_segments=args.n_segments, timestep=args.timestep)
+        Engine(n_segments=args.n_segments, timestep=args.timestep)        # the engine's own range checks
+        from mjsim.builder import ModelSettings
+        st = ModelSettings(n_segments=args.n_segments, timestep=args.timestep, fine_band=band,
+                           fine_factor=getattr(args, "fine_factor", 2), drive=getattr(args, "drive", "oscillator"))
+        return Engine(n_segments=args.n_segments, timestep=args.timestep, settings=st)
     except ParameterError as e:
-        raise CLIError(str(e).replace("n_segments", "--n-segments").replace("timestep", "--timestep"))
+        raise CLIError(str(e).replace("n_segments", "--n-segments").replace("timestep", "--timestep")
+                       .replace("fine_factor", "--fine-factor").replace("fine_band", "--fine-band"))
 
 
 def _add_start_args(p: argparse.ArgumentParser) -> None:

@@ -101,7 +101,7 @@ class MujocoEngine:
         st = self.model_settings()
         return {"engine": self.name, "n_segments": st.n_segments, "timestep": st.timestep,
                 "samples_per_period": self.samples_per_period, "integrator": st.integrator,
-                "solver": st.solver}
+                "solver": st.solver, "drive": st.drive, "fine_band": st.fine_band, "fine_factor": st.fine_factor}
 
     def run(self, params: SystemParameters, duration: float, start: Optional[Start] = None, *,
             whole_periods: bool = False, **run_kw) -> SimulationResult:

@@ -117,3 +117,15 @@ def test_graded_chain_band_cuts_only_the_rod_that_passes_the_exit():
         ModelSettings(fine_band=(0.5, 0.4))
     with pytest.raises(ValueError, match="fine_factor"):
         ModelSettings(fine_band=(0.4, 0.5), fine_factor=1)
+
+
+@pytest.mark.parametrize("flags, word", [(["--fine-band", "0.5,0.4"], "--fine-band"),
+                                         (["--fine-band", "abc"], "--fine-band"),
+                                         (["--fine-band", "0.4,0.5", "--fine-factor", "9"], "--fine-factor"),
+                                         (["--drive", "crank"], "--drive")])
+def test_cli_rejects_bad_chain_numerics(flags, word):
+    import subprocess
+    import sys
+    r = subprocess.run([sys.executable, "-m", "mjsim.cli", "run", "--engine", "mujoco", "--duration", "0.1", *flags],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and word in r.stderr and "Traceback" not in r.stderr, r.stderr

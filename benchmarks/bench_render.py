@@ -47,20 +47,23 @@ def gl_renderer() -> str:
     return name
 
 
-def time_frames(rec, settings) -> float:
+def time_frames(rec, settings) -> tuple:
+    """(wall, CPU) seconds per frame, medians over the passes; CPU is the process's time over all its
+    threads (llvmpipe's included): on a shared machine it moves less than the wall time."""
     fm = FrameMaker(rec, settings)
     fm.camera_pos, fm.camera_fovy = auto_camera(rec, settings, left_reserve=fm.hud_reserve())
     buf = np.empty((settings.height, settings.width, 3), dtype=np.uint8)
     n = len(rec.frame_t)
     fm.frame(0, out=buf)           # the renderer and the text caches are made here
-    passes = []
+    wall, cpu = [], []
     for _ in range(PASSES):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         for k in range(n):
             fm.frame(k, out=buf)
-        passes.append((time.perf_counter() - t) / n)
+        wall.append((time.perf_counter() - t) / n)
+        cpu.append((time.process_time() - c) / n)
     fm.close()
-    return float(np.median(passes))
+    return float(np.median(wall)), float(np.median(cpu))
 
 
 def main(out="benchmarks/bench_render.txt"):
@@ -73,20 +76,22 @@ def main(out="benchmarks/bench_render.txt"):
     sim = time.perf_counter() - t
     lines.append(f"run: light rod 2.5 Hz, N = {N}, {DURATION} s simulated, {len(rec.frame_t)} frames at 30 fps, "
                  f"outcome {rec.result.outcome}; simulation + recording + reduced ghost run {sim:.1f} s wall")
-    lines.append(f"render part, ms per frame (median of {PASSES} passes over {len(rec.frame_t)} frames):")
-    lines.append(f"  {'mode':28s}" + "".join(f"{w}x{h:<9d}" for w, h in SIZES))
+    lines.append(f"render part, ms per frame, wall (CPU of all threads), median of {PASSES} passes over "
+                 f"{len(rec.frame_t)} frames; load average at the start {os.getloadavg()[0]:.2f}:")
+    lines.append(f"  {'mode':28s}" + "".join(f"{f'{w}x{h}':>18s}" for w, h in SIZES))
     for name, kw in MODES.items():
         row = [time_frames(rec, RenderSettings(width=w, height=h, **kw)) for w, h in SIZES]
-        lines.append(f"  {name:28s}" + "".join(f"{1e3 * v:8.1f}    " for v in row))
+        lines.append(f"  {name:28s}" + "".join(f"{f'{1e3 * a:.1f} ({1e3 * c:.1f})':>18s}" for a, c in row))
         print(lines[-1], flush=True)
     with tempfile.TemporaryDirectory() as d:
         for w, h in SIZES:
             meta = write_video(rec, RenderSettings(width=w, height=h), Path(d) / "clip.mp4")
             lines.append(f"MP4 encode (libx264 via imageio-ffmpeg) at {w}x{h}: "
                          f"{1e3 * meta['encode_seconds_per_frame']:.1f} ms per frame")
-    target = time_frames(rec, RenderSettings())
-    lines.append(f"target: defaults at 640x480 <= 30 ms per frame in software rendering: {1e3 * target:.1f} ms "
-                 f"({'met' if target <= 0.030 else 'NOT met'})")
+    target, target_cpu = time_frames(rec, RenderSettings())
+    lines.append(f"target: defaults at 640x480 <= 30 ms per frame in software rendering: {1e3 * target:.1f} ms wall "
+                 f"({1e3 * target_cpu:.1f} ms CPU; {'met' if target <= 0.030 else 'NOT met'}; load average "
+                 f"{os.getloadavg()[0]:.2f} at the end)")
     for ln in lines[-3:]:
         print(ln, flush=True)
     Path(out).write_text("\n".join(lines) + "\n")

@@ -497,7 +497,9 @@ def write_video(rec: Recording, settings: RenderSettings, path, progress: bool =
             "hud": settings.hud, "ghost": settings.ghost, "quality": settings.quality,
             "rod_scale": settings.rod_scale, "gl_backend": os.environ.get("MUJOCO_GL", "default"),
             "seconds_per_frame": fm.render_s / n, "encode_seconds_per_frame": enc / n,
-            "frame_times": [float(t - rec.t0) for t in rec.frame_t]}
+            "frame_interval": settings.frame_interval,
+            # every frame's time after the start [s] (left out of very long videos' summaries)
+            "frame_times": [float(t - rec.t0) for t in rec.frame_t] if n <= 2000 else None}
 
 
 def video_offsets(duration: float, settings: RenderSettings) -> np.ndarray:

@@ -5,7 +5,8 @@ The mass moves in the sleeve frame (x, y relative to the exit) under
     m (x'' + u_g'') = -N_x - c (x' + u_g'),      m y'' = -N_y - m g - c y',
     c = 2 zeta sqrt(3 m B / ell^3),              u_g = u_amp cos(omega t + phase),
 
-(with lumping='rayleigh' the lateral equation and c use m_L + (33/140) gamma ell instead of m),
+(with lumping='rayleigh' the lateral equation and c use m_L + (33/140) gamma ell instead of m; with
+lumping='elastica' the tip carries the rod's configuration-dependent mass matrix, :mod:`reduced.lumping`),
 
 where N = (N_x, N_y) is the exact configurational elastica force for the current tip position
 (:mod:`reduced.elastica`): the DAE is a 2-DOF ODE once the algebraic part is solved by the alpha table.
@@ -311,6 +312,10 @@ def energy(params: SystemParameters, t, z, ell, phase: float = 0.0, bending=None
     """Total mechanical energy [J] in the absolute frame: kinetic + gravity + bending."""
     if bending is None:
         bending = observables(params, z, ell)[2]
+    if params.lumping == "elastica":
+        from . import lumping
+
+        return lumping.energy(params, t, z, ell, phase, bending)
     u_dot = -params.u_amp * params.omega * np.sin(params.omega * t + phase)
     m0, m1 = params.lateral_mass_coefficients
     kinetic = 0.5 * (m0 + m1 * ell) * (z[:, VX] + u_dot) ** 2 + 0.5 * params.mass * z[:, VY] ** 2
@@ -409,11 +414,20 @@ def simulate(params: SystemParameters, duration: float, initial: Optional[TipIni
     det = OFF if detent is None else detent.as_array()
     # the kernel's drive is u_amp cos(omega (t - t_start) + phase)
     wall = time.perf_counter()
-    ns, status, t_event, z_final, t_final = _integrate(
-        z0, 0.0, dt, n_steps, every, params.mass, *params.lateral_mass_coefficients,
-        params.bending_stiffness, params.gravity, params.zeta,
-        params.rod_length, params.u_amp, params.omega, initial.phase, injection_length, max_step_phase,
-        values, slopes, d_alpha, alpha_max, out_t, out_z, out_ell, det)
+    if params.lumping == "elastica":
+        from . import lumping
+
+        if detent is not None:
+            raise ParameterError("detent is not implemented with lumping='elastica' (its own kernel, "
+                                 "reduced.lumping); use lumping='rayleigh' or no detent")
+        ns, status, t_event, z_final, t_final = lumping.integrate(
+            params, z0, dt, n_steps, every, initial.phase, injection_length, max_step_phase, out_t, out_z, out_ell)
+    else:
+        ns, status, t_event, z_final, t_final = _integrate(
+            z0, 0.0, dt, n_steps, every, params.mass, *params.lateral_mass_coefficients,
+            params.bending_stiffness, params.gravity, params.zeta,
+            params.rod_length, params.u_amp, params.omega, initial.phase, injection_length, max_step_phase,
+            values, slopes, d_alpha, alpha_max, out_t, out_z, out_ell, det)
     wall = time.perf_counter() - wall
     t_rel = out_t[:ns].copy()
     z = out_z[:ns].copy()
@@ -577,6 +591,9 @@ def simulate_direct(params: SystemParameters, duration: float, initial: Optional
     from scipy.integrate import solve_ivp
 
     _check_duration(duration, params.freq, samples_per_period)
+    if params.lumping == "elastica":
+        raise ParameterError("lumping='elastica' has no direct baseline (simulate_direct integrates the "
+                             "scalar-mass rules); use simulate")
     if initial is None:
         initial = counterphase_initial_state(params)
     m, B, g, zeta = params.mass, params.bending_stiffness, params.gravity, params.zeta

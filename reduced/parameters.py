@@ -12,7 +12,7 @@ from typing import Union
 
 __all__ = ["ParameterError", "SystemParameters", "PRESETS", "get_preset", "LUMPING_RULES", "RAYLEIGH_FACTOR"]
 
-LUMPING_RULES = ("paper", "none", "rayleigh")
+LUMPING_RULES = ("paper", "none", "rayleigh", "elastica")
 
 #: Rayleigh's equivalent lateral mass of a cantilever's own distributed mass, for the static deflection
 #: shape under a tip load: (33/140) gamma ell (the classical first-mode lumping).
@@ -52,13 +52,17 @@ class SystemParameters:
         freq, the paper's bar f [Hz], sleeve oscillation frequency.
     gravity : float
         g [m/s^2].
-    lumping : {'paper', 'none', 'rayleigh'} or float
+    lumping : {'paper', 'none', 'rayleigh', 'elastica'} or float
         How the reduced model's effective mass m = m_L + Delta m is formed: 'paper' lumps the whole rod
         (Delta m = gamma*L, as the paper does), 'none' ignores it (Delta m = 0), a float is an explicit
         Delta m [kg]. 'rayleigh' splits it: the whole rod slides with the tip, so the axial inertia and
         the weight carry m_L + gamma*L, but laterally the rod inside the sleeve rides with the sleeve and
         the bent part adds only (33/140) gamma*ell (Rayleigh), so the lateral inertia is
-        m_L + (33/140) gamma*ell, varying with ell.
+        m_L + (33/140) gamma*ell, varying with ell. 'elastica' gives the rod the reduced model's own
+        kinematics (the configurational elastica outside, sliding inside): a configuration-dependent
+        2x2 mass matrix, a drive coupling and the rod's weight potential (:mod:`reduced.lumping`); its
+        ``mass`` is m_L + gamma*L (axial, straight rod) and its ``lateral_mass`` the small-deflection
+        limit m_L + (33/140) gamma*ell, which also sets the damper as for 'rayleigh'.
     rod_width, rod_thickness : float
         Cross-section of the carbon-fibre strip [m] (Table 1); used by the MuJoCo engine only.
     """
@@ -92,8 +96,8 @@ class SystemParameters:
                     f"lumping = {self.lumping!r} is not one of {LUMPING_RULES} or an explicit Delta m in kg")
         else:
             _check("lumping (explicit Delta m, kg)", float(self.lumping), 0.0, 1e3, low_open=False)
-        if self.lumping == "rayleigh" and not self.tip_mass > 0.0:
-            raise ParameterError("tip_mass must be > 0 with lumping='rayleigh' (the lateral mass is m_L + "
+        if self.lumping in ("rayleigh", "elastica") and not self.tip_mass > 0.0:
+            raise ParameterError(f"tip_mass must be > 0 with lumping={self.lumping!r} (the lateral mass is m_L + "
                                  "(33/140) gamma ell and vanishes at ell = 0)")
         if not self.mass > 0.0:
             raise ParameterError(
@@ -104,7 +108,7 @@ class SystemParameters:
     @property
     def delta_mass(self) -> float:
         """Delta m [kg], the share of rod mass lumped into the tip by the reduced model."""
-        if self.lumping in ("paper", "rayleigh"):
+        if self.lumping in ("paper", "rayleigh", "elastica"):
             return self.rod_mass
         if self.lumping == "none":
             return 0.0
@@ -123,14 +127,14 @@ class SystemParameters:
 
     def lateral_mass(self, ell: float) -> float:
         """Lateral inertia of the tip [kg] at external length ``ell`` [m]."""
-        if self.lumping == "rayleigh":
+        if self.lumping in ("rayleigh", "elastica"):
             return self.tip_mass + RAYLEIGH_FACTOR * self.rod_density * ell
         return self.mass
 
     @property
     def lateral_mass_coefficients(self) -> tuple:
         """(m0, k) with lateral_mass(ell) = m0 + k ell [kg, kg/m]."""
-        if self.lumping == "rayleigh":
+        if self.lumping in ("rayleigh", "elastica"):
             return self.tip_mass, RAYLEIGH_FACTOR * self.rod_density
         return self.mass, 0.0
 

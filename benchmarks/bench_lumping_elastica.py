@@ -109,7 +109,8 @@ ALL = lumping.InertiaTable.COLUMNS
 MASS = ("G_xx", "G_xy", "G_yy", "g_x", "g_y")
 #: cumulative: each line switches on one more part of the derived Lagrangian
 ABLATIONS = (
-    ("small deflection, drive 33/140 gamma ell (= rayleigh without its u_g'^2 force)", (), RAYLEIGH_FACTOR),
+    ("small deflection, drive 33/140 gamma ell (= rayleigh without its u_g'^2 force; grad ell = e_y)", (),
+     RAYLEIGH_FACTOR),
     ("+ drive 3/8 gamma ell (the cubic shape's own sleeve coupling)", (), None),
     ("+ G_xx(alpha): a scalar lateral mass along the family", ("G_xx",), None),
     ("+ G_xy, G_yy, grad ell(alpha): cross and axial terms of M(q)", MASS, None),

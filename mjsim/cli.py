@@ -49,7 +49,8 @@ def _add_system_args(p: argparse.ArgumentParser, default_system: str = "B", freq
     g.add_argument("--tip-mass", type=float, help="m_L, lumped tip mass [kg]")
     g.add_argument("--rod-mass", type=float, help="gamma L, rod mass [kg]")
     g.add_argument("--lumping", type=_lumping,
-                   help="Delta m rule: 'paper' (gamma L), 'none' (0), 'rayleigh' (split axial/lateral) or a value in kg")
+                   help="Delta m rule: 'paper' (gamma L), 'none' (0), 'rayleigh' (split axial/lateral), 'elastica' "
+                        "(the rod's inertia on the elastica's own shape, reduced/lumping.py) or a value in kg")
     g.add_argument("--bending-stiffness", type=float, help="B [N m^2]")
     g.add_argument("--rod-length", type=float, help="L [m]")
     g.add_argument("--zeta", type=float, help="zeta, tip damping ratio [-]")

@@ -10,7 +10,7 @@ Two rods (SI units, paper symbols):
   ``ensemble`` starts perturbed by k * 1e-9 m at the tip.
 * the **real rod** (exp130: m_L = 130 g, gamma L = 67 g): MuJoCo from mass continuation (one per
   ensemble member, which also measures that route's reliability), against the reduced model under
-  ``paper``, ``rayleigh`` and ``none`` lumping, plus the uniform Delta m that reproduces the chain's
+  ``paper``, ``rayleigh``, ``elastica`` (reduced.lumping) and ``none`` lumping, plus the uniform Delta m that reproduces the chain's
   ell_mean at each frequency.
 
 The light rod's height residual gets an error budget (:func:`error_budget`): the effective exit (the
@@ -122,7 +122,7 @@ class CrosscheckConfig:
     budget_ds: bool = True
     real_rod: bool = True
     real_edges: bool = True
-    lumpings: tuple = ("paper", "rayleigh", "none")
+    lumpings: tuple = ("paper", "rayleigh", "elastica", "none")
     mass_step: float = 0.010
     mass_settle_seconds: float = 5.0
     mass_drift_tol: float = 0.05
@@ -156,7 +156,7 @@ class CrosscheckConfig:
         seconds of the chain. Its thresholds are not converged."""
         base = dict(height_freqs=(2.0, 2.5, 3.0), real_freqs=(2.5,), height_seconds=8.0, average_periods=16,
                     freq_step=0.1, step_seconds=4.0, hold_seconds=8.0, ensemble=2, reduced_ensemble=1,
-                    budget_ds=False, real_edges=False, lumpings=("paper", "rayleigh", "none"),
+                    budget_ds=False, real_edges=False, lumpings=("paper", "rayleigh", "elastica", "none"),
                     mass_settle_seconds=4.0, detent_phases=4, audit_periods=0, quick=True)
         base.update(over)
         return cls(**base)

@@ -20,7 +20,7 @@ from reduced.io import write_text_atomic
 __all__ = ["write_report"]
 
 _COLORS = {"reduced": "tab:blue", "mujoco": "tab:red", "paper": "tab:blue", "rayleigh": "tab:green",
-           "none": "tab:purple", "reduced_detent": "tab:orange"}
+           "elastica": "tab:brown", "none": "tab:purple", "reduced_detent": "tab:orange"}
 
 
 def _fmt(v, spec=".4f", none="–"):

@@ -176,8 +176,6 @@ class Simulation:
         if self.oscillator:
             return self._step_chunk(n)
         m, d = self.m, self.d
-        pen_lim = self._pen_limit
-        warn = self._warning_number
         step = mujoco.mj_step
         for _ in range(n):
             if self._window is not None and self._steps % WINDOW_EVERY == 0:
@@ -186,54 +184,38 @@ class Simulation:
             self._apply_controls()
             t_before = d.time          # MuJoCo may auto-reset the data (and its clock) on a bad state
             step(m, d)
-            if warn.any():
-                w = [mujoco.mjtWarning(i).name for i in np.flatnonzero(warn)]
-                self.failure = f"diverged: MuJoCo warning {', '.join(w)} in the step from t = {t_before:.6f} s"
+            if not self._guard(t_before, 1):
                 return False
-            if self._grace and d.time >= self.grace_until:
-                self._grace = False          # the start's overlap is resolved: guard from zero again
-                self._guard_max = 0.0
-            if d.ncon:
-                pen = -float(d.contact.dist.min())
-                if pen > self._guard_max:
-                    self._guard_max = pen
-                    if pen > self.max_penetration:
-                        self.max_penetration = pen
-                    lim = self.grace_limit if self._grace else pen_lim
-                    if pen > lim:
-                        self.failure = (f"diverged: penetration {pen * 1e3:.3f} mm exceeds "
-                                        f"{lim * 1e3:.3f} mm at t = {d.time:.6f} s")
-                        return False
-        if not np.isfinite(d.qpos).all() or not np.isfinite(d.qvel).all():
-            self.failure = f"diverged: non-finite state at t = {d.time:.6f} s"
-            return False
-        return True
+        return self._finite()
 
     def _step_chunk(self, n: int) -> bool:
         # chunks of at most self.chunk steps; single steps during a start grace, so the guard sees the
         # start's overlap being pushed out step by step as with the servo drive
         while n > 0:
             k = 1 if self._grace else min(n, self.chunk)
-            if not self._run_chunk(k):
+            if self._window is not None:
+                self._move_window()
+            self._steps += k
+            self._apply_controls()
+            t_before = self.d.time
+            mujoco.mj_step(self.m, self.d, nstep=k)
+            if not self._guard(t_before, k):
                 return False
             n -= k
-        return True
+        return self._finite()
 
-    def _run_chunk(self, n: int) -> bool:
-        m, d = self.m, self.d
-        if self._window is not None:
-            self._move_window()
-        self._steps += n
-        self._apply_controls()
-        t_before = d.time
-        mujoco.mj_step(m, d, nstep=n)
+    def _guard(self, t_before: float, n: int) -> bool:
+        """After ``n`` steps from ``t_before``: MuJoCo's warnings, the start grace's end, and the penetration
+        of the current contacts against the limit (the grace's while it lasts)."""
+        d = self.d
         warn = self._warning_number
         if warn.any():
             w = [mujoco.mjtWarning(i).name for i in np.flatnonzero(warn)]
-            self.failure = (f"diverged: MuJoCo warning {', '.join(w)} in the {n} steps from t = {t_before:.6f} s")
+            span = "the step" if n == 1 else f"the {n} steps"
+            self.failure = f"diverged: MuJoCo warning {', '.join(w)} in {span} from t = {t_before:.6f} s"
             return False
         if self._grace and d.time >= self.grace_until:
-            self._grace = False
+            self._grace = False          # the start's overlap is resolved: guard from zero again
             self._guard_max = 0.0
         if d.ncon:
             pen = -float(d.contact.dist.min())
@@ -246,6 +228,10 @@ class Simulation:
                     self.failure = (f"diverged: penetration {pen * 1e3:.3f} mm exceeds "
                                     f"{lim * 1e3:.3f} mm at t = {d.time:.6f} s")
                     return False
+        return True
+
+    def _finite(self) -> bool:
+        d = self.d
         if not np.isfinite(d.qpos).all() or not np.isfinite(d.qvel).all():
             self.failure = f"diverged: non-finite state at t = {d.time:.6f} s"
             return False

@@ -18,7 +18,7 @@ Each task returns a JSON-ready dict. With a store directory, every finished task
 completion order) and ``DIR/manifest.json`` records the study's parameters, the code and package
 versions and the task list. Running the same study on the same directory again (``resume``) recomputes
 nothing that finished with the same parameters, reruns a key whose parameters changed, and retries
-what failed. A failing task
+what failed, except a deterministic failure with the same parameters, which is kept. A failing task
 is retried up to ``retries`` times (not when its exception is marked ``deterministic``, a result of its
 parameters), then recorded with its error; the study goes on.
 """
@@ -100,10 +100,12 @@ class TaskOutcome:
     resumed: bool = False     # True when read back from the store instead of run
 
     fingerprint: Optional[str] = None
+    final: bool = False       # a deterministic failure: a result of the parameters, kept on resume
 
     def to_dict(self) -> dict:
         return {"key": self.key, "status": self.status, "value": self.value, "error": self.error,
-                "attempts": self.attempts, "wall": self.wall, "fingerprint": self.fingerprint}
+                "attempts": self.attempts, "wall": self.wall, "fingerprint": self.fingerprint,
+                "final": self.final}
 
 
 @dataclass
@@ -293,6 +295,10 @@ def run_tasks(tasks: Sequence[Task], store: Optional[os.PathLike] = None, *, job
             if rec is not None and rec.get("status") == "done":
                 outcomes[t.key] = TaskOutcome(t.key, "done", rec.get("value"), None, int(rec.get("attempts", 1)),
                                               float(rec.get("wall", 0.0)), resumed=True)
+            elif rec is not None and rec.get("final"):
+                # failed deterministically for these parameters: running it again gives the same failure
+                outcomes[t.key] = TaskOutcome(t.key, "failed", None, rec.get("error"), int(rec.get("attempts", 1)),
+                                              0.0, resumed=True, fingerprint=t.fingerprint, final=True)
             elif rec is not None:
                 earlier_attempts[t.key] = int(rec.get("attempts", 0))
     todo = [t for t in tasks if t.key not in outcomes]
@@ -304,7 +310,8 @@ def run_tasks(tasks: Sequence[Task], store: Optional[os.PathLike] = None, *, job
         if res["ok"]:
             o = TaskOutcome(t.key, "done", res["value"], None, attempts, res["wall"], fingerprint=t.fingerprint)
         else:
-            o = TaskOutcome(t.key, "failed", None, res["error"], attempts, 0.0, fingerprint=t.fingerprint)
+            o = TaskOutcome(t.key, "failed", None, res["error"], attempts, 0.0, fingerprint=t.fingerprint,
+                            final=not res["retry"])
         outcomes[t.key] = o
         if store_p is not None:
             write_json(store_p / "tasks" / f"{t.key}.json", o.to_dict())

@@ -113,6 +113,13 @@ def test_deterministic_failures_are_not_retried(tmp_path):
     run = run_tasks([Task("x", "test_execution:lost", dict(counter=counter))], tmp_path / "s", jobs=1, retries=3)
     assert run["x"].status == "failed" and run["x"].attempts == 1
     assert Path(counter).read_text().split() == ["lost"]
+    # resumed: a deterministic failure with the same parameters is a result, kept without running again
+    again = run_tasks([Task("x", "test_execution:lost", dict(counter=counter))], tmp_path / "s", jobs=1, retries=3)
+    assert again["x"].status == "failed" and again["x"].resumed and again["x"].final
+    assert Path(counter).read_text().split() == ["lost"]
+    # other parameters under the key: run again
+    run_tasks([Task("x", "test_execution:lost", dict(counter=counter + "2"))], tmp_path / "s", jobs=1)
+    assert Path(counter + "2").read_text().split() == ["lost"]
 
 
 def test_changed_parameters_under_a_stored_key_are_rerun(tmp_path):

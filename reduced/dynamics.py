@@ -133,6 +133,81 @@ def _force(x, y, B, values, slopes, d_alpha, alpha_max):
     return s * fx, s * fy, r / rho, _RUNNING
 
 
+# ---- the flare extension (reduced.flare) ----
+
+@njit(cache=True, fastmath=_FASTMATH)
+def _flare_family(x, y, values, slopes, d_alpha, alpha_max):
+    """The family through a tip at (x >= 0, y) of a clamp frame: (N_x / B, N_y / B) [1/m^2], free length
+    [m], base curvature [1/m], status."""
+    r = math.sqrt(x * x + y * y)
+    a = math.atan2(x, y)
+    if not (a <= alpha_max) or r <= 0.0:
+        return 0.0, 0.0, r, 0.0, _FOLDED
+    i, t = _cell(a, d_alpha, values.shape[0])
+    s = 1.0 / (r * r)
+    ell = r / _hermite(values, slopes, d_alpha, i, t, 2)
+    return (s * _hermite(values, slopes, d_alpha, i, t, 0), s * _hermite(values, slopes, d_alpha, i, t, 1), ell,
+            _hermite(values, slopes, d_alpha, i, t, 4) / ell, _RUNNING)
+
+
+@njit(cache=True, fastmath=_FASTMATH)
+def _leaving_at(z, ax, y, a, c, values, slopes, d_alpha, alpha_max):
+    """The free part leaving the flare at height z (tip at (ax >= 0, y)): (base curvature - flare curvature,
+    N_x / B, N_y / B in the sleeve frame, free length, status)."""
+    st = z / c
+    ct = math.sqrt(max(1.0 - st * st, 1e-300))
+    g = a * (1.0 - ct)
+    phi = math.atan(a * st / (c * ct))
+    kappa_flare = a * c / (a * a * st * st + c * c * ct * ct) ** 1.5
+    cp, sp = math.cos(phi), math.sin(phi)
+    dx, dy = ax - g, y - z
+    fx, fy, ell, kappa, status = _flare_family(dx * cp - dy * sp, dx * sp + dy * cp, values, slopes, d_alpha, alpha_max)
+    return kappa - kappa_flare, fx * cp + fy * sp, -fx * sp + fy * cp, ell, status
+
+
+@njit(cache=True, fastmath=_FASTMATH)
+def _flare_force(x, y, B, fl, values, slopes, d_alpha, alpha_max):
+    """Tip force (N_x, N_y) [N], external length ell [m] and status with the rod wrapping the flare ``fl``
+    (R_f, c); the same returns as ``reduced.dynamics._force``."""
+    c = fl[1]
+    a = c * c / fl[0]
+    ax = abs(x)
+    res, fx, fy, ell_free, status = _leaving_at(0.0, ax, y, a, c, values, slopes, d_alpha, alpha_max)
+    z_star = 0.0
+    if status == _RUNNING and res > 0.0:
+        # wrapped: bisect for the separation height, where the free part's base curvature is the flare's
+        lo, hi = 0.0, 0.999 * c
+        res_hi, fx, fy, ell_free, status = _leaving_at(hi, ax, y, a, c, values, slopes, d_alpha, alpha_max)
+        if status != _RUNNING or res_hi > 0.0:
+            return 0.0, 0.0, 0.0, _FOLDED        # wraps past the flare's top: outside the model
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            r_mid, fx, fy, ell_free, status = _leaving_at(mid, ax, y, a, c, values, slopes, d_alpha, alpha_max)
+            if status != _RUNNING:
+                return 0.0, 0.0, 0.0, _FOLDED
+            if r_mid > 0.0:
+                lo = mid
+            else:
+                hi = mid
+            if hi - lo < 1e-10:
+                break
+        z_star = 0.5 * (lo + hi)
+        res, fx, fy, ell_free, status = _leaving_at(z_star, ax, y, a, c, values, slopes, d_alpha, alpha_max)
+    if status != _RUNNING:
+        return 0.0, 0.0, ell_free, status
+    if x < 0.0:
+        fx = -fx
+    return B * fx, B * fy, z_star + ell_free, _RUNNING
+
+
+@njit(cache=True, fastmath=_FASTMATH)
+def _tip_force(x, y, B, values, slopes, d_alpha, alpha_max, fl):
+    """The paper's sharp exit (fl[0] == 0) or the rod wrapping the flare fl = (R_f, c)."""
+    if fl[0] > 0.0:
+        return _flare_force(x, y, B, fl, values, slopes, d_alpha, alpha_max)
+    return _force(x, y, B, values, slopes, d_alpha, alpha_max)
+
+
 @njit(cache=True, fastmath=_FASTMATH)
 def _ell_gradient(x, y, values, slopes, d_alpha):
     """(d ell/dx, d ell/dy) of ell = r / rho(alpha), alpha = atan2(|x|, y)."""
@@ -166,13 +241,13 @@ def _detent_amplitude(det, th):
 
 
 @njit(cache=True, fastmath=_FASTMATH)
-def _rhs(t, z, m, m_lat0, m_lat1, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max, det):
+def _rhs(t, z, m, m_lat0, m_lat1, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max, det, fl):
     """Accelerations. m: axial mass and weight; lateral mass m_lat0 + m_lat1 ell.
 
     With m_lat1 != 0 ('rayleigh') the equations are Lagrange's for T = m_lat(ell) X'^2 / 2 + m y'^2 / 2
     (X' = x' + u_g' the absolute lateral velocity), so energy is conserved without drive and damping.
     """
-    nx, ny, ell, st = _force(z[0], z[1], B, values, slopes, d_alpha, alpha_max)
+    nx, ny, ell, st = _tip_force(z[0], z[1], B, values, slopes, d_alpha, alpha_max, fl)
     m_lat = m_lat0 + m_lat1 * ell
     c = 2.0 * zeta * math.sqrt(3.0 * m_lat * B / (ell * ell * ell)) if ell > 0.0 else 0.0
     wt = omega * t + phase
@@ -198,7 +273,7 @@ def _rhs(t, z, m, m_lat0, m_lat1, B, g, zeta, u_amp, omega, phase, values, slope
 
 @njit(cache=True, fastmath=_FASTMATH)
 def _integrate(z0, t0, dt, n_steps, sample_every, m, m_lat0, m_lat1, B, g, zeta, L, u_amp, omega, phase, ell_inject,
-               max_phase, values, slopes, d_alpha, alpha_max, out_t, out_z, out_ell, det):
+               max_phase, values, slopes, d_alpha, alpha_max, out_t, out_z, out_ell, det, fl):
     """RK4 from t0 for n_steps of dt; writes samples every ``sample_every`` steps.
 
     Each step is subdivided so that h sqrt(3B/(m_lat ell^3)) <= max_phase and |y'| h <= ell_inject / 4
@@ -211,7 +286,7 @@ def _integrate(z0, t0, dt, n_steps, sample_every, m, m_lat0, m_lat1, B, g, zeta,
     k3 = np.empty(4)
     k4 = np.empty(4)
     tmp = np.empty(4)
-    _, _, ell, st = _force(z[0], z[1], B, values, slopes, d_alpha, alpha_max)
+    _, _, ell, st = _tip_force(z[0], z[1], B, values, slopes, d_alpha, alpha_max, fl)
     out_t[0] = t0
     out_z[0, :] = z
     out_ell[0] = ell
@@ -227,19 +302,19 @@ def _integrate(z0, t0, dt, n_steps, sample_every, m, m_lat0, m_lat1, B, g, zeta,
         for sub in range(n_sub):
             ts = t0 + step * dt + sub * h
             ell_prev = ell
-            a0, a1, a2, a3, _, s1 = _rhs(ts, z, m, m_lat0, m_lat1, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max, det)
+            a0, a1, a2, a3, _, s1 = _rhs(ts, z, m, m_lat0, m_lat1, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max, det, fl)
             k1[0] = a0; k1[1] = a1; k1[2] = a2; k1[3] = a3
             for j in range(4):
                 tmp[j] = z[j] + 0.5 * h * k1[j]
-            a0, a1, a2, a3, _, s2 = _rhs(ts + 0.5 * h, tmp, m, m_lat0, m_lat1, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max, det)
+            a0, a1, a2, a3, _, s2 = _rhs(ts + 0.5 * h, tmp, m, m_lat0, m_lat1, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max, det, fl)
             k2[0] = a0; k2[1] = a1; k2[2] = a2; k2[3] = a3
             for j in range(4):
                 tmp[j] = z[j] + 0.5 * h * k2[j]
-            a0, a1, a2, a3, _, s3 = _rhs(ts + 0.5 * h, tmp, m, m_lat0, m_lat1, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max, det)
+            a0, a1, a2, a3, _, s3 = _rhs(ts + 0.5 * h, tmp, m, m_lat0, m_lat1, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max, det, fl)
             k3[0] = a0; k3[1] = a1; k3[2] = a2; k3[3] = a3
             for j in range(4):
                 tmp[j] = z[j] + h * k3[j]
-            a0, a1, a2, a3, _, s4 = _rhs(ts + h, tmp, m, m_lat0, m_lat1, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max, det)
+            a0, a1, a2, a3, _, s4 = _rhs(ts + h, tmp, m, m_lat0, m_lat1, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max, det, fl)
             k4[0] = a0; k4[1] = a1; k4[2] = a2; k4[3] = a3
             if s1 + s2 + s3 + s4 != 0:
                 return ns, _FOLDED, ts, z, ts       # z: the last valid state, at ts
@@ -249,7 +324,7 @@ def _integrate(z0, t0, dt, n_steps, sample_every, m, m_lat0, m_lat1, B, g, zeta,
             for j in range(4):
                 if not math.isfinite(z[j]):
                     return ns, _NONFINITE, te, z, te
-            _, _, ell, st = _force(z[0], z[1], B, values, slopes, d_alpha, alpha_max)
+            _, _, ell, st = _tip_force(z[0], z[1], B, values, slopes, d_alpha, alpha_max, fl)
             if st != _RUNNING:
                 return ns, st, te, z, te
             if ell < ell_inject:
@@ -360,7 +435,7 @@ def _check_run_args(duration: float, steps_per_period: int, samples_per_period: 
 def simulate(params: SystemParameters, duration: float, initial: Optional[TipInitialState] = None, *,
              steps_per_period: int = 100, samples_per_period: int = 100,
              injection_length: float = INJECTION_LENGTH, t_start: float = 0.0,
-             max_step_phase: float = MAX_STEP_PHASE, detent=None) -> SimulationResult:
+             max_step_phase: float = MAX_STEP_PHASE, detent=None, flare=None) -> SimulationResult:
     """Integrate the reduced model for ``duration`` seconds.
 
     Parameters
@@ -384,6 +459,10 @@ def simulate(params: SystemParameters, duration: float, initial: Optional[TipIni
         respect it (only at short external lengths, far below resonance).
     detent : reduced.detent.Detent, optional
         The cell detent of a chain's exit, an extension of the paper's model (default: none).
+    flare : reduced.flare.Flare, optional
+        A curved exit the rod wraps (the MuJoCo guide's flare), an extension of the paper's model (default:
+        none, the sharp exit). ``ell`` is then measured from the flare's vertex; the other observables
+        (theta_tip, moment, energy) are the sharp-exit family's at the same tip.
 
     Returns
     -------
@@ -412,14 +491,16 @@ def simulate(params: SystemParameters, duration: float, initial: Optional[TipIni
     z0 = initial.as_array().astype(float)
     from .detent import OFF
     det = OFF if detent is None else detent.as_array()
+    from . import flare as _flare
+    fl = _flare.OFF if flare is None else flare.as_array()
     # the kernel's drive is u_amp cos(omega (t - t_start) + phase)
     wall = time.perf_counter()
     if params.lumping == "elastica":
         from . import lumping
 
-        if detent is not None:
-            raise ParameterError("detent is not implemented with lumping='elastica' (its own kernel, "
-                                 "reduced.lumping); use lumping='rayleigh' or no detent")
+        if detent is not None or flare is not None:
+            raise ParameterError("detent and flare are not implemented with lumping='elastica' (its own kernel, "
+                                 "reduced.lumping); use lumping='rayleigh' or neither")
         ns, status, t_event, z_final, t_final = lumping.integrate(
             params, z0, dt, n_steps, every, initial.phase, injection_length, max_step_phase, out_t, out_z, out_ell)
     else:
@@ -427,7 +508,7 @@ def simulate(params: SystemParameters, duration: float, initial: Optional[TipIni
             z0, 0.0, dt, n_steps, every, params.mass, *params.lateral_mass_coefficients,
             params.bending_stiffness, params.gravity, params.zeta,
             params.rod_length, params.u_amp, params.omega, initial.phase, injection_length, max_step_phase,
-            values, slopes, d_alpha, alpha_max, out_t, out_z, out_ell, det)
+            values, slopes, d_alpha, alpha_max, out_t, out_z, out_ell, det, fl)
     wall = time.perf_counter() - wall
     t_rel = out_t[:ns].copy()
     z = out_z[:ns].copy()
@@ -451,7 +532,8 @@ def simulate(params: SystemParameters, duration: float, initial: Optional[TipIni
                   "initial": initial.__dict__, "final_state": final.__dict__,
                   "detent": None if detent is None else {"ds": detent.ds, "psi": detent.psi, "scale": detent.scale,
                                                          "theta_table": list(detent.theta_table),
-                                                         "pp_table": list(detent.pp_table)}},
+                                                         "pp_table": list(detent.pp_table)},
+                  "flare": None if flare is None else {"radius": flare.radius, "height": flare.height}},
     )
 
 

@@ -274,11 +274,15 @@ class ReducedEngine:
         Output samples per period (must divide ``steps_per_period``).
     detent : reduced.detent.Detent, optional
         The cell detent of a chain's exit (an extension of the paper's model; default none).
+    flare : reduced.flare.Flare, optional
+        A curved exit that the rod wraps (the MuJoCo guide's flare; an extension; default none, the
+        paper's sharp exit).
     """
 
     steps_per_period: int = 100
     samples_per_period: int = 100
     detent: Optional[Any] = None
+    flare: Optional[Any] = None
     name: str = field(default="reduced", init=False)
 
     @property
@@ -292,6 +296,8 @@ class ReducedEngine:
              "samples_per_period": self.samples_per_period}
         if self.detent is not None:
             d["detent"] = {"ds": self.detent.ds, "psi": self.detent.psi, "scale": self.detent.scale}
+        if self.flare is not None:
+            d["flare"] = {"radius": self.flare.radius, "height": self.flare.height}
         return d
 
     def initial(self, params: SystemParameters, start: Optional[Start]):
@@ -327,7 +333,8 @@ class ReducedEngine:
         if whole_periods:
             duration += _to_phase_zero(ini.phase + params.omega * duration) / params.omega
         res = dynamics.simulate(params, duration, ini, steps_per_period=self.steps_per_period,
-                                samples_per_period=self.samples_per_period, t_start=t0, detent=self.detent)
+                                samples_per_period=self.samples_per_period, t_start=t0, detent=self.detent,
+                                flare=self.flare)
         res.metadata["start"] = info.get("start")
         res.metadata["start_info"] = info
         res.final_state = state_of(res)

@@ -139,7 +139,7 @@ def test_elastica_option_validates_its_inputs():
         EXP130.replace(lumping="elastica", tip_mass=0.0)
     with pytest.raises(ParameterError, match="lumping = 'elastic' is not one of .*'elastica'"):
         EXP130.replace(lumping="elastic")
-    with pytest.raises(ParameterError, match="detent is not implemented with lumping='elastica'"):
+    with pytest.raises(ParameterError, match="detent and flare are not implemented with lumping='elastica'"):
         simulate(p, 0.1, detent=Detent(ds=0.01))
     with pytest.raises(ParameterError, match="lumping='elastica' has no direct baseline"):
         simulate_direct(p, 0.1)

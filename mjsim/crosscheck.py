@@ -17,7 +17,7 @@ The light rod's height residual gets an error budget (:func:`error_budget`): the
 highest loaded guide contact above the flare vertex, measured), the integrator's damping (the reduced
 model rerun with zeta + zeta_num, zeta_num = pi f h measured by free decay in
 ``benchmarks/bench_validation.txt``), the 2 g rod's distributed inertia (reduced model under
-``rayleigh``), and the chain's ds (a run at 2N).
+``rayleigh``), the guide's flare (the reduced model with ``reduced.flare``), and the chain's ds (a run at 2N).
 
 Everything is a set of tasks for :func:`reduced.execution.run_tasks` (local processes, or Dask), stored
 in the output directory and resumable. :func:`write_report` turns the store into ``crosscheck.json``,
@@ -38,6 +38,7 @@ import numpy as np
 from reduced.detent import Detent
 from reduced.engine import EngineState, MassContinuationStart, OrbitStart, ReducedEngine, orbit_tip_state
 from reduced.execution import Task, run_tasks
+from reduced.flare import Flare
 from reduced.io import write_json
 from reduced.parameters import ParameterError, SystemParameters, get_preset
 
@@ -468,6 +469,11 @@ def error_budget(cfg: CrosscheckConfig, outcomes: dict) -> list:
         r_damp = height(ReducedEngine(), p.replace(freq=f, zeta=p.zeta + zeta_num), st, cfg.height_seconds, n)["row"]
         # the 2 g rod's distributed lateral inertia
         r_rod = height(ReducedEngine(), p.replace(freq=f, lumping="rayleigh"), st, cfg.height_seconds, n)["row"]
+        # the guide's flare, which the rod wraps where its exit curvature exceeds 1/R_f (reduced.flare)
+        g = cfg.mujoco().model_settings().guide
+        fl = Flare(g.flare_radius, g.flare_height) if g.flare_radius > 0 and g.exit_shape == "ellipsoid" else None
+        r_flare = height(ReducedEngine(flare=fl), p.replace(freq=f), st, cfg.height_seconds, n)["row"] \
+            if fl is not None else None
         ser = mj["series"]
         t = np.asarray(ser["t"], float)
         sel = t >= t[-1] - n / f - 1e-12
@@ -483,6 +489,7 @@ def error_budget(cfg: CrosscheckConfig, outcomes: dict) -> list:
                "zeta_num": zeta_num,
                "term_damping": r_damp.get("ell_mean", math.nan) - ell_red,
                "term_rod_inertia": r_rod.get("ell_mean", math.nan) - ell_red,
+               "term_flare": None if r_flare is None else r_flare.get("ell_mean", math.nan) - ell_red,
                "term_ds": None}
         k_ds = f"light-height-mujoco-N{2 * cfg.n_segments}-{_fkey(f)}"
         if k_ds in outcomes and outcomes[k_ds].value and outcomes[k_ds].value["row"]["outcome"] == "sustained":
@@ -490,7 +497,7 @@ def error_budget(cfg: CrosscheckConfig, outcomes: dict) -> list:
             # monotone (benchmarks/bench_light_rod.txt), the quasi-periodic scatter is of the same size
             row["ell_mujoco_2N"] = outcomes[k_ds].value["row"]["ell_mean"]
             row["term_ds"] = ell_mj - row["ell_mujoco_2N"]
-        terms = [row["term_geometry"], row["term_damping"], row["term_rod_inertia"], row["term_ds"]]
+        terms = [row["term_geometry"], row["term_damping"], row["term_rod_inertia"], row["term_flare"], row["term_ds"]]
         row["explained"] = float(sum(x for x in terms if x is not None and math.isfinite(x)))
         row["unexplained"] = row["residual"] - row["explained"]
         row["unexplained_rel"] = row["unexplained"] / ell_red

@@ -264,15 +264,18 @@ def _markdown(cfg, s: dict) -> str:
                  "shape other than the configurational one); *damping*, the reduced model rerun with ζ + ζ_num, "
                  "ζ_num = π f̄ h (the discrete integrator's damping, measured by free decay in "
                  "`benchmarks/bench_validation.txt`); *rod inertia*, the reduced model under `rayleigh` for the 2 g "
-                 "rod; *ds*, the chain at N against 2N (where run). *exit* is the mean height of the highest loaded "
+                 "rod; *flare*, the reduced model with the rod wrapping the guide's flare (`reduced.flare`: where "
+                 "the exit curvature exceeds 1/R_f the free part leaves the flare higher up, tilted); *ds*, the "
+                 "chain at N against 2N (where run). The terms are run one at a time and added. *exit* is the mean height of the highest loaded "
                  "guide contact above the flare vertex (reported, not a term: a rod on a curved flare leaves it "
                  "tilted, so its free length is not ℓ − exit), and ℓ − exit is the length from that contact.\n")
-        L.append("| f̄ [Hz] | MuJoCo − reduced | geometry | damping | rod inertia | ds | unexplained | unexplained [%] | exit | ℓ from exit contact [m] |")
-        L.append("|---|---|---|---|---|---|---|---|---|---|")
+        L.append("| f̄ [Hz] | MuJoCo − reduced | geometry | damping | rod inertia | flare | ds | unexplained | unexplained [%] | exit | ℓ from exit contact [m] |")
+        L.append("|---|---|---|---|---|---|---|---|---|---|---|")
         for b in lr["error_budget"]:
             mm = lambda v: _fmt(None if v is None else v * 1e3, "+.2f")  # noqa: E731
             L.append(f"| {b['freq']:.2f} | {mm(b['residual'])} | {mm(b['term_geometry'])} | {mm(b['term_damping'])} | "
-                     f"{mm(b['term_rod_inertia'])} | {mm(b['term_ds'])} | {mm(b['unexplained'])} | "
+                     f"{mm(b['term_rod_inertia'])} | {mm(b.get('term_flare'))} | {mm(b['term_ds'])} | "
+                     f"{mm(b['unexplained'])} | "
                      f"{_fmt(b['unexplained_rel'] * 100, '+.2f')} | {mm(b['exit_height_mean'])} | "
                      f"{_fmt(b['ell_mujoco_from_effective_exit'])} |")
         L.append("")

@@ -404,7 +404,7 @@ class FrameMaker:
                                                if self.s.slow_motion != 1 else ""),
                  f"f\u0304 = {p.freq:.2f} Hz   \u016b_g = {p.u_amp * 1e3:.2f} mm",
                  f"\u2113 = {ell:.4f} m", f"\u03b8_tip = {th:+.3f} rad",
-                 f"MuJoCo N = {rec.info.get('n_segments')}: {r.outcome}{ev}"]
+                 f"MuJoCo N = {getattr(r, 'metadata', {}).get('n_segments', rec.info.get('n_segments'))}: {r.outcome}{ev}"]
         if g is not None:
             gev = "" if g.t_event is None else f" at {g.t_event - rec.t0:.2f} s"
             lines.append(f"reduced (orange): {g.outcome}{gev}")

@@ -97,7 +97,7 @@ def strobe_caption(rec: Recording, short: bool = False) -> list:
         return [head, ell_line, f"MuJoCo: {r.outcome}{ev}"]
     n = len(rec.frame_t)
     lines = [head, f"t = {a - rec.t0:.2f}\u2013{b - rec.t0:.2f} s, {n} exposures", ell_line,
-             f"MuJoCo N = {rec.info.get('n_segments')}: {r.outcome}{ev}"]
+             f"MuJoCo N = {getattr(r, 'metadata', {}).get('n_segments', rec.info.get('n_segments'))}: {r.outcome}{ev}"]
     if rec.ghost is not None:
         lines.append(f"reduced (orange): {rec.ghost.outcome}")
     return lines

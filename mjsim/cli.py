@@ -558,6 +558,25 @@ def _add_render_args(p: argparse.ArgumentParser, *, width: int = 640, height: in
     n = p.add_argument_group("MuJoCo numerics")
     n.add_argument("--n-segments", type=int, default=80, help="capsules N of the chain, ds = L/N, 8-640 (default 80)")
     n.add_argument("--timestep", type=float, default=1e-4, help="time step h [s], 1e-6 to 5e-4 (default 1e-4)")
+    n.add_argument("--drive", choices=("oscillator", "servo"), default="oscillator",
+                   help="sleeve drive: a free oscillator re-phased every sample (default) or the per-step PD servo")
+    n.add_argument("--fine-band", metavar="ELL_LO,ELL_HI",
+                   help="graded chain: the rod that passes the exit while ell [m] is in this band gets segments "
+                        "of ds / --fine-factor")
+    n.add_argument("--fine-factor", type=int, default=2, help="graded chain: band segments per ds [-], 2-8 (default 2)")
+
+
+def _render_model_settings(args):
+    """The MuJoCo model settings of the render commands (the same flags as the other MuJoCo commands);
+    call after :func:`_render_backend` (mjsim.builder imports mujoco)."""
+    from mjsim.builder import ModelSettings
+
+    try:
+        return ModelSettings(n_segments=args.n_segments, timestep=args.timestep, fine_band=_fine_band(args.fine_band),
+                             fine_factor=args.fine_factor, drive=args.drive)
+    except ParameterError as e:
+        raise CLIError(str(e).replace("n_segments", "--n-segments").replace("timestep", "--timestep")
+                       .replace("fine_factor", "--fine-factor").replace("fine_band", "--fine-band"))
 
 
 def _render_settings(args, **kw):
@@ -573,6 +592,9 @@ def _render_settings(args, **kw):
         raise CLIError(f"--n-segments = {args.n_segments} must be an integer in [8, 640]")
     if not (math.isfinite(args.timestep) and 1e-6 <= args.timestep <= 5e-4):
         raise CLIError(f"--timestep = {args.timestep!r} s must lie in [1e-6, 5e-4]")
+    _fine_band(args.fine_band)        # checked here; the model settings are made after mujoco's import
+    if not (isinstance(args.fine_factor, int) and 2 <= args.fine_factor <= 8):
+        raise CLIError(f"--fine-factor = {args.fine_factor} must be an integer in [2, 8]")
     return RenderSettings(width=args.width, height=args.height, camera=args.camera, rod_scale=args.rod_scale,
                           trace=not args.no_trace, hud=not args.no_hud,
                           ghost=None if args.ghost == "none" else args.ghost, quality=args.quality, **kw)
@@ -642,7 +664,8 @@ def cmd_video(args) -> int:
     from mjsim.render import record_run, video_offsets, write_video
 
     rec = record_run(p, args.duration, start, frame_offsets=video_offsets(args.duration, settings),
-                     n_segments=args.n_segments, timestep=args.timestep, ghost=settings.ghost, progress=_show(args))
+                     n_segments=args.n_segments, timestep=args.timestep, settings=_render_model_settings(args),
+                     ghost=settings.ghost, progress=_show(args))
     meta = write_video(rec, settings, out, progress=_show(args), snapshot=snapshot)
     r = rec.result
     summary = {"outcome": r.outcome, "message": r.message, **meta, "gl_backend": backend,
@@ -683,8 +706,8 @@ def cmd_strobe(args) -> int:
     recs = []
     for q, st in zip(plist, starts):
         recs.append(record_strobe(q, args.duration, st, periods=args.periods, exposures=args.exposures,
-                                  n_segments=args.n_segments, timestep=args.timestep, ghost=settings.ghost,
-                                  progress=_show(args)))
+                                  n_segments=args.n_segments, timestep=args.timestep,
+                                  settings=_render_model_settings(args), ghost=settings.ghost, progress=_show(args)))
     img = gallery_image(recs, settings) if args.gallery else strobe_image(recs[0], settings)
     write_png(img, out)
     panels = [{"freq": r.result.params.freq, "outcome": r.result.outcome, "message": r.result.message,

@@ -160,7 +160,8 @@ def _start_name(start) -> str:
 
 
 def record_run(params, duration: float, start=None, *, frame_offsets, n_segments: int = 80,
-               timestep: float = 1e-4, ghost: Optional[str] = None, progress: bool = False) -> Recording:
+               timestep: float = 1e-4, settings=None, ghost: Optional[str] = None,
+               progress: bool = False) -> Recording:
     """Simulate a MuJoCo run and keep what rendering needs.
 
     Parameters
@@ -174,6 +175,8 @@ def record_run(params, duration: float, start=None, *, frame_offsets, n_segments
         Frame times after the start [s], increasing; those after the run's end are dropped.
     n_segments, timestep : int, float
         MuJoCo N and requested step h [s] (:class:`~mjsim.engine.MujocoEngine`).
+    settings : mjsim.builder.ModelSettings, optional
+        Full model settings (drive, graded chain, ...); then N and h come from it.
     ghost : {None, 'reduced'}
         Also run the reduced model from the same start (an orbit or counterphase start).
     progress : bool
@@ -190,7 +193,7 @@ def record_run(params, duration: float, start=None, *, frame_offsets, n_segments
     offsets = np.asarray(frame_offsets, dtype=float)
     if offsets.ndim != 1 or (offsets.size > 1 and np.any(np.diff(offsets) <= 0)):
         raise ValueError("frame_offsets must be an increasing 1-D sequence of times [s]")
-    engine = MujocoEngine(n_segments=n_segments, timestep=timestep)
+    engine = MujocoEngine(n_segments=n_segments, timestep=timestep, settings=settings)
     bar = None
     if progress:
         from tqdm import tqdm

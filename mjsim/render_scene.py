@@ -36,6 +36,8 @@ COLORS = {
 #: Roller radius and pitch of the drawn sleeve [m] (decoration only: the guide is the model's walls).
 ROLLER_RADIUS = 0.005
 ROLLER_PITCH = 0.016
+#: Narrowest the rod is drawn [px] (a thinner line breaks up into dashes).
+MIN_ROD_PX = 2.0
 #: Slices and stacks of curved geoms in 'fast' quality (MuJoCo's defaults: 28 and 16).
 FAST_SLICES = 12
 FAST_STACKS = 6
@@ -124,7 +126,7 @@ class Look:
     width, height : int
         Frame size [px].
     rod_scale : float
-        Visual thickness of the rod over its real thickness H [-].
+        Visual thickness of the rod over its real thickness H [-] (at least :data:`MIN_ROD_PX` pixels).
     quality : {'fast', 'high'}
         'fast': no shadows, reflections or multisampling (software rendering); 'high': shadows from the key
         light and 4x multisampling (for a machine with a GPU).
@@ -168,6 +170,14 @@ class Look:
             gid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, name)
             if gid >= 0:
                 m.geom_group[gid] = hide
+        if camera == "auto" and camera_pos is not None:
+            cam_y, fovy = float(camera_pos[1]), float(camera_fovy)
+        else:
+            c0 = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_CAMERA, "front" if camera == "auto" else camera)
+            cam_y, fovy = (float(m.cam_pos[c0][1]), float(m.cam_fovy[c0])) if c0 >= 0 else (-1.0, 40.0)
+        # never thinner than MIN_ROD_PX pixels at the rod's plane (y = 0), whatever the frame size
+        mpp = 2.0 * abs(cam_y) * math.tan(math.radians(fovy) / 2.0) / height
+        self.H_vis = max(self.H_vis, MIN_ROD_PX * mpp)
         caps = _geom_ids(m, "rod_", "_capsule")
         m.geom_size[caps, 0] = 0.5 * self.H_vis
         m.geom_rbound[caps] += 0.5 * (self.H_vis - p.rod_thickness)

@@ -37,12 +37,12 @@ def strobe_offsets(duration: float, period: float, periods: int, exposures: int)
 
 
 def record_strobe(params, duration: float, start=None, *, periods: int = 1, exposures: int = 12,
-                  n_segments: int = 80, timestep: float = 1e-4, ghost: Optional[str] = None,
+                  n_segments: int = 80, timestep: float = 1e-4, settings=None, ghost: Optional[str] = None,
                   progress: bool = False) -> Recording:
     """A run recorded at the exposure times of its last ``periods`` periods (:func:`record_run`)."""
     offs = strobe_offsets(duration, params.period, periods, exposures)
     rec = record_run(params, duration, start, frame_offsets=offs, n_segments=n_segments, timestep=timestep,
-                     ghost=ghost, progress=progress)
+                     settings=settings, ghost=ghost, progress=progress)
     rec.info.update({"periods": periods, "exposures": exposures, "window": (float(offs[0]), float(offs[-1]))})
     return rec
 

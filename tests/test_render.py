@@ -274,6 +274,8 @@ def test_auto_tries_every_back_end_and_names_each():
     (["video", "--trace-length", "-1"], "--trace-length"),
     (["video", "--rod-scale", "100"], "--rod-scale"),
     (["video", "--n-segments", "4"], "--n-segments"),
+    (["video", "--fine-band", "0.5,0.4"], "--fine-band"),
+    (["video", "--fine-factor", "9"], "--fine-factor"),
     (["video", "--out", "clip.avi"], "--out"),
     (["video", "--width", "161", "--out", "clip.mp4"], "even"),
     (["video", "--out", "/proc/no_such_dir/clip.mp4"], "--out"),

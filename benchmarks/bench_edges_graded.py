@@ -61,7 +61,7 @@ def main(argv=None):
                      f"{r['t_end']:.1f} |")
     if crit:
         lines.append(f"upper edge: median {np.median(crit):.3f} Hz, min-max {min(crit):.2f}-{max(crit):.2f} Hz "
-                     f"over {len(crit)} members (uniform N = 80: median 2.90, 2.85-2.95; reduced 3.65)")
+                     f"over {len(crit)} members (uniform N = 80 with the servo drive, docs/crosscheck_default: median 2.90, 2.85-2.95; reduced 3.65)")
     print("\n".join(lines))
     return lines
 

@@ -452,7 +452,10 @@ def error_budget(cfg: CrosscheckConfig, outcomes: dict) -> list:
 
     rows = []
     p = cfg.light_params()
-    h = cfg.mujoco().model_settings().timestep
+    st_mj = cfg.mujoco().model_settings()
+    h = st_mj.timestep
+    g = st_mj.guide
+    fl = Flare(g.flare_radius, g.flare_height) if g.flare_radius > 0 and g.exit_shape == "ellipsoid" else None
     for f in cfg.height_freqs:
         k_mj, k_red = f"light-height-mujoco-{_fkey(f)}", f"light-height-reduced-{_fkey(f)}"
         if k_mj not in outcomes or k_red not in outcomes:
@@ -470,8 +473,6 @@ def error_budget(cfg: CrosscheckConfig, outcomes: dict) -> list:
         # the 2 g rod's distributed lateral inertia
         r_rod = height(ReducedEngine(), p.replace(freq=f, lumping="rayleigh"), st, cfg.height_seconds, n)["row"]
         # the guide's flare, which the rod wraps where its exit curvature exceeds 1/R_f (reduced.flare)
-        g = cfg.mujoco().model_settings().guide
-        fl = Flare(g.flare_radius, g.flare_height) if g.flare_radius > 0 and g.exit_shape == "ellipsoid" else None
         r_flare = height(ReducedEngine(flare=fl), p.replace(freq=f), st, cfg.height_seconds, n)["row"] \
             if fl is not None else None
         ser = mj["series"]

@@ -76,20 +76,11 @@ def dissipation_audit(params: SystemParameters, periods: int = 10, *, n_segments
     n = int(round(periods * params.period / h))
     dof = built.sleeve_dof
     root = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "rod_0")
-    guide, nodes = set(int(g) for g in built.guide_geoms), set(int(g) for g in built.node_geoms)
-    f6 = np.zeros(6)
 
     def sleeve_power() -> float:
         """Lateral force of the sleeve on the rod (root joint + guide contacts) times the sleeve velocity."""
         mujoco.mj_rnePostConstraint(m, d)
-        fx = float(d.cfrc_int[root, 3])
-        for i in range(d.ncon):
-            c = d.contact[i]
-            g1, g2 = int(c.geom1), int(c.geom2)
-            sgn = 1.0 if (g1 in guide and g2 in nodes) else (-1.0 if (g2 in guide and g1 in nodes) else 0.0)
-            if sgn:
-                mujoco.mj_contactForce(m, d, i, f6)
-                fx += sgn * float(f6[0] * c.frame[0])   # frictionless: normal force only
+        fx = float(d.cfrc_int[root, 3]) + sim._guide_contact_forces()[1]
         return fx * float(d.qvel[dof])
 
     mujoco.mj_forward(m, d)

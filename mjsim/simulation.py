@@ -1,4 +1,4 @@
-"""Stepping the MuJoCo rod: the drive, the tip damper, every-step guards and the observables.
+"""Stepping the MuJoCo rod: the drive, the tip damper, the guards and the observables.
 
 The sleeve follows u_g(t) = u_amp cos(omega t + phase) (paper, Eq. of X = x + u_g). With the default
 ``drive='oscillator'`` (:class:`mjsim.builder.ModelSettings`) it is a heavy free oscillator at omega that
@@ -11,9 +11,10 @@ velocity as an applied force (``xfrc_applied``); ell is the measured external le
 model's lateral mass. The servo drive updates the damper at every step; the oscillator drive at the start
 of every chunk, holding -c v for the chunk: over a sample of 1/100 period that lags the force by
 omega dt / 2 = 0.031 rad, which changes the work it dissipates by 5e-4 of itself and adds a stiffness of
-~3e-4 of the rod's lateral 3B/ell^3 (benchmarks/bench_stepping.txt measures the effect on the heights). Nothing here knows about configurational forces: the force at the exit emerges
-from the guide's contact forces, recorded as ``axial_contact_force`` (summed along the sleeve axis from
-``mj_contactForce``); ``eshelby_from_moment`` is M^2/(2B) from the chain's own exit moment, the quantity
+~3e-4 of the rod's lateral 3B/ell^3 (benchmarks/bench_stepping.txt measures the effect on the heights).
+Nothing here knows about configurational forces: the force at the exit emerges
+from the guide's contact forces, recorded as ``axial_contact_force`` (their normal forces summed along
+the sleeve axis); ``eshelby_from_moment`` is M^2/(2B) from the chain's own exit moment, the quantity
 the reduced model calls its configurational force. ``exit_contact_height`` is the height above the flare
 vertex of the highest guide contact that carries load.
 """
@@ -98,8 +99,6 @@ class Simulation:
         self.grace_limit = 0.0
         self._grace = False
         self.tip_force = np.zeros(3)   # extra dead load on the tip (static tests) [N]
-        self._guide = set(int(g) for g in built.guide_geoms)
-        self._nodes = set(int(g) for g in built.node_geoms)
         self._node_arr = built.node_geoms
         # sign of a contact's force on the rod by geom pair: +1 (guide, node), -1 (node, guide), 0 otherwise
         ng = built.model.ngeom
@@ -173,32 +172,17 @@ class Simulation:
         :attr:`chunk` steps, each with the drive phase and the damper set at its start, one
         ``mj_step(m, d, nstep=k)`` and the guards at its end (a warning or a penetration beyond the limit
         ends the run at the chunk's end; penetrations are sampled there); single steps during a start grace."""
-        if self.oscillator:
-            return self._step_chunk(n)
         m, d = self.m, self.d
-        step = mujoco.mj_step
-        for _ in range(n):
-            if self._window is not None and self._steps % WINDOW_EVERY == 0:
-                self._move_window()
-            self._steps += 1
-            self._apply_controls()
-            t_before = d.time          # MuJoCo may auto-reset the data (and its clock) on a bad state
-            step(m, d)
-            if not self._guard(t_before, 1):
-                return False
-        return self._finite()
-
-    def _step_chunk(self, n: int) -> bool:
-        # chunks of at most self.chunk steps; single steps during a start grace, so the guard sees the
-        # start's overlap being pushed out step by step as with the servo drive
         while n > 0:
-            k = 1 if self._grace else min(n, self.chunk)
-            if self._window is not None:
+            # servo: one step at a time; oscillator: chunks, but single steps during a start grace so the
+            # guard sees the start's overlap being pushed out step by step
+            k = min(n, self.chunk) if self.oscillator and not self._grace else 1
+            if self._window is not None and (k > 1 or self._steps % WINDOW_EVERY == 0):
                 self._move_window()
             self._steps += k
             self._apply_controls()
-            t_before = self.d.time
-            mujoco.mj_step(self.m, self.d, nstep=k)
+            t_before = d.time          # MuJoCo may auto-reset the data (and its clock) on a bad state
+            mujoco.mj_step(m, d, nstep=k)
             if not self._guard(t_before, k):
                 return False
             n -= k

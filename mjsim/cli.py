@@ -910,6 +910,9 @@ def build_parser() -> argparse.ArgumentParser:
     mo.add_argument("--out", default="model.xml")
     mo.add_argument("--json", action="store_true")
     mo.set_defaults(func=cmd_model)
+
+    from mjsim import cli_studies      # `lumping`, `inertia` (they use this module's helpers)
+    cli_studies.add_parsers(sub)
     return ap
 
 

@@ -401,31 +401,11 @@ def _edges(outcomes: dict, prefix: str) -> dict:
 
 def best_fit_delta_mass(cfg: CrosscheckConfig, freq: float, ell_target: float, tol: float = 1e-6):
     """The uniform Delta m [kg] with which the reduced model's ell_mean matches ``ell_target`` [m] at
-    ``freq``, by bisection on [0, m_L + 2 gamma L] (ell_mean falls as m grows, like ell_c ~ m^(-1/3));
-    None when the target lies outside what that range gives (e.g. a chain longer than Delta m = 0 gives)."""
-    from reduced.tasks import height
-
-    def ell(dm):
-        p = cfg.real_params(float(dm)).replace(freq=freq)
-        r = height(ReducedEngine(), p, OrbitStart(), cfg.height_seconds, cfg.average_periods)["row"]
-        return r.get("ell_mean", math.nan) if r["outcome"] == "sustained" else math.nan
-
-    lo, hi = 0.0, cfg.real_params().tip_mass + 2.0 * cfg.real_params().rod_mass
-    e_lo, e_hi = ell(lo) - ell_target, ell(hi) - ell_target
-    if not (math.isfinite(e_lo) and math.isfinite(e_hi)) or e_lo * e_hi > 0:
-        return None
-    for _ in range(40):
-        mid = 0.5 * (lo + hi)
-        e = ell(mid) - ell_target
-        if not math.isfinite(e):
-            return None
-        if abs(e) < tol:
-            return mid
-        if (e < 0) == (e_lo < 0):
-            lo, e_lo = mid, e
-        else:
-            hi = mid
-    return 0.5 * (lo + hi)
+    ``freq`` (:func:`reduced.fit.best_fit_delta_mass` on [0, m_L + 2 gamma L], runs as long as the
+    cross-check's height runs); None when the target lies outside what that range gives."""
+    from reduced.fit import best_fit_delta_mass as fit
+    return fit(cfg.real_params().replace(freq=freq), ell_target, duration=cfg.height_seconds,
+               average_periods=cfg.average_periods, tol=tol)
 
 
 def damping_corrected_edges(cfg: CrosscheckConfig, outcomes: dict) -> Optional[dict]:

@@ -1,0 +1,218 @@
+"""The study commands of ``sleeve``: ``lumping`` and ``inertia`` (grids through the execution layer).
+
+Lists on the command line are comma-separated SI values; per-amplitude frequency lists are separated
+by semicolons (``--freqs "2.0,2.3,2.6;2.5,2.8,3.1"`` for ``--u-amps 0.005,0.0035``). Bad input exits with
+status 2 and a line naming the option (through :func:`mjsim.cli.main`).
+"""
+from __future__ import annotations
+
+import argparse
+import math
+
+from reduced.parameters import LUMPING_RULES, ParameterError
+
+from .cli import CLIError, _add_exec_args, _emit, _exec, _out_dir, _positive, _show
+
+__all__ = ["add_parsers", "cmd_lumping", "cmd_inertia"]
+
+
+def _floats(text, option: str, *, lo: float = 0.0, hi: float = math.inf) -> tuple:
+    """Comma-separated numbers in (lo, hi] from ``text``; CLIError naming ``option`` otherwise."""
+    try:
+        vals = tuple(float(x) for x in str(text).split(",") if x.strip())
+    except ValueError:
+        raise CLIError(f"{option} = {text!r} must be numbers separated by commas")
+    if not vals:
+        raise CLIError(f"{option} = {text!r} names no value")
+    for v in vals:
+        if not (math.isfinite(v) and lo < v <= hi):
+            raise CLIError(f"{option}: {v!r} is outside ({lo:g}, {hi:g}]")
+    return vals
+
+
+def _freq_lists(text, n_amps: int) -> tuple:
+    parts = [p for p in str(text).split(";") if p.strip()]
+    if len(parts) == 1:
+        parts = parts * n_amps
+    if len(parts) != n_amps:
+        raise CLIError(f"--freqs = {text!r} gives {len(parts)} frequency lists for {n_amps} amplitudes "
+                       "(one list for all, or one per amplitude separated by ';')")
+    return tuple(_floats(p, "--freqs", lo=0.1 - 1e-12, hi=100.0) for p in parts)
+
+
+def _triples(text, option: str) -> tuple:
+    if text is None or str(text).strip().lower() == "none":
+        return ()
+    out = []
+    for part in str(text).split(";"):
+        if part.strip():
+            v = _floats(part, option)
+            if len(v) != 3:
+                raise CLIError(f"{option}: {part!r} must be three numbers m_L,gamma_L,u_amp [kg, kg, m]")
+            out.append(v)
+    return tuple(out)
+
+
+def _pairs(text, option: str) -> tuple:
+    if text is None or str(text).strip().lower() == "none":
+        return ()
+    out = []
+    for part in str(text).split(";"):
+        if part.strip():
+            v = _floats(part, option)
+            if len(v) != 2:
+                raise CLIError(f"{option}: {part!r} must be two numbers m_L,gamma_L [kg]")
+            out.append(v)
+    return tuple(out)
+
+
+def _add_common(p: argparse.ArgumentParser, out_default: str) -> None:
+    p.add_argument("--tiny", action="store_true", help="a grid small enough for a smoke test (about a minute)")
+    p.add_argument("--n-segments", type=int, help="chain N (default 80)")
+    p.add_argument("--timestep", type=float, help="chain h [s] (default 1e-4)")
+    p.add_argument("--height-seconds", type=float, help="length of each height run [s]")
+    p.add_argument("--report-only", action="store_true", help="run nothing: report what --out already holds")
+    _add_exec_args(p)
+    p.add_argument("--out", default=out_default, help="study directory; running again on it resumes")
+    p.add_argument("--json", action="store_true")
+
+
+def _common_over(args) -> dict:
+    over = {}
+    if args.n_segments is not None:
+        _positive("--n-segments", args.n_segments, integer=True)
+        over["n_segments"] = args.n_segments
+    if args.timestep is not None:
+        _positive("--timestep", args.timestep)
+        over["timestep"] = args.timestep
+    if args.height_seconds is not None:
+        _positive("--height-seconds", args.height_seconds)
+        over["height_seconds"] = args.height_seconds
+    return over
+
+
+def _config_error(e: Exception) -> CLIError:
+    msg = str(e)
+    for name in ("n_segments", "timestep", "height_seconds", "tip_masses", "rod_masses", "u_amps", "freqs",
+                 "rules", "mujoco_edges", "ds_check"):
+        msg = msg.replace(name, "--" + name.replace("_", "-"))
+    return CLIError(msg)
+
+
+def cmd_lumping(args) -> int:
+    """Which Delta m rule the chain supports (mjsim.lumping_study)."""
+    from .lumping_study import LumpingConfig, run_lumping
+
+    out = _out_dir(args, required=True)
+    ex = _exec(args)
+    over = _common_over(args)
+    if args.tip_masses is not None:
+        over["tip_masses"] = _floats(args.tip_masses, "--tip-masses", hi=10.0)
+    if args.rod_masses is not None:
+        over["rod_masses"] = _floats(args.rod_masses, "--rod-masses", hi=10.0)
+    if args.u_amps is not None:
+        over["u_amps"] = _floats(args.u_amps, "--u-amps", hi=0.02)
+    if args.freqs is not None:
+        n = len(over.get("u_amps", LumpingConfig.tiny().u_amps if args.tiny else LumpingConfig().u_amps))
+        over["freqs"] = _freq_lists(args.freqs, n)
+    elif "u_amps" in over:
+        raise CLIError("--u-amps needs --freqs (the frequencies inside each amplitude's island)")
+    if args.rules is not None:
+        rules = tuple(r.strip() for r in args.rules.split(",") if r.strip())
+        bad = [r for r in rules if r not in LUMPING_RULES]
+        if bad or not rules:
+            raise CLIError(f"--rules = {args.rules!r}: each must be one of {LUMPING_RULES}")
+        over["rules"] = rules
+    if args.mujoco_edges is not None:
+        over["mujoco_edges"] = _triples(args.mujoco_edges, "--mujoco-edges")
+    if args.ds_check is not None:
+        over["ds_check"] = _pairs(args.ds_check, "--ds-check")
+    if args.no_reduced_edges:
+        over["reduced_edges"] = False
+    try:
+        cfg = LumpingConfig.tiny(**over) if args.tiny else LumpingConfig(**over)
+    except ParameterError as e:
+        raise _config_error(e)
+    s = run_lumping(cfg, out, progress=_show(args), report_only=args.report_only, **ex)
+    lines = []
+    for rule, d in s["rule_errors"].items():
+        if d["mean_abs"] is not None:
+            lines.append(f"{rule:9s}: mean error {d['mean'] * 100:+.2f} %, mean |error| {d['mean_abs'] * 100:.2f} %, "
+                         f"max {d['max_abs'] * 100:.2f} % over {d['n']} rows")
+    if s["supported_rule"]:
+        lines.append(f"the chain's heights support '{s['supported_rule']}'")
+    if s.get("execution"):
+        e = s["execution"]
+        lines.append(f"tasks: {e['done']}/{e['tasks']} done, {e['failed']} failed, wall {e['wall']:.0f} s")
+    if s.get("missing_tasks"):
+        lines.append(f"{len(s['missing_tasks'])} task(s) not yet run")
+    lines.append(f"wrote {out}/report.md, lumping.json, results.csv and figures")
+    _emit(args, s, lines)
+    return 0
+
+
+def cmd_inertia(args) -> int:
+    """What else the reduced model leaves out: tip rotary inertia, the sleeve, contacts (mjsim.inertia_study)."""
+    from .inertia_study import InertiaConfig, run_inertia
+
+    out = _out_dir(args, required=True)
+    ex = _exec(args)
+    over = _common_over(args)
+    if args.freqs is not None:
+        over["freqs"] = _floats(args.freqs, "--freqs", lo=0.1 - 1e-12, hi=100.0)
+    if args.tip_gyration_radii is not None:
+        over["tip_gyration_radii"] = _floats(args.tip_gyration_radii, "--tip-gyration-radii", lo=-1e-300, hi=0.1)
+    if args.roller_pitches is not None:
+        over["roller_pitches"] = _floats(args.roller_pitches, "--roller-pitches", hi=0.1)
+    if args.system is not None:
+        over["system"] = args.system
+    if args.edges:
+        over["edges"] = True
+    try:
+        cfg = InertiaConfig.tiny(**over) if args.tiny else InertiaConfig(**over)
+    except ParameterError as e:
+        raise _config_error(e)
+    s = run_inertia(cfg, out, progress=_show(args), report_only=args.report_only, **ex)
+    lines = [f"{r['factor']:>18s} = {r['label']:>10s}: ell_mean {r['ell_mean_text']} at {r['freq']:.2f} Hz"
+             for r in s["rows"]]
+    lines.append(f"wrote {out}/report.md, inertia.json, results.csv and figures")
+    _emit(args, s, lines)
+    return 0
+
+
+def add_parsers(sub) -> None:
+    """Register ``lumping`` and ``inertia`` on the ``sleeve`` sub-command parser."""
+    lu = sub.add_parser("lumping", help="study: which Delta m rule the chain's distributed mass supports (grid "
+                                        "gamma L x m_L x f x u, both engines, best-fit Delta m)",
+                        description="Run the chain from mass-continuation starts over a grid of rod and tip masses, "
+                                    "amplitudes and frequencies, the reduced model under every lumping rule beside "
+                                    "it, fit the uniform Delta m that reproduces each chain height and measure the "
+                                    "island edges; writes report.md, lumping.json, results.csv and figures. The "
+                                    "default grid costs hours of CPU (see the README); --tiny is a smoke test.")
+    lu.add_argument("--tip-masses", help="m_L list [kg] (default 0.130,0.303)")
+    lu.add_argument("--rod-masses", help="gamma L list [kg] (default 0.002,0.01675,0.0335,0.067,0.134)")
+    lu.add_argument("--u-amps", help="bar u_g list [m] (default 0.005,0.0035)")
+    lu.add_argument("--freqs", help="frequencies [Hz]: one list, or one per amplitude separated by ';' "
+                                    "(default '2.0,2.3,2.6;2.5,2.8,3.1')")
+    lu.add_argument("--rules", help=f"reduced lumping rules, from {LUMPING_RULES} (default all)")
+    lu.add_argument("--mujoco-edges", help="configurations 'm_L,gamma_L,u;...' [kg,kg,m] whose chain edges are "
+                                           "measured, or 'none' (default 0.130,0.067,0.005)")
+    lu.add_argument("--ds-check", help="configurations 'm_L,gamma_L;...' [kg] rerun at 2N, or 'none'")
+    lu.add_argument("--no-reduced-edges", action="store_true", help="skip the reduced model's edges")
+    _add_common(lu, "results/lumping")
+    lu.set_defaults(func=cmd_lumping)
+
+    ie = sub.add_parser("inertia", help="study: tip rotary inertia, discrete rollers, contact stiffness, clearance, "
+                                        "ds and h, one factor at a time, the reduced model beside",
+                        description="One-factor-at-a-time sensitivity of the chain's height (and, with --edges, "
+                                    "its island edges) to what the reduced model leaves out; writes report.md, "
+                                    "inertia.json, results.csv and figures.")
+    ie.add_argument("--system", help="preset of the rod (default B: the light rod, m_L = 195 g, gamma L = 2 g)")
+    ie.add_argument("--freqs", help="frequencies [Hz] (default 2.0,2.5,3.0)")
+    ie.add_argument("--tip-gyration-radii", help="radii of gyration of the tip about the bending axis [m] "
+                                                 "(default 0.001,0.01,0.0141,0.02,0.03)")
+    ie.add_argument("--roller-pitches", help="roller pitches of the discrete sleeve [m] (default 0.008,0.016)")
+    ie.add_argument("--edges", action="store_true", help="also measure protocol (ii) edges per factor value "
+                                                         "(~300-500 simulated s each)")
+    _add_common(ie, "results/inertia")
+    ie.set_defaults(func=cmd_inertia)

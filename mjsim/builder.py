@@ -108,6 +108,18 @@ class GuideSettings:
         hides behind the flare; below 0 a node pressing into the wall also presses into the flare's lower
         half over the gap and then loses the wall abruptly: a snap-through per cell (-9.7 % cell mean at
         P = 1.8 N with -2 mm, +0.2 % with 0; benchmarks/bench_eshelby.txt).
+    sleeve : {'walls', 'rollers'}
+        'walls' (default): the continuous walls and flare above. 'rollers': the rig's sleeve, two arrays of
+        ``roller_count`` frictionless rollers each (radius ``roller_radius``, pitch ``roller_pitch``, axes
+        across the strip's width), facing each other in pairs; the top pair's equator is the exit (z = 0),
+        so ell is measured from the same height as with the flare's vertex. Below the rollers the walls go on
+        (the rigid root slides there). Frictionless rollers need not spin: a free-spinning frictionless roller
+        exerts the same normal force. The rod must collide as capsules (``ModelSettings.collision``): node
+        spheres would slip between two rollers.
+    roller_radius, roller_pitch : float
+        Roller radius and centre-to-centre spacing along the sleeve [m].
+    roller_count : int
+        Roller pairs from the exit down.
     """
 
     clearance: float = 0.0            # [m]
@@ -123,8 +135,18 @@ class GuideSettings:
     mouth_solimp: Optional[tuple] = None
     exit_shape: str = "ellipsoid"      # 'ellipsoid' (bounded flare) or 'capsule' (walls and lip one smooth geom)
     wall_top: float = 0.0              # [m] top of the straight walls relative to the flare vertex (z = 0)
+    sleeve: str = "walls"              # 'walls' (continuous, with the flare) or 'rollers' (discrete)
+    roller_radius: float = 0.004       # [m]
+    roller_pitch: float = 0.012        # [m]
+    roller_count: int = 10
 
     def __post_init__(self) -> None:
+        _require("sleeve", self.sleeve in ("walls", "rollers"), "'walls' or 'rollers'", self.sleeve)
+        _require("roller_radius", 0.0005 <= self.roller_radius <= 0.05, "[0.0005, 0.05] m", self.roller_radius)
+        _require("roller_pitch", 2.0 * self.roller_radius < self.roller_pitch <= 0.2,
+                 "(2 roller_radius, 0.2] m (rollers of one array must not overlap)", self.roller_pitch)
+        _require("roller_count", isinstance(self.roller_count, (int, np.integer)) and 2 <= self.roller_count <= 200,
+                 "integers [2, 200]", self.roller_count)
         _require("clearance", 0.0 <= self.clearance <= 0.01, "[0, 0.01] m", self.clearance)
         _require("flare_radius", self.flare_radius >= 0.0, "[0, inf) m (0: sharp exit)", self.flare_radius)
         _require("flare_height", 0.0 < self.flare_height <= 0.5, "(0, 0.5] m", self.flare_height)
@@ -168,7 +190,12 @@ class ModelSettings:
     solver : str
         'newton', 'pgs' or 'cg'.
     tip_disk_radius : float
-        Radius of the tip disks (visual) [m]; their rotational inertia is neglected as in the paper.
+        Radius of the tip disks (visual) [m].
+    tip_gyration_radius : float
+        Radius of gyration k of the tip mass about the bending axis [m]: rotary inertia J = m_L k^2, which
+        the paper neglects. Default 1 mm: J/(m_L ell^2) ~ 6e-6 at ell = 0.4 m, nothing measurable, but a
+        positive inertia for MuJoCo. Disks of radius r spinning in the bending plane have k = r / sqrt(2);
+        disks clamping the strip's faces (axes across the thickness) k = r / 2 (thin disks).
     rigid_root_segments : int
         Length of the rigid prismatic root ``rod_0`` in segments (default floor(0.25 N)). The bottom of the
         rod that never leaves the sleeve need not bend; making it one body shortens the serial chain.
@@ -200,6 +227,7 @@ class ModelSettings:
     iterations: int = 100
     tolerance: float = 1e-10
     tip_disk_radius: float = 0.02     # [m]
+    tip_gyration_radius: float = 0.001   # k [m]; J = m_L k^2
     rigid_root_segments: Optional[int] = None   # None: floor(ROOT_FRACTION * N)
     root_inner_length: Optional[float] = ROOT_INNER_LENGTH   # [m]; None: keep rigid_root_segments as given
     collision: str = "nodes"
@@ -232,6 +260,11 @@ class ModelSettings:
         _require("fine_factor", isinstance(self.fine_factor, (int, np.integer)) and 2 <= self.fine_factor <= 8,
                  "integers [2, 8]", self.fine_factor)
         _require("drive", self.drive in ("oscillator", "servo"), "'oscillator' or 'servo'", self.drive)
+        _require("tip_gyration_radius", 1e-4 <= self.tip_gyration_radius <= 0.1, "[1e-4, 0.1] m",
+                 self.tip_gyration_radius)
+        if self.guide.sleeve == "rollers":
+            _require("collision", self.collision == "capsules",
+                     "'capsules' with a roller sleeve (node spheres slip between rollers)", self.collision)
         _require("oscillator_mass", 1.0 <= self.oscillator_mass <= 1e8, "[1, 1e8] kg", self.oscillator_mass)
         _require("sleeve_mass", self.sleeve_mass > 0.0, "(0, inf) kg", self.sleeve_mass)
         _require("drive_frequency", self.drive_frequency > 0.0, "(0, inf) Hz", self.drive_frequency)
@@ -281,6 +314,7 @@ class BuiltModel:
     tip_segment_body: int
     exit_site: int
     node_geoms: np.ndarray
+    rod_contact_geoms: np.ndarray   # the rod's geoms that collide with the guide (node spheres or capsules)
     guide_geoms: np.ndarray
     hold_equality: Optional[int]
 
@@ -342,6 +376,21 @@ def _configure_guide(spec: mujoco.MjSpec, p: SystemParameters, g: GuideSettings,
         housing.size = [0.006, 0.5 * p.rod_width + 0.01, 0.5 * depth]
         housing.pos = [sgn * (xw + 2 * g.wall_half_thickness + 0.006), 0.0, -0.5 * depth]
         flare = spec.geom(f"guide_flare_{side}")
+        if g.sleeve == "rollers":
+            # the rig's sleeve: rollers from the exit down, the walls below them
+            bottom = -(g.roller_count - 1) * g.roller_pitch - g.roller_radius
+            wall.size = [g.wall_half_thickness, 0.5 * p.rod_width + 0.005, 0.5 * (depth + bottom)]
+            wall.pos = [sgn * (xw + g.wall_half_thickness), 0.0, 0.5 * (bottom - depth)]
+            half_w = 0.5 * p.rod_width + 0.005
+            for k in range(g.roller_count):
+                z = -k * g.roller_pitch
+                x = sgn * (xw + g.roller_radius)
+                spec.body("sleeve").add_geom(
+                    name=f"guide_roller_{side}_{k}", default=spec.find_default("guide"),
+                    type=mujoco.mjtGeom.mjGEOM_CAPSULE, size=[g.roller_radius, 0, 0],
+                    fromto=[x, -half_w, z, x, half_w, z], solref=list(g.solref), solimp=list(g.solimp))
+            spec.delete(flare)
+            continue
         if g.exit_shape == "capsule":
             # one geom per side: its straight side is the wall, its rounded top the exit lip of radius R_f,
             # tangent to the wall at z = 0; no second geom overlaps the junction
@@ -502,11 +551,11 @@ def build_model(params: SystemParameters, settings: ModelSettings = ModelSetting
 
     tip = last.add_body(name="tip_mass", pos=[0, 0, tip_pos])
     tip.mass = max(p.tip_mass, seg_min_mass)
-    # the paper neglects the disks' rotational inertia; a 1 mm radius of gyration keeps MuJoCo's
-    # inertia positive without adding a measurable rotary term (m r^2 = 2e-7 kg m^2 vs m ell^2 = 3e-2)
+    # rotary inertia J = m_L k^2 about every axis (only the bending axis y is excited); the paper neglects
+    # it, and the default k = 1 mm keeps MuJoCo's inertia positive without a measurable rotary term
     tip.ipos = [0.0, 0.0, 0.0]
     tip.iquat = [1.0, 0.0, 0.0, 0.0]
-    tip.inertia = [tip.mass * 1e-6] * 3
+    tip.inertia = [tip.mass * st.tip_gyration_radius ** 2] * 3
     tip.explicitinertial = True
     tip.add_geom(name="tip_disks", default=spec.find_default("tip_mass"), type=mujoco.mjtGeom.mjGEOM_CYLINDER,
                  size=[st.tip_disk_radius, 0.004, 0], quat=[math.cos(math.pi / 4), math.sin(math.pi / 4), 0, 0])
@@ -529,6 +578,9 @@ def build_model(params: SystemParameters, settings: ModelSettings = ModelSetting
     slide = None if clamped else jid("rod_slide")
     node_geoms = np.array([i for i in range(model.ngeom)
                            if (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, i) or "").startswith("rod_node_")])
+    rod_contact_geoms = np.array([i for i in range(model.ngeom) if model.geom_contype[i]
+                                  and (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, i) or "").startswith("rod_")],
+                                 dtype=int)
     guide_geoms = np.array([i for i in range(model.ngeom)
                             if (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, i) or "").startswith("guide_")])
     return BuiltModel(
@@ -541,7 +593,7 @@ def build_model(params: SystemParameters, settings: ModelSettings = ModelSetting
         node_s=np.concatenate([[0.0] if not clamped else [L - ell], np.asarray(hinge_s, dtype=float), [L]]),
         tip_body=bid("tip_mass"), tip_segment_body=bid(f"rod_{len(hinge_names) if clamped else n_nodes - 1}"),
         exit_site=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "sleeve_exit"),
-        node_geoms=node_geoms, guide_geoms=guide_geoms,
+        node_geoms=node_geoms, rod_contact_geoms=rod_contact_geoms, guide_geoms=guide_geoms,
         hold_equality=None if (clamped or not hold) else mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_EQUALITY, "rod_hold"),
     )
 

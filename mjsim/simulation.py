@@ -103,9 +103,10 @@ class Simulation:
         # sign of a contact's force on the rod by geom pair: +1 (guide, node), -1 (node, guide), 0 otherwise
         ng = built.model.ngeom
         self._sign_table = np.zeros((ng, ng))
-        if len(built.guide_geoms) and len(built.node_geoms):
-            self._sign_table[np.ix_(built.guide_geoms, built.node_geoms)] = 1.0
-            self._sign_table[np.ix_(built.node_geoms, built.guide_geoms)] = -1.0
+        rod = built.rod_contact_geoms
+        if len(built.guide_geoms) and len(rod):
+            self._sign_table[np.ix_(built.guide_geoms, rod)] = 1.0
+            self._sign_table[np.ix_(rod, built.guide_geoms)] = -1.0
         self._xw = 0.5 * self.p.rod_thickness + st.guide.clearance
         # Collision window: only nodes between WINDOW_BELOW below the exit and the flare top (+ margin)
         # are tested against the guide; it is moved every WINDOW_EVERY steps.

@@ -101,17 +101,33 @@ def cantilever_static(params: SystemParameters, ell: float, tip_force: float,
             "settled": ok, "moment": o["moment"]}
 
 
-def euler_bernoulli_frequency(ell: float, bending_stiffness: float, rod_density: float, tip_mass: float) -> float:
-    """First natural frequency [Hz] of a clamped Euler-Bernoulli beam with a tip point mass.
+def euler_bernoulli_frequency(ell: float, bending_stiffness: float, rod_density: float, tip_mass: float,
+                              tip_rotary_inertia: float = 0.0) -> float:
+    """First natural frequency [Hz] of a clamped Euler-Bernoulli beam with a tip mass M and rotary inertia J.
 
-    Root lam in (0, 1.8751] of 1 + cos(lam) cosh(lam) + mu lam (cos(lam) sinh(lam) - sin(lam) cosh(lam)) = 0,
-    mu = m_tip / (gamma ell); omega = lam^2 sqrt(B / (gamma ell^4)).
+    W = A (cosh bx - cos bx) + C (sinh bx - sin bx) satisfies the clamp; the tip's moment and shear
+    conditions B W'' = J omega^2 W' and B W''' = -M omega^2 W, with lam = b ell, mu = M / (gamma ell) and
+    j = J / (gamma ell^3), make det [[ch + c - j lam^3 (sh + s), sh + s - j lam^3 (ch - c)],
+    [sh - s + mu lam (ch - c), ch + c + mu lam (sh - s)]] vanish (ch = cosh lam, c = cos lam, sh, s the
+    same of sinh, sin); for j = 0 that is 2 (1 + c ch + mu lam (c sh - s ch)) = 0. The first root lies in
+    (0, 1.8751]; omega = lam^2 sqrt(B / (gamma ell^4)).
     """
     B, g = bending_stiffness, rod_density
     mu = tip_mass / (g * ell)
-    f = lambda lam: 1 + math.cos(lam) * math.cosh(lam) + mu * lam * (math.cos(lam) * math.sinh(lam)
-                                                                     - math.sin(lam) * math.cosh(lam))
-    lam = brentq(f, 1e-6, 1.8751041)
+    j = tip_rotary_inertia / (g * ell ** 3)
+
+    def det(lam):
+        ch, c, sh, s = math.cosh(lam), math.cos(lam), math.sinh(lam), math.sin(lam)
+        a11 = ch + c - j * lam ** 3 * (sh + s)
+        a12 = sh + s - j * lam ** 3 * (ch - c)
+        a21 = sh - s + mu * lam * (ch - c)
+        a22 = ch + c + mu * lam * (sh - s)
+        return a11 * a22 - a12 * a21
+
+    grid = np.linspace(1e-4, 1.8751041, 400)
+    vals = [det(x) for x in grid]
+    k = next(i for i in range(len(grid) - 1) if vals[i] * vals[i + 1] <= 0)
+    lam = brentq(det, grid[k], grid[k + 1])
     return lam ** 2 * math.sqrt(B / (g * ell ** 4)) / (2 * math.pi)
 
 

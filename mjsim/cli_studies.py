@@ -165,7 +165,12 @@ def cmd_inertia(args) -> int:
     if args.roller_pitches is not None:
         over["roller_pitches"] = _floats(args.roller_pitches, "--roller-pitches", hi=0.1)
     if args.system is not None:
-        over["system"] = args.system
+        from reduced.parameters import get_preset
+        try:
+            pre = get_preset(args.system)
+        except ParameterError as e:
+            raise CLIError(str(e).replace("system", "--system"))
+        over.update(system=args.system, tip_mass=pre.tip_mass, rod_mass=pre.rod_mass)
     if args.edges:
         over["edges"] = True
     try:

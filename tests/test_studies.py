@@ -1,0 +1,156 @@
+"""The studies `sleeve lumping` and `sleeve inertia` end to end on tiny grids, and their physics pieces:
+the reduced model's Delta m fit, the tip's rotary inertia against Euler-Bernoulli theory, the roller sleeve."""
+from __future__ import annotations
+
+import csv
+import json
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from mjsim import validation as v
+from mjsim.builder import GuideSettings, ModelSettings, build_model
+from mjsim.cli import main
+from reduced.fit import best_fit_delta_mass, height_of_delta_mass
+from reduced.parameters import ParameterError, get_preset
+
+P = get_preset("exp130")
+
+
+@pytest.fixture(autouse=True)
+def _cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("SLEEVE_CACHE", str(tmp_path / "cache"))
+
+
+# ---- the Delta m fit -----------------------------------------------------------------------------
+
+def test_best_fit_delta_mass_recovers_a_known_delta_mass():
+    p = P.replace(freq=2.5)
+    dm_true = 0.02
+    target = height_of_delta_mass(p, dm_true, 8.0, 10)
+    dm = best_fit_delta_mass(p, target, duration=8.0, average_periods=10)
+    # bisection to |ell - target| < 1e-6 m; d ell / d m ~ ell / (3 m) ~ 1 m/kg, so Delta m within ~1e-5 kg
+    assert dm == pytest.approx(dm_true, abs=2e-5)
+    assert abs(height_of_delta_mass(p, dm, 8.0, 10) - target) < 1e-6
+    assert best_fit_delta_mass(p, 5.0, duration=8.0, average_periods=10) is None   # no Delta m gives a 5 m rod
+
+
+# ---- the tip's rotary inertia --------------------------------------------------------------------
+
+def test_tip_rotary_inertia_matches_euler_bernoulli_with_tip_inertia():
+    """A 50 mm radius of gyration lowers the clamped first frequency by 1.6 %; the chain (N = 80) follows the
+    Euler-Bernoulli root with the tip's J = m_L k^2 to 1e-3 (its ds error is 8e-5 with or without J)."""
+    k, ell = 0.05, 0.4
+    st = ModelSettings(n_segments=80, tip_gyration_radius=k)
+    built = build_model(P, st, ell=ell)
+    assert built.model.body_inertia[built.tip_body][1] == pytest.approx(P.tip_mass * k ** 2, rel=1e-9)
+    ref_j = v.euler_bernoulli_frequency(ell, P.bending_stiffness, P.rod_density, P.tip_mass, P.tip_mass * k ** 2)
+    ref_0 = v.euler_bernoulli_frequency(ell, P.bending_stiffness, P.rod_density, P.tip_mass)
+    got = v.cantilever_frequency(P, ell, st)["eigen"]
+    assert got == pytest.approx(ref_j, rel=1e-3)
+    assert abs(got / ref_0 - 1) > 0.01          # the inertia is really there
+
+
+def test_euler_bernoulli_with_tip_inertia_reduces_to_the_point_mass_and_bare_beam_roots():
+    f0 = v.euler_bernoulli_frequency(0.4, P.bending_stiffness, P.rod_density, P.tip_mass, 0.0)
+    lam = 1.8751040687
+    bare = lam ** 2 * math.sqrt(P.bending_stiffness / (P.rod_density * 0.4 ** 4)) / (2 * math.pi)
+    assert v.euler_bernoulli_frequency(0.4, P.bending_stiffness, P.rod_density, 1e-12) == pytest.approx(bare, rel=1e-6)
+    # Rayleigh's estimate with J: omega^2 = 3B/ell^3 / (M + 33/140 gamma ell + J (3/(2 ell))^2) for the static shape
+    J = P.tip_mass * 0.05 ** 2
+    fj = v.euler_bernoulli_frequency(0.4, P.bending_stiffness, P.rod_density, P.tip_mass, J)
+    ray = lambda jj: math.sqrt(3 * P.bending_stiffness / 0.4 ** 3 / (P.tip_mass + 33 / 140 * P.rod_density * 0.4
+                                                                      + jj * (1.5 / 0.4) ** 2)) / (2 * math.pi)
+    assert fj / f0 == pytest.approx(ray(J) / ray(0.0), rel=2e-3)   # Rayleigh's shape error, second order
+
+
+# ---- the roller sleeve ---------------------------------------------------------------------------
+
+def test_roller_sleeve_geometry_and_contacts():
+    g = GuideSettings(sleeve="rollers", roller_radius=0.004, roller_pitch=0.012, roller_count=6)
+    built = build_model(P, ModelSettings(collision="capsules", guide=g), ell=0.4)
+    m = built.model
+    names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, i) for i in built.guide_geoms]
+    rollers = [n for n in names if n.startswith("guide_roller_")]
+    assert len(rollers) == 12 and not any(n.startswith("guide_flare") for n in names)
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    top = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "guide_roller_right_0")
+    pos = d.geom_xpos[top] - d.site_xpos[built.exit_site]
+    # the top pair's equator is the exit, its surface touches a straight rod's face
+    assert pos[2] == pytest.approx(0.0, abs=1e-12)
+    assert pos[0] - g.roller_radius == pytest.approx(0.5 * P.rod_thickness, abs=1e-12)
+    assert len(built.rod_contact_geoms) > 0 and all(
+        mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, i).endswith("_capsule") for i in built.rod_contact_geoms)
+
+
+def test_roller_sleeve_needs_capsule_collision():
+    with pytest.raises(ParameterError, match="collision"):
+        ModelSettings(guide=GuideSettings(sleeve="rollers"))
+    with pytest.raises(ParameterError, match="roller_pitch"):
+        GuideSettings(sleeve="rollers", roller_radius=0.01, roller_pitch=0.015)
+
+
+# ---- the commands on tiny grids --------------------------------------------------------------------
+
+def test_sleeve_lumping_tiny(tmp_path, capsys):
+    out = tmp_path / "lumping"
+    assert main(["lumping", "--tiny", "--out", str(out), "--jobs", "1", "--json"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert s["execution"]["failed"] == 0
+    rows = s["rows"]
+    assert len(rows) == 2 and all(r["mujoco_outcome"] == "sustained" for r in rows)
+    for r in rows:
+        assert set(r["rules"]) == {"none", "paper", "rayleigh"}
+        assert all(x["outcome"] == "sustained" for x in r["rules"].values())
+    heavy = next(r for r in rows if r["rod_mass"] > 0.003)
+    # the chain with a 6 g rod is below its 2 g self at the same tip mass + rod (more mass moves laterally)
+    light = next(r for r in rows if r["rod_mass"] < 0.003)
+    assert heavy["mujoco_ell_mean"] < light["mujoco_ell_mean"]
+    # the sampled reduced curve ell(Delta m) falls monotonically, and the bias-corrected fit lies on it
+    curve = np.array(heavy["fit_curve"], float)
+    assert np.all(np.diff(curve[:, 1]) < 0)
+    assert heavy["best_fit_delta_mass_bias_corrected"] is not None
+    assert (out / "report.md").read_text().startswith("# `sleeve lumping`")
+    assert (out / "heights_vs_rod_mass.png").stat().st_size > 10_000
+    with open(out / "results.csv") as fh:
+        assert len(list(csv.DictReader(fh))) == len(json.loads((out / "manifest.json").read_text())["tasks"])
+    assert json.loads((out / "lumping.json").read_text())["supported_rule"] in ("none", "paper", "rayleigh")
+
+
+def test_sleeve_inertia_tiny(tmp_path, capsys):
+    out = tmp_path / "inertia"
+    assert main(["inertia", "--tiny", "--out", str(out), "--jobs", "1", "--json"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    by = {(r["factor"], r["label"]): r for r in s["rows"]}
+    assert set(by) == {("base", "default"), ("tip_gyration_radius", "20mm"), ("sleeve", "rollers-p12mm"),
+                       ("contact_time_constant", "0.0004s")}
+    assert all(r["outcome"] == "sustained" for r in s["rows"])
+    assert all(r["ell_reduced"] is not None for r in s["rows"])
+    assert (out / "sensitivity.png").stat().st_size > 10_000
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["lumping", "--freqs", "2,x"], "--freqs"),
+    (["lumping", "--u-amps", "0.5", "--freqs", "2"], "--u-amps"),
+    (["lumping", "--u-amps", "0.005"], "--freqs"),
+    (["lumping", "--rules", "paper,magic"], "--rules"),
+    (["lumping", "--mujoco-edges", "0.1,0.2"], "--mujoco-edges"),
+    (["lumping", "--n-segments", "3"], "--n-segments"),
+    (["inertia", "--tip-gyration-radii", "0.5"], "--tip-gyration-radii"),
+    (["inertia", "--roller-pitches", "0.001"], "roller_pitch"),
+    (["inertia", "--system", "nope"], "--system"),
+])
+def test_study_commands_refuse_bad_input(tmp_path, capsys, argv, needle):
+    assert main(argv + ["--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert needle in err and "Traceback" not in err
+
+
+def test_study_commands_refuse_an_unwritable_out(tmp_path, capsys):
+    f = tmp_path / "file"
+    f.write_text("")
+    assert main(["lumping", "--tiny", "--out", str(f)]) == 2
+    assert "--out" in capsys.readouterr().err

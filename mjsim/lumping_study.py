@@ -273,16 +273,18 @@ def _ckey(m, r, u) -> str:
 
 
 def lumping_tasks(cfg: LumpingConfig) -> list:
-    """Every task of the study, in its order: the reduced model's (minutes) first, then the chain's."""
+    """Every task of the study, in its order: the reduced model's (minutes) first; then the chain at the
+    first amplitude, its ds check and edges; then the chain at the other amplitudes."""
     mj, red = cfg.mujoco(), ReducedEngine()
     tasks = _reduced_tasks(cfg, red)
+    later = []
     for m, r, u, fs in cfg.configurations():
         for f in fs:
             p = cfg.params(m, r, u, f)
-            tasks.append(Task(f"mujoco-{_ckey(m, r, u)}-f{f:.2f}", "mjsim.lumping_study:mujoco_cell",
-                              dict(params=p, engine=mj, start=cfg.mass_start(), duration=cfg.height_seconds,
-                                   average_periods=cfg.average_periods, fit_samples=tuple(cfg.fit_samples),
-                                   label="chain")))
+            (tasks if u == cfg.u_amps[0] else later).append(
+                Task(f"mujoco-{_ckey(m, r, u)}-f{f:.2f}", "mjsim.lumping_study:mujoco_cell",
+                     dict(params=p, engine=mj, start=cfg.mass_start(), duration=cfg.height_seconds,
+                          average_periods=cfg.average_periods, fit_samples=tuple(cfg.fit_samples), label="chain")))
     for (m, r) in cfg.ds_check:
         u, fs = cfg.u_amps[0], cfg.freqs[0]
         f = fs[len(fs) // 2]
@@ -298,7 +300,7 @@ def lumping_tasks(cfg: LumpingConfig) -> list:
             tasks.append(Task(f"edge-{direction}-mujoco-{_ckey(m, r, u)}", "mjsim.lumping_study:edge_cell",
                               dict(params=cfg.params(m, r, u, f), engine=mj, direction=direction,
                                    protocol_kw=cfg.protocol_kw(direction), start=cfg.mass_start(), label="chain")))
-    return tasks
+    return tasks + later
 
 
 def _reduced_tasks(cfg: LumpingConfig, red: ReducedEngine) -> list:

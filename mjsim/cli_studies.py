@@ -13,7 +13,7 @@ from reduced.parameters import LUMPING_RULES, ParameterError
 
 from .cli import CLIError, _add_exec_args, _emit, _exec, _out_dir, _positive, _show
 
-__all__ = ["add_parsers", "cmd_lumping", "cmd_inertia"]
+__all__ = ["add_parsers", "cmd_lumping", "cmd_inertia", "cmd_critical_curves"]
 
 
 def _floats(text, option: str, *, lo: float = 0.0, hi: float = math.inf) -> tuple:
@@ -185,6 +185,53 @@ def cmd_inertia(args) -> int:
     return 0
 
 
+def cmd_critical_curves(args) -> int:
+    """u_amp,cr(f) of the experimental rods, the chain against every rule (mjsim.critical_study)."""
+    from .critical_study import CriticalConfig, run_critical
+
+    out = _out_dir(args, required=True)
+    ex = _exec(args)
+    over = {}
+    if args.n_segments is not None:
+        _positive("--n-segments", args.n_segments, integer=True)
+        over["n_segments"] = args.n_segments
+    if args.timestep is not None:
+        _positive("--timestep", args.timestep)
+        over["timestep"] = args.timestep
+    if args.systems is not None:
+        over["systems"] = tuple(x.strip() for x in args.systems.split(",") if x.strip())
+    if args.rules is not None:
+        over["rules"] = tuple(x.strip() for x in args.rules.split(",") if x.strip())
+    if args.mujoco_freqs is not None:
+        over["mujoco_freqs"] = () if args.mujoco_freqs.strip().lower() == "none" else \
+            _floats(args.mujoco_freqs, "--mujoco-freqs", lo=0.1 - 1e-12, hi=100.0)
+    for name in ("freq_start", "freq_stop", "freq_step"):
+        v = getattr(args, name)
+        if v is not None:
+            _positive("--" + name.replace("_", "-"), v)
+            over[name] = v
+    try:
+        cfg = CriticalConfig.tiny(**over) if args.tiny else CriticalConfig(**over)
+    except ParameterError as e:
+        msg = str(e)
+        for n in ("systems", "rules", "mujoco_freqs", "freq_start", "freq_stop", "freq_step", "n_segments", "timestep",
+                  "system"):
+            msg = msg.replace(n, "--" + n.replace("_", "-"))
+        raise CLIError(msg)
+    s = run_critical(cfg, out, progress=_show(args), report_only=args.report_only, **ex)
+    lines = []
+    for sname, rules in s["reduced"].items():
+        for rule, pts in rules.items():
+            lines.append(f"{sname} {rule:9s}: sustained start at {sum(p['u_amp_start'] is not None for p in pts)} "
+                         f"of {len(pts)} frequencies")
+    for sname, pts in s["mujoco"].items():
+        for p in pts:
+            lines.append(f"{sname} chain {p['freq']:g} Hz: {p['outcome']}, u_cr = {p['u_amp_critical']}")
+    lines.append(f"wrote {out}/report.md, critical.json, results.csv and figures")
+    _emit(args, s, lines)
+    return 0
+
+
 def add_parsers(sub) -> None:
     """Register ``lumping`` and ``inertia`` on the ``sleeve`` sub-command parser."""
     lu = sub.add_parser("lumping", help="study: which Delta m rule the chain's distributed mass supports (grid "
@@ -221,3 +268,23 @@ def add_parsers(sub) -> None:
                                                          "(~300-500 simulated s each)")
     _add_common(ie, "results/inertia")
     ie.set_defaults(func=cmd_inertia)
+
+    cc = sub.add_parser("critical-curves", help="study: u_amp,cr(f) of exp130 and exp303, 2.5-17 Hz, the chain "
+                                                "against every lumping rule",
+                        description="Protocol (i) critical amplitudes of the experimental rods: the reduced model "
+                                    "under each lumping rule over a frequency grid, the chain at chosen frequencies "
+                                    "from the first sustained start it finds; report.md, critical.json, figures.")
+    cc.add_argument("--systems", help="presets (default exp130,exp303)")
+    cc.add_argument("--rules", help=f"reduced lumping rules from {LUMPING_RULES} (default all)")
+    cc.add_argument("--freq-start", type=float, help="reduced grid start [Hz] (default 2.5)")
+    cc.add_argument("--freq-stop", type=float, help="reduced grid stop [Hz] (default 17)")
+    cc.add_argument("--freq-step", type=float, help="reduced grid step [Hz] (default 0.5)")
+    cc.add_argument("--mujoco-freqs", help="chain frequencies [Hz], or 'none' (default 3,5,8,12,17)")
+    cc.add_argument("--tiny", action="store_true", help="a smoke-test grid")
+    cc.add_argument("--n-segments", type=int, help="chain N (default 80)")
+    cc.add_argument("--timestep", type=float, help="chain h [s] (default 1e-4)")
+    cc.add_argument("--report-only", action="store_true", help="run nothing: report what --out already holds")
+    _add_exec_args(cc)
+    cc.add_argument("--out", default="results/critical_curves", help="study directory; running again resumes")
+    cc.add_argument("--json", action="store_true")
+    cc.set_defaults(func=cmd_critical_curves)

@@ -154,3 +154,20 @@ def test_study_commands_refuse_an_unwritable_out(tmp_path, capsys):
     f.write_text("")
     assert main(["lumping", "--tiny", "--out", str(f)]) == 2
     assert "--out" in capsys.readouterr().err
+
+
+def test_sleeve_critical_curves_tiny(tmp_path, capsys):
+    """Reduced curves under two rules inside the island, and the chain at 8 Hz, outside every island of the
+    reduced model: whatever the chain finds there is reported with what it tried."""
+    out = tmp_path / "critical"
+    assert main(["critical-curves", "--tiny", "--out", str(out), "--jobs", "1", "--json"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert set(s["reduced"]["exp130"]) == {"paper", "none"}
+    for pts in s["reduced"]["exp130"].values():
+        assert [p["freq"] for p in pts] == [2.5, 3.0] and all(p["u_amp_start"] is not None for p in pts)
+    (pt,) = s["mujoco"]["exp130"]
+    assert pt["freq"] == 8.0 and pt["tried"] and all("start" in t for t in pt["tried"])
+    # a start that is lost in the protocol's own hold is not a sustained state
+    assert (pt["u_amp_start"] is None) == (pt["outcome"] == "no sustained start")
+    assert (out / "critical_curves.png").stat().st_size > 10_000
+    assert "exp130" in (out / "report.md").read_text()

@@ -948,4 +948,7 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    # `python -m mjsim.cli`: run the importable module's main, so the errors raised by modules that import
+    # mjsim.cli (its CLIError) are the ones main catches
+    from mjsim.cli import main as _main
+    sys.exit(_main())

@@ -263,7 +263,7 @@ def add_parsers(sub) -> None:
     ie.add_argument("--freqs", help="frequencies [Hz] (default 2.0,2.5,3.0)")
     ie.add_argument("--tip-gyration-radii", help="radii of gyration of the tip about the bending axis [m] "
                                                  "(default 0.001,0.01,0.0141,0.02,0.03)")
-    ie.add_argument("--roller-pitches", help="roller pitches of the discrete sleeve [m] (default 0.008,0.016)")
+    ie.add_argument("--roller-pitches", help="roller pitches of the discrete sleeve [m] (default 0.010,0.016)")
     ie.add_argument("--edges", action="store_true", help="also measure protocol (ii) edges per factor value "
                                                          "(~300-500 simulated s each)")
     _add_common(ie, "results/inertia")

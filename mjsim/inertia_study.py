@@ -111,7 +111,7 @@ class InertiaConfig:
     timestep: float = 1e-4
     tip_gyration_radii: tuple = (0.001, 0.01, 0.0141, 0.02, 0.03)
     roller_radius: float = 0.004
-    roller_pitches: tuple = (0.008, 0.016)
+    roller_pitches: tuple = (0.010, 0.016)
     contact_time_constants: tuple = (4e-4, 8e-4)
     clearances: tuple = (5e-5, 2e-4)
     refine_n_segments: int = 160

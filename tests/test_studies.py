@@ -171,3 +171,24 @@ def test_sleeve_critical_curves_tiny(tmp_path, capsys):
     assert (pt["u_amp_start"] is None) == (pt["outcome"] == "no sustained start")
     assert (out / "critical_curves.png").stat().st_size > 10_000
     assert "exp130" in (out / "report.md").read_text()
+
+
+def test_default_study_grids_are_valid():
+    """The defaults the README runs build every task (a default that its own validation refuses would only
+    show up hours into a study)."""
+    from mjsim.critical_study import CriticalConfig, critical_tasks
+    from mjsim.inertia_study import InertiaConfig
+    from mjsim.lumping_study import LumpingConfig, lumping_tasks
+
+    assert len(lumping_tasks(LumpingConfig())) == 464
+    assert len(critical_tasks(CriticalConfig())) == 2 * 4 + 2 * 5
+    v = InertiaConfig().variants()
+    assert [x.factor for x in v].count("sleeve") == 2 and len({x.key for x in v}) == len(v)
+
+
+def test_python_dash_m_reports_study_errors_without_a_traceback(tmp_path):
+    import subprocess
+    import sys
+    r = subprocess.run([sys.executable, "-m", "mjsim.cli", "inertia", "--roller-pitches", "0.001",
+                        "--out", str(tmp_path / "o")], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and "Traceback" not in r.stderr and "roller_pitch" in r.stderr

@@ -43,7 +43,12 @@ from reduced.parameters import ParameterError, SystemParameters, get_preset
 from .builder import GuideSettings, ModelSettings
 from .engine import MujocoEngine
 
-__all__ = ["InertiaConfig", "Variant", "variants", "run_inertia", "inertia_tasks", "write_inertia_report"]
+__all__ = ["InertiaConfig", "Variant", "run_inertia", "inertia_tasks", "write_inertia_report", "STATIC_TOL"]
+
+#: A sleeve whose static cell-mean configurational force misses P sin theta_L by more than this renders a
+#: smooth strip poorly: the walls and flare are within 0.21 % (benchmarks/bench_eshelby.txt); 2 % is ten
+#: times that and below the height effects the study resolves.
+STATIC_TOL = 0.02
 
 
 @dataclass(frozen=True)
@@ -364,9 +369,16 @@ def _markdown(cfg: InertiaConfig, s: dict) -> str:
               "-dPi/d ell (energy) and against P sin theta_L (the continuous theory, M^2/(2B) at a sharp exit):", "",
               "| sleeve | force mean [N] | -dPi/d ell [N] | P sin theta_L [N] | mean vs theory | detent p-p |",
               "|---|---|---|---|---|---|"]
+        bad = []
         for k, r in s["static"].items():
             L.append(f"| {k} | {r['force_mean']:.4f} | {r['force_energy']:.4f} | {r['force_exact']:.4f} | "
                      f"{_pct(r['mean_rel_error'])} | {r['detent_peak_to_peak_rel'] * 100:.0f} % |")
+            if abs(r["mean_rel_error"]) > STATIC_TOL:
+                bad.append(k)
+        if bad:
+            L += ["", f"**Not validated:** {', '.join(bad)} miss the continuous theory by more than "
+                  f"{STATIC_TOL * 100:g} %, so their height rows measure the chain on that sleeve, not a smooth "
+                  "strip on it."]
     if s["edges"]:
         L += ["", "## Island edges, protocol (ii)", "", "| model | up [Hz] | down [Hz] |", "|---|---|---|"]
         for k, e in s["edges"].items():

@@ -501,8 +501,10 @@ def _markdown(cfg: LumpingConfig, s: dict) -> str:
     L += ["", "## Rows", "",
           "| m_L [g] | gamma L [g] | u [mm] | f [Hz] | chain ell_mean [m] | " +
           " | ".join(f"{r}" for r in cfg.rules) +
-          " | fit Delta m [g] | fit, bias-corrected [g] | 33/140 gamma ell [g] | steps (retries) |",
-          "|---|---|---|---|---|" + "---|" * len(cfg.rules) + "---|---|---|---|"]
+          " | fit Delta m [g] | fit, bias-corrected [g] | 33/140 gamma ell [g] | steps (retries) | ds |",
+          "|---|---|---|---|---|" + "---|" * len(cfg.rules) + "---|---|---|---|---|"]
+    ds_of = {(d["tip_mass"], d["rod_mass"], d["u_amp"], d["freq"]): d for d in s["ds_check"]}
+    ds_by_tip = {d["tip_mass"]: d for d in s["ds_check"] if d["rel_change"] is not None}
     for x in s["rows"]:
         ch = f"{x['mujoco_ell_mean']:.4f}" if x["mujoco_ell_mean"] else f"{x['mujoco_outcome']}"
         cells = []
@@ -517,7 +519,8 @@ def _markdown(cfg: LumpingConfig, s: dict) -> str:
                  if x.get("continuation_steps") is not None else "–")
         L.append(f"| {x['tip_mass'] * 1e3:g} | {x['rod_mass'] * 1e3:g} | {x['u_amp'] * 1e3:g} | {x['freq']:.2f} | {ch} | "
                  + " | ".join(cells) + f" | {_gram(x.get('best_fit_delta_mass'))} | "
-                 f"{_gram(x.get('best_fit_delta_mass_bias_corrected'))} | {_gram(x.get('rayleigh_delta_mass'))} | {steps} |")
+                 f"{_gram(x.get('best_fit_delta_mass_bias_corrected'))} | {_gram(x.get('rayleigh_delta_mass'))} | {steps} | "
+                 f"{_ds_text(cfg, x, ds_of, ds_by_tip)} |")
     if s["edges"]:
         L += ["", "## Island edges, protocol (ii)", "",
               "f_cr [Hz] from the middle frequency of each amplitude; '>' : still sustained at the protocol's end.", "",
@@ -554,6 +557,17 @@ def _markdown(cfg: LumpingConfig, s: dict) -> str:
     if s.get("failed_tasks"):
         L += ["", "## Failed tasks", ""] + [f"- {k}: {v}" for k, v in s["failed_tasks"].items()]
     return "\n".join(L) + "\n"
+
+
+def _ds_text(cfg: LumpingConfig, x: dict, ds_of: dict, ds_by_tip: dict) -> str:
+    """The row's convergence in ds: its own 2N run, else the ds check of the same m_L."""
+    own = ds_of.get((x["tip_mass"], x["rod_mass"], x["u_amp"], x["freq"]))
+    if own is not None and own["rel_change"] is not None:
+        return f"N = {cfg.n_segments}; 2N: {_pct(own['rel_change'])}"
+    ref = ds_by_tip.get(x["tip_mass"])
+    if ref is not None:
+        return f"N = {cfg.n_segments} (2N check at {ref['rod_mass'] * 1e3:g} g, {ref['freq']:g} Hz: {_pct(ref['rel_change'])})"
+    return f"N = {cfg.n_segments} only"
 
 
 def _figures(cfg: LumpingConfig, out: Path, a: dict) -> list:

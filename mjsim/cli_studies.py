@@ -140,7 +140,8 @@ def cmd_lumping(args) -> int:
             lines.append(f"{rule:9s}: mean error {d['mean'] * 100:+.2f} %, mean |error| {d['mean_abs'] * 100:.2f} %, "
                          f"max {d['max_abs'] * 100:.2f} % over {d['n']} rows")
     if s["supported_rule"]:
-        lines.append(f"the chain's heights support '{s['supported_rule']}'")
+        lines.append(f"the chain's heights support '{s['supported_rule']}' ('{s['supported_rule_bias_corrected']}' "
+                     "with the chain's light-rod bias removed)")
     if s.get("execution"):
         e = s["execution"]
         lines.append(f"tasks: {e['done']}/{e['tasks']} done, {e['failed']} failed, wall {e['wall']:.0f} s")

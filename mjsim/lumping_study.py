@@ -411,9 +411,14 @@ def analyse(cfg: LumpingConfig, outcomes: dict) -> dict:
                 if x["rod_mass"] > light and x["rules"][rule]["rel_error"] is not None]
         lost = [x for x in rows if x["rod_mass"] > light and x["mujoco_ell_mean"]
                 and x["rules"][rule]["outcome"] not in (None, "sustained")]
+        # the same against the chain's height with its light-rod bias (same m_L, u, f) removed
+        corr = [(1.0 + x["rules"][rule]["rel_error"]) * (1.0 + x["light_bias"]) - 1.0 for x in rows
+                if x["rod_mass"] > light and x["rules"][rule]["rel_error"] is not None and x["light_bias"] is not None]
         stats[rule] = {"n": len(errs), "mean_abs": float(np.mean(np.abs(errs))) if errs else None,
                        "max_abs": float(np.max(np.abs(errs))) if errs else None,
                        "mean": float(np.mean(errs)) if errs else None,
+                       "mean_bias_corrected": float(np.mean(corr)) if corr else None,
+                       "mean_abs_bias_corrected": float(np.mean(np.abs(corr))) if corr else None,
                        "lost_where_chain_sustained": len(lost)}
     edges = {}
     for m, r, u, fs in cfg.configurations():
@@ -440,7 +445,10 @@ def analyse(cfg: LumpingConfig, outcomes: dict) -> dict:
                    "rel_change": (e2 / e1 - 1.0) if (e1 and e2) else None})
     sustained = [s for s in stats if stats[s]["mean_abs"] is not None]
     best = min(sustained, key=lambda s: stats[s]["mean_abs"]) if sustained else None
-    return {"rows": rows, "rule_errors": stats, "supported_rule": best, "edges": edges, "ds_check": ds}
+    corr = [s for s in stats if stats[s]["mean_abs_bias_corrected"] is not None]
+    best_corr = min(corr, key=lambda s: stats[s]["mean_abs_bias_corrected"]) if corr else None
+    return {"rows": rows, "rule_errors": stats, "supported_rule": best, "supported_rule_bias_corrected": best_corr,
+            "edges": edges, "ds_check": ds}
 
 
 def write_lumping_report(cfg: LumpingConfig, out: Path, outcomes: dict, missing=None, failed=None) -> dict:
@@ -473,15 +481,17 @@ def _markdown(cfg: LumpingConfig, s: dict) -> str:
     light = min(cfg.rod_masses)
     L += ["## Which rule", "",
           f"Over the rows with gamma L > {light * 1e3:g} g where the chain is sustained:", "",
-          "| rule | rows | mean error | mean abs error | max abs error | reduced lost where the chain holds |",
-          "|---|---|---|---|---|---|"]
+          "| rule | rows | mean error | mean abs error | max abs error | mean abs error, light-rod bias removed "
+          "| reduced lost where the chain holds |",
+          "|---|---|---|---|---|---|---|"]
     for rule, d in st.items():
         L.append(f"| {rule} | {d['n']} | {_pct(d['mean'])} | {_pct(d['mean_abs'])} | {_pct(d['max_abs'])} | "
-                 f"{d['lost_where_chain_sustained']} |")
+                 f"{_pct(d['mean_abs_bias_corrected'])} | {d['lost_where_chain_sustained']} |")
     if s["supported_rule"]:
-        L += ["", f"**The chain's heights support `{s['supported_rule']}`** (smallest mean absolute error). "
-              "The light-rod rows (the engines' common limit) measure the chain's own bias at each "
-              "(m_L, u, f); it is in every row and is not a lumping effect."]
+        L += ["", f"**The chain's heights support `{s['supported_rule']}`** (smallest mean absolute error); with the "
+              f"chain's light-rod bias removed, `{s['supported_rule_bias_corrected']}`. The light-rod rows (the "
+              "engines' common limit) measure the chain's own bias at each (m_L, u, f): it is in every row and is "
+              "not a lumping effect."]
     # Delta m fits
     fits = [x for x in s["rows"] if x.get("best_fit_delta_mass") is not None and x["rod_mass"] > light]
     if fits:

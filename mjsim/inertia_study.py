@@ -289,7 +289,7 @@ def analyse(cfg: InertiaConfig, outcomes: dict) -> dict:
         for f in cfg.freqs:
             r = _val(outcomes, f"mujoco-{v.key}-f{f:.2f}")
             row = {"factor": v.factor, "value": v.value, "label": v.label, "freq": f,
-                   "outcome": None if r is None else r["row"]["outcome"],
+                   "outcome": "not run" if r is None else r["row"]["outcome"],
                    "ell_mean": None if r is None else r["row"].get("ell_mean"),
                    "ell_min": None if r is None else r["row"].get("ell_min"),
                    "ell_max": None if r is None else r["row"].get("ell_max"),

@@ -587,7 +587,8 @@ def _figures(cfg: LumpingConfig, out: Path, a: dict) -> list:
 
     figs = []
     light = min(cfg.rod_masses)
-    rows = [x for x in a["rows"] if x["rod_mass"] > light and x.get("best_fit_delta_mass") is not None]
+    rows = [x for x in a["rows"] if x["rod_mass"] > light and (x.get("best_fit_delta_mass") is not None
+                                                                or x.get("best_fit_delta_mass_bias_corrected") is not None)]
     if rows:
         fig, ax = plt.subplots(figsize=(7, 4.5))
         fmin, fmax = min(x["freq"] for x in rows), max(x["freq"] for x in rows)
@@ -596,7 +597,8 @@ def _figures(cfg: LumpingConfig, out: Path, a: dict) -> list:
         for x in rows:
             c = cmap(0.5 if fmax == fmin else (x["freq"] - fmin) / (fmax - fmin))
             gx = x["rod_mass"] / x["tip_mass"]
-            ax.plot(gx, x["best_fit_delta_mass"] / x["rod_mass"], markers[x["tip_mass"]], mfc="none", mec=c)
+            if x.get("best_fit_delta_mass") is not None:
+                ax.plot(gx, x["best_fit_delta_mass"] / x["rod_mass"], markers[x["tip_mass"]], mfc="none", mec=c)
             if x.get("best_fit_delta_mass_bias_corrected") is not None:
                 ax.plot(gx, x["best_fit_delta_mass_bias_corrected"] / x["rod_mass"], markers[x["tip_mass"]], color=c)
             ax.plot(gx, x["rayleigh_delta_mass"] / x["rod_mass"], "x", color="0.4")

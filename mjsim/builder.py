@@ -382,10 +382,11 @@ def _configure_guide(spec: mujoco.MjSpec, p: SystemParameters, g: GuideSettings,
             wall.size = [g.wall_half_thickness, 0.5 * p.rod_width + 0.005, 0.5 * (depth + bottom)]
             wall.pos = [sgn * (xw + g.wall_half_thickness), 0.0, 0.5 * (bottom - depth)]
             half_w = 0.5 * p.rod_width + 0.005
+            x = sgn * (xw + g.roller_radius)
+            sleeve = spec.body("sleeve")
             for k in range(g.roller_count):
                 z = -k * g.roller_pitch
-                x = sgn * (xw + g.roller_radius)
-                spec.body("sleeve").add_geom(
+                sleeve.add_geom(
                     name=f"guide_roller_{side}_{k}", default=spec.find_default("guide"),
                     type=mujoco.mjtGeom.mjGEOM_CAPSULE, size=[g.roller_radius, 0, 0],
                     fromto=[x, -half_w, z, x, half_w, z], solref=list(g.solref), solimp=list(g.solimp))

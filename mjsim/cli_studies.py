@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
 
 from reduced.parameters import LUMPING_RULES, ParameterError
 
@@ -40,37 +41,26 @@ def _freq_lists(text, n_amps: int) -> tuple:
     return tuple(_floats(p, "--freqs", lo=0.1 - 1e-12, hi=100.0) for p in parts)
 
 
-def _triples(text, option: str) -> tuple:
+def _tuples(text, option: str, size: int, what: str) -> tuple:
+    """';'-separated groups of ``size`` comma-separated numbers (``what`` names them), or () for 'none'."""
     if text is None or str(text).strip().lower() == "none":
         return ()
     out = []
     for part in str(text).split(";"):
         if part.strip():
             v = _floats(part, option)
-            if len(v) != 3:
-                raise CLIError(f"{option}: {part!r} must be three numbers m_L,gamma_L,u_amp [kg, kg, m]")
+            if len(v) != size:
+                raise CLIError(f"{option}: {part!r} must be {size} numbers {what}")
             out.append(v)
     return tuple(out)
 
 
-def _pairs(text, option: str) -> tuple:
-    if text is None or str(text).strip().lower() == "none":
-        return ()
-    out = []
-    for part in str(text).split(";"):
-        if part.strip():
-            v = _floats(part, option)
-            if len(v) != 2:
-                raise CLIError(f"{option}: {part!r} must be two numbers m_L,gamma_L [kg]")
-            out.append(v)
-    return tuple(out)
-
-
-def _add_common(p: argparse.ArgumentParser, out_default: str) -> None:
+def _add_common(p: argparse.ArgumentParser, out_default: str, height: bool = True) -> None:
     p.add_argument("--tiny", action="store_true", help="a grid small enough for a smoke test (about a minute)")
     p.add_argument("--n-segments", type=int, help="chain N (default 80)")
     p.add_argument("--timestep", type=float, help="chain h [s] (default 1e-4)")
-    p.add_argument("--height-seconds", type=float, help="length of each height run [s]")
+    if height:
+        p.add_argument("--height-seconds", type=float, help="length of each height run [s]")
     p.add_argument("--report-only", action="store_true", help="run nothing: report what --out already holds")
     _add_exec_args(p)
     p.add_argument("--out", default=out_default, help="study directory; running again on it resumes")
@@ -85,18 +75,22 @@ def _common_over(args) -> dict:
     if args.timestep is not None:
         _positive("--timestep", args.timestep)
         over["timestep"] = args.timestep
-    if args.height_seconds is not None:
+    if getattr(args, "height_seconds", None) is not None:
         _positive("--height-seconds", args.height_seconds)
         over["height_seconds"] = args.height_seconds
     return over
 
 
+#: Configuration fields that have a command-line option of the same name (``--n-segments`` for n_segments).
+_OPTIONS = ("n_segments", "timestep", "height_seconds", "tip_masses", "rod_masses", "u_amps", "freqs", "rules",
+            "mujoco_edges", "ds_check", "systems", "system", "mujoco_freqs", "freq_start", "freq_stop", "freq_step",
+            "tip_gyration_radii", "roller_pitches")
+
+
 def _config_error(e: Exception) -> CLIError:
-    msg = str(e)
-    for name in ("n_segments", "timestep", "height_seconds", "tip_masses", "rod_masses", "u_amps", "freqs",
-                 "rules", "mujoco_edges", "ds_check"):
-        msg = msg.replace(name, "--" + name.replace("_", "-"))
-    return CLIError(msg)
+    """A configuration's ParameterError with its field names spelled as the options that set them."""
+    pattern = r"(?<![\w-])(" + "|".join(_OPTIONS) + r")(?!\w)"
+    return CLIError(re.sub(pattern, lambda m: "--" + m.group(1).replace("_", "-"), str(e)))
 
 
 def cmd_lumping(args) -> int:
@@ -124,9 +118,9 @@ def cmd_lumping(args) -> int:
             raise CLIError(f"--rules = {args.rules!r}: each must be one of {LUMPING_RULES}")
         over["rules"] = rules
     if args.mujoco_edges is not None:
-        over["mujoco_edges"] = _triples(args.mujoco_edges, "--mujoco-edges")
+        over["mujoco_edges"] = _tuples(args.mujoco_edges, "--mujoco-edges", 3, "m_L,gamma_L,u_amp [kg, kg, m]")
     if args.ds_check is not None:
-        over["ds_check"] = _pairs(args.ds_check, "--ds-check")
+        over["ds_check"] = _tuples(args.ds_check, "--ds-check", 2, "m_L,gamma_L [kg]")
     if args.no_reduced_edges:
         over["reduced_edges"] = False
     try:
@@ -170,7 +164,7 @@ def cmd_inertia(args) -> int:
         try:
             pre = get_preset(args.system)
         except ParameterError as e:
-            raise CLIError(str(e).replace("system", "--system"))
+            raise _config_error(e)
         over.update(system=args.system, tip_mass=pre.tip_mass, rod_mass=pre.rod_mass)
     if args.edges:
         over["edges"] = True
@@ -192,13 +186,7 @@ def cmd_critical_curves(args) -> int:
 
     out = _out_dir(args, required=True)
     ex = _exec(args)
-    over = {}
-    if args.n_segments is not None:
-        _positive("--n-segments", args.n_segments, integer=True)
-        over["n_segments"] = args.n_segments
-    if args.timestep is not None:
-        _positive("--timestep", args.timestep)
-        over["timestep"] = args.timestep
+    over = _common_over(args)
     if args.systems is not None:
         over["systems"] = tuple(x.strip() for x in args.systems.split(",") if x.strip())
     if args.rules is not None:
@@ -214,11 +202,7 @@ def cmd_critical_curves(args) -> int:
     try:
         cfg = CriticalConfig.tiny(**over) if args.tiny else CriticalConfig(**over)
     except ParameterError as e:
-        msg = str(e)
-        for n in ("systems", "rules", "mujoco_freqs", "freq_start", "freq_stop", "freq_step", "n_segments", "timestep",
-                  "system"):
-            msg = msg.replace(n, "--" + n.replace("_", "-"))
-        raise CLIError(msg)
+        raise _config_error(e)
     s = run_critical(cfg, out, progress=_show(args), report_only=args.report_only, **ex)
     lines = []
     for sname, rules in s["reduced"].items():
@@ -281,11 +265,5 @@ def add_parsers(sub) -> None:
     cc.add_argument("--freq-stop", type=float, help="reduced grid stop [Hz] (default 17)")
     cc.add_argument("--freq-step", type=float, help="reduced grid step [Hz] (default 0.5)")
     cc.add_argument("--mujoco-freqs", help="chain frequencies [Hz], or 'none' (default 3,5,8,12,17)")
-    cc.add_argument("--tiny", action="store_true", help="a smoke-test grid")
-    cc.add_argument("--n-segments", type=int, help="chain N (default 80)")
-    cc.add_argument("--timestep", type=float, help="chain h [s] (default 1e-4)")
-    cc.add_argument("--report-only", action="store_true", help="run nothing: report what --out already holds")
-    _add_exec_args(cc)
-    cc.add_argument("--out", default="results/critical_curves", help="study directory; running again resumes")
-    cc.add_argument("--json", action="store_true")
+    _add_common(cc, "results/critical_curves", height=False)
     cc.set_defaults(func=cmd_critical_curves)

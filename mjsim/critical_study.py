@@ -24,9 +24,9 @@ from typing import Optional
 import numpy as np
 
 from reduced.engine import HoldStart, MassContinuationStart, ReducedEngine, default_ell_hold
-from reduced.execution import Task, read_store, run_tasks
+from reduced.execution import Task, run_or_read
 from reduced.io import write_json, write_text_atomic
-from reduced.parameters import LUMPING_RULES, ParameterError, SystemParameters, get_preset
+from reduced.parameters import LUMPING_RULES, ParameterError, SystemParameters, get_preset, require_positive
 
 from .engine import MujocoEngine
 
@@ -79,11 +79,8 @@ class CriticalConfig:
     zeta: float = 0.005
 
     def __post_init__(self) -> None:
-        for name in ("freq_start", "freq_stop", "freq_step", "u_start", "u_max", "u_step", "step_seconds",
-                     "hold_seconds", "settle_seconds", "timestep", "mass_step", "mass_settle_seconds"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ParameterError(f"{name} = {v!r} must be > 0")
+        require_positive(self, ("freq_start", "freq_stop", "freq_step", "u_start", "u_max", "u_step", "step_seconds",
+                     "hold_seconds", "settle_seconds", "timestep", "mass_step", "mass_settle_seconds"))
         if self.freq_stop < self.freq_start:
             raise ParameterError(f"freq_stop = {self.freq_stop} Hz must be >= freq_start = {self.freq_start} Hz")
         if self.u_max < self.u_start:
@@ -143,7 +140,7 @@ def mujoco_point_task(params: SystemParameters, engine: MujocoEngine, u_starts: 
         p = params.replace(u_amp=u)
         state = None
         try:
-            state, path, _ = mass_continuation(p, engine, mass_start)
+            state, _, _ = mass_continuation(p, engine, mass_start)
             tried.append({"u_amp": u, "start": "mass-continuation", "ok": True})
         except (MassContinuationFailed, ParameterError) as e:
             tried.append({"u_amp": u, "start": "mass-continuation", "ok": False, "reason": str(e)[:200]})
@@ -194,17 +191,11 @@ def critical_tasks(cfg: CriticalConfig) -> list:
 def run_critical(cfg: CriticalConfig, out_dir, *, jobs: Optional[int] = None, scheduler: Optional[str] = None,
                  progress: bool = False, report_only: bool = False) -> dict:
     out = Path(out_dir)
-    tasks = critical_tasks(cfg)
-    if report_only:
-        outcomes = read_store(out, [t.key for t in tasks])
-        execution, failed = None, {}
-    else:
-        run = run_tasks(tasks, out, jobs=jobs, scheduler=scheduler, progress=progress,
-                        manifest={"study": "critical-curves", "config": cfg.to_dict()}, desc="critical curves")
-        outcomes = {o.key: o for o in run.outcomes}
-        execution, failed = run.summary(), {o.key: o.error for o in run.failed}
-    s = _summary(cfg, outcomes)
-    s.update(execution=execution, failed_tasks=failed, missing_tasks=[t.key for t in tasks if t.key not in outcomes])
+    r = run_or_read(critical_tasks(cfg), out, report_only=report_only, jobs=jobs, scheduler=scheduler,
+                    progress=progress, manifest={"study": "critical-curves", "config": cfg.to_dict()},
+                    desc="critical curves")
+    s = _summary(cfg, r.outcomes)
+    s.update(execution=r.execution, failed_tasks=r.failed, missing_tasks=r.missing)
     s["figures"] = _figure(cfg, out, s)
     write_text_atomic(out / "report.md", _markdown(cfg, s))
     write_json(out / "critical.json", s)

@@ -40,7 +40,7 @@ from reduced.engine import EngineState, MassContinuationStart, OrbitStart, Reduc
 from reduced.execution import Task, run_tasks
 from reduced.flare import Flare
 from reduced.io import write_json
-from reduced.parameters import ParameterError, SystemParameters, get_preset
+from reduced.parameters import ParameterError, SystemParameters, get_preset, require_positive
 
 from .engine import MujocoEngine
 from .report import write_report
@@ -132,11 +132,8 @@ class CrosscheckConfig:
     quick: bool = False
 
     def __post_init__(self) -> None:
-        for name in ("height_seconds", "freq_step", "step_seconds", "hold_seconds", "u_amp", "timestep",
-                     "protocol_freq", "mass_settle_seconds", "mass_step"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ParameterError(f"{name} = {v!r} must be > 0")
+        require_positive(self, ("height_seconds", "freq_step", "step_seconds", "hold_seconds", "u_amp", "timestep",
+                     "protocol_freq", "mass_settle_seconds", "mass_step"))
         if not (isinstance(self.ensemble, int) and 1 <= self.ensemble <= 256):
             raise ParameterError(f"ensemble = {self.ensemble!r} must be an integer in [1, 256]")
         if not (isinstance(self.reduced_ensemble, int) and 1 <= self.reduced_ensemble <= 256):

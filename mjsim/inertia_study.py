@@ -36,11 +36,11 @@ from typing import Optional
 import numpy as np
 
 from reduced.engine import MassContinuationStart, OrbitStart, ReducedEngine
-from reduced.execution import Task, read_store, run_tasks
+from reduced.execution import Task, run_or_read
 from reduced.io import write_json, write_text_atomic
-from reduced.parameters import ParameterError, SystemParameters, get_preset
+from reduced.parameters import ParameterError, SystemParameters, get_preset, require_positive
 
-from .builder import GuideSettings, ModelSettings
+from .builder import ModelSettings
 from .engine import MujocoEngine
 
 __all__ = ["InertiaConfig", "Variant", "run_inertia", "inertia_tasks", "write_inertia_report", "STATIC_TOL"]
@@ -132,11 +132,8 @@ class InertiaConfig:
     light_rod_mass: float = 0.002
 
     def __post_init__(self) -> None:
-        for name in ("height_seconds", "timestep", "refine_timestep", "u_amp", "tip_mass", "roller_radius",
-                     "freq_step", "step_seconds", "hold_seconds", "protocol_freq"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ParameterError(f"{name} = {v!r} must be > 0")
+        require_positive(self, ("height_seconds", "timestep", "refine_timestep", "u_amp", "tip_mass", "roller_radius",
+                     "freq_step", "step_seconds", "hold_seconds", "protocol_freq"))
         if not self.freqs:
             raise ParameterError("freqs must name at least one frequency [Hz]")
         for f in self.freqs:
@@ -261,17 +258,10 @@ def run_inertia(cfg: InertiaConfig, out_dir, *, jobs: Optional[int] = None, sche
                 progress: bool = False, report_only: bool = False) -> dict:
     """Run (or resume) the study into ``out_dir``; write its report; return ``inertia.json``'s content."""
     out = Path(out_dir)
-    tasks = inertia_tasks(cfg)
-    if report_only:
-        outcomes = read_store(out, [t.key for t in tasks])
-        s = write_inertia_report(cfg, out, outcomes, missing=[t.key for t in tasks if t.key not in outcomes])
-        s["execution"] = None
-    else:
-        run = run_tasks(tasks, out, jobs=jobs, scheduler=scheduler, progress=progress,
-                        manifest={"study": "inertia", "config": cfg.to_dict()}, desc="inertia")
-        s = write_inertia_report(cfg, out, {o.key: o for o in run.outcomes},
-                                 failed={o.key: o.error for o in run.failed})
-        s["execution"] = run.summary()
+    r = run_or_read(inertia_tasks(cfg), out, report_only=report_only, jobs=jobs, scheduler=scheduler,
+                    progress=progress, manifest={"study": "inertia", "config": cfg.to_dict()}, desc="inertia")
+    s = write_inertia_report(cfg, out, r.outcomes, missing=r.missing, failed=r.failed)
+    s["execution"] = r.execution
     write_json(out / "inertia.json", s)
     return s
 

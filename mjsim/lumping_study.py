@@ -37,18 +37,14 @@ from typing import Optional
 import numpy as np
 
 from reduced.engine import MassContinuationStart, OrbitStart, ReducedEngine
-from reduced.execution import Task, read_store, run_tasks
+from reduced.execution import Task, run_or_read
 from reduced.io import write_json, write_text_atomic
-from reduced.parameters import LUMPING_RULES, RAYLEIGH_FACTOR, ParameterError, SystemParameters, get_preset
+from reduced.parameters import (LUMPING_RULES, RAYLEIGH_FACTOR, ParameterError, SystemParameters, get_preset,
+                               require_positive)
 
 from .engine import MujocoEngine
 
 __all__ = ["LumpingConfig", "run_lumping", "lumping_tasks", "write_lumping_report", "mujoco_cell", "reduced_cell"]
-
-
-def _positive(name, v):
-    if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-        raise ParameterError(f"{name} = {v!r} must be > 0")
 
 
 @dataclass(frozen=True)
@@ -117,14 +113,14 @@ class LumpingConfig:
     zeta: float = 0.005
 
     def __post_init__(self) -> None:
-        for name in ("height_seconds", "timestep", "mass_step", "mass_settle_seconds", "mass_drift_tol",
-                     "light_rod_mass", "freq_step", "step_seconds", "hold_seconds"):
-            _positive(name, getattr(self, name))
+        require_positive(self, ("height_seconds", "timestep", "mass_step", "mass_settle_seconds", "mass_drift_tol",
+                                "light_rod_mass", "freq_step", "step_seconds", "hold_seconds"))
         if not self.tip_masses or not self.rod_masses or not self.u_amps:
             raise ParameterError("tip_masses, rod_masses and u_amps must each name at least one value")
         for name in ("tip_masses", "rod_masses", "u_amps"):
-            for v in getattr(self, name):
-                _positive(name, v)
+            bad = [v for v in getattr(self, name) if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0)]
+            if bad:
+                raise ParameterError(f"{name}: {bad[0]!r} must be > 0")
         for v in self.u_amps:
             if v > 0.02:
                 raise ParameterError(f"u_amps: {v} m is outside (0, 0.02] m (the rig reaches 10 mm)")
@@ -326,17 +322,10 @@ def run_lumping(cfg: LumpingConfig, out_dir, *, jobs: Optional[int] = None, sche
     """Run (or resume) the study into ``out_dir``; write its report; return ``lumping.json``'s content.
     ``report_only``: run nothing, report what the store holds."""
     out = Path(out_dir)
-    tasks = lumping_tasks(cfg)
-    if report_only:
-        outcomes = read_store(out, [t.key for t in tasks])
-        summary = write_lumping_report(cfg, out, outcomes, missing=[t.key for t in tasks if t.key not in outcomes])
-        summary["execution"] = None
-    else:
-        run = run_tasks(tasks, out, jobs=jobs, scheduler=scheduler, progress=progress,
-                        manifest={"study": "lumping", "config": cfg.to_dict()}, desc="lumping")
-        summary = write_lumping_report(cfg, out, {o.key: o for o in run.outcomes},
-                                       failed={o.key: o.error for o in run.failed})
-        summary["execution"] = run.summary()
+    r = run_or_read(lumping_tasks(cfg), out, report_only=report_only, jobs=jobs, scheduler=scheduler,
+                    progress=progress, manifest={"study": "lumping", "config": cfg.to_dict()}, desc="lumping")
+    summary = write_lumping_report(cfg, out, r.outcomes, missing=r.missing, failed=r.failed)
+    summary["execution"] = r.execution
     write_json(out / "lumping.json", summary)
     return summary
 

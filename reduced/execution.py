@@ -39,7 +39,7 @@ from typing import Callable, Optional, Sequence
 from .io import jsonable, write_json, write_text_atomic
 from .parameters import ParameterError
 
-__all__ = ["Task", "TaskOutcome", "StudyRun", "run_tasks", "read_store", "available_cores", "SCHEDULER_ENV"]
+__all__ = ["Task", "TaskOutcome", "StudyRun", "StudyOutcomes", "run_tasks", "run_or_read", "read_store", "available_cores", "SCHEDULER_ENV"]
 
 #: Environment variable naming a Dask scheduler address when ``--scheduler`` is not given.
 SCHEDULER_ENV = "SLEEVE_SCHEDULER"
@@ -209,6 +209,30 @@ def read_store(store: os.PathLike, keys: Sequence[str]) -> dict:
             out[k] = TaskOutcome(k, "done", rec.get("value"), None, int(rec.get("attempts", 1)),
                                  float(rec.get("wall", 0.0)), resumed=True)
     return out
+
+
+@dataclass
+class StudyOutcomes:
+    """What a study's report is written from: the finished tasks, and what ran, failed or is missing."""
+
+    outcomes: dict            # {key: TaskOutcome} (done and failed)
+    execution: Optional[dict] # StudyRun.summary() of this call; None when nothing was run
+    failed: dict              # {key: error}
+    missing: list             # keys with no outcome (not yet run)
+
+
+def run_or_read(tasks: Sequence[Task], store: os.PathLike, *, report_only: bool = False,
+                **run_kw) -> StudyOutcomes:
+    """:func:`run_tasks` into ``store`` (``run_kw``: jobs, scheduler, progress, manifest, desc), or with
+    ``report_only`` read the tasks the store already holds and run nothing (a study in progress)."""
+    if report_only:
+        outcomes = read_store(store, [t.key for t in tasks])
+        execution, failed = None, {}
+    else:
+        run = run_tasks(tasks, store, **run_kw)
+        outcomes = {o.key: o for o in run.outcomes}
+        execution, failed = run.summary(), {o.key: o.error for o in run.failed}
+    return StudyOutcomes(outcomes, execution, failed, [t.key for t in tasks if t.key not in outcomes])
 
 
 def write_results_csv(store: Path, outcomes: Sequence[TaskOutcome]) -> Path:

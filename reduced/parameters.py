@@ -10,7 +10,7 @@ import math
 from dataclasses import dataclass
 from typing import Union
 
-__all__ = ["ParameterError", "SystemParameters", "PRESETS", "get_preset", "LUMPING_RULES", "RAYLEIGH_FACTOR"]
+__all__ = ["ParameterError", "require_positive", "SystemParameters", "PRESETS", "get_preset", "LUMPING_RULES", "RAYLEIGH_FACTOR"]
 
 LUMPING_RULES = ("paper", "none", "rayleigh", "elastica")
 
@@ -28,6 +28,15 @@ def _check(name: str, value: float, low: float, high: float = math.inf, *, low_o
     if not ok:
         bracket = "(" if low_open else "["
         raise ParameterError(f"{name} = {value!r} is outside the allowed range {bracket}{low}, {high}]")
+
+
+def require_positive(obj, names) -> None:
+    """ParameterError naming the first field of ``names`` whose value on ``obj`` is not a finite number > 0
+    (the study configurations' durations, steps and amplitudes)."""
+    for name in names:
+        v = getattr(obj, name)
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            raise ParameterError(f"{name} = {v!r} must be > 0")
 
 
 @dataclass(frozen=True)

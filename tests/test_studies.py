@@ -142,11 +142,13 @@ def test_sleeve_inertia_tiny(tmp_path, capsys):
     (["inertia", "--tip-gyration-radii", "0.5"], "--tip-gyration-radii"),
     (["inertia", "--roller-pitches", "0.001"], "roller_pitch"),
     (["inertia", "--system", "nope"], "--system"),
+    (["critical-curves", "--systems", "nope"], "--system"),
+    (["critical-curves", "--rules", "magic"], "--rules"),
 ])
 def test_study_commands_refuse_bad_input(tmp_path, capsys, argv, needle):
     assert main(argv + ["--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
-    assert needle in err and "Traceback" not in err
+    assert needle in err and "Traceback" not in err and "---" not in err
 
 
 def test_study_commands_refuse_an_unwritable_out(tmp_path, capsys):

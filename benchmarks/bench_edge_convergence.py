@@ -1,0 +1,126 @@
+"""Convergence of the light rod's upper island edge in the chain's ds, h and contact time constant.
+
+Protocol (ii) up (60 s hold at 2.5 Hz, then +0.05 Hz every 15 s; the paper's protocol), u_amp = 5 mm, light
+rod (m_L = 0.195 kg, gamma L = 0.002 kg), members from the reduced orbit perturbed by k nm in x_tip, oscillator
+drive. Every case is the N = 80 grid (ds = 10 mm) with, optionally, a band of ell in which the rod that
+passes the exit is cut ``fine_factor`` times finer (``ModelSettings.fine_band``, 0.32-0.50 m: the band the
+protocol sweeps from 2.5 to ~3.4 Hz with the orbit's excursion; 0.28-0.50 m for the 2.5 mm case), and a timestep / contact time constant:
+
+======================  ============  ==========  ===========================
+case                    ds at exit    h [s]       guide solref time constant
+======================  ============  ==========  ===========================
+uniform                 10 mm         1e-4        2e-4 s (default)
+graded2                 5 mm          1e-4        2e-4 s
+graded4                 2.5 mm        1e-4        2e-4 s
+graded2_h5e-5           5 mm          5e-5        2e-4 s
+graded2_h5e-5_tc1e-4    5 mm          5e-5        1e-4 s
+======================  ============  ==========  ===========================
+
+Beside each case, the reduced model with the chain's cell detent at that ds (``reduced.detent``, the
+measured static detent of the 10 mm or 5 mm cell; 8 hinge phases, ``benchmarks/bench_detent.txt``) and the
+paper's model (3.65 Hz from this start). The stores of the first two cases are those of
+``bench_edges_graded.py`` (same tasks, so nothing reruns).
+
+Run: ``python benchmarks/bench_edge_convergence.py [--cases a,b] [--members K] [--jobs 2]``; output
+benchmarks/bench_edge_convergence.txt (resumable stores in benchmarks/results/).
+"""
+import argparse
+import math
+import statistics
+from pathlib import Path
+
+from reduced import get_preset
+from reduced.engine import OrbitStart
+from reduced.execution import Task, run_tasks
+
+LIGHT = get_preset("exp130").replace(tip_mass=0.195, rod_mass=0.002, freq=2.5)
+PROTOCOL = dict(freq_stop=4.0, freq_step=0.05, step_seconds=15.0, hold_seconds=60.0)
+BAND = (0.32, 0.50)
+#: The 2.5 mm band reaches lower: an edge near the reduced model's 3.65 Hz would take ell down to ~0.3 m.
+BAND4 = (0.28, 0.50)
+HERE = Path(__file__).resolve().parent
+
+#: case -> (ds at the exit [m], ModelSettings keywords, store name)
+CASES = {
+    "uniform": (0.01, {}, "bench_edges_uniform_N80"),
+    "graded2": (0.005, {"fine_band": BAND}, "bench_edges_graded_N80"),
+    "graded4": (0.0025, {"fine_band": BAND4, "fine_factor": 4}, "bench_edge_conv_graded4"),
+    "graded2_h5e-5": (0.005, {"fine_band": BAND, "timestep": 5e-5}, "bench_edge_conv_graded2_h5e-5"),
+    "graded2_h5e-5_tc1e-4": (0.005, {"fine_band": BAND, "timestep": 5e-5, "guide_solref": (1e-4, 1.0)},
+                             "bench_edge_conv_graded2_h5e-5_tc1e-4"),
+}
+
+
+def engine(case: str):
+    from mjsim.builder import GuideSettings, ModelSettings
+    from mjsim.engine import MujocoEngine
+    kw = dict(CASES[case][1])
+    solref = kw.pop("guide_solref", None)
+    if solref is not None:
+        kw["guide"] = GuideSettings(solref=solref)
+    return MujocoEngine(settings=ModelSettings(n_segments=80, **kw))
+
+
+def tasks_for(case: str, members: int) -> list:
+    eng = engine(case)
+    return [Task(f"up-k{k}", "reduced.tasks:protocol",
+                 dict(engine=eng, params=LIGHT, kind="frequency", start=OrbitStart(tip_offset=k * 1e-9),
+                      label="light up graded", **PROTOCOL))
+            for k in range(members)]
+
+
+def detent_edges(ds: float, phases: int = 8) -> list:
+    """The reduced model's upper edge with the chain's cell detent at ``ds``, over the hinge phases."""
+    from reduced.detent import Detent
+    from reduced.engine import ReducedEngine
+    from reduced.sweep import frequency_protocol
+    return [frequency_protocol(LIGHT, PROTOCOL["freq_stop"], engine=ReducedEngine(
+        detent=Detent.for_chain(ds, psi=2 * math.pi * k / phases)), initial=OrbitStart(), progress=False,
+        freq_step=PROTOCOL["freq_step"], step_seconds=PROTOCOL["step_seconds"],
+        hold_seconds=PROTOCOL["hold_seconds"]).critical_value for k in range(phases)]
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--cases", default=",".join(CASES))
+    ap.add_argument("--members", type=int, default=4)
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--report-only", action="store_true", help="run nothing: tabulate what the stores hold")
+    a = ap.parse_args(argv)
+    from reduced.execution import read_store
+    lines = ["light rod, protocol (ii) up from the 2.5 Hz orbit (60 s hold, 0.05 Hz per 15 s), u_amp = 5 mm, "
+             "oscillator drive, N = 80 grid; members start k nm apart in x_tip",
+             "| case | ds at exit | h [s] | solref time constant [s] | members | injected at [Hz] | median | "
+             "reduced + detent at that ds: median (min-max) [Hz] |",
+             "|---|---|---|---|---|---|---|---|"]
+    detent_cache = {}
+    for case in [c.strip() for c in a.cases.split(",") if c.strip()]:
+        ds, kw, store_name = CASES[case]
+        store = HERE / "results" / store_name
+        tasks = tasks_for(case, a.members)
+        if a.report_only:
+            outs = read_store(store, [t.key for t in tasks])
+        else:
+            outs = run_tasks(tasks, store, jobs=a.jobs, progress=True, desc=f"up edge, {case}")
+        crit = [outs[t.key].value["row"]["freq_critical"] for t in tasks
+                if t.key in outs and outs[t.key].status == "done"]
+        crit = [c for c in crit if c is not None]
+        if ds not in detent_cache:
+            detent_cache[ds] = detent_edges(ds)
+        det = detent_cache[ds]
+        h = kw.get("timestep", 1e-4)
+        tc = kw.get("guide_solref", (2e-4, 1.0))[0]
+        med = f"{statistics.median(crit):.3f}" if crit else "-"
+        lines.append(f"| {case} | {ds * 1e3:g} mm | {h:g} | {tc:g} | {len(crit)} | "
+                     f"{', '.join(f'{c:.2f}' for c in crit) or '-'} | {med} | "
+                     f"{statistics.median(det):.3f} ({min(det):.2f}-{max(det):.2f}) |")
+        print(lines[-1], flush=True)
+    lines.append("paper's model (no detent) from the same start: 3.65 Hz; the 2.5 mm case has no detent table of "
+                 "its own (the 5 mm one is used: reduced.detent.Detent.for_chain)")
+    print("\n".join(lines))
+    return lines
+
+
+if __name__ == "__main__":
+    out = main()
+    (HERE / "bench_edge_convergence.txt").write_text("\n".join(out) + "\n")

@@ -20,13 +20,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
+from typing import Optional
 
 import mujoco
 import numpy as np
 
 from reduced.engine import OrbitStart
 from reduced.parameters import SystemParameters
-from .builder import build_model
+from .builder import ModelSettings, build_model
 from .engine import MujocoEngine
 from .simulation import Simulation
 
@@ -57,13 +58,17 @@ class DissipationAudit:
 
 
 def dissipation_audit(params: SystemParameters, periods: int = 10, *, n_segments: int = 80,
-                      timestep: float = 1e-4, settle_seconds: float = 4.0) -> DissipationAudit:
+                      timestep: float = 1e-4, settle_seconds: float = 4.0,
+                      settings: Optional[ModelSettings] = None) -> DissipationAudit:
     """Settle ``settle_seconds`` from the reduced orbit, then audit ``periods`` whole periods step by step.
 
     The sleeve's power is evaluated after every step (forces and velocities of the same state) and
     integrated by the trapezoid rule; the damper's work uses the force and velocity of each step's start.
+    ``settings`` (e.g. a graded chain) replaces ``n_segments`` and ``timestep`` when given.
     """
-    eng = MujocoEngine(n_segments=n_segments, timestep=timestep)
+    if settings is None:
+        settings = ModelSettings(n_segments=n_segments, timestep=timestep)
+    eng = MujocoEngine(settings=settings)
     res0 = eng.run(params, settle_seconds, OrbitStart(), whole_periods=True)
     if res0.outcome != "sustained":
         raise ValueError(f"the chain is {res0.outcome} during the settle at {params.freq} Hz; nothing to audit")

@@ -20,3 +20,11 @@ def test_extra_dissipation_is_the_integrators_and_halves_with_h():
         assert x.zeta_numerical <= x.zeta_extra <= 1.5 * x.zeta_numerical + 2e-4, x
     assert a.zeta_numerical == pytest.approx(math.pi * 2.5 * a.timestep)
     assert a.zeta_extra - b.zeta_extra == pytest.approx(a.zeta_numerical - b.zeta_numerical, abs=2.5e-4)
+
+
+def test_settings_replace_n_segments_and_timestep():
+    # the graded chains' audits go through ``settings``: for the uniform chain it is the same run
+    from mjsim.builder import ModelSettings
+    a = dissipation_audit(LIGHT, periods=1, settle_seconds=0.2, n_segments=40, timestep=1e-4)
+    b = dissipation_audit(LIGHT, periods=1, settle_seconds=0.2, settings=ModelSettings(n_segments=40))
+    assert b.n_segments == 40 and b.dissipated == a.dissipated and b.work_sleeve == a.work_sleeve

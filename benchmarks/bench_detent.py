@@ -1,7 +1,7 @@
 """The light rod's island edges in the reduced model with and without the chain's cell detent.
 
 Protocol (ii) from the settled orbit at 2.5 Hz (60 s hold, 0.05 Hz every 15 s), up to 4.5 and down to 0.8 Hz;
-the detent at ds = 10 mm (and 5 mm) over 8 hinge phases psi = 2 pi k / 8. Also the damping rows: zeta +
+the detent at ds = 10, 5 and 2.5 mm (each with its own measured table) over 8 hinge phases psi = 2 pi k / 8. Also the damping rows: zeta +
 dzeta for the chain's measured extra dissipation (benchmarks/bench_dissipation.txt) and for the 0.002 that
 the chain's lower edge would need. Writes benchmarks/bench_detent.txt.
 """
@@ -28,7 +28,7 @@ def main(out="benchmarks/bench_detent.txt"):
     lines.append("paper model: up %.2f down %.2f" % edges(ReducedEngine()))
     for dz in (0.00092, 0.002):
         lines.append(f"paper model, zeta + {dz}: up %.2f down %.2f" % edges(ReducedEngine(), LIGHT.replace(zeta=0.005 + dz)))
-    for ds in (0.01, 0.005):
+    for ds in (0.01, 0.005, 0.0025):
         ups, downs = [], []
         for k in range(8):
             u, d = edges(ReducedEngine(detent=Detent.for_chain(ds, psi=2 * math.pi * k / 8)))
@@ -36,8 +36,8 @@ def main(out="benchmarks/bench_detent.txt"):
         lines.append(f"detent ds = {ds * 1e3:g} mm, 8 phases: up {ups} (median {statistics.median(ups):.3f}), "
                      f"down {downs} (median {statistics.median(downs):.3f})")
         print(lines[-1], flush=True)
-    lines.append("chain (N = 80, h = 1e-4 s): up 2.85 / 2.90 (crosscheck members k0, k1), 2.75-2.95 over 5 earlier "
-                 "starts; N = 160: 3.0; down 1.45")
+    lines.append("chain (h = 1e-4 s, the same start and protocol): ds 10 mm up 2.60-2.90 (median 2.825, 4 members), "
+                 "down 1.45; ds 5 mm at the exit (graded) up 2.95-3.05 (median 2.95); benchmarks/bench_edge_convergence.txt")
     Path(out).write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

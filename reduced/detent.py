@@ -23,15 +23,21 @@ import numpy as np
 
 from .parameters import ParameterError
 
-__all__ = ["Detent", "CHAIN_DETENT_THETA", "CHAIN_DETENT_PP_DS10", "CHAIN_DETENT_PP_DS5", "N_TABLE"]
+__all__ = ["Detent", "CHAIN_DETENT_THETA", "CHAIN_DETENT_PP_DS10", "CHAIN_DETENT_PP_DS5", "CHAIN_DETENT_PP_DS2_5",
+           "CHAIN_DETENT_TABLES", "N_TABLE"]
 
 #: Tip rotations theta_L [rad] of the static detent measurements (tip loads 1.8, 5, 8.5, 12 N, ell = 0.4 m).
 CHAIN_DETENT_THETA = (0.102, 0.273, 0.434, 0.566)
 #: Peak-to-peak detent / cell mean at those rotations, ds = 10 mm, default guide (benchmarks/bench_eshelby.txt).
 CHAIN_DETENT_PP_DS10 = (2.002, 0.485, 0.159, 0.081)
-#: ds = 5 mm: measured 2.113 and 0.288 at 0.101 and 0.272 rad; the two larger rotations are the ds = 10 mm
-#: values scaled by 0.288/0.485 (not measured).
-CHAIN_DETENT_PP_DS5 = (2.113, 0.288, 0.159 * 0.288 / 0.485, 0.081 * 0.288 / 0.485)
+#: ds = 5 mm (N = 160), measured at 0.101, 0.272, 0.433, 0.566 rad (benchmarks/bench_eshelby.txt).
+CHAIN_DETENT_PP_DS5 = (2.113, 0.288, 0.107, 0.052)
+#: ds = 2.5 mm (N = 320), measured at 0.101, 0.271, 0.433, 0.566 rad. At 0.1 rad the sampled cell mean is
+#: 13 % below P sin(theta_L) while the energy per cell is right to 0.2 %: the force comes partly in
+#: snap-throughs between the 0.5 mm samples, so the true peak-to-peak there exceeds the sampled 1.662.
+CHAIN_DETENT_PP_DS2_5 = (1.662, 0.0949, 0.0371, 0.0214)
+#: (ds [m], table) of the measured chains; :meth:`Detent.for_chain` takes the nearest in log ds.
+CHAIN_DETENT_TABLES = ((0.01, CHAIN_DETENT_PP_DS10), (0.005, CHAIN_DETENT_PP_DS5), (0.0025, CHAIN_DETENT_PP_DS2_5))
 #: Table points the compiled kernel takes.
 N_TABLE = 4
 
@@ -73,8 +79,12 @@ class Detent:
 
     @classmethod
     def for_chain(cls, ds: float, psi: float = 0.0, scale: float = 1.0) -> "Detent":
-        """The chain's measured detent for segment length ``ds`` [m] (the 5 mm table below 7.5 mm)."""
-        return cls(ds=ds, psi=psi, scale=scale, pp_table=CHAIN_DETENT_PP_DS5 if ds < 0.0075 else CHAIN_DETENT_PP_DS10)
+        """The chain's measured detent for segment length ``ds`` [m]: the table of the measured ds nearest
+        in log ds (10, 5 or 2.5 mm; the default guide)."""
+        if not (math.isfinite(ds) and ds > 0.0):
+            raise ParameterError(f"detent ds = {ds!r} m must be positive")
+        table = min(CHAIN_DETENT_TABLES, key=lambda row: abs(math.log(ds / row[0])))[1]
+        return cls(ds=ds, psi=psi, scale=scale, pp_table=table)
 
     def relative_amplitude(self, theta_tip: float) -> float:
         """a(theta_L) = scale * pp / 2 [-] (log-log interpolation, clamped)."""

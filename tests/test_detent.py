@@ -6,7 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from reduced.detent import CHAIN_DETENT_PP_DS10, CHAIN_DETENT_THETA, Detent
+from reduced.detent import (CHAIN_DETENT_PP_DS2_5, CHAIN_DETENT_PP_DS5, CHAIN_DETENT_PP_DS10, CHAIN_DETENT_THETA,
+                            Detent)
 from reduced.dynamics import simulate
 from reduced.engine import OrbitStart, ReducedEngine
 from reduced.parameters import ParameterError, get_preset
@@ -32,6 +33,17 @@ def test_amplitude_is_half_the_measured_peak_to_peak_interpolated_log_log():
     assert d.relative_amplitude(1.2) == pytest.approx(CHAIN_DETENT_PP_DS10[-1] / 2)
     with pytest.raises(ParameterError, match="ds"):
         Detent(ds=0.0)
+
+
+def test_for_chain_takes_the_measured_table_nearest_in_log_ds():
+    for ds, table in ((0.02, CHAIN_DETENT_PP_DS10), (0.008, CHAIN_DETENT_PP_DS10), (0.006, CHAIN_DETENT_PP_DS5),
+                      (0.004, CHAIN_DETENT_PP_DS5), (0.003, CHAIN_DETENT_PP_DS2_5), (0.001, CHAIN_DETENT_PP_DS2_5)):
+        d = Detent.for_chain(ds, psi=0.3)
+        assert d.pp_table == table and d.ds == ds and d.psi == 0.3
+    # the measured detent shrinks with ds at every rotation but the smallest (where it is ~2x the mean)
+    assert all(a > b > c for a, b, c in zip(CHAIN_DETENT_PP_DS10[1:], CHAIN_DETENT_PP_DS5[1:], CHAIN_DETENT_PP_DS2_5[1:]))
+    with pytest.raises(ParameterError, match="ds"):
+        Detent.for_chain(0.0)
 
 
 def test_the_detent_sets_the_upper_island_edge():

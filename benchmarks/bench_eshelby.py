@@ -104,8 +104,9 @@ def main():
     for name, g in DESIGNS.items():
         for P in LOADS:
             row(name, 80, P, g)
-    for P in (1.8, 5.0):
-        row("default, ds = 5 mm", 160, P, GuideSettings())
+    for n in (160, 320):
+        for P in LOADS:
+            row(f"default, ds = {400 / n:g} mm", n, P, GuideSettings())
 
 
 if __name__ == "__main__":

@@ -3,7 +3,9 @@
 Protocol (ii) from the settled orbit at 2.5 Hz (60 s hold, 0.05 Hz every 15 s), up to 4.5 and down to 0.8 Hz;
 the detent at ds = 10, 5 and 2.5 mm (each with its own measured table) over 8 hinge phases psi = 2 pi k / 8. Also the damping rows: zeta +
 dzeta for the chain's measured extra dissipation (benchmarks/bench_dissipation.txt) and for the 0.002 that
-the chain's lower edge would need. Writes benchmarks/bench_detent.txt.
+the chain's lower edge would need; and, as a diagnosis, the factor on the static detent that would put the
+model's upper edge where the chain's is (x 0.5 at 10 mm, x 2 and x 3 at 5 mm). Writes
+benchmarks/bench_detent.txt.
 """
 import math
 import statistics
@@ -35,6 +37,12 @@ def main(out="benchmarks/bench_detent.txt"):
             ups.append(u), downs.append(d)
         lines.append(f"detent ds = {ds * 1e3:g} mm, 8 phases: up {ups} (median {statistics.median(ups):.3f}), "
                      f"down {downs} (median {statistics.median(downs):.3f})")
+        print(lines[-1], flush=True)
+    # diagnosis, not a model: the factor on the measured static detent that the chain's edges would need
+    for ds, scale in ((0.01, 0.5), (0.005, 2.0), (0.005, 3.0)):
+        ups = [edges(ReducedEngine(detent=Detent.for_chain(ds, psi=2 * math.pi * k / 8, scale=scale)))[0]
+               for k in range(8)]
+        lines.append(f"detent ds = {ds * 1e3:g} mm x {scale:g}, 8 phases: up {ups} (median {statistics.median(ups):.3f})")
         print(lines[-1], flush=True)
     lines.append("chain (h = 1e-4 s, the same start and protocol): ds 10 mm up 2.60-2.90 (median 2.825, 4 members), "
                  "down 1.45; ds 5 mm at the exit (graded) up 2.95-3.05 (median 2.95); benchmarks/bench_edge_convergence.txt")

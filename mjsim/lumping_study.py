@@ -418,7 +418,9 @@ def analyse(cfg: LumpingConfig, outcomes: dict) -> dict:
                 v = _row(outcomes, f"edge-{direction}-{who}-{ck}")
                 if v is not None:
                     e.setdefault(direction, {})[who] = {"freq_critical": v["row"].get("freq_critical"),
-                                                        "outcome": v["row"].get("outcome")}
+                                                        "outcome": v["row"].get("outcome"),
+                                                        "last_sustained": v["row"].get("last_sustained_value"),
+                                                        "t_end": v["row"].get("t_end")}
         if e:
             edges[ck] = {"tip_mass": m, "rod_mass": r, "u_amp": u, "freq_start": fs[len(fs) // 2], **e}
     ds = []
@@ -522,7 +524,8 @@ def _markdown(cfg: LumpingConfig, s: dict) -> str:
                  f"{_ds_text(cfg, x, ds_of, ds_by_tip)} |")
     if s["edges"]:
         L += ["", "## Island edges, protocol (ii)", "",
-              "f_cr [Hz] from the middle frequency of each amplitude; '>' : still sustained at the protocol's end.", "",
+              "f_cr [Hz] from the middle frequency of each amplitude; '>' : still sustained at the protocol's end; 'in the hold': "
+              "lost during the protocol's hold at the start frequency, before any step.", "",
               "| m_L [g] | gamma L [g] | u [mm] | from [Hz] | direction | " + " | ".join(["chain"] + list(cfg.rules)) + " |",
               "|---|---|---|---|---|" + "---|" * (1 + len(cfg.rules))]
         for e in s["edges"].values():
@@ -536,6 +539,9 @@ def _markdown(cfg: LumpingConfig, s: dict) -> str:
                         cells.append("–")
                     elif d["freq_critical"] is None:
                         cells.append(">" if d["outcome"] == "sustained" else str(d["outcome"]))
+                    elif d.get("last_sustained") is None and d.get("t_end") is not None:
+                        # lost before the first step: in the protocol's hold at the start frequency
+                        cells.append(f"{d['outcome']} in the hold ({d['t_end']:.0f} s)")
                     else:
                         cells.append(f"{d['freq_critical']:.2f}")
                 L.append(f"| {e['tip_mass'] * 1e3:g} | {e['rod_mass'] * 1e3:g} | {e['u_amp'] * 1e3:g} | "

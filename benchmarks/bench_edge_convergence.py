@@ -17,8 +17,8 @@ graded2_h5e-5_tc1e-4    5 mm          5e-5        1e-4 s
 ======================  ============  ==========  ===========================
 
 Beside each case, the reduced model with the chain's cell detent at that ds (``reduced.detent``, the
-measured static detent of the 10 mm or 5 mm cell; 8 hinge phases, ``benchmarks/bench_detent.txt``) and the
-paper's model (3.65 Hz from this start). The stores of the first two cases are those of
+measured static detent of the 10, 5 or 2.5 mm cell; 8 hinge phases, ``benchmarks/bench_detent.txt``) and
+the paper's model (3.65 Hz from this start). The stores of the first two cases are those of
 ``bench_edges_graded.py`` (same tasks, so nothing reruns).
 
 Run: ``python benchmarks/bench_edge_convergence.py [--cases a,b] [--members K] [--jobs 2]``; output
@@ -115,8 +115,8 @@ def main(argv=None):
                      f"{', '.join(f'{c:.2f}' for c in crit) or '-'} | {med} | "
                      f"{statistics.median(det):.3f} ({min(det):.2f}-{max(det):.2f}) |")
         print(lines[-1], flush=True)
-    lines.append("paper's model (no detent) from the same start: 3.65 Hz; the 2.5 mm case has no detent table of "
-                 "its own (the 5 mm one is used: reduced.detent.Detent.for_chain)")
+    lines.append("paper's model (no detent) from the same start: 3.65 Hz; each ds's detent is its own measured static "
+                 "table (reduced.detent.Detent.for_chain, benchmarks/bench_eshelby.txt)")
     print("\n".join(lines))
     return lines
 

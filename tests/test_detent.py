@@ -1,6 +1,8 @@
 """The cell-detent extension of the reduced model (reduced.detent): off means off, the amplitude law is
-the measured table, and with the chain's measured amplitude the light rod's upper island edge moves from
-the paper model's 3.65 Hz to where the MuJoCo chain loses it (2.75-2.95 Hz over perturbed starts)."""
+the measured table, and with the 10 mm chain's measured amplitude the light rod's upper island edge moves
+from the paper model's 3.65 Hz to where the N = 80 chain loses it (2.60-2.95 Hz over perturbed starts).
+At finer ds the model's edge returns towards 3.65 Hz and the chain's does not (benchmarks/bench_detent.txt,
+bench_edge_convergence.txt), so this is the 10 mm chain's detent, not the cause of its edge."""
 import math
 
 import numpy as np
@@ -46,7 +48,7 @@ def test_for_chain_takes_the_measured_table_nearest_in_log_ds():
         Detent.for_chain(0.0)
 
 
-def test_the_detent_sets_the_upper_island_edge():
+def test_the_10mm_detent_moves_the_upper_edge_to_the_10mm_chains():
     plain = frequency_protocol(LIGHT, 4.5, engine=ReducedEngine(), initial=OrbitStart(), progress=False)
     det = frequency_protocol(LIGHT, 4.5, engine=ReducedEngine(detent=Detent.for_chain(0.01)), initial=OrbitStart(),
                              progress=False)

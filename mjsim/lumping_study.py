@@ -102,7 +102,7 @@ class LumpingConfig:
     light_rod_mass: float = 0.002
     ds_check: tuple = ((0.130, 0.067), (0.303, 0.067))
     reduced_edges: bool = True
-    mujoco_edges: tuple = ((0.130, 0.067, 0.005),)
+    mujoco_edges: tuple = ((0.130, 0.067, 0.005), (0.303, 0.067, 0.005))
     freq_step: float = 0.05
     step_seconds: float = 15.0
     hold_seconds: float = 60.0

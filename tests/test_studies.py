@@ -182,7 +182,8 @@ def test_default_study_grids_are_valid():
     from mjsim.inertia_study import InertiaConfig
     from mjsim.lumping_study import LumpingConfig, lumping_tasks
 
-    assert len(lumping_tasks(LumpingConfig())) == 464
+    # 400 reduced rows and edges, 60 chain rows, 2 ds checks, 2 x 2 chain edges
+    assert len(lumping_tasks(LumpingConfig())) == 466
     assert len(critical_tasks(CriticalConfig())) == 2 * 4 + 2 * 5
     v = InertiaConfig().variants()
     assert [x.factor for x in v].count("sleeve") == 2 and len({x.key for x in v}) == len(v)

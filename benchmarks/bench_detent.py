@@ -13,6 +13,7 @@ from pathlib import Path
 
 from reduced.detent import Detent
 from reduced.engine import OrbitStart, ReducedEngine
+from reduced.flare import Flare
 from reduced.parameters import get_preset
 from reduced.sweep import frequency_protocol
 
@@ -30,6 +31,7 @@ def main(out="benchmarks/bench_detent.txt"):
     lines.append("paper model: up %.2f down %.2f" % edges(ReducedEngine()))
     for dz in (0.00092, 0.002):
         lines.append(f"paper model, zeta + {dz}: up %.2f down %.2f" % edges(ReducedEngine(), LIGHT.replace(zeta=0.005 + dz)))
+    lines.append("paper model with the guide's flare (reduced.flare): up %.2f down %.2f" % edges(ReducedEngine(flare=Flare())))
     for ds in (0.01, 0.005, 0.0025):
         ups, downs = [], []
         for k in range(8):

@@ -20,10 +20,19 @@ from reduced.sweep import frequency_protocol
 LIGHT = get_preset("B", tip_mass=0.195, rod_mass=0.002)
 
 
+def up_edge(engine, params=LIGHT):
+    return frequency_protocol(params, 4.5, engine=engine, initial=OrbitStart(), progress=False).critical_value
+
+
 def edges(engine, params=LIGHT):
-    up = frequency_protocol(params, 4.5, engine=engine, initial=OrbitStart(), progress=False).critical_value
     down = frequency_protocol(params, 0.8, engine=engine, initial=OrbitStart(), progress=False).critical_value
-    return up, down
+    return up_edge(engine, params), down
+
+
+def detent_up_edges(ds: float, scale: float = 1.0, phases: int = 8) -> list:
+    """The upper edge with the chain's measured detent at ``ds`` (times ``scale``) over the hinge phases."""
+    return [up_edge(ReducedEngine(detent=Detent.for_chain(ds, psi=2 * math.pi * k / phases, scale=scale)))
+            for k in range(phases)]
 
 
 def main(out="benchmarks/bench_detent.txt"):
@@ -42,8 +51,7 @@ def main(out="benchmarks/bench_detent.txt"):
         print(lines[-1], flush=True)
     # diagnosis, not a model: the factor on the measured static detent that the chain's edges would need
     for ds, scale in ((0.01, 0.5), (0.005, 2.0), (0.005, 3.0)):
-        ups = [edges(ReducedEngine(detent=Detent.for_chain(ds, psi=2 * math.pi * k / 8, scale=scale)))[0]
-               for k in range(8)]
+        ups = detent_up_edges(ds, scale)
         lines.append(f"detent ds = {ds * 1e3:g} mm x {scale:g}, 8 phases: up {ups} (median {statistics.median(ups):.3f})")
         print(lines[-1], flush=True)
     lines.append("chain (h = 1e-4 s, the same start and protocol): ds 10 mm up 2.60-2.90 (median 2.825, 4 members), "

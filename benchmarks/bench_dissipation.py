@@ -12,8 +12,8 @@ from reduced.parameters import get_preset
 
 LIGHT = get_preset("B", tip_mass=0.195, rod_mass=0.002)
 ROWS = ((1.5, 6, 1e-4), (2.0, 8, 1e-4), (2.5, 8, 1e-4), (3.0, 8, 1e-4), (2.5, 8, 5e-5))
-#: (label, fine_band [m], fine_factor): the graded chains, N = 80 grid, h = 1e-4 s
-GRADED = (("graded2", (0.32, 0.5), 2), ("graded4", (0.28, 0.5), 4))
+#: the graded chains of bench_edge_convergence.py (N = 80 grid, h = 1e-4 s)
+GRADED = ("graded2", "graded4")
 
 
 def main(out="benchmarks/bench_dissipation.txt"):
@@ -22,11 +22,11 @@ def main(out="benchmarks/bench_dissipation.txt"):
         a = dissipation_audit(LIGHT.replace(freq=f), periods=periods, settle_seconds=2.0, timestep=h)
         lines.append(json.dumps(a.to_dict()))
         print(lines[-1], flush=True)
-    from mjsim.builder import ModelSettings
+    from bench_edge_convergence import engine
     for f in (2.5, 3.0):
-        for label, band, factor in GRADED:
+        for label in GRADED:
             a = dissipation_audit(LIGHT.replace(freq=f), periods=8, settle_seconds=2.0,
-                                  settings=ModelSettings(fine_band=band, fine_factor=factor))
+                                  settings=engine(label).model_settings())
             lines.append(json.dumps({**a.to_dict(), "case": label}))
             print(lines[-1], flush=True)
     Path(out).write_text("\n".join(lines) + "\n")

@@ -25,13 +25,12 @@ Run: ``python benchmarks/bench_edge_convergence.py [--cases a,b] [--members K] [
 benchmarks/bench_edge_convergence.txt (resumable stores in benchmarks/results/).
 """
 import argparse
-import math
 import statistics
 from pathlib import Path
 
 from reduced import get_preset
 from reduced.engine import OrbitStart
-from reduced.execution import Task, run_tasks
+from reduced.execution import Task, run_or_read
 
 LIGHT = get_preset("exp130").replace(tip_mass=0.195, rod_mass=0.002, freq=2.5)
 PROTOCOL = dict(freq_stop=4.0, freq_step=0.05, step_seconds=15.0, hold_seconds=60.0)
@@ -69,17 +68,6 @@ def tasks_for(case: str, members: int) -> list:
             for k in range(members)]
 
 
-def detent_edges(ds: float, phases: int = 8) -> list:
-    """The reduced model's upper edge with the chain's cell detent at ``ds``, over the hinge phases."""
-    from reduced.detent import Detent
-    from reduced.engine import ReducedEngine
-    from reduced.sweep import frequency_protocol
-    return [frequency_protocol(LIGHT, PROTOCOL["freq_stop"], engine=ReducedEngine(
-        detent=Detent.for_chain(ds, psi=2 * math.pi * k / phases)), initial=OrbitStart(), progress=False,
-        freq_step=PROTOCOL["freq_step"], step_seconds=PROTOCOL["step_seconds"],
-        hold_seconds=PROTOCOL["hold_seconds"]).critical_value for k in range(phases)]
-
-
 def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--cases", default=",".join(CASES))
@@ -87,26 +75,25 @@ def main(argv=None):
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--report-only", action="store_true", help="run nothing: tabulate what the stores hold")
     a = ap.parse_args(argv)
-    from reduced.execution import read_store
+    from bench_detent import detent_up_edges
     lines = ["light rod, protocol (ii) up from the 2.5 Hz orbit (60 s hold, 0.05 Hz per 15 s), u_amp = 5 mm, "
              "oscillator drive, N = 80 grid; members start k nm apart in x_tip",
              "| case | ds at exit | h [s] | solref time constant [s] | members | injected at [Hz] | median | "
              "reduced + detent at that ds: median (min-max) [Hz] |",
              "|---|---|---|---|---|---|---|---|"]
     detent_cache = {}
-    for case in [c.strip() for c in a.cases.split(",") if c.strip()]:
+    cases = [c.strip() for c in a.cases.split(",") if c.strip()]
+    for case in cases:
         ds, kw, store_name = CASES[case]
         store = HERE / "results" / store_name
         tasks = tasks_for(case, a.members)
-        if a.report_only:
-            outs = read_store(store, [t.key for t in tasks])
-        else:
-            outs = run_tasks(tasks, store, jobs=a.jobs, progress=True, desc=f"up edge, {case}")
+        outs = run_or_read(tasks, store, report_only=a.report_only, jobs=a.jobs, progress=True,
+                           desc=f"up edge, {case}").outcomes
         crit = [outs[t.key].value["row"]["freq_critical"] for t in tasks
                 if t.key in outs and outs[t.key].status == "done"]
         crit = [c for c in crit if c is not None]
         if ds not in detent_cache:
-            detent_cache[ds] = detent_edges(ds)
+            detent_cache[ds] = detent_up_edges(ds)
         det = detent_cache[ds]
         h = kw.get("timestep", 1e-4)
         tc = kw.get("guide_solref", (2e-4, 1.0))[0]
@@ -117,6 +104,8 @@ def main(argv=None):
         print(lines[-1], flush=True)
     lines.append("paper's model (no detent) from the same start: 3.65 Hz; each ds's detent is its own measured static "
                  "table (reduced.detent.Detent.for_chain, benchmarks/bench_eshelby.txt)")
+    if set(CASES) - set(cases):
+        lines.append("not in this table: " + ", ".join(c for c in CASES if c not in cases))
     print("\n".join(lines))
     return lines
 

@@ -16,7 +16,7 @@ from .engine import Engine, Start
 from .parameters import SystemParameters
 from .sweep import amplitude_protocol, frequency_protocol
 
-__all__ = ["height", "protocol", "window_ell", "SERIES_SAMPLES", "SERIES_EXTRAS"]
+__all__ = ["height", "protocol", "ringdown", "window_ell", "SERIES_SAMPLES", "SERIES_EXTRAS"]
 
 #: Samples kept of a height run's time series for figures (decimated evenly).
 SERIES_SAMPLES = 4000
@@ -94,3 +94,26 @@ def protocol(engine: Engine, params: SystemParameters, kind: str, start: Optiona
 
 def _scalars(d: dict) -> dict:
     return {k: v for k, v in d.items() if isinstance(v, (int, float, str, bool)) or v is None}
+
+
+def ringdown(engine: Engine, params: SystemParameters, duration: float, dy: float = 3e-3, label: str = "",
+             start_zeta: Optional[float] = None) -> dict:
+    """One ringdown (:func:`reduced.floquet.ringdown`): the fitted modulation and axial pairs beside the
+    reduced model's multipliers.
+
+    Returns
+    -------
+    ``start_zeta``: the zeta of the orbit it starts from (default the run's).
+
+    dict with ``row`` (engine, label, freq, zeta, outcome, fitted and reduced moduli/rotations, fit rms,
+    wall [s]) and ``strobe`` (ell [m] once per period).
+    """
+    import time
+
+    from .floquet import ringdown as run_ringdown
+
+    t0 = time.perf_counter()
+    sp = None if start_zeta is None else params.replace(zeta=start_zeta)
+    rd = run_ringdown(engine, params, duration, dy=dy, start_params=sp)
+    row = {"label": label, "zeta": params.zeta, **rd.row(), "wall": time.perf_counter() - t0}
+    return {"row": row, "strobe": rd.strobe}

@@ -1,0 +1,127 @@
+"""Why the chain loses the light rod below the reduced model going up: the stability of the modulation mode.
+
+Part 1, the reduced model (``reduced.floquet``): the Floquet multipliers of the light rod's orbit along the
+frequency (Newton on the period map, continued from 2.0 Hz), the Neimark-Sacker frequency where the
+modulation pair leaves the unit circle, and the protocol's upper edge beside it (protocol (ii) from the
+2.5 Hz orbit). Also the lower side (2.5 Hz down), where the pair stays inside.
+
+Part 2, both engines: ringdowns (``reduced.floquet.ringdown``) from the reduced orbit with y_tip + 3 mm,
+80 s, ell once per period, two damped rotations fitted. The same fit on the reduced engine returns its
+Newton multipliers (tests/test_floquet.py), so on the chain it measures the same quantity. Chains: the
+bench_edge_convergence cases (graded 5 mm at the exit, the 2.5 mm chain, h = 5e-5 s; at 2.0 Hz the 5 mm band
+is moved up to 0.40-0.60 m, where ell is), a sharp exit (no flare), a 0.5 g rod, zeta 0 / 0.005 / 0.01.
+
+Run: ``python benchmarks/bench_slow_mode.py [--jobs 2] [--report-only]``; output
+benchmarks/bench_slow_mode.txt (chain runs in a resumable store, benchmarks/results/bench_slow_mode).
+"""
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from reduced import get_preset
+from reduced.engine import OrbitStart, ReducedEngine
+from reduced.execution import Task, run_or_read
+from reduced.floquet import floquet_scan, neimark_sacker
+from reduced.sweep import frequency_protocol
+
+LIGHT = get_preset("exp130").replace(tip_mass=0.195, rod_mass=0.002)
+HERE = Path(__file__).resolve().parent
+DURATION = 80.0
+
+#: (case, freq [Hz], zeta of the run, zeta of the start's orbit or None, rod mass [kg]); the attribution
+#: runs first (2.5 mm, h = 5e-5 s, a sharp exit, a 4x lighter rod), then the 5 mm chain along f and zeta.
+CHAIN_RUNS = [
+    ("graded4", 2.25, 0.005, None, 0.002), ("graded2_h5e-5", 2.25, 0.005, None, 0.002),
+    ("graded2_sharp", 2.25, 0.005, None, 0.002), ("graded2", 2.25, 0.005, None, 0.0005),
+    ("graded2_hi", 2.0, 0.005, None, 0.002), ("graded2", 2.25, 0.005, None, 0.002),
+    ("graded2", 2.5, 0.005, None, 0.002), ("graded2", 2.75, 0.005, None, 0.002),
+    ("graded2", 2.5, 0.0, 0.005, 0.002), ("graded2", 2.5, 0.01, None, 0.002),
+]
+
+
+def reduced_lines() -> list:
+    out = ["## Reduced model, light rod, u_amp = 5 mm: Floquet multipliers of the orbit (modulation pair | axial pair)"]
+    up = floquet_scan(LIGHT, np.round(np.arange(2.0, 3.41, 0.1), 3))
+    for r in up:
+        (mm, mr), (am, ar) = r.pair(0.3), r.pair(-0.3)
+        out.append(f"{r.freq:.2f} Hz  modulation |mu| {mm:.5f} nu {mr:.4f}  |  axial |mu| {am:.5f} nu {ar:.4f}")
+    f_ns = neimark_sacker(up)
+    edge = frequency_protocol(LIGHT.replace(freq=2.5), 4.5, engine=ReducedEngine(), initial=OrbitStart(),
+                              progress=False).critical_value
+    out.append(f"Neimark-Sacker (modulation pair leaves the unit circle): {f_ns:.3f} Hz; protocol (ii) upper "
+               f"edge from the 2.5 Hz orbit: {edge:.2f} Hz (the torus grows for {edge - f_ns:.2f} Hz before "
+               "the rod is injected)")
+    for z in (0.0025, 0.01):
+        s = floquet_scan(LIGHT.replace(zeta=z), np.round(np.arange(3.0, 3.41, 0.05), 3))
+        out.append(f"zeta = {z}: Neimark-Sacker at {neimark_sacker(s):.3f} Hz "
+                   f"(modulation |mu| at 3.0 Hz {s[0].pair(0.3)[0]:.5f})")
+    down = floquet_scan(LIGHT, np.round(np.arange(2.5, 1.09, -0.1), 3))
+    out.append("going down, modulation |mu|: " + ", ".join(f"{r.freq:.1f} Hz {r.pair(0.3)[0]:.4f}" for r in down)
+               + f"; the scan's orbit is lost settling at {down[-1].freq - 0.1:.1f} Hz (no Neimark-Sacker: the "
+               "lower edge is another loss)")
+    return out
+
+
+def engine(case: str):
+    """bench_edge_convergence's case, or 'graded2_hi': 5 mm over 0.40-0.60 m (ell ~ 0.50 m at 2.0 Hz lies at
+    the top of the default band, so there the rod passing the exit would be partly 10 mm)."""
+    from mjsim.builder import GuideSettings, ModelSettings
+    from mjsim.engine import MujocoEngine
+    if case == "graded2_hi":
+        return MujocoEngine(settings=ModelSettings(n_segments=80, fine_band=(0.40, 0.60)))
+    if case == "graded2_sharp":   # the paper's sharp exit: walls without the flare
+        return MujocoEngine(settings=ModelSettings(n_segments=80, fine_band=(0.32, 0.50),
+                                                   guide=GuideSettings(flare_radius=0.0)))
+    from bench_edge_convergence import engine as case_engine
+    return case_engine(case)
+
+
+def chain_tasks() -> list:
+    tasks = []
+    for case, f, zeta, z0, rod in CHAIN_RUNS:
+        p = LIGHT.replace(freq=f, zeta=zeta, rod_mass=rod)
+        tasks.append(Task(f"{case}-f{f:g}-z{zeta:g}-rod{rod * 1e3:g}g", "reduced.tasks:ringdown",
+                          dict(engine=engine(case), params=p, duration=DURATION, label=case, start_zeta=z0)))
+    return tasks
+
+
+def _fmt(row: dict) -> str:
+    if row.get("outcome") != "sustained":
+        return f"{row.get('outcome')}"
+    return (f"modulation |mu| {row['modulation_modulus']:.4f} nu {row['modulation_rotation']:.4f} "
+            f"(reduced {row['reduced_modulation_modulus']:.4f} / {row['reduced_modulation_rotation']:.4f}); "
+            f"axial |mu| {row['axial_modulus']:.4f} (reduced {row['reduced_axial_modulus']:.4f}); "
+            f"fit rms {row['fit_rms'] * 1e3:.2f} mm")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--report-only", action="store_true", help="run no chain: tabulate what the store holds")
+    a = ap.parse_args(argv)
+    lines = reduced_lines()
+    print("\n".join(lines), flush=True)
+    lines += ["", f"## Ringdowns, {DURATION:g} s from the reduced orbit with y_tip + 3 mm (modulus per drive period)"]
+    from reduced.tasks import ringdown
+    done = set()
+    for case, f, zeta, z0, rod in CHAIN_RUNS:
+        if z0 is not None or (f, zeta, rod) in done:
+            continue
+        done.add((f, zeta, rod))
+        row = ringdown(ReducedEngine(), LIGHT.replace(freq=f, zeta=zeta, rod_mass=rod), DURATION)["row"]
+        lines.append(f"reduced {f:.2f} Hz zeta {zeta:g} rod {rod * 1e3:g} g: {_fmt(row)}")
+    tasks = chain_tasks()
+    res = run_or_read(tasks, HERE / "results" / "bench_slow_mode", report_only=a.report_only, jobs=a.jobs,
+                      desc="ringdowns")
+    for t, (case, f, zeta, z0, rod) in zip(tasks, CHAIN_RUNS):
+        o = res.outcomes.get(t.key)
+        start = (f" rod {rod * 1e3:g} g" if rod != LIGHT.rod_mass else "") + ("" if z0 is None else f", from the zeta {z0:g} orbit")
+        body = _fmt(o.value["row"]) if o is not None and o.status == "done" else "not run"
+        lines.append(f"chain {case} {f:.2f} Hz zeta {zeta:g}{start}: {body}")
+    Path(HERE / "bench_slow_mode.txt").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()

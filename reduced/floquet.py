@@ -1,0 +1,359 @@
+"""Floquet stability of the reduced model's periodic orbits, and the same multipliers measured on any engine.
+
+A sustained periodic state is a fixed point z* of the period map P (the tip state (x, y, vx, vy) relative
+to the sleeve, sampled at drive phase 0). Its Floquet multipliers are the eigenvalues of the monodromy
+matrix dP/dz at z*. For the light rod they are two complex pairs:
+
+* the **modulation pair** (rotation nu ~ 0.12-0.19 per period): the slow beat of the lateral oscillation
+  against the drive and of ell with it, damped mostly by the lateral part of the tip damper;
+* the **axial pair** (nu ~ 0.4-0.5): the tip bouncing along the rod in the configurational force's well,
+  damped mostly by the axial part of the damper.
+
+The paper (section 4) describes the loss of the sustained motion at the upper edge as periodic ->
+quasi-periodic -> injection; here the first step is located exactly, as the frequency at which the
+modulation pair leaves the unit circle (a Neimark-Sacker bifurcation, :func:`neimark_sacker`).
+
+Two routes to the multipliers:
+
+* :func:`periodic_orbit` (reduced model only): Newton on P(z) - z with a central-difference monodromy;
+* :func:`ringdown` (any :class:`reduced.engine.Engine`): start on the reduced orbit with ``y_tip`` moved by
+  ``dy``, record ell once per period and fit damped rotations to the stroboscopic sequence
+  (:func:`fit_strobe_modes`). On the reduced model this reproduces :func:`periodic_orbit` (tested), so
+  it measures the same quantity on the MuJoCo chain, whose state has no 4-vector to differentiate.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Optional, Sequence
+
+import numpy as np
+
+from .analysis import poincare
+from .engine import Engine, EngineState, OrbitStart, orbit_tip_state
+from .parameters import ParameterError, SystemParameters
+
+__all__ = ["FloquetResult", "periodic_orbit", "floquet_scan", "neimark_sacker", "DampedRotation",
+           "StrobeModes", "fit_strobe_modes", "Ringdown", "ringdown"]
+
+#: RK4 steps per period of the period map (the protocol runs use 100; 200 moves the multipliers by < 1e-5).
+FLOQUET_STEPS_PER_PERIOD = 200
+#: Central-difference steps of the monodromy: positions [m], velocities [m/s] (the map is smooth to
+#: ~1e-12 in these units, so the truncation error ~h^2 stays below 1e-9 of the entries).
+_FD_STEP = np.array([1e-7, 1e-7, 1e-5, 1e-5])
+
+
+@dataclass(frozen=True)
+class FloquetResult:
+    """A periodic orbit of the reduced model and its Floquet multipliers.
+
+    Attributes
+    ----------
+    freq : float
+        Drive frequency f_bar [Hz].
+    state : ndarray, shape (4,)
+        Fixed point (x, y [m], vx, vy [m/s]) of the period map at drive phase 0.
+    multipliers : ndarray of complex, shape (4,)
+        Eigenvalues of the monodromy matrix, largest modulus first.
+    residual : float
+        |P(z*) - z*| in position [m] at the last Newton step.
+    iterations : int
+        Newton steps taken.
+    """
+
+    freq: float
+    state: np.ndarray
+    multipliers: np.ndarray
+    residual: float
+    iterations: int
+
+    @property
+    def moduli(self) -> np.ndarray:
+        return np.abs(self.multipliers)
+
+    @property
+    def rotations(self) -> np.ndarray:
+        """arg(mu) / 2 pi, in (-1/2, 1/2]: the fraction of a turn per drive period."""
+        return np.angle(self.multipliers) / (2.0 * math.pi)
+
+    def pair(self, rotation_below: float = 0.3) -> tuple:
+        """(modulus, |rotation|) of the complex pair whose |rotation| is below (modulation pair, default)
+        or above ``rotation_below`` (axial pair: pass a negative value)."""
+        rot = np.abs(self.rotations)
+        sel = rot < rotation_below if rotation_below > 0 else rot > -rotation_below
+        if not sel.any():
+            raise ValueError(f"no multiplier with |rotation| {'<' if rotation_below > 0 else '>'} "
+                             f"{abs(rotation_below)} at {self.freq} Hz: {self.multipliers}")
+        i = np.flatnonzero(sel)[np.argmax(self.moduli[sel])]
+        return float(self.moduli[i]), float(rot[i])
+
+    def to_dict(self) -> dict:
+        return {"freq": self.freq, "state": [float(v) for v in self.state],
+                "moduli": [float(v) for v in self.moduli], "rotations": [float(v) for v in self.rotations],
+                "residual": self.residual, "iterations": self.iterations}
+
+
+def _period_map(params: SystemParameters, z: np.ndarray, periods: int, steps_per_period: int, model_kw: dict):
+    from .dynamics import TipInitialState, final_state, simulate
+
+    res = simulate(params, periods / params.freq, TipInitialState(*z, phase=0.0), steps_per_period=steps_per_period,
+                   samples_per_period=steps_per_period, **model_kw)
+    if res.outcome != "sustained":
+        return None
+    s = final_state(res)
+    return np.array([s.x, s.y, s.vx, s.vy])
+
+
+def periodic_orbit(params: SystemParameters, guess, *, steps_per_period: int = FLOQUET_STEPS_PER_PERIOD,
+                   tol: float = 1e-12, max_iter: int = 25, detent=None, flare=None) -> FloquetResult:
+    """Newton's method on P(z) - z from ``guess`` (a tip state (x, y, vx, vy) at drive phase 0, or a
+    :class:`~reduced.dynamics.TipInitialState` there), with the monodromy by central differences.
+
+    Converges to the period-1 orbit near the guess whether it is stable or not (beyond a Neimark-Sacker
+    bifurcation the orbit persists, unstable, inside the quasi-periodic torus). ``detent`` and ``flare``
+    are the model extensions of :func:`reduced.dynamics.simulate`. Raises ParameterError when the rod
+    leaves the sleeve during a period map or Newton does not converge.
+    """
+    if hasattr(guess, "as_array"):
+        if abs(math.remainder(getattr(guess, "phase", 0.0), 2.0 * math.pi)) > 1e-9:
+            raise ParameterError(f"guess.phase = {guess.phase!r}: the period map is taken at drive phase 0")
+        guess = guess.as_array()
+    z = np.array(guess, float)
+    if z.shape != (4,) or not np.isfinite(z).all():
+        raise ParameterError(f"guess = {guess!r} must be a finite tip state (x, y, vx, vy)")
+    kw = {"detent": detent, "flare": flare}
+    J = np.eye(4)
+    res_pos = math.inf
+    for it in range(1, max_iter + 1):
+        pz = _period_map(params, z, 1, steps_per_period, kw)
+        if pz is None:
+            raise ParameterError(f"freq = {params.freq} Hz: the rod leaves the sleeve within a period from {z}")
+        F = pz - z
+        res_pos = float(np.hypot(F[0], F[1]))
+        for k in range(4):
+            dz = np.zeros(4)
+            dz[k] = _FD_STEP[k]
+            plus, minus = _period_map(params, z + dz, 1, steps_per_period, kw), _period_map(params, z - dz, 1,
+                                                                                           steps_per_period, kw)
+            if plus is None or minus is None:
+                raise ParameterError(f"freq = {params.freq} Hz: the rod leaves the sleeve next to {z}")
+            J[:, k] = (plus - minus) / (2.0 * _FD_STEP[k])
+        step = np.linalg.solve(J - np.eye(4), -F)
+        z = z + step
+        if float(np.hypot(step[0], step[1])) < tol:
+            break
+    else:
+        raise ParameterError(f"freq = {params.freq} Hz: Newton did not converge in {max_iter} steps "
+                             f"(|P(z) - z| = {res_pos:.2e} m)")
+    mu = np.linalg.eigvals(J)
+    mu = mu[np.argsort(-np.abs(mu), kind="stable")]
+    return FloquetResult(float(params.freq), z, mu, res_pos, it)
+
+
+def floquet_scan(params: SystemParameters, freqs: Sequence[float], *, settle_periods: int = 300,
+                 steps_per_period: int = FLOQUET_STEPS_PER_PERIOD, detent=None, flare=None,
+                 guess=None) -> list:
+    """:func:`periodic_orbit` along ``freqs``, each from the previous orbit settled for ``settle_periods``
+    at the new frequency (from the counter-phase start for the first, unless ``guess`` is given). Stops
+    at the first frequency where the rod leaves the sleeve while settling or Newton fails (the list then
+    ends there): past the Neimark-Sacker point the settling run follows the growing torus, so the scan
+    ends near the protocol's edge."""
+    from .dynamics import counterphase_initial_state
+
+    if guess is None:
+        guess = counterphase_initial_state(params.replace(freq=float(freqs[0]))).as_array()
+    z = np.asarray(guess, float)
+    out = []
+    kw = {"detent": detent, "flare": flare}
+    for f in freqs:
+        p = params.replace(freq=float(f))
+        zs = _period_map(p, z, settle_periods, steps_per_period, kw) if settle_periods else z
+        if zs is None:
+            break
+        try:
+            r = periodic_orbit(p, zs, steps_per_period=steps_per_period, detent=detent, flare=flare)
+        except ParameterError:
+            break
+        out.append(r)
+        z = r.state
+    return out
+
+
+def neimark_sacker(results: Sequence[FloquetResult], rotation_below: float = 0.3) -> Optional[float]:
+    """The frequency [Hz] at which the modulation pair's modulus first crosses 1 along ``results`` (in
+    their order), linearly interpolated; None if it stays inside the unit circle."""
+    prev = None
+    for r in results:
+        mod = r.pair(rotation_below)[0]
+        if mod >= 1.0:
+            if prev is None:
+                return r.freq
+            (f0, m0) = prev
+            return f0 + (1.0 - m0) * (r.freq - f0) / (mod - m0)
+        prev = (r.freq, mod)
+    return None
+
+
+@dataclass(frozen=True)
+class DampedRotation:
+    """One complex pair fitted to a stroboscopic sequence: s_k ~ A r^k cos(2 pi nu k + phi).
+
+    modulus r [-] per drive period, rotation nu [turns per period], amplitude A [m]."""
+
+    modulus: float
+    rotation: float
+    amplitude: float
+
+
+@dataclass(frozen=True)
+class StrobeModes:
+    """Least-squares fit of c + sum of damped rotations to a stroboscopic sequence.
+
+    Attributes
+    ----------
+    center : float
+        Fixed point c [m].
+    modes : tuple of DampedRotation
+        In the order of the rotation guesses.
+    rms : float
+        Root-mean-square residual [m] (what the fit leaves: noise, other modes, saturation).
+    n : int
+        Samples fitted.
+    """
+
+    center: float
+    modes: tuple
+    rms: float
+    n: int
+
+
+def fit_strobe_modes(strobe, rotations: Sequence[float] = (0.15, 0.45), *, skip: int = 20,
+                     modulus_bounds: tuple = (0.5, 1.2)) -> StrobeModes:
+    """Fit s_k = c + sum_j A_j r_j^k cos(2 pi nu_j k + phi_j) to ``strobe[skip:]``.
+
+    ``rotations`` are the starting guesses of nu_j (the reduced model's multipliers are good ones); each
+    is bounded to +-40 % of its guess so the modes keep their identity. Several starting phases are
+    tried; the best fit is returned. Raises ParameterError for fewer than 8 samples per parameter.
+    """
+    s = np.asarray(strobe, float)[skip:]
+    n_par = 1 + 4 * len(rotations)
+    if len(s) < 8 * n_par:
+        raise ParameterError(f"strobe: {len(s)} samples after skip = {skip}; the fit of {len(rotations)} modes "
+                             f"needs at least {8 * n_par}")
+    from scipy.optimize import least_squares
+
+    k = np.arange(len(s), dtype=float)
+
+    def model(q):
+        out = np.full_like(k, q[0])
+        for j in range(len(rotations)):
+            a, r, nu, ph = q[1 + 4 * j:5 + 4 * j]
+            out += a * r ** k * np.cos(2.0 * math.pi * nu * k + ph)
+        return out
+
+    lo, hi = [-np.inf], [np.inf]
+    for nu in rotations:
+        lo += [0.0, modulus_bounds[0], 0.6 * nu, -4 * math.pi]
+        hi += [np.inf, modulus_bounds[1], min(0.5, 1.4 * nu), 4 * math.pi]
+    best = None
+    spread = float(s.std()) or 1e-9
+    for ph in (0.0, 2.0, 4.0):
+        x0 = [float(s.mean())]
+        for nu in rotations:
+            x0 += [spread, 0.99, nu, ph]
+        r = least_squares(lambda q: model(q) - s, x0, bounds=(lo, hi))
+        if best is None or r.cost < best.cost:
+            best = r
+    q = best.x
+    modes = tuple(DampedRotation(float(q[2 + 4 * j]), float(q[3 + 4 * j]), float(q[1 + 4 * j]))
+                  for j in range(len(rotations)))
+    return StrobeModes(float(q[0]), modes, float(math.sqrt(2.0 * best.cost / len(s))), len(s))
+
+
+@dataclass(frozen=True)
+class Ringdown:
+    """A ringdown run: the stroboscopic ell and the modes fitted to it.
+
+    Attributes
+    ----------
+    engine : str
+    freq : float
+        f_bar [Hz].
+    dy : float
+        Axial offset of the start from the reduced orbit [m].
+    outcome : str
+        The run's outcome (a ringdown that is injected has no fit).
+    strobe : ndarray
+        ell [m] at t = k / f_bar (the start's drive phase), k = 0, 1, ...
+    fit : StrobeModes or None
+    reference : FloquetResult or None
+        The reduced model's multipliers at the same parameters, where its orbit exists.
+    """
+
+    engine: str
+    freq: float
+    dy: float
+    outcome: str
+    strobe: np.ndarray
+    fit: Optional[StrobeModes]
+    reference: Optional[FloquetResult]
+
+    def row(self) -> dict:
+        """Flat JSON-ready summary: the fitted and the reduced model's moduli and rotations."""
+        out = {"engine": self.engine, "freq": self.freq, "dy": self.dy, "outcome": self.outcome,
+               "periods": int(len(self.strobe))}
+        if self.fit is not None:
+            for name, m in zip(("modulation", "axial"), self.fit.modes):
+                out[f"{name}_modulus"], out[f"{name}_rotation"] = m.modulus, m.rotation
+                out[f"{name}_amplitude"] = m.amplitude
+            out["fit_rms"], out["ell_center"] = self.fit.rms, self.fit.center
+        if self.reference is not None:
+            for name, sign in (("modulation", 1), ("axial", -1)):
+                mod, rot = self.reference.pair(0.3 * sign)
+                out[f"reduced_{name}_modulus"], out[f"reduced_{name}_rotation"] = mod, rot
+        return out
+
+
+def ringdown(engine: Engine, params: SystemParameters, duration: float, *, dy: float = 3e-3,
+             start: OrbitStart = OrbitStart(phase_fraction=0.25), skip: int = 20,
+             start_params: Optional[SystemParameters] = None) -> Ringdown:
+    """Run ``engine`` for ``duration`` s from the reduced model's settled orbit (``start``) with the tip
+    moved by ``dy`` along the sleeve axis, and fit the modulation and axial pairs to ell once per period.
+
+    Both engines start from the same state, so the fitted moduli compare the engines' stability of the
+    same orbit. The reduced model's own multipliers at these parameters ride along as ``reference``
+    (Newton from its orbit at phase 0), and seed the fit's rotations. ``start_params`` (default
+    ``params``) are the parameters whose orbit is the start: e.g. the default zeta for a run at zeta = 0,
+    which has no settled orbit of its own.
+    """
+    if not (math.isfinite(dy) and abs(dy) <= 0.02):
+        raise ParameterError(f"dy = {dy!r} m must lie in [-0.02, 0.02] (a perturbation of the orbit)")
+    if not (math.isfinite(duration) and duration * params.freq >= 8 * 9 + skip):
+        raise ParameterError(f"duration = {duration!r} s must cover at least {8 * 9 + skip} periods at "
+                             f"{params.freq} Hz for the two-mode fit")
+    sp = params if start_params is None else start_params
+    if sp.replace(zeta=params.zeta, freq=params.freq) != params:
+        raise ParameterError("start_params may differ from params only in zeta")
+    if sp.freq != params.freq:
+        raise ParameterError(f"start_params.freq = {sp.freq} Hz must equal params.freq = {params.freq} Hz")
+    ini, settle = orbit_tip_state(sp, start)
+    if ini is None:
+        raise ParameterError(f"freq = {params.freq} Hz: the reduced model has no orbit to start the ringdown on "
+                             f"({settle.outcome})")
+    reference = None
+    try:
+        whole, _ = orbit_tip_state(sp, OrbitStart(settle_periods=start.settle_periods, phase_fraction=0.0))
+        reference = periodic_orbit(params, whole)
+    except ParameterError:
+        pass
+    state = EngineState("reduced", 0.0, ini.phase, ini.x, ini.y + dy, ini.vx, ini.vy, sp,
+                        origin={"start": "ringdown", "dy": dy})
+    res = engine.run(params, duration, state)
+    _, strobe = poincare(res.t, res.ell, params.freq, 0.0)
+    fit = None
+    if res.outcome == "sustained":
+        guesses = (0.15, 0.45)
+        if reference is not None:
+            guesses = (reference.pair(0.3)[1], reference.pair(-0.3)[1])
+        fit = fit_strobe_modes(strobe, guesses, skip=skip)
+    return Ringdown(engine.name, float(params.freq), float(dy), res.outcome, strobe, fit, reference)

@@ -1,0 +1,95 @@
+"""Floquet multipliers of the reduced model's orbits (reduced.floquet), each against something independent:
+Liouville's formula, the conservative limit, a direct simulation's regime, and the ringdown fit."""
+import math
+
+import numpy as np
+import pytest
+
+from reduced.analysis import classify
+from reduced.dynamics import TipInitialState, simulate
+from reduced.engine import OrbitStart, ReducedEngine, orbit_tip_state
+from reduced.floquet import (DampedRotation, fit_strobe_modes, floquet_scan, neimark_sacker, periodic_orbit,
+                             ringdown)
+from reduced.parameters import ParameterError, get_preset
+
+LIGHT = get_preset("exp130").replace(tip_mass=0.195, rod_mass=0.002)
+
+
+def _orbit(freq, zeta=0.005):
+    p = LIGHT.replace(freq=freq)
+    guess, _ = orbit_tip_state(p, OrbitStart(settle_periods=600, phase_fraction=0.0))
+    return periodic_orbit(LIGHT.replace(freq=freq, zeta=zeta), guess)
+
+
+def test_the_monodromy_determinant_is_liouvilles():
+    """det(dP/dz) = exp(int_0^T trace dt), and the trace of the tip equations is -c(ell)/m_lat - c(ell)/m
+    (the damper is the only velocity-dependent force; paper lumping: m_lat = m). The quadrature of c over
+    the orbit (Simpson, 400 samples) and the central differences agree to ~1e-8; 1e-6 leaves room."""
+    r = _orbit(2.5)
+    p = LIGHT.replace(freq=2.5)
+    run = simulate(p, p.period, TipInitialState(*r.state), steps_per_period=400, samples_per_period=400)
+    m, B = p.mass, p.bending_stiffness
+    c = 2.0 * p.zeta * np.sqrt(3.0 * m * B / run.ell ** 3)
+    from scipy.integrate import simpson
+    log_det = -2.0 * simpson(c, x=run.t) / m
+    assert math.log(abs(np.prod(r.multipliers))) == pytest.approx(log_det, rel=1e-6)
+    assert r.residual < 1e-10
+
+
+def test_without_damping_the_orbit_is_elliptic():
+    """zeta = 0: a periodically forced conservative system's multipliers lie on the unit circle (the map
+    preserves volume and the orbit is elliptic); 1e-6 is the central differences' error, 1e5 x rounding."""
+    r = _orbit(2.5, zeta=0.0)
+    np.testing.assert_allclose(r.moduli, 1.0, atol=1e-6)
+
+
+def test_the_neimark_sacker_point_separates_periodic_from_quasi_periodic_runs():
+    """Below the frequency where the modulation pair leaves the unit circle a long run settles on a
+    periodic orbit, above it on a torus (regime QP): the multipliers predict what direct simulation sees."""
+    scan = floquet_scan(LIGHT, [3.1, 3.15, 3.2, 3.25, 3.3])
+    f_ns = neimark_sacker(scan)
+    assert f_ns is not None and 3.15 < f_ns < 3.3
+    below, above = scan[1], scan[-1]       # 3.15 Hz (|mu| 0.998), 3.30 Hz (|mu| 1.002)
+    assert below.pair(0.3)[0] < 1.0 < above.pair(0.3)[0]
+    for r, regime in ((below, "P"), (above, "QP")):
+        p = LIGHT.replace(freq=r.freq)
+        run = simulate(p, 5000 * p.period, TipInitialState(*(r.state + [0.0, 1e-4, 0.0, 0.0])))
+        assert run.outcome == "sustained"
+        assert classify(run.t, run.ell, p.freq, run.outcome, 200).regime == regime
+
+
+def test_a_ringdown_on_the_reduced_engine_measures_its_multipliers():
+    """The stroboscopic fit recovers Newton's moduli and rotations (measured to ~1e-6; 1e-4 leaves room for
+    the record's length): so on the chain it measures the same quantity."""
+    rd = ringdown(ReducedEngine(), LIGHT.replace(freq=2.5), 80.0)
+    row = rd.row()
+    assert rd.outcome == "sustained"
+    for name in ("modulation", "axial"):
+        assert row[f"{name}_modulus"] == pytest.approx(row[f"reduced_{name}_modulus"], abs=1e-4)
+        assert row[f"{name}_rotation"] == pytest.approx(row[f"reduced_{name}_rotation"], abs=1e-4)
+    assert row["modulation_modulus"] < 1.0
+
+
+def test_the_strobe_fit_recovers_synthetic_modes_and_refuses_short_records():
+    k = np.arange(300)
+    s = 0.43 + 2e-3 * 0.995 ** k * np.cos(2 * np.pi * 0.14 * k + 1.0) + 1e-3 * 0.95 ** k * np.cos(2 * np.pi * 0.46 * k)
+    fit = fit_strobe_modes(s, (0.15, 0.45), skip=0)
+    assert isinstance(fit.modes[0], DampedRotation)
+    assert fit.modes[0].modulus == pytest.approx(0.995, abs=1e-9)
+    assert fit.modes[0].rotation == pytest.approx(0.14, abs=1e-9)
+    assert fit.modes[1].modulus == pytest.approx(0.95, abs=1e-9)
+    assert fit.center == pytest.approx(0.43, abs=1e-12)
+    with pytest.raises(ParameterError, match="strobe"):
+        fit_strobe_modes(s[:50], (0.15, 0.45))
+
+
+def test_bad_ringdown_and_orbit_inputs_are_refused():
+    p = LIGHT.replace(freq=2.5)
+    with pytest.raises(ParameterError, match="dy"):
+        ringdown(ReducedEngine(), p, 80.0, dy=0.5)
+    with pytest.raises(ParameterError, match="duration"):
+        ringdown(ReducedEngine(), p, 5.0)
+    with pytest.raises(ParameterError, match="guess"):
+        periodic_orbit(p, [0.1, float("nan"), 0.0, 0.0])
+    with pytest.raises(ParameterError, match="phase 0"):
+        periodic_orbit(p, TipInitialState(-0.14, 0.41, 0.0, 0.0, phase=1.0))

@@ -8,8 +8,8 @@ modulation pair leaves the unit circle, and the protocol's upper edge beside it 
 Part 2, both engines: ringdowns (``reduced.floquet.ringdown``) from the reduced orbit with y_tip + 3 mm,
 80 s, ell once per period, two damped rotations fitted. The same fit on the reduced engine returns its
 Newton multipliers (tests/test_floquet.py), so on the chain it measures the same quantity. Chains: the
-bench_edge_convergence cases (graded 5 mm at the exit, the 2.5 mm chain, h = 5e-5 s; at 2.0 Hz the 5 mm band
-is moved up to 0.40-0.60 m, where ell is), a sharp exit (no flare), a 0.5 g rod, zeta 0 / 0.005 / 0.01.
+bench_edge_convergence cases (graded 5 mm at the exit, the 2.5 mm chain, h = 5e-5 and 2.5e-5 s with the
+contact time constant kept), a sharp exit (no flare), a 0.5 g rod.
 
 Run: ``python benchmarks/bench_slow_mode.py [--jobs 2] [--report-only]``; output
 benchmarks/bench_slow_mode.txt (chain runs in a resumable store, benchmarks/results/bench_slow_mode).
@@ -29,14 +29,15 @@ LIGHT = get_preset("exp130").replace(tip_mass=0.195, rod_mass=0.002)
 HERE = Path(__file__).resolve().parent
 DURATION = 80.0
 
-#: (case, freq [Hz], zeta of the run, zeta of the start's orbit or None, rod mass [kg]); the attribution
-#: runs first (2.5 mm, h = 5e-5 s, a sharp exit, a 4x lighter rod), then the 5 mm chain along f and zeta.
+#: (case, freq [Hz], zeta of the run, zeta of the start's orbit or None, rod mass [kg]): the 5 mm chain at
+#: h = 1e-4, 5e-5 and 2.5e-5 s (2.25 Hz), the 2.5 mm chain, the h = 5e-5 s chain up the frequency, and two
+#: attribution runs (a sharp exit, a 4x lighter rod).
 CHAIN_RUNS = [
     ("graded4", 2.25, 0.005, None, 0.002), ("graded2_h5e-5", 2.25, 0.005, None, 0.002),
     ("graded2_sharp", 2.25, 0.005, None, 0.002), ("graded2", 2.25, 0.005, None, 0.0005),
-    ("graded2_hi", 2.0, 0.005, None, 0.002), ("graded2", 2.25, 0.005, None, 0.002),
+    ("graded2", 2.25, 0.005, None, 0.002), ("graded2_h2.5e-5", 2.25, 0.005, None, 0.002),
+    ("graded2_h5e-5", 2.5, 0.005, None, 0.002), ("graded2_h5e-5", 2.75, 0.005, None, 0.002),
     ("graded2", 2.5, 0.005, None, 0.002), ("graded2", 2.75, 0.005, None, 0.002),
-    ("graded2", 2.5, 0.0, 0.005, 0.002), ("graded2", 2.5, 0.01, None, 0.002),
 ]
 
 
@@ -56,21 +57,33 @@ def reduced_lines() -> list:
         s = floquet_scan(LIGHT.replace(zeta=z), np.round(np.arange(3.0, 3.41, 0.05), 3))
         out.append(f"zeta = {z}: Neimark-Sacker at {neimark_sacker(s):.3f} Hz "
                    f"(modulation |mu| at 3.0 Hz {s[0].pair(0.3)[0]:.5f})")
-    down = floquet_scan(LIGHT, np.round(np.arange(2.5, 1.09, -0.1), 3))
-    out.append("going down, modulation |mu|: " + ", ".join(f"{r.freq:.1f} Hz {r.pair(0.3)[0]:.4f}" for r in down)
-               + f"; the scan's orbit is lost settling at {down[-1].freq - 0.1:.1f} Hz (no Neimark-Sacker: the "
-               "lower edge is another loss)")
+    fs = list(np.round(np.arange(2.5, 1.31, -0.05), 3)) + list(np.round(np.arange(1.30, 1.049, -0.01), 3))
+    down = floquet_scan(LIGHT, fs)
+    out.append("going down (0.05 Hz steps, then 0.01 Hz below 1.3 Hz), modulation |mu|: "
+               + ", ".join(f"{r.freq:.2f} Hz {r.pair(0.3)[0]:.4f}" for r in down[::5])
+               + f"; the orbit exists and is stable down to {down[-1].freq:.2f} Hz (no Neimark-Sacker on this side)")
+    out.append("protocol (ii) from the 2.5 Hz orbit against its step [Hz] and step length [s] (the paper's: 0.05, 15):")
+    for direction, stop in (("down", 0.8), ("up", 4.5)):
+        cells = []
+        for step, secs in ((0.05, 15.0), (0.05, 60.0), (0.01, 15.0)):
+            r = frequency_protocol(LIGHT.replace(freq=2.5), stop, freq_step=step, step_seconds=secs,
+                                   engine=ReducedEngine(), initial=OrbitStart(), progress=False)
+            cells.append(f"{step:g} Hz / {secs:g} s: {r.critical_value:.2f}")
+        out.append(f"  {direction}: " + "; ".join(cells))
+    out.append("  going down the loss depends on the step's size, not its length: a basin limit of an orbit that "
+               "is still stable; going up on the time spent past the Neimark-Sacker point (the torus grows)")
     return out
 
 
 def engine(case: str):
-    """bench_edge_convergence's case, or 'graded2_hi': 5 mm over 0.40-0.60 m (ell ~ 0.50 m at 2.0 Hz lies at
-    the top of the default band, so there the rod passing the exit would be partly 10 mm)."""
+    """bench_edge_convergence's case, or 'graded2_sharp' (the 5 mm chain with a sharp exit: no flare) or
+    'graded2_h2.5e-5' (the 5 mm chain at h = 2.5e-5 s, contact time constant kept at 2e-4 s as in
+    'graded2_h5e-5')."""
     from mjsim.builder import GuideSettings, ModelSettings
     from mjsim.engine import MujocoEngine
-    if case == "graded2_hi":
-        return MujocoEngine(settings=ModelSettings(n_segments=80, fine_band=(0.40, 0.60)))
-    if case == "graded2_sharp":   # the paper's sharp exit: walls without the flare
+    if case == "graded2_h2.5e-5":
+        return MujocoEngine(settings=ModelSettings(n_segments=80, fine_band=(0.32, 0.50), timestep=2.5e-5))
+    if case == "graded2_sharp":
         return MujocoEngine(settings=ModelSettings(n_segments=80, fine_band=(0.32, 0.50),
                                                    guide=GuideSettings(flare_radius=0.0)))
     from bench_edge_convergence import engine as case_engine

@@ -284,7 +284,7 @@ class Ringdown:
     outcome : str
         The run's outcome (a ringdown that is injected has no fit).
     strobe : ndarray
-        ell [m] at t = k / f_bar (the start's drive phase), k = 0, 1, ...
+        ell [m] at t = t_0 + k / f_bar (the start's drive phase), k = 0, 1, ...
     fit : StrobeModes or None
     reference : FloquetResult or None
         The reduced model's multipliers at the same parameters, where its orbit exists.
@@ -349,7 +349,8 @@ def ringdown(engine: Engine, params: SystemParameters, duration: float, *, dy: f
     state = EngineState("reduced", 0.0, ini.phase, ini.x, ini.y + dy, ini.vx, ini.vy, sp,
                         origin={"start": "ringdown", "dy": dy})
     res = engine.run(params, duration, state)
-    _, strobe = poincare(res.t, res.ell, params.freq, 0.0)
+    # once per period at the start's drive phase (engines differ in where their clock starts)
+    _, strobe = poincare(res.t, res.ell, params.freq, math.fmod(res.t[0] * params.freq, 1.0))
     fit = None
     if res.outcome == "sustained":
         guesses = (0.15, 0.45)

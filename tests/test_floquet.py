@@ -93,3 +93,17 @@ def test_bad_ringdown_and_orbit_inputs_are_refused():
         periodic_orbit(p, [0.1, float("nan"), 0.0, 0.0])
     with pytest.raises(ParameterError, match="phase 0"):
         periodic_orbit(p, TipInitialState(-0.14, 0.41, 0.0, 0.0, phase=1.0))
+
+
+def test_a_ringdown_runs_on_the_chain_and_finds_the_same_modulation_mode():
+    """The engine-neutral ringdown on the MuJoCo chain (N = 80, 37 s): its slow rotation is the reduced
+    model's modulation pair (measured 0.142 against 0.150 at 2.5 Hz; 0.02 is a fifth of the gap to the
+    axial pair's 0.45), so the chain's fitted modulus is that mode's."""
+    from mjsim.engine import MujocoEngine
+
+    p = LIGHT.replace(freq=2.5)
+    rd = ringdown(MujocoEngine(), p, 92 / p.freq)
+    row = rd.row()
+    assert rd.engine == "mujoco" and rd.outcome == "sustained" and len(rd.strobe) == 93
+    assert row["modulation_rotation"] == pytest.approx(row["reduced_modulation_rotation"], abs=0.02)
+    assert 0.9 < row["modulation_modulus"] < 1.1

@@ -95,6 +95,11 @@ class CrosscheckConfig:
     detent_phases : int
         Hinge phases psi = 2 pi k / K over which the reduced model with the chain's cell detent
         (:mod:`reduced.detent`) runs the light rod's protocols (0: none).
+    ringdown_freqs : tuple of float
+        Frequencies [Hz] of the light rod's ringdowns in both engines (:func:`reduced.floquet.ringdown`: the
+        stability of the sustained orbit, which sets the upper edge); empty: none.
+    ringdown_seconds : float
+        Length of each ringdown [s] (at least 92 periods).
     quick : bool
         Marks a quick (not converged) run in the report.
     """
@@ -129,6 +134,8 @@ class CrosscheckConfig:
     mass_drift_tol: float = 0.05
     detent_phases: int = 8
     audit_periods: int = 8
+    ringdown_freqs: tuple = (2.25, 2.5)
+    ringdown_seconds: float = 80.0
     quick: bool = False
 
     def __post_init__(self) -> None:
@@ -143,9 +150,13 @@ class CrosscheckConfig:
                                  f" Hz < freq_up_stop = {self.freq_up_stop} Hz must hold")
         if not self.height_freqs:
             raise ParameterError("height_freqs must name at least one frequency [Hz]")
-        for f in tuple(self.height_freqs) + tuple(self.real_freqs):
+        for f in tuple(self.height_freqs) + tuple(self.real_freqs) + tuple(self.ringdown_freqs):
             if not (math.isfinite(f) and 0.1 <= f <= 100):
                 raise ParameterError(f"frequency {f!r} Hz is outside [0.1, 100] Hz")
+        for f in self.ringdown_freqs:
+            if not self.ringdown_seconds * f >= 92:
+                raise ParameterError(f"ringdown_seconds = {self.ringdown_seconds!r} s must cover at least 92 periods "
+                                     f"at {f} Hz (the two-mode fit)")
 
     @classmethod
     def quick_config(cls, **over) -> "CrosscheckConfig":
@@ -155,7 +166,7 @@ class CrosscheckConfig:
         base = dict(height_freqs=(2.0, 2.5, 3.0), real_freqs=(2.5,), height_seconds=8.0, average_periods=16,
                     freq_step=0.1, step_seconds=4.0, hold_seconds=8.0, ensemble=2, reduced_ensemble=1,
                     budget_ds=False, real_edges=False, lumpings=("paper", "rayleigh", "elastica", "none"),
-                    mass_settle_seconds=4.0, detent_phases=4, audit_periods=0, quick=True)
+                    mass_settle_seconds=4.0, detent_phases=4, audit_periods=0, ringdown_freqs=(), quick=True)
         base.update(over)
         return cls(**base)
 
@@ -271,6 +282,11 @@ def light_tasks(cfg: CrosscheckConfig) -> tuple[list, dict]:
                           dict(engine=cfg.mujoco(n2), params=p.replace(freq=f), start=st,
                                duration=cfg.height_seconds, average_periods=cfg.average_periods,
                                label=f"light N={n2}")))
+    for f in cfg.ringdown_freqs:
+        for eng in (red, mj):
+            tasks.append(Task(f"light-ringdown-{eng.name}-{_fkey(f)}", "reduced.tasks:ringdown",
+                              dict(engine=eng, params=p.replace(freq=f), duration=cfg.ringdown_seconds,
+                                   label="light")))
     for direction in ("up", "down"):
         for eng, k_max in ((red, cfg.reduced_ensemble), (mj, cfg.ensemble)):
             for k in range(k_max):
@@ -394,6 +410,20 @@ def _edges(outcomes: dict, prefix: str) -> dict:
         out.setdefault(direction, {}).setdefault(who, []).append(o.value["row"]["freq_critical"])
     # a member still sustained at the protocol's last frequency has no f_cr (censored: the edge lies beyond)
     return {d: {w: {**_dist(v), "censored": sum(x is None for x in v)} for w, v in ws.items()} for d, ws in out.items()}
+
+
+def stability(cfg: CrosscheckConfig, outcomes: dict) -> dict:
+    """The reduced model's Neimark-Sacker frequency along protocol (ii) upward (:mod:`reduced.floquet`) and
+    the ringdown rows of both engines (fitted modulation and axial pairs beside the reduced multipliers)."""
+    from reduced.floquet import floquet_scan, neimark_sacker
+    from reduced.sweep import frequency_grid
+
+    step = max(cfg.freq_step, 0.05)
+    scan = floquet_scan(cfg.light_params(), frequency_grid(cfg.protocol_freq, cfg.freq_up_stop, step))
+    rows = sorted((o.value["row"] for k, o in outcomes.items()
+                   if k.startswith("light-ringdown-") and o.status == "done"), key=lambda r: (r["freq"], r["engine"]))
+    return {"neimark_sacker_reduced": neimark_sacker(scan), "scan_step": step,
+            "modulation_modulus_reduced": {_fkey(r.freq): r.pair(0.3)[0] for r in scan}, "ringdowns": rows}
 
 
 def best_fit_delta_mass(cfg: CrosscheckConfig, freq: float, ell_target: float, tol: float = 1e-6):

@@ -37,7 +37,7 @@ def _rows(outcomes: dict, prefix: str) -> list:
 def write_report(cfg, out: Path, outcomes: dict, starts: dict, missing=None) -> dict:
     """Write figures and ``report.md`` in ``out``; return the summary that goes to ``crosscheck.json``.
     ``missing``: keys of tasks not yet finished (listed in the report)."""
-    from .crosscheck import _edges, _fkey, best_fit_delta_mass, damping_corrected_edges, error_budget
+    from .crosscheck import _edges, _fkey, best_fit_delta_mass, damping_corrected_edges, error_budget, stability
 
     out = Path(out)
     light = {}
@@ -55,6 +55,7 @@ def write_report(cfg, out: Path, outcomes: dict, starts: dict, missing=None) -> 
     audits = sorted((o.value["row"] for k, o in outcomes.items()
                      if k.startswith("light-audit") and o.status == "done"), key=lambda r: r["freq"])
     corrected = damping_corrected_edges(cfg, outcomes)
+    stab = stability(cfg, outcomes)
     real = {}
     real_edges = _edges(outcomes, "real-") if cfg.real_rod else {}
     cont = {k: o.value["row"] for k, o in outcomes.items()
@@ -75,7 +76,8 @@ def write_report(cfg, out: Path, outcomes: dict, starts: dict, missing=None) -> 
                 row["best_fit_delta_mass"] = best_fit_delta_mass(cfg, f, mj["ell_mean"])
             real[_fkey(f)] = row
     summary = {"config": cfg.to_dict(), "quick": cfg.quick, "light_rod": {"heights": light, "edges": edges_light,
-               "error_budget": budget, "dissipation": audits, "damping_corrected_reduced_edges": corrected}, "real_rod": {"heights": real, "edges": real_edges,
+               "error_budget": budget, "dissipation": audits, "damping_corrected_reduced_edges": corrected,
+               "stability": stab}, "real_rod": {"heights": real, "edges": real_edges,
                                                      "mass_continuation": cont}}
     if missing:
         summary["missing_tasks"] = list(missing)
@@ -237,6 +239,30 @@ def _markdown(cfg, s: dict) -> str:
     L.append("`reduced_detent` is the reduced model with the axial force M²/(2B) modulated with the chain's cell "
              "period ds and its measured static peak-to-peak detent (`reduced.detent`, from `sleeve eshelby`; "
              "not fitted to any edge), over hinge phases ψ = 2πk/K.\n")
+    st = lr.get("stability") or {}
+    if st:
+        L.append("### Stability of the sustained orbit (what sets the upper edge)\n")
+        ns = st.get("neimark_sacker_reduced")
+        L.append("The reduced model's periodic orbit loses stability going up where its modulation pair of Floquet "
+                 "multipliers (the slow beat of the lateral oscillation against the drive) leaves the unit circle, a "
+                 "Neimark-Sacker bifurcation (`reduced.floquet`, Newton on the period map): "
+                 f"**{_fmt(ns, '.2f')} Hz** here (scan step {st['scan_step']:g} Hz). Past it the motion is "
+                 "quasi-periodic and the protocol loses the rod once the torus has grown. A ringdown (both engines "
+                 "from the reduced orbit with y_tip + 3 mm, ell once per period, two damped rotations fitted; on "
+                 "the reduced engine it returns the Newton multipliers) measures the same modulus on the chain: "
+                 "above 1, the chain is already past its own Neimark-Sacker point.\n")
+        if st.get("ringdowns"):
+            L.append("| f̄ [Hz] | engine | modulation \\|μ\\| | ν | reduced \\|μ\\| | reduced ν | fit rms [mm] | outcome |")
+            L.append("|---|---|---|---|---|---|---|---|")
+            for r in st["ringdowns"]:
+                if "modulation_modulus" not in r:
+                    L.append(f"| {r['freq']:.2f} | {r['engine']} | – | – | – | – | – | {r['outcome']} |")
+                    continue
+                L.append(f"| {r['freq']:.2f} | {r['engine']} | {r['modulation_modulus']:.4f} | "
+                         f"{r['modulation_rotation']:.4f} | {_fmt(r.get('reduced_modulation_modulus'), '.4f')} | "
+                         f"{_fmt(r.get('reduced_modulation_rotation'), '.4f')} | {r['fit_rms'] * 1e3:.2f} | "
+                         f"{r['outcome']} |")
+            L.append("")
     if lr.get("dissipation"):
         L.append("### Where the chain's energy goes (dissipation audit)\n")
         L.append("Over whole periods of the sustained state: work of the sleeve on the rod + work of the tip damper = "

@@ -14,7 +14,8 @@ from reduced.tasks import height
 TINY = dict(height_freqs=(2.5,), real_freqs=(2.5,), height_seconds=0.8, average_periods=2, hold_seconds=0.4,
             step_seconds=0.4, freq_step=0.5, freq_up_stop=3.6, freq_down_stop=1.4, ensemble=1, reduced_ensemble=1,
             budget_ds=False, real_rod=True, real_edges=False, real_tip_mass=0.191, real_rod_mass=0.006,
-            mass_step=0.004, mass_settle_seconds=0.8, lumpings=("paper", "rayleigh"), quick=True)
+            mass_step=0.004, mass_settle_seconds=0.8, lumpings=("paper", "rayleigh"), ringdown_freqs=(),
+            quick=True)
 
 
 def test_crosscheck_smoke(tmp_path, monkeypatch):
@@ -33,6 +34,8 @@ def test_crosscheck_smoke(tmp_path, monkeypatch):
     b = s["light_rod"]["error_budget"][0]
     assert b["explained"] + b["unexplained"] == pytest.approx(b["residual"], abs=1e-15)
     assert set(s["light_rod"]["edges"]) == {"up", "down"}
+    assert "neimark_sacker_reduced" in s["light_rod"]["stability"]
+    assert "Neimark-Sacker" in (out / "report.md").read_text()
     cont = s["real_rod"]["mass_continuation"]["real-continuation-mujoco-k0"]
     assert cont["ok"] is True and cont["steps"] == 2      # 2 g -> 6 g in one 4 g step, after the light start
     real = s["real_rod"]["heights"]["2.50"]
@@ -120,3 +123,15 @@ def test_report_only_lists_what_is_missing(tmp_path, capsys):
     d = json.loads(capsys.readouterr().out)
     assert "light-up-mujoco-k0" in d["missing_tasks"] and "real-continuation-mujoco-k1" in d["missing_tasks"]
     assert "Not yet run" in (out / "report.md").read_text()
+
+
+def test_the_crosscheck_runs_ringdowns_in_both_engines_where_asked():
+    from mjsim.crosscheck import light_tasks
+    from reduced.parameters import ParameterError
+    tasks, _ = light_tasks(CrosscheckConfig(**{**TINY, "ringdown_freqs": (2.25, 2.5)}))
+    rd = [t for t in tasks if t.key.startswith("light-ringdown-")]
+    assert sorted(t.key for t in rd) == ["light-ringdown-mujoco-2.25", "light-ringdown-mujoco-2.50",
+                                         "light-ringdown-reduced-2.25", "light-ringdown-reduced-2.50"]
+    assert all(t.fn == "reduced.tasks:ringdown" and t.kwargs["duration"] == 80.0 for t in rd)
+    with pytest.raises(ParameterError, match="ringdown_seconds"):
+        CrosscheckConfig(ringdown_seconds=20.0)

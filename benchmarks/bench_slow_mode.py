@@ -8,8 +8,8 @@ modulation pair leaves the unit circle, and the protocol's upper edge beside it 
 Part 2, both engines: ringdowns (``reduced.floquet.ringdown``) from the reduced orbit with y_tip + 3 mm,
 80 s, ell once per period, two damped rotations fitted. The same fit on the reduced engine returns its
 Newton multipliers (tests/test_floquet.py), so on the chain it measures the same quantity. Chains: the
-bench_edge_convergence cases (graded 5 mm at the exit, the 2.5 mm chain, h = 5e-5 and 2.5e-5 s with the
-contact time constant kept), a sharp exit (no flare), a 0.5 g rod.
+5 mm chain of bench_edge_convergence (graded, ds = 5 mm over the rod that passes the exit) at h = 1e-4,
+5e-5 and 2.5e-5 s with the contact time constant kept at 2e-4 s, and with a sharp exit (no flare).
 
 Run: ``python benchmarks/bench_slow_mode.py [--jobs 2] [--report-only]``; output
 benchmarks/bench_slow_mode.txt (chain runs in a resumable store, benchmarks/results/bench_slow_mode).
@@ -30,20 +30,18 @@ HERE = Path(__file__).resolve().parent
 DURATION = 80.0
 
 #: (case, freq [Hz], zeta of the run, zeta of the start's orbit or None, rod mass [kg]): the 5 mm chain at
-#: h = 1e-4, 5e-5 and 2.5e-5 s (2.25 Hz), the 2.5 mm chain, the h = 5e-5 s chain up the frequency, and two
-#: attribution runs (a sharp exit, a 4x lighter rod).
+#: h = 1e-4, 5e-5 and 2.5e-5 s (2.25 Hz), at 5e-5 s at 2.5 Hz, and the 5 mm chain with a sharp exit.
 CHAIN_RUNS = [
-    ("graded4", 2.25, 0.005, None, 0.002), ("graded2_h5e-5", 2.25, 0.005, None, 0.002),
-    ("graded2_sharp", 2.25, 0.005, None, 0.002), ("graded2", 2.25, 0.005, None, 0.0005),
-    ("graded2", 2.25, 0.005, None, 0.002), ("graded2_h2.5e-5", 2.25, 0.005, None, 0.002),
-    ("graded2_h5e-5", 2.5, 0.005, None, 0.002), ("graded2_h5e-5", 2.75, 0.005, None, 0.002),
-    ("graded2", 2.5, 0.005, None, 0.002), ("graded2", 2.75, 0.005, None, 0.002),
+    ("graded2_h2.5e-5", 2.25, 0.005, None, 0.002), ("graded2_h5e-5", 2.25, 0.005, None, 0.002),
+    ("graded2", 2.25, 0.005, None, 0.002), ("graded2_h5e-5", 2.5, 0.005, None, 0.002),
+    ("graded2_sharp", 2.25, 0.005, None, 0.002),
 ]
 
 
-def reduced_lines() -> list:
+def reduced_lines(scan_out: list) -> list:
     out = ["## Reduced model, light rod, u_amp = 5 mm: Floquet multipliers of the orbit (modulation pair | axial pair)"]
     up = floquet_scan(LIGHT, np.round(np.arange(2.0, 3.41, 0.1), 3))
+    scan_out.extend(up)
     for r in up:
         (mm, mr), (am, ar) = r.pair(0.3), r.pair(-0.3)
         out.append(f"{r.freq:.2f} Hz  modulation |mu| {mm:.5f} nu {mr:.4f}  |  axial |mu| {am:.5f} nu {ar:.4f}")
@@ -108,12 +106,43 @@ def _fmt(row: dict) -> str:
             f"fit rms {row['fit_rms'] * 1e3:.2f} mm")
 
 
+def figure(scan, tasks, outcomes, path) -> None:
+    """Left: the reduced model's modulation modulus against f with the chains' ringdown moduli; right: the
+    stroboscopic ell of the 2.25 Hz ringdowns."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (a, b) = plt.subplots(1, 2, figsize=(12, 4.2))
+    a.plot([r.freq for r in scan], [r.pair(0.3)[0] for r in scan], "k-", label="reduced model (Newton)")
+    a.axhline(1.0, color="0.6", lw=0.8)
+    markers = {}
+    for t, (case, f, zeta, z0, rod) in zip(tasks, CHAIN_RUNS):
+        o = outcomes.get(t.key)
+        if o is None or o.status != "done" or "modulation_modulus" not in o.value["row"]:
+            continue
+        row = o.value["row"]
+        lab = f"chain {case}" + (f", rod {rod * 1e3:g} g" if rod != LIGHT.rod_mass else "")
+        m = markers.setdefault(lab, "osd^v<>p*h"[len(markers) % 10])
+        a.plot(f, row["modulation_modulus"], m, label=lab if lab not in a.get_legend_handles_labels()[1] else None)
+        if f == 2.25 and row["outcome"] == "sustained":
+            b.plot((np.asarray(o.value["strobe"]) - row["ell_center"]) * 1e3, ".-", ms=2, lw=0.5, label=lab)
+    a.set_xlabel("drive frequency f [Hz]"); a.set_ylabel("modulation pair |mu| per period [-]")
+    a.set_title("stability of the light rod's orbit (above 1: unstable)", fontsize=10)
+    a.legend(fontsize=7)
+    b.set_xlabel("drive period k"); b.set_ylabel("ell at the start's drive phase - fitted centre [mm]")
+    b.set_title("ringdowns at 2.25 Hz from the reduced orbit + 3 mm", fontsize=10)
+    b.legend(fontsize=7)
+    fig.tight_layout(); fig.savefig(path, dpi=110); plt.close(fig)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--report-only", action="store_true", help="run no chain: tabulate what the store holds")
     a = ap.parse_args(argv)
-    lines = reduced_lines()
+    scan: list = []
+    lines = reduced_lines(scan)
     print("\n".join(lines), flush=True)
     lines += ["", f"## Ringdowns, {DURATION:g} s from the reduced orbit with y_tip + 3 mm (modulus per drive period)"]
     from reduced.tasks import ringdown
@@ -132,6 +161,8 @@ def main(argv=None):
         start = (f" rod {rod * 1e3:g} g" if rod != LIGHT.rod_mass else "") + ("" if z0 is None else f", from the zeta {z0:g} orbit")
         body = _fmt(o.value["row"]) if o is not None and o.status == "done" else "not run"
         lines.append(f"chain {case} {f:.2f} Hz zeta {zeta:g}{start}: {body}")
+    figure(scan, tasks, res.outcomes, HERE / "bench_slow_mode.png")
+    lines.append("figure: benchmarks/bench_slow_mode.png")
     Path(HERE / "bench_slow_mode.txt").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

@@ -99,11 +99,16 @@ def chain_tasks() -> list:
 
 def _fmt(row: dict) -> str:
     if row.get("outcome") != "sustained":
-        return f"{row.get('outcome')}"
+        return f"{row.get('outcome')} within {row.get('periods')} periods"
     return (f"modulation |mu| {row['modulation_modulus']:.4f} nu {row['modulation_rotation']:.4f} "
             f"(reduced {row['reduced_modulation_modulus']:.4f} / {row['reduced_modulation_rotation']:.4f}); "
-            f"axial |mu| {row['axial_modulus']:.4f} (reduced {row['reduced_axial_modulus']:.4f}); "
+            f"axial |mu| {row['axial_modulus']:.4f}, amplitude {row['axial_amplitude'] * 1e3:.2f} mm "
+            f"(reduced {row['reduced_axial_modulus']:.4f}); "
             f"fit rms {row['fit_rms'] * 1e3:.2f} mm")
+
+
+LABELS = {"graded2": "chain 5 mm, h 1e-4 s", "graded2_h5e-5": "chain 5 mm, h 5e-5 s",
+          "graded2_h2.5e-5": "chain 5 mm, h 2.5e-5 s", "graded2_sharp": "chain 5 mm, sharp exit"}
 
 
 def figure(scan, tasks, outcomes, path) -> None:
@@ -122,11 +127,12 @@ def figure(scan, tasks, outcomes, path) -> None:
         if o is None or o.status != "done" or "modulation_modulus" not in o.value["row"]:
             continue
         row = o.value["row"]
-        lab = f"chain {case}" + (f", rod {rod * 1e3:g} g" if rod != LIGHT.rod_mass else "")
-        m = markers.setdefault(lab, "osd^v<>p*h"[len(markers) % 10])
-        a.plot(f, row["modulation_modulus"], m, label=lab if lab not in a.get_legend_handles_labels()[1] else None)
+        lab = LABELS.get(case, f"chain {case}") + (f", rod {rod * 1e3:g} g" if rod != LIGHT.rod_mass else "")
+        n = len(markers)
+        m, c = markers.setdefault(lab, ("osd^v<>p*h"[n % 10], f"C{n % 10}"))
+        a.plot(f, row["modulation_modulus"], m, color=c, label=lab if lab not in a.get_legend_handles_labels()[1] else None)
         if f == 2.25 and row["outcome"] == "sustained":
-            b.plot((np.asarray(o.value["strobe"]) - row["ell_center"]) * 1e3, ".-", ms=2, lw=0.5, label=lab)
+            b.plot((np.asarray(o.value["strobe"]) - row["ell_center"]) * 1e3, ".-", ms=2, lw=0.5, color=c, label=lab)
     a.set_xlabel("drive frequency f [Hz]"); a.set_ylabel("modulation pair |mu| per period [-]")
     a.set_title("stability of the light rod's orbit (above 1: unstable)", fontsize=10)
     a.legend(fontsize=7)

@@ -43,7 +43,7 @@ def reduced_lines(scan_out: list) -> list:
     up = floquet_scan(LIGHT, np.round(np.arange(2.0, 3.41, 0.1), 3))
     scan_out.extend(up)
     for r in up:
-        (mm, mr), (am, ar) = r.pair(0.3), r.pair(-0.3)
+        (mm, mr), (am, ar) = r.modulation(), r.axial()
         out.append(f"{r.freq:.2f} Hz  modulation |mu| {mm:.5f} nu {mr:.4f}  |  axial |mu| {am:.5f} nu {ar:.4f}")
     f_ns = neimark_sacker(up)
     edge = frequency_protocol(LIGHT.replace(freq=2.5), 4.5, engine=ReducedEngine(), initial=OrbitStart(),
@@ -54,11 +54,11 @@ def reduced_lines(scan_out: list) -> list:
     for z in (0.0025, 0.01):
         s = floquet_scan(LIGHT.replace(zeta=z), np.round(np.arange(3.0, 3.41, 0.05), 3))
         out.append(f"zeta = {z}: Neimark-Sacker at {neimark_sacker(s):.3f} Hz "
-                   f"(modulation |mu| at 3.0 Hz {s[0].pair(0.3)[0]:.5f})")
+                   f"(modulation |mu| at 3.0 Hz {s[0].modulation()[0]:.5f})")
     fs = list(np.round(np.arange(2.5, 1.31, -0.05), 3)) + list(np.round(np.arange(1.30, 1.049, -0.01), 3))
     down = floquet_scan(LIGHT, fs)
     out.append("going down (0.05 Hz steps, then 0.01 Hz below 1.3 Hz), modulation |mu|: "
-               + ", ".join(f"{r.freq:.2f} Hz {r.pair(0.3)[0]:.4f}" for r in down[::5])
+               + ", ".join(f"{r.freq:.2f} Hz {r.modulation()[0]:.4f}" for r in down[::5])
                + f"; the orbit exists and is stable down to {down[-1].freq:.2f} Hz (no Neimark-Sacker on this side)")
     out.append("protocol (ii) from the 2.5 Hz orbit against its step [Hz] and step length [s] (the paper's: 0.05, 15):")
     for direction, stop in (("down", 0.8), ("up", 4.5)):
@@ -119,7 +119,7 @@ def figure(scan, tasks, outcomes, path) -> None:
     import matplotlib.pyplot as plt
 
     fig, (a, b) = plt.subplots(1, 2, figsize=(12, 4.2))
-    a.plot([r.freq for r in scan], [r.pair(0.3)[0] for r in scan], "k-", label="reduced model (Newton)")
+    a.plot([r.freq for r in scan], [r.modulation()[0] for r in scan], "k-", label="reduced model (Newton)")
     a.axhline(1.0, color="0.6", lw=0.8)
     markers = {}
     for t, (case, f, zeta, z0, rod) in zip(tasks, CHAIN_RUNS):

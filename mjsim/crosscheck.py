@@ -423,7 +423,7 @@ def stability(cfg: CrosscheckConfig, outcomes: dict) -> dict:
     rows = sorted((o.value["row"] for k, o in outcomes.items()
                    if k.startswith("light-ringdown-") and o.status == "done"), key=lambda r: (r["freq"], r["engine"]))
     return {"neimark_sacker_reduced": neimark_sacker(scan), "scan_step": step,
-            "modulation_modulus_reduced": {_fkey(r.freq): r.pair(0.3)[0] for r in scan}, "ringdowns": rows}
+            "modulation_modulus_reduced": {_fkey(r.freq): r.modulation()[0] for r in scan}, "ringdowns": rows}
 
 
 def best_fit_delta_mass(cfg: CrosscheckConfig, freq: float, ell_target: float, tol: float = 1e-6):

@@ -76,28 +76,28 @@ class FloquetResult:
         """arg(mu) / 2 pi, in (-1/2, 1/2]: the fraction of a turn per drive period."""
         return np.angle(self.multipliers) / (2.0 * math.pi)
 
-    def pair(self, rotation_below: float = 0.3) -> tuple:
-        """(modulus, |rotation|) of the complex pair whose |rotation| is below (modulation pair, default)
-        or above ``rotation_below`` (axial pair: pass a negative value)."""
-        rot = np.abs(self.rotations)
-        sel = rot < rotation_below if rotation_below > 0 else rot > -rotation_below
-        if not sel.any():
-            raise ValueError(f"no multiplier with |rotation| {'<' if rotation_below > 0 else '>'} "
-                             f"{abs(rotation_below)} at {self.freq} Hz: {self.multipliers}")
-        i = np.flatnonzero(sel)[np.argmax(self.moduli[sel])]
-        return float(self.moduli[i]), float(rot[i])
+    def _pairs(self) -> list:
+        """(modulus, rotation) of each complex pair (its member with arg > 0), slowest rotation first."""
+        upper = [m for m in self.multipliers if m.imag > 0.0]
+        if len(upper) != 2:
+            raise ValueError(f"expected two complex pairs of multipliers at {self.freq} Hz: {self.multipliers}")
+        return sorted(((float(abs(m)), float(np.angle(m) / (2.0 * math.pi))) for m in upper), key=lambda p: p[1])
 
-    def to_dict(self) -> dict:
-        return {"freq": self.freq, "state": [float(v) for v in self.state],
-                "moduli": [float(v) for v in self.moduli], "rotations": [float(v) for v in self.rotations],
-                "residual": self.residual, "iterations": self.iterations}
+    def modulation(self) -> tuple:
+        """(modulus, rotation) of the modulation pair: the complex pair that turns slower."""
+        return self._pairs()[0]
+
+    def axial(self) -> tuple:
+        """(modulus, rotation) of the axial pair: the complex pair that turns faster."""
+        return self._pairs()[1]
 
 
 def _period_map(params: SystemParameters, z: np.ndarray, periods: int, steps_per_period: int, model_kw: dict):
     from .dynamics import TipInitialState, final_state, simulate
 
+    # one sample per period: the map needs only the final state (the samples do not change the integration)
     res = simulate(params, periods / params.freq, TipInitialState(*z, phase=0.0), steps_per_period=steps_per_period,
-                   samples_per_period=steps_per_period, **model_kw)
+                   samples_per_period=1, **model_kw)
     if res.outcome != "sustained":
         return None
     s = final_state(res)
@@ -179,12 +179,12 @@ def floquet_scan(params: SystemParameters, freqs: Sequence[float], *, settle_per
     return out
 
 
-def neimark_sacker(results: Sequence[FloquetResult], rotation_below: float = 0.3) -> Optional[float]:
+def neimark_sacker(results: Sequence[FloquetResult]) -> Optional[float]:
     """The frequency [Hz] at which the modulation pair's modulus first crosses 1 along ``results`` (in
     their order), linearly interpolated; None if it stays inside the unit circle."""
     prev = None
     for r in results:
-        mod = r.pair(rotation_below)[0]
+        mod = r.modulation()[0]
         if mod >= 1.0:
             if prev is None:
                 return r.freq
@@ -308,8 +308,7 @@ class Ringdown:
                 out[f"{name}_amplitude"] = m.amplitude
             out["fit_rms"], out["ell_center"] = self.fit.rms, self.fit.center
         if self.reference is not None:
-            for name, sign in (("modulation", 1), ("axial", -1)):
-                mod, rot = self.reference.pair(0.3 * sign)
+            for name, (mod, rot) in (("modulation", self.reference.modulation()), ("axial", self.reference.axial())):
                 out[f"reduced_{name}_modulus"], out[f"reduced_{name}_rotation"] = mod, rot
         return out
 
@@ -355,6 +354,6 @@ def ringdown(engine: Engine, params: SystemParameters, duration: float, *, dy: f
     if res.outcome == "sustained":
         guesses = (0.15, 0.45)
         if reference is not None:
-            guesses = (reference.pair(0.3)[1], reference.pair(-0.3)[1])
+            guesses = (reference.modulation()[1], reference.axial()[1])
         fit = fit_strobe_modes(strobe, guesses, skip=skip)
     return Ringdown(engine.name, float(params.freq), float(dy), res.outcome, strobe, fit, reference)

@@ -99,12 +99,10 @@ def _scalars(d: dict) -> dict:
 def ringdown(engine: Engine, params: SystemParameters, duration: float, dy: float = 3e-3, label: str = "",
              start_zeta: Optional[float] = None) -> dict:
     """One ringdown (:func:`reduced.floquet.ringdown`): the fitted modulation and axial pairs beside the
-    reduced model's multipliers.
+    reduced model's multipliers. ``start_zeta``: the zeta of the orbit it starts from (default the run's).
 
     Returns
     -------
-    ``start_zeta``: the zeta of the orbit it starts from (default the run's).
-
     dict with ``row`` (engine, label, freq, zeta, outcome, fitted and reduced moduli/rotations, fit rms,
     wall [s]) and ``strobe`` (ell [m] once per period).
     """

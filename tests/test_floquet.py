@@ -50,7 +50,7 @@ def test_the_neimark_sacker_point_separates_periodic_from_quasi_periodic_runs():
     f_ns = neimark_sacker(scan)
     assert f_ns is not None and 3.15 < f_ns < 3.3
     below, above = scan[1], scan[-1]       # 3.15 Hz (|mu| 0.998), 3.30 Hz (|mu| 1.002)
-    assert below.pair(0.3)[0] < 1.0 < above.pair(0.3)[0]
+    assert below.modulation()[0] < 1.0 < above.modulation()[0]
     for r, regime in ((below, "P"), (above, "QP")):
         p = LIGHT.replace(freq=r.freq)
         run = simulate(p, 5000 * p.period, TipInitialState(*(r.state + [0.0, 1e-4, 0.0, 0.0])))

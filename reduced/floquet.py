@@ -4,9 +4,9 @@ A sustained periodic state is a fixed point z* of the period map P (the tip stat
 to the sleeve, sampled at drive phase 0). Its Floquet multipliers are the eigenvalues of the monodromy
 matrix dP/dz at z*. For the light rod they are two complex pairs:
 
-* the **modulation pair** (rotation nu ~ 0.12-0.19 per period): the slow beat of the lateral oscillation
+* the **modulation pair** (the slower complex pair, rotation nu 0.05-0.20 per period over 1.1-3.4 Hz): the slow beat of the lateral oscillation
   against the drive and of ell with it, damped mostly by the lateral part of the tip damper;
-* the **axial pair** (nu ~ 0.4-0.5): the tip bouncing along the rod in the configurational force's well,
+* the **axial pair** (the faster one, nu 0.15-0.50): the tip bouncing along the rod in the configurational force's well,
   damped mostly by the axial part of the damper.
 
 The paper (section 4) describes the loss of the sustained motion at the upper edge as periodic ->

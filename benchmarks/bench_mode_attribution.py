@@ -1,0 +1,116 @@
+"""What in the chain moves its modulation mode: one ringdown per candidate, every other setting fixed.
+
+bench_slow_mode measures the light rod's modulation pair in both engines: at 2.25 Hz the 5 mm chain at
+h = 5e-5 s gives |mu| 0.980, rotation nu 0.106 per period, where the reduced model gives 0.990 / 0.138, and
+at 2.5 Hz the chain is on a torus (0.999) where the reduced orbit is stable (0.991). Here each candidate
+cause is changed alone from that chain (graded, ds = 5 mm over the band that passes the exit, h = 5e-5 s,
+guide contact time constant 2e-4 s, oscillator drive, 2 g rod) and the same 80 s ringdown (reduced orbit
+with y_tip + 3 mm, ell once per period, two damped rotations fitted) is repeated. A candidate that moves
+nu or |mu| toward the reduced model's values is a cause; one that moves nothing is ruled out, to the
+ringdown's resolution (two runs strobed at different phases agree to 4e-4 in |mu|).
+
+Candidates: the guide's contact time constant at fixed h (1e-4 and 4e-4 s; at h = 2.5e-5 s with 1e-4 s,
+which separates h from the time constant); ds at the exit (2.5 mm); the flare radius (0.3 and 1.2 m against
+0.6 m); the rod's distributed mass (0.5 g against 2 g, the reduced model's tip mass unchanged); the tip
+damper's zero-order hold and the oscillator drive (the servo drive, which updates the damper every step).
+
+Run: ``python benchmarks/bench_mode_attribution.py [--jobs 2] [--report-only]``; output
+benchmarks/bench_mode_attribution.txt (runs in a resumable store, benchmarks/results/bench_mode_attribution;
+the baseline is read from bench_slow_mode's store).
+"""
+import argparse
+from pathlib import Path
+
+from reduced.engine import ReducedEngine
+from reduced.execution import Task, run_or_read
+
+from bench_slow_mode import DURATION, LIGHT, chain_tasks as slow_mode_tasks, CHAIN_RUNS as SLOW_MODE_RUNS
+
+HERE = Path(__file__).resolve().parent
+BAND = (0.32, 0.50)          # the external lengths whose exit band is cut to ds / fine_factor [m]
+H = 5e-5                     # the baseline timestep [s]
+
+#: name -> (what it changes, ModelSettings overrides, GuideSettings overrides, rod mass [kg]); the
+#: baseline is bench_slow_mode's 'graded2_h5e-5'
+CANDIDATES = {
+    "tc1e-4": ("contact time constant 1e-4 s", {}, {"solref": (1e-4, 1.0)}, 0.002),
+    "ds2.5mm": ("ds 2.5 mm at the exit", {"fine_factor": 4}, {}, 0.002),
+    "tc4e-4": ("contact time constant 4e-4 s", {}, {"solref": (4e-4, 1.0)}, 0.002),
+    "rod0.5g": ("rod 0.5 g", {}, {}, 0.0005),
+    "flare0.3": ("flare radius 0.3 m", {}, {"flare_radius": 0.3}, 0.002),
+    "flare1.2": ("flare radius 1.2 m", {}, {"flare_radius": 1.2}, 0.002),
+    "servo": ("servo drive, damper every step", {"drive": "servo"}, {}, 0.002),
+    "h2.5e-5_tc1e-4": ("h 2.5e-5 s, contact time constant 1e-4 s", {"timestep": 2.5e-5},
+                       {"solref": (1e-4, 1.0)}, 0.002),
+}
+
+#: (candidate, freq [Hz]) in the order they run: every candidate at 2.25 Hz, where the baseline's fit is
+#: clean (rms 0.1 mm), then the contact time constants at 2.5 Hz, where the baseline is on a torus
+RUNS = [(c, 2.25) for c in CANDIDATES] + [("tc1e-4", 2.5), ("tc4e-4", 2.5)]
+
+
+def engine(candidate: str):
+    from mjsim.builder import GuideSettings, ModelSettings
+    from mjsim.engine import MujocoEngine
+    _, model_kw, guide_kw, _ = CANDIDATES[candidate]
+    kw = dict(n_segments=80, fine_band=BAND, timestep=H)
+    kw.update(model_kw)
+    if guide_kw:
+        kw["guide"] = GuideSettings(**guide_kw)
+    return MujocoEngine(settings=ModelSettings(**kw))
+
+
+def tasks() -> list:
+    out = []
+    for c, f in RUNS:
+        p = LIGHT.replace(freq=f, rod_mass=CANDIDATES[c][3])
+        out.append(Task(f"{c}-f{f:g}", "reduced.tasks:ringdown",
+                        dict(engine=engine(c), params=p, duration=DURATION, label=c)))
+    return out
+
+
+def _cells(row: dict) -> str:
+    if row.get("outcome") != "sustained":
+        return f"| {row.get('outcome')} within {row.get('periods')} periods | | | |"
+    return (f"| {row['modulation_modulus']:.4f} | {row['modulation_rotation']:.4f} | "
+            f"{row['axial_amplitude'] * 1e3:.2f} | {row['fit_rms'] * 1e3:.2f} |")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--report-only", action="store_true", help="run nothing: tabulate what the store holds")
+    a = ap.parse_args(argv)
+    from reduced.tasks import ringdown
+    reduced = {f: ringdown(ReducedEngine(), LIGHT.replace(freq=f), DURATION)["row"] for f in (2.25, 2.5)}
+    base_tasks = slow_mode_tasks()
+    base = run_or_read(base_tasks, HERE / "results" / "bench_slow_mode", report_only=True).outcomes
+    baseline = {}
+    for t, (case, f, zeta, z0, rod) in zip(base_tasks, SLOW_MODE_RUNS):
+        if case == "graded2_h5e-5" and t.key in base and base[t.key].status == "done":
+            baseline[f] = base[t.key].value["row"]
+    ts = tasks()
+    res = run_or_read(ts, HERE / "results" / "bench_mode_attribution", report_only=a.report_only, jobs=a.jobs,
+                      desc="attribution ringdowns")
+    lines = [f"light rod, u_amp = 5 mm, {DURATION:g} s ringdowns from the reduced orbit with y_tip + 3 mm; "
+             f"baseline chain: graded, ds 5 mm at the exit, h {H:g} s, contact time constant 2e-4 s, flare 0.6 m, "
+             "oscillator drive, rod 2 g",
+             "| f [Hz] | engine / change | modulation \\|mu\\| | nu [1/period] | axial amplitude [mm] | fit rms [mm] |",
+             "|---|---|---|---|---|---|"]
+    for f in (2.25, 2.5):
+        r = reduced[f]
+        lines.append(f"| {f:.2f} | reduced model (Newton) | {r['reduced_modulation_modulus']:.4f} | "
+                     f"{r['reduced_modulation_rotation']:.4f} | | |")
+        lines.append(f"| {f:.2f} | chain, baseline " + (_cells(baseline[f]) if f in baseline else "| not run | | | |"))
+        for t, (c, fc) in zip(ts, RUNS):
+            if fc != f:
+                continue
+            o = res.outcomes.get(t.key)
+            body = _cells(o.value["row"]) if o is not None and o.status == "done" else "| not run | | | |"
+            lines.append(f"| {f:.2f} | chain, {CANDIDATES[c][0]} {body}")
+    (HERE / "bench_mode_attribution.txt").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()

@@ -45,8 +45,9 @@ CANDIDATES = {
 }
 
 #: (candidate, freq [Hz]) in the order they run: every candidate at 2.25 Hz, where the baseline's fit is
-#: clean (rms 0.1 mm), then the contact time constants at 2.5 Hz, where the baseline is on a torus
-RUNS = [(c, 2.25) for c in CANDIDATES] + [("tc1e-4", 2.5), ("tc4e-4", 2.5)]
+#: clean (rms 0.1 mm), and ds = 2.5 mm at 2.5 Hz, where the 5 mm baseline is on a torus
+RUNS = [(c, 2.25) for c in ("tc1e-4", "ds2.5mm", "tc4e-4", "rod0.5g", "flare0.3")] + [("ds2.5mm", 2.5)] + [
+    (c, 2.25) for c in ("flare1.2", "servo", "h2.5e-5_tc1e-4")]
 
 
 def engine(candidate: str):

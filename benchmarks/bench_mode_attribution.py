@@ -44,10 +44,12 @@ CANDIDATES = {
                        {"solref": (1e-4, 1.0)}, 0.002),
 }
 
-#: (candidate, freq [Hz]) in the order they run: every candidate at 2.25 Hz, where the baseline's fit is
-#: clean (rms 0.1 mm), and ds = 2.5 mm at 2.5 Hz, where the 5 mm baseline is on a torus
-RUNS = [(c, 2.25) for c in ("tc1e-4", "ds2.5mm", "tc4e-4", "rod0.5g", "flare0.3")] + [("ds2.5mm", 2.5)] + [
-    (c, 2.25) for c in ("flare1.2", "servo", "h2.5e-5_tc1e-4")]
+#: (candidate, freq [Hz]) in the order they run: the first three candidates at 2.25 Hz, where the baseline's
+#: fit is clean (rms 0.1 mm); ds = 2.5 mm up the frequency, where the 5 mm baseline is on a torus from 2.5 Hz
+#: (at 2.25 Hz 2.5 mm puts the rotation on the reduced model's); then the other candidates at 2.25 Hz
+RUNS = ([(c, 2.25) for c in ("tc1e-4", "ds2.5mm", "tc4e-4")] + [("ds2.5mm", 2.5), ("ds2.5mm", 2.75)]
+        + [(c, 2.25) for c in ("rod0.5g", "flare0.3")] + [("ds2.5mm", 3.0)]
+        + [(c, 2.25) for c in ("flare1.2", "servo", "h2.5e-5_tc1e-4")])
 
 
 def engine(candidate: str):
@@ -83,7 +85,8 @@ def main(argv=None):
     ap.add_argument("--report-only", action="store_true", help="run nothing: tabulate what the store holds")
     a = ap.parse_args(argv)
     from reduced.tasks import ringdown
-    reduced = {f: ringdown(ReducedEngine(), LIGHT.replace(freq=f), DURATION)["row"] for f in (2.25, 2.5)}
+    freqs = sorted({f for _, f in RUNS})
+    reduced = {f: ringdown(ReducedEngine(), LIGHT.replace(freq=f), DURATION)["row"] for f in freqs}
     base_tasks = slow_mode_tasks()
     base = run_or_read(base_tasks, HERE / "results" / "bench_slow_mode", report_only=True).outcomes
     baseline = {}
@@ -98,11 +101,12 @@ def main(argv=None):
              "oscillator drive, rod 2 g",
              "| f [Hz] | engine / change | modulation \\|mu\\| | nu [1/period] | axial amplitude [mm] | fit rms [mm] |",
              "|---|---|---|---|---|---|"]
-    for f in (2.25, 2.5):
+    for f in freqs:
         r = reduced[f]
         lines.append(f"| {f:.2f} | reduced model (Newton) | {r['reduced_modulation_modulus']:.4f} | "
                      f"{r['reduced_modulation_rotation']:.4f} | | |")
-        lines.append(f"| {f:.2f} | chain, baseline " + (_cells(baseline[f]) if f in baseline else "| not run | | | |"))
+        if f in baseline:
+            lines.append(f"| {f:.2f} | chain, baseline " + _cells(baseline[f]))
         for t, (c, fc) in zip(ts, RUNS):
             if fc != f:
                 continue

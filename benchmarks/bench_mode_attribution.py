@@ -45,11 +45,12 @@ CANDIDATES = {
 }
 
 #: (candidate, freq [Hz]) in the order they run: the first three candidates at 2.25 Hz, where the baseline's
-#: fit is clean (rms 0.1 mm); ds = 2.5 mm up the frequency, where the 5 mm baseline is on a torus from 2.5 Hz
-#: (at 2.25 Hz 2.5 mm puts the rotation on the reduced model's); then the other candidates at 2.25 Hz
+#: fit is clean (rms 0.1 mm); ds = 2.5 mm up the frequency, where the 5 mm baseline is on a torus from 2.5 Hz;
+#: the contact time constant 1e-4 s at 4 steps (h = 2.5e-5 s: 2 steps is MuJoCo's floor, where the
+#: 1e-4 s run at h = 5e-5 s sits); then the other candidates at 2.25 Hz
 RUNS = ([(c, 2.25) for c in ("tc1e-4", "ds2.5mm", "tc4e-4")] + [("ds2.5mm", 2.5), ("ds2.5mm", 2.75)]
-        + [(c, 2.25) for c in ("rod0.5g", "flare0.3")] + [("ds2.5mm", 3.0)]
-        + [(c, 2.25) for c in ("flare1.2", "servo", "h2.5e-5_tc1e-4")])
+        + [(c, 2.25) for c in ("h2.5e-5_tc1e-4", "flare0.3", "rod0.5g", "flare1.2", "servo")]
+        + [("ds2.5mm", 3.0)])
 
 
 def engine(candidate: str):
@@ -79,6 +80,52 @@ def _cells(row: dict) -> str:
             f"{row['axial_amplitude'] * 1e3:.2f} | {row['fit_rms'] * 1e3:.2f} |")
 
 
+def figure(reduced_scan, baseline, ts, outcomes, path) -> None:
+    """Left: the modulation modulus against f (reduced model, the 5 mm baseline, ds = 2.5 mm); right: the
+    stroboscopic ell of the 2.25 Hz ringdowns of the baseline and the contact and ds candidates."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    fig, (a, b) = plt.subplots(1, 2, figsize=(12, 4.2))
+    a.plot([r.freq for r in reduced_scan], [r.modulation()[0] for r in reduced_scan], "k-", label="reduced model (Newton)")
+    a.axhline(1.0, color="0.6", lw=0.8)
+    base_f = sorted(baseline)
+    a.plot(base_f, [baseline[f]["modulation_modulus"] for f in base_f], "o--", color="C0", label="chain, ds 5 mm")
+    pts = [(t, c, f) for t, (c, f) in zip(ts, RUNS) if t.key in outcomes and outcomes[t.key].status == "done"]
+    fine = sorted((f, outcomes[t.key].value["row"]) for t, c, f in pts if c == "ds2.5mm")
+    fine = [(f, r) for f, r in fine if r["outcome"] == "sustained"]
+    if fine:
+        a.plot([f for f, _ in fine], [r["modulation_modulus"] for _, r in fine], "s-", color="C1",
+               label="chain, ds 2.5 mm")
+    for i, (t, c, f) in enumerate(x for x in pts if x[1] != "ds2.5mm"):
+        r = outcomes[t.key].value["row"]
+        if r["outcome"] == "sustained":
+            a.plot(f + 0.01 * (i + 1), r["modulation_modulus"], "^", color=f"C{i + 2}", label=f"chain, {CANDIDATES[c][0]}")
+    a.set_xlabel("drive frequency f [Hz]"); a.set_ylabel("modulation pair |mu| per period [-]")
+    a.set_title(f"light rod, ringdowns at h = {H:g} s (above 1: unstable)", fontsize=10)
+    a.legend(fontsize=6)
+    traces = [("chain, ds 5 mm (baseline)", baseline.get(2.25), None)]
+    for t, c, f in pts:
+        if f == 2.25 and c in ("tc1e-4", "tc4e-4", "ds2.5mm"):
+            traces.append((f"chain, {CANDIDATES[c][0]}", outcomes[t.key].value["row"], outcomes[t.key].value["strobe"]))
+    for i, (lab, row, strobe) in enumerate(traces):
+        if row is None or row["outcome"] != "sustained":
+            continue
+        if strobe is None:
+            strobe = baseline_strobe.get(2.25)
+        if strobe is not None:
+            b.plot((np.asarray(strobe) - row["ell_center"]) * 1e3 + 10 * i, ".-", ms=2, lw=0.5, color=f"C{i}", label=lab)
+    b.set_xlabel("drive period k"); b.set_ylabel("strobed ell - centre [mm], +10 mm per trace")
+    b.set_title("ringdowns at 2.25 Hz from the reduced orbit + 3 mm", fontsize=10)
+    b.legend(fontsize=7)
+    fig.tight_layout(); fig.savefig(path, dpi=110); plt.close(fig)
+
+
+baseline_strobe: dict = {}
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--jobs", type=int, default=2)
@@ -93,6 +140,7 @@ def main(argv=None):
     for t, (case, f, zeta, z0, rod) in zip(base_tasks, SLOW_MODE_RUNS):
         if case == "graded2_h5e-5" and t.key in base and base[t.key].status == "done":
             baseline[f] = base[t.key].value["row"]
+            baseline_strobe[f] = base[t.key].value["strobe"]
     ts = tasks()
     res = run_or_read(ts, HERE / "results" / "bench_mode_attribution", report_only=a.report_only, jobs=a.jobs,
                       desc="attribution ringdowns")
@@ -113,6 +161,11 @@ def main(argv=None):
             o = res.outcomes.get(t.key)
             body = _cells(o.value["row"]) if o is not None and o.status == "done" else "| not run | | | |"
             lines.append(f"| {f:.2f} | chain, {CANDIDATES[c][0]} {body}")
+    from reduced.floquet import floquet_scan
+    import numpy as np
+    scan = floquet_scan(LIGHT, np.round(np.arange(2.0, 3.41, 0.1), 3))
+    figure(scan, baseline, ts, res.outcomes, HERE / "bench_mode_attribution.png")
+    lines.append("figure: benchmarks/bench_mode_attribution.png")
     (HERE / "bench_mode_attribution.txt").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

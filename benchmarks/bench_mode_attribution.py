@@ -49,8 +49,7 @@ CANDIDATES = {
 #: the contact time constant 1e-4 s at 4 steps (h = 2.5e-5 s: 2 steps is MuJoCo's floor, where the
 #: 1e-4 s run at h = 5e-5 s sits); then the other candidates at 2.25 Hz
 RUNS = ([(c, 2.25) for c in ("tc1e-4", "ds2.5mm", "tc4e-4")] + [("ds2.5mm", 2.5), ("ds2.5mm", 2.75)]
-        + [(c, 2.25) for c in ("h2.5e-5_tc1e-4", "flare0.3", "rod0.5g", "flare1.2", "servo")]
-        + [("ds2.5mm", 3.0)])
+        + [(c, 2.25) for c in ("h2.5e-5_tc1e-4", "flare0.3", "rod0.5g", "flare1.2", "servo")])
 
 
 def engine(candidate: str):
@@ -104,7 +103,7 @@ def figure(reduced_scan, baseline, ts, outcomes, path) -> None:
         if r["outcome"] == "sustained":
             a.plot(f + 0.01 * (i + 1), r["modulation_modulus"], "^", color=f"C{i + 2}", label=f"chain, {CANDIDATES[c][0]}")
     a.set_xlabel("drive frequency f [Hz]"); a.set_ylabel("modulation pair |mu| per period [-]")
-    a.set_title(f"light rod, ringdowns at h = {H:g} s (above 1: unstable)", fontsize=10)
+    a.set_title(f"light rod, ringdowns (above 1: unstable); 2.25 Hz candidates spread in f to be seen", fontsize=9)
     a.legend(fontsize=6)
     traces = [("chain, ds 5 mm (baseline)", baseline.get(2.25), None)]
     for t, c, f in pts:
@@ -124,6 +123,42 @@ def figure(reduced_scan, baseline, ts, outcomes, path) -> None:
 
 
 baseline_strobe: dict = {}
+
+
+def reduced_extension_lines() -> list:
+    """The reduced model's modulation pair at 2.25 Hz under its two exit extensions: the quasi-static flare
+    at three radii (Newton), a cell ripple of the axial force at 0.3 x the chain's measured static 5 mm
+    detent over 8 phases (Newton), and the full detent (ringdowns, 4 phases: Newton needs a smooth map)."""
+    import math
+
+    from reduced.detent import Detent
+    from reduced.flare import Flare
+    from reduced.floquet import floquet_scan, periodic_orbit
+    from reduced.tasks import ringdown
+
+    p = LIGHT.replace(freq=2.25)
+    base = floquet_scan(LIGHT, [2.25])[0]
+    out = ["## The reduced model's exit extensions at 2.25 Hz (modulation |mu|, nu)",
+           f"paper's sharp exit: {base.modulation()[0]:.4f}, {base.modulation()[1]:.4f}"]
+    for radius in (0.3, 0.6, 1.2):
+        r = periodic_orbit(p, base.state, flare=Flare(radius=radius))
+        out.append(f"flare R = {radius:g} m (reduced.flare): {r.modulation()[0]:.4f}, {r.modulation()[1]:.4f}")
+    mods, nus = [], []
+    for k in range(8):
+        r = periodic_orbit(p, base.state, detent=Detent.for_chain(0.005, psi=2 * math.pi * k / 8, scale=0.3))
+        mods.append(r.modulation()[0]); nus.append(r.modulation()[1])
+    amp = Detent.for_chain(0.005, scale=0.3).relative_amplitude(0.4)
+    out.append(f"cell ripple at 0.3 x the 5 mm static detent ({amp * 100:.1f} % of the mean axial force at "
+               f"theta_L = 0.4 rad), 8 phases psi: |mu| {min(mods):.4f}-{max(mods):.4f}, nu {min(nus):.4f}-{max(nus):.4f}")
+    cells = []
+    for k in range(4):
+        row = ringdown(ReducedEngine(detent=Detent.for_chain(0.005, psi=k * math.pi / 2)), p, DURATION)["row"]
+        cells.append(f"{row['modulation_modulus']:.4f} ({row['fit_rms'] * 1e3:.1f} mm rms)"
+                     if row["outcome"] == "sustained" else row["outcome"])
+    amp1 = Detent.for_chain(0.005).relative_amplitude(0.4)
+    out.append(f"the full 5 mm static detent ({amp1 * 100:.1f} %), ringdowns at psi = 0, pi/2, pi, 3 pi/2: "
+               + ", ".join(cells))
+    return out
 
 
 def main(argv=None):
@@ -166,6 +201,7 @@ def main(argv=None):
     scan = floquet_scan(LIGHT, np.round(np.arange(2.0, 3.41, 0.1), 3))
     figure(scan, baseline, ts, res.outcomes, HERE / "bench_mode_attribution.png")
     lines.append("figure: benchmarks/bench_mode_attribution.png")
+    lines += [""] + reduced_extension_lines()
     (HERE / "bench_mode_attribution.txt").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

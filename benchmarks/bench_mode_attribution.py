@@ -103,7 +103,7 @@ def figure(reduced_scan, baseline, ts, outcomes, path) -> None:
         if r["outcome"] == "sustained":
             a.plot(f + 0.01 * (i + 1), r["modulation_modulus"], "^", color=f"C{i + 2}", label=f"chain, {CANDIDATES[c][0]}")
     a.set_xlabel("drive frequency f [Hz]"); a.set_ylabel("modulation pair |mu| per period [-]")
-    a.set_title(f"light rod, ringdowns (above 1: unstable); 2.25 Hz candidates spread in f to be seen", fontsize=9)
+    a.set_title("light rod, ringdowns (above 1: unstable); 2.25 Hz candidates spread in f to be seen", fontsize=9)
     a.legend(fontsize=6)
     traces = [("chain, ds 5 mm (baseline)", baseline.get(2.25), None)]
     for t, c, f in pts:

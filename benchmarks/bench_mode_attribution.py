@@ -12,7 +12,9 @@ ringdown's resolution (two runs strobed at different phases agree to 4e-4 in |mu
 Candidates: the guide's contact time constant at fixed h (1e-4 and 4e-4 s; at h = 2.5e-5 s with 1e-4 s,
 which separates h from the time constant); ds at the exit (2.5 mm); the flare radius (0.3 and 1.2 m against
 0.6 m); the rod's distributed mass (0.5 g against 2 g, the reduced model's tip mass unchanged); the tip
-damper's zero-order hold and the oscillator drive (the servo drive, which updates the damper every step).
+damper's zero-order hold and the oscillator drive (the servo drive, which updates the damper every step);
+a clearance of 0.1 mm between the node spheres and each wall (the default is none); the contact time constant
+3e-4 s, between the quiet 2e-4 s and the unstable 4e-4 s.
 
 Run: ``python benchmarks/bench_mode_attribution.py [--jobs 2] [--report-only]``; output
 benchmarks/bench_mode_attribution.txt (runs in a resumable store, benchmarks/results/bench_mode_attribution;
@@ -40,6 +42,8 @@ CANDIDATES = {
     "flare0.3": ("flare radius 0.3 m", {}, {"flare_radius": 0.3}, 0.002),
     "flare1.2": ("flare radius 1.2 m", {}, {"flare_radius": 1.2}, 0.002),
     "servo": ("servo drive, damper every step", {"drive": "servo"}, {}, 0.002),
+    "clear0.1mm": ("clearance 0.1 mm per wall", {}, {"clearance": 1e-4}, 0.002),
+    "tc3e-4": ("contact time constant 3e-4 s", {}, {"solref": (3e-4, 1.0)}, 0.002),
     "h2.5e-5_tc1e-4": ("h 2.5e-5 s, contact time constant 1e-4 s", {"timestep": 2.5e-5},
                        {"solref": (1e-4, 1.0)}, 0.002),
 }
@@ -49,7 +53,7 @@ CANDIDATES = {
 #: the contact time constant 1e-4 s at 4 steps (h = 2.5e-5 s: 2 steps is MuJoCo's floor, where the
 #: 1e-4 s run at h = 5e-5 s sits); then the other candidates at 2.25 Hz
 RUNS = ([(c, 2.25) for c in ("tc1e-4", "ds2.5mm", "tc4e-4")] + [("ds2.5mm", 2.5), ("ds2.5mm", 2.75)]
-        + [(c, 2.25) for c in ("h2.5e-5_tc1e-4", "flare0.3", "rod0.5g", "flare1.2", "servo")])
+        + [(c, 2.25) for c in ("h2.5e-5_tc1e-4", "flare0.3", "rod0.5g", "flare1.2", "servo", "clear0.1mm", "tc3e-4")])
 
 
 def engine(candidate: str):

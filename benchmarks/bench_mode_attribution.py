@@ -53,7 +53,8 @@ CANDIDATES = {
 #: the contact time constant 1e-4 s at 4 steps (h = 2.5e-5 s: 2 steps is MuJoCo's floor, where the
 #: 1e-4 s run at h = 5e-5 s sits); then the other candidates at 2.25 Hz
 RUNS = ([(c, 2.25) for c in ("tc1e-4", "ds2.5mm", "tc4e-4")] + [("ds2.5mm", 2.5), ("ds2.5mm", 2.75)]
-        + [(c, 2.25) for c in ("h2.5e-5_tc1e-4", "flare0.3", "rod0.5g", "flare1.2", "servo", "clear0.1mm", "tc3e-4")])
+        + [(c, 2.25) for c in ("h2.5e-5_tc1e-4", "flare0.3", "rod0.5g", "flare1.2", "servo", "clear0.1mm", "tc3e-4")]
+        + [("tc3e-4", 2.5), ("servo", 2.5)])
 
 
 def engine(candidate: str):

@@ -23,8 +23,11 @@ the baseline is read from bench_slow_mode's store).
 import argparse
 from pathlib import Path
 
+import numpy as np
+
 from reduced.engine import ReducedEngine
 from reduced.execution import Task, run_or_read
+from reduced.floquet import floquet_scan
 
 from bench_slow_mode import DURATION, LIGHT, chain_tasks as slow_mode_tasks, CHAIN_RUNS as SLOW_MODE_RUNS
 
@@ -90,59 +93,60 @@ def figure(reduced_scan, baseline, ts, outcomes, path) -> None:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    import numpy as np
 
     fig, (a, b) = plt.subplots(1, 2, figsize=(12, 4.2))
     a.plot([r.freq for r in reduced_scan], [r.modulation()[0] for r in reduced_scan], "k-", label="reduced model (Newton)")
     a.axhline(1.0, color="0.6", lw=0.8)
     base_f = sorted(baseline)
-    a.plot(base_f, [baseline[f]["modulation_modulus"] for f in base_f], "o--", color="C0", label="chain, ds 5 mm")
+    a.plot(base_f, [baseline[f]["row"]["modulation_modulus"] for f in base_f], "o--", color="C0", label="chain, ds 5 mm")
     pts = [(t, c, f) for t, (c, f) in zip(ts, RUNS) if t.key in outcomes and outcomes[t.key].status == "done"]
     fine = sorted((f, outcomes[t.key].value["row"]) for t, c, f in pts if c == "ds2.5mm")
     fine = [(f, r) for f, r in fine if r["outcome"] == "sustained"]
     if fine:
         a.plot([f for f, _ in fine], [r["modulation_modulus"] for _, r in fine], "s-", color="C1",
                label="chain, ds 2.5 mm")
-    for i, (t, c, f) in enumerate(x for x in pts if x[1] != "ds2.5mm"):
+    # one colour and one legend entry per candidate, at every frequency it ran
+    others = [c for c in CANDIDATES if c != "ds2.5mm"]
+    for t, c, f in pts:
         r = outcomes[t.key].value["row"]
-        if r["outcome"] == "sustained":
-            a.plot(f + 0.01 * (i + 1), r["modulation_modulus"], "^", color=f"C{i + 2}", label=f"chain, {CANDIDATES[c][0]}")
+        if c == "ds2.5mm" or r["outcome"] != "sustained":
+            continue
+        i = others.index(c)
+        seen = f"chain, {CANDIDATES[c][0]}" in a.get_legend_handles_labels()[1]
+        a.plot(f + 0.01 * (i + 1), r["modulation_modulus"], "^", color=f"C{(i + 2) % 10}",
+               label=None if seen else f"chain, {CANDIDATES[c][0]}")
     a.set_xlabel("drive frequency f [Hz]"); a.set_ylabel("modulation pair |mu| per period [-]")
     a.set_title("light rod, ringdowns (above 1: unstable); 2.25 Hz candidates spread in f to be seen", fontsize=9)
     a.legend(fontsize=6)
-    traces = [("chain, ds 5 mm (baseline)", baseline.get(2.25), None)]
+    traces = [("chain, ds 5 mm (baseline)", baseline.get(2.25))]
     for t, c, f in pts:
         if f == 2.25 and c in ("tc1e-4", "tc4e-4", "ds2.5mm"):
-            traces.append((f"chain, {CANDIDATES[c][0]}", outcomes[t.key].value["row"], outcomes[t.key].value["strobe"]))
-    for i, (lab, row, strobe) in enumerate(traces):
-        if row is None or row["outcome"] != "sustained":
+            traces.append((f"chain, {CANDIDATES[c][0]}", outcomes[t.key].value))
+    for i, (lab, value) in enumerate(traces):
+        if value is None or value["row"]["outcome"] != "sustained":
             continue
-        if strobe is None:
-            strobe = baseline_strobe.get(2.25)
-        if strobe is not None:
-            b.plot((np.asarray(strobe) - row["ell_center"]) * 1e3 + 10 * i, ".-", ms=2, lw=0.5, color=f"C{i}", label=lab)
+        b.plot((np.asarray(value["strobe"]) - value["row"]["ell_center"]) * 1e3 + 10 * i, ".-", ms=2, lw=0.5,
+               color=f"C{i}", label=lab)
     b.set_xlabel("drive period k"); b.set_ylabel("strobed ell - centre [mm], +10 mm per trace")
     b.set_title("ringdowns at 2.25 Hz from the reduced orbit + 3 mm", fontsize=10)
     b.legend(fontsize=7)
     fig.tight_layout(); fig.savefig(path, dpi=110); plt.close(fig)
 
 
-baseline_strobe: dict = {}
 
-
-def reduced_extension_lines() -> list:
+def reduced_extension_lines(base) -> list:
     """The reduced model's modulation pair at 2.25 Hz under its two exit extensions: the quasi-static flare
     at three radii (Newton), a cell ripple of the axial force at 0.3 x the chain's measured static 5 mm
-    detent over 8 phases (Newton), and the full detent (ringdowns, 4 phases: Newton needs a smooth map)."""
+    detent over 8 phases (Newton), and the full detent (ringdowns, 4 phases: Newton needs a smooth map).
+    ``base``: the paper model's orbit at 2.25 Hz (a FloquetResult), the Newton guess for the others."""
     import math
 
     from reduced.detent import Detent
     from reduced.flare import Flare
-    from reduced.floquet import floquet_scan, periodic_orbit
+    from reduced.floquet import periodic_orbit
     from reduced.tasks import ringdown
 
     p = LIGHT.replace(freq=2.25)
-    base = floquet_scan(LIGHT, [2.25])[0]
     out = ["## The reduced model's exit extensions at 2.25 Hz (modulation |mu|, nu)",
            f"paper's sharp exit: {base.modulation()[0]:.4f}, {base.modulation()[1]:.4f}"]
     for radius in (0.3, 0.6, 1.2):
@@ -171,16 +175,16 @@ def main(argv=None):
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--report-only", action="store_true", help="run nothing: tabulate what the store holds")
     a = ap.parse_args(argv)
-    from reduced.tasks import ringdown
     freqs = sorted({f for _, f in RUNS})
-    reduced = {f: ringdown(ReducedEngine(), LIGHT.replace(freq=f), DURATION)["row"] for f in freqs}
+    # one continuation in frequency serves the table's reference rows, the figure's line and the extensions
+    scan = floquet_scan(LIGHT, sorted(set(np.round(np.arange(2.0, 3.41, 0.1), 3)) | set(freqs)))
+    reduced = {r.freq: r for r in scan}
     base_tasks = slow_mode_tasks()
     base = run_or_read(base_tasks, HERE / "results" / "bench_slow_mode", report_only=True).outcomes
     baseline = {}
     for t, (case, f, zeta, z0, rod) in zip(base_tasks, SLOW_MODE_RUNS):
         if case == "graded2_h5e-5" and t.key in base and base[t.key].status == "done":
-            baseline[f] = base[t.key].value["row"]
-            baseline_strobe[f] = base[t.key].value["strobe"]
+            baseline[f] = base[t.key].value
     ts = tasks()
     res = run_or_read(ts, HERE / "results" / "bench_mode_attribution", report_only=a.report_only, jobs=a.jobs,
                       desc="attribution ringdowns")
@@ -190,23 +194,19 @@ def main(argv=None):
              "| f [Hz] | engine / change | modulation \\|mu\\| | nu [1/period] | axial amplitude [mm] | fit rms [mm] |",
              "|---|---|---|---|---|---|"]
     for f in freqs:
-        r = reduced[f]
-        lines.append(f"| {f:.2f} | reduced model (Newton) | {r['reduced_modulation_modulus']:.4f} | "
-                     f"{r['reduced_modulation_rotation']:.4f} | | |")
+        mod, rot = reduced[f].modulation()
+        lines.append(f"| {f:.2f} | reduced model (Newton) | {mod:.4f} | {rot:.4f} | | |")
         if f in baseline:
-            lines.append(f"| {f:.2f} | chain, baseline " + _cells(baseline[f]))
+            lines.append(f"| {f:.2f} | chain, baseline " + _cells(baseline[f]["row"]))
         for t, (c, fc) in zip(ts, RUNS):
             if fc != f:
                 continue
             o = res.outcomes.get(t.key)
             body = _cells(o.value["row"]) if o is not None and o.status == "done" else "| not run | | | |"
             lines.append(f"| {f:.2f} | chain, {CANDIDATES[c][0]} {body}")
-    from reduced.floquet import floquet_scan
-    import numpy as np
-    scan = floquet_scan(LIGHT, np.round(np.arange(2.0, 3.41, 0.1), 3))
     figure(scan, baseline, ts, res.outcomes, HERE / "bench_mode_attribution.png")
     lines.append("figure: benchmarks/bench_mode_attribution.png")
-    lines += [""] + reduced_extension_lines()
+    lines += [""] + reduced_extension_lines(reduced[2.25])
     (HERE / "bench_mode_attribution.txt").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

@@ -43,6 +43,21 @@ def test_without_damping_the_orbit_is_elliptic():
     np.testing.assert_allclose(r.moduli, 1.0, atol=1e-6)
 
 
+def test_the_pairs_are_followed_by_rotation_order_where_the_axial_pair_turns_slowly():
+    """Going down, the axial pair's rotation falls through 0.3 per period near 1.4 Hz (0.36 at 1.6 Hz, 0.22
+    at 1.2 Hz) while the modulation pair's stays below 0.11: naming the pairs by rotation order keeps each
+    modulus continuous along the scan (0.05 Hz steps move either by < 5e-4, measured; the 2e-3 bound leaves
+    room, and a swap of the pairs would jump by 0.04)."""
+    scan = floquet_scan(LIGHT, list(np.round(np.arange(1.6, 1.19, -0.05), 3)))
+    assert [r.freq for r in scan][-1] == pytest.approx(1.2)
+    axial_rot = [r.axial()[1] for r in scan]
+    assert axial_rot[0] > 0.3 > axial_rot[-1]
+    for name in ("modulation", "axial"):
+        moduli = np.array([getattr(r, name)()[0] for r in scan])
+        assert np.abs(np.diff(moduli)).max() < 2e-3
+    assert all(r.modulation()[1] < r.axial()[1] and r.axial()[0] < 0.95 < r.modulation()[0] for r in scan)
+
+
 def test_the_neimark_sacker_point_separates_periodic_from_quasi_periodic_runs():
     """Below the frequency where the modulation pair leaves the unit circle a long run settles on a
     periodic orbit, above it on a torus (regime QP): the multipliers predict what direct simulation sees."""

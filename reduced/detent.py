@@ -1,4 +1,5 @@
-r"""The cell detent of a discrete chain's exit, as an optional extension of the reduced model.
+r"""The exit of a discrete chain beyond M^2/(2B): its cell detent and its drag, as an optional extension
+of the reduced model.
 
 A chain of hinged segments (ds long) through a rigid exit does not feel the configurational force
 M^2/(2B) smoothly: the energy of a cell is released as each hinge crosses the exit, so the axial force
@@ -13,17 +14,26 @@ hinges relative to the exit (the chain's is not a free parameter, but it depends
 sit; an ensemble over psi covers it). The amplitudes are static measurements, not fitted to any
 dynamic result. The modulation acts along the sleeve axis only (sliding within a cell translates the
 free shape along the axis).
+
+The exit also dissipates: the guide's contacts are damped, and the axial force the chain measures along
+its orbit carries a part proportional to the sliding rate (:func:`fit_exit_force`). The extension's drag
+
+    F_drag = -(drag + drag_theta2 theta_L^2) d ell/dt
+
+acts along the sleeve axis as the detent does (ell the configurational family's external length of the
+tip position). Detent(scale=0, drag=...) is the drag alone.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Optional
 
 import numpy as np
 
 from .parameters import ParameterError
 
-__all__ = ["Detent", "CHAIN_DETENT_THETA", "CHAIN_DETENT_PP_DS10", "CHAIN_DETENT_PP_DS5", "CHAIN_DETENT_PP_DS2_5",
+__all__ = ["Detent", "ExitForceFit", "fit_exit_force", "CHAIN_DETENT_THETA", "CHAIN_DETENT_PP_DS10", "CHAIN_DETENT_PP_DS5", "CHAIN_DETENT_PP_DS2_5",
            "CHAIN_DETENT_TABLES", "N_TABLE"]
 
 #: Tip rotations theta_L [rad] of the static detent measurements (tip loads 1.8, 5, 8.5, 12 N, ell = 0.4 m).
@@ -38,6 +48,8 @@ CHAIN_DETENT_PP_DS5 = (2.113, 0.288, 0.107, 0.052)
 CHAIN_DETENT_PP_DS2_5 = (1.662, 0.0949, 0.0371, 0.0214)
 #: (ds [m], table) of the measured chains; :meth:`Detent.for_chain` takes the nearest in log ds.
 CHAIN_DETENT_TABLES = ((0.01, CHAIN_DETENT_PP_DS10), (0.005, CHAIN_DETENT_PP_DS5), (0.0025, CHAIN_DETENT_PP_DS2_5))
+#: Cell-phase bins of :attr:`ExitForceFit.profile`.
+PROFILE_BINS = 24
 #: Table points the compiled kernel takes.
 N_TABLE = 4
 
@@ -56,6 +68,11 @@ class Detent:
         Factor on the measured amplitude [-] (1: the measurement; for sensitivity studies).
     theta_table, pp_table : tuple of float
         Tip rotations [rad] (increasing, > 0) and peak-to-peak detent / mean [-] (> 0) at them.
+    drag : float
+        Exit drag at theta_L = 0 [N s/m] (default 0: none).
+    drag_theta2 : float
+        Its change with the tip rotation [N s/(m rad^2)]: the drag is drag + drag_theta2 theta_L^2
+        (a fit of a measured exit may make it slightly negative at the orbit's largest rotations).
     """
 
     ds: float = 0.01
@@ -63,6 +80,8 @@ class Detent:
     scale: float = 1.0
     theta_table: tuple = CHAIN_DETENT_THETA
     pp_table: tuple = CHAIN_DETENT_PP_DS10
+    drag: float = 0.0
+    drag_theta2: float = 0.0
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.ds) and 1e-4 <= self.ds <= 0.1):
@@ -76,6 +95,10 @@ class Detent:
             raise ParameterError(f"detent tables need {N_TABLE} points each (theta_table, pp_table)")
         if not all(a > 0 for a in th) or any(b <= a for a, b in zip(th, th[1:])) or not all(p > 0 for p in pp):
             raise ParameterError("detent theta_table must be increasing and > 0 [rad], pp_table > 0")
+        if not (math.isfinite(self.drag) and 0.0 <= self.drag <= 100.0):
+            raise ParameterError(f"detent drag = {self.drag!r} N s/m must lie in [0, 100]")
+        if not (math.isfinite(self.drag_theta2) and abs(self.drag_theta2) <= 100.0):
+            raise ParameterError(f"detent drag_theta2 = {self.drag_theta2!r} N s/(m rad^2) must lie in [-100, 100]")
 
     @classmethod
     def for_chain(cls, ds: float, psi: float = 0.0, scale: float = 1.0) -> "Detent":
@@ -91,14 +114,187 @@ class Detent:
         return float(_amplitude(self.as_array(), abs(theta_tip)))
 
     def as_array(self) -> np.ndarray:
-        """Kernel layout: [ds, scale, psi, theta_0..3, pp_0..3]."""
-        return np.array([self.ds, self.scale, self.psi, *self.theta_table, *self.pp_table], dtype=float)
+        """Kernel layout: [ds, scale, psi, theta_0..3, pp_0..3, drag, drag_theta2]."""
+        return np.array([self.ds, self.scale, self.psi, *self.theta_table, *self.pp_table, self.drag,
+                         self.drag_theta2], dtype=float)
+
+    def drag_at(self, theta_tip: float) -> float:
+        """The exit drag drag + drag_theta2 theta_L^2 [N s/m]."""
+        return self.drag + self.drag_theta2 * theta_tip * theta_tip
 
 
 #: The kernel's "no detent" array (ds = 0 switches it off).
-OFF = np.zeros(3 + 2 * N_TABLE)
+OFF = np.zeros(5 + 2 * N_TABLE)
 
 
 def _amplitude(det, th):
     from .dynamics import _detent_amplitude
     return _detent_amplitude(det, th)
+
+
+@dataclass(frozen=True)
+class ExitForceFit:
+    """The axial force an engine's tip feels beyond the reduced model's, fitted along a run
+    (:func:`fit_exit_force`). Forces in N, drags in N s/m, phases in rad (the kernel's convention:
+    the extension adds -fe a sin(2 pi ell/ds + psi) to the tip's axial force).
+
+    Attributes
+    ----------
+    ds : float
+        Cell length the ripple was fitted with [m].
+    theta_bands : tuple of float
+        Mean |theta_L| [rad] of the four quartiles of |theta_L| the ripple is fitted in.
+    amplitude, amplitude_error : tuple of float
+        Ripple amplitude a relative to M^2/(2B) in each quartile [-], and its standard error.
+    phase : tuple of float
+        The ripple's psi in each quartile [rad].
+    psi : float
+        One psi for all quartiles [rad]: the phase of the quartiles' ripples summed with weights
+        sum(fe^2) (where the ripple carries force).
+    drag, drag_theta2 : float
+        The part proportional to d ell/dt: -(drag + drag_theta2 theta_L^2) d ell/dt; with standard errors
+        ``drag_error``, ``drag_theta2_error``.
+    smooth_rms : float
+        Rms over the run of the fitted smooth part (a polynomial in ell and theta_L^2 times M^2/(2B)) [N].
+    residual_rms, force_rms : float
+        Rms of what the fit leaves, and of the fitted force itself [N].
+    samples : int
+    profile : tuple of float
+        What the fit leaves after its smooth part and drag, relative to M^2/(2B), averaged in PROFILE_BINS
+        bins of the cell phase 2 pi ell/ds over the upper half of |theta_L| (where the ripple carries force):
+        the measured ripple, to set beside the fitted sinusoid.
+    """
+
+    ds: float
+    theta_bands: tuple
+    amplitude: tuple
+    amplitude_error: tuple
+    phase: tuple
+    psi: float
+    drag: float
+    drag_error: float
+    drag_theta2: float
+    drag_theta2_error: float
+    smooth_rms: float
+    residual_rms: float
+    force_rms: float
+    samples: int
+    profile: tuple = ()
+
+    def detent(self, psi: Optional[float] = None, scale: float = 1.0) -> "Detent":
+        """The fitted exit as a :class:`Detent` (ripple table at the quartiles, one psi, the drag)."""
+        return Detent(ds=self.ds, psi=self.psi if psi is None else psi, scale=scale,
+                      theta_table=tuple(self.theta_bands), pp_table=tuple(2.0 * a for a in self.amplitude),
+                      drag=max(self.drag, 0.0), drag_theta2=self.drag_theta2)
+
+    def to_dict(self) -> dict:
+        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.__dict__.items()}
+
+
+def fit_exit_force(result, params, ds: float, *, flare=None, skip: float = 2.0) -> ExitForceFit:
+    """Fit the axial force an engine's tip feels beyond the reduced model's, along ``result``.
+
+    The residual of the reduced model's axial tip equation on the engine's own trajectory,
+
+        R = m (y'' + g) + c(ell) y' - F_y(x, y),
+
+    with F_y the reduced tip force at the engine's tip position (the sharp exit, or ``flare``), is what
+    an extension of the reduced model must add for it to follow the engine. It is fitted by least squares as
+    a smooth part fe P(ell, theta_L^2) (P of total degree 2), a constant, a drag
+    -(drag + drag_theta2 theta_L^2) d ell/dt, and a cell ripple fe (s_b sin phi + c_b cos phi) in each
+    quartile b of |theta_L| (phi = 2 pi ell / ds, fe = M^2/(2B)). The smooth part is a function of the
+    tip position and the drag of its velocity, so they separate on any orbit whose position path is
+    retraced (the ripple is periodic in ell, so it separates from both once ell spans a few cells).
+    y'' comes from differentiating the sampled vy_tip (``result.extra``), so it needs ~100 samples per
+    period or more.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A run of either engine with ``vy_tip`` in ``extra``.
+    params : SystemParameters
+        The reduced model's parameters for it (lumping 'paper', 'none' or an explicit Delta m).
+    ds : float
+        Cell length [m] of the ripple (the chain's segment length at the exit).
+    flare : reduced.flare.Flare, optional
+        Compare with the reduced model with this flare (its ell and tip force); default the sharp exit.
+    skip : float
+        Seconds at the start left out (the start's transient) [s].
+    """
+    from . import dynamics as dyn
+    from .flare import OFF as FLARE_OFF
+
+    if not (math.isfinite(ds) and 1e-4 <= ds <= 0.1):
+        raise ParameterError(f"ds = {ds!r} m must lie in [1e-4, 0.1]")
+    if isinstance(params.lumping, str) and params.lumping not in ("paper", "none"):
+        raise ParameterError(f"lumping = {params.lumping!r}: the fit takes 'paper', 'none' or an explicit "
+                             "Delta m (a constant lateral mass)")
+    if "vy_tip" not in result.extra:
+        raise ParameterError("the result has no vy_tip in extra (the fit needs the tip velocity)")
+    if not (math.isfinite(skip) and skip >= 0.0):
+        raise ParameterError(f"skip = {skip!r} s must be >= 0")
+    keep = result.t >= result.t[0] + skip
+    t = np.asarray(result.t)[keep]
+    x, y = np.asarray(result.x_tip)[keep], np.asarray(result.y_tip)[keep]
+    vx, vy = np.asarray(result.extra["vx_tip"])[keep], np.asarray(result.extra["vy_tip"])[keep]
+    if t.size < 400:
+        raise ParameterError(f"{t.size} samples after skip = {skip} s: the fit needs at least 400")
+    values, slopes, d_alpha, alpha_max = dyn._table_arrays()
+    fl = FLARE_OFF if flare is None else flare.as_array()
+    B, m, g = params.bending_stiffness, params.axial_mass, params.gravity
+    n = t.size
+    fy, ell_k, ell0, ell_dot = (np.empty(n) for _ in range(4))
+    for k in range(n):
+        _, ny, ell_k[k], st = dyn._tip_force(x[k], y[k], B, values, slopes, d_alpha, alpha_max, fl)
+        if st != dyn._RUNNING:
+            raise ParameterError(f"t = {t[k]:.4f} s: the tip position is outside the reduced model's family")
+        fy[k] = -ny
+        gx, gy = dyn._ell_gradient(x[k], y[k], values, slopes, d_alpha)
+        ell_dot[k] = gx * vx[k] + gy * vy[k]
+        ell0[k] = dyn._force(x[k], y[k], B, values, slopes, d_alpha, alpha_max)[2]
+    z = np.column_stack([x, y, vx, vy])
+    theta, moment, _ = dyn.observables(params, z, ell0)
+    fe = moment ** 2 / (2.0 * B)
+    c = 2.0 * params.zeta * np.sqrt(3.0 * params.lateral_mass(0.0) * B / ell_k ** 3)
+    resid = m * (np.gradient(vy, t) + g) + c * vy - fy
+    q = theta ** 2
+    xi = (ell0 - ell0.mean()) / 0.01
+    smooth = [fe * xi ** i * q ** j for i in range(3) for j in range(3 - i)] + [np.ones(n)]
+    drag = [ell_dot, ell_dot * q]
+    th = np.abs(theta)
+    edges = np.quantile(th, [0.0, 0.25, 0.5, 0.75, 1.0])
+    band = np.clip(np.searchsorted(edges[1:-1], th, side="right"), 0, 3)
+    phi = 2.0 * math.pi * ell_k / ds
+    ripple = []
+    for b in range(4):
+        w = (band == b) * fe
+        ripple += [w * np.sin(phi), w * np.cos(phi)]
+    X = np.column_stack(smooth + drag + ripple)
+    coef, *_ = np.linalg.lstsq(X, resid, rcond=None)
+    left = resid - X @ coef
+    cov = np.linalg.pinv(X.T @ X) * left.var()
+    err = np.sqrt(np.diag(cov))
+    ns, nd = len(smooth), len(smooth) + 2
+    amp, amp_err, phase, centres = [], [], [], []
+    sum_s = sum_c = 0.0
+    for b in range(4):
+        s1, c1 = coef[nd + 2 * b], coef[nd + 2 * b + 1]
+        amp.append(float(math.hypot(s1, c1)))
+        amp_err.append(float(math.hypot(err[nd + 2 * b], err[nd + 2 * b + 1]) / math.sqrt(2.0)))
+        phase.append(float(math.atan2(-c1, -s1)))
+        centres.append(float(th[band == b].mean()))
+        wb = float(np.sum(fe[band == b] ** 2))
+        sum_s, sum_c = sum_s + wb * s1, sum_c + wb * c1
+    upper = band >= 2
+    keep_ripple = resid - X[:, :nd] @ coef[:nd]
+    bins = np.floor(np.mod(phi[upper], 2.0 * math.pi) / (2.0 * math.pi) * PROFILE_BINS).astype(int)
+    rel = keep_ripple[upper] / fe[upper]
+    profile = tuple(float(rel[bins == k].mean()) if np.any(bins == k) else math.nan for k in range(PROFILE_BINS))
+    centres = np.maximum.accumulate(np.maximum(centres, 1e-3)) + 1e-6 * np.arange(4)
+    return ExitForceFit(
+        ds=float(ds), theta_bands=tuple(float(v) for v in centres), amplitude=tuple(amp),
+        amplitude_error=tuple(amp_err), phase=tuple(phase), psi=float(math.atan2(-sum_c, -sum_s)),
+        drag=float(-coef[ns]), drag_error=float(err[ns]), drag_theta2=float(-coef[ns + 1]),
+        drag_theta2_error=float(err[ns + 1]),
+        smooth_rms=float(np.std(np.column_stack(smooth) @ coef[:ns])), residual_rms=float(left.std()),
+        force_rms=float(np.sqrt(np.mean(resid ** 2))), samples=int(n), profile=profile)

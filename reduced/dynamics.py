@@ -260,9 +260,14 @@ def _rhs(t, z, m, m_lat0, m_lat1, B, g, zeta, u_amp, omega, phase, values, slope
         # cell detent (reduced.detent): the axial force M^2/(2B) modulated with period ds in ell
         i, tt = _cell(math.atan2(abs(z[0]), z[1]), d_alpha, values.shape[0])
         th = abs(_hermite(values, slopes, d_alpha, i, tt, 3))
-        mom = B * _hermite(values, slopes, d_alpha, i, tt, 4) / ell
-        fe = 0.5 * mom * mom / B
-        fy += -fe * _detent_amplitude(det, th) * math.sin(2.0 * math.pi * ell / det[0] + det[2])
+        if det[1] != 0.0:
+            mom = B * _hermite(values, slopes, d_alpha, i, tt, 4) / ell
+            fe = 0.5 * mom * mom / B
+            fy += -fe * _detent_amplitude(det, th) * math.sin(2.0 * math.pi * ell / det[0] + det[2])
+        if det[11] != 0.0 or det[12] != 0.0:
+            # exit drag on the family's sliding rate (reduced.detent)
+            gx, gy = _ell_gradient(z[0], z[1], values, slopes, d_alpha)
+            fy += -(det[11] + det[12] * th * th) * (gx * z[2] + gy * z[3])
     if m_lat1 != 0.0 and st == _RUNNING:
         lx, ly = _ell_gradient(z[0], z[1], values, slopes, d_alpha)
         ell_dot = lx * z[2] + ly * z[3]
@@ -532,7 +537,8 @@ def simulate(params: SystemParameters, duration: float, initial: Optional[TipIni
                   "initial": initial.__dict__, "final_state": final.__dict__,
                   "detent": None if detent is None else {"ds": detent.ds, "psi": detent.psi, "scale": detent.scale,
                                                          "theta_table": list(detent.theta_table),
-                                                         "pp_table": list(detent.pp_table)},
+                                                         "pp_table": list(detent.pp_table),
+                                                         "drag": detent.drag, "drag_theta2": detent.drag_theta2},
                   "flare": None if flare is None else {"radius": flare.radius, "height": flare.height}},
     )
 

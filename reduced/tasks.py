@@ -1,4 +1,5 @@
-"""Engine-neutral task functions for :mod:`reduced.execution`: one run's height, one protocol run.
+"""Engine-neutral task functions for :mod:`reduced.execution`: one run's height, one protocol run, one
+ringdown, one exit-force fit.
 
 Each takes an engine object (any :class:`reduced.engine.Engine`; the engines are small frozen
 dataclasses, so they pickle to worker processes and Dask workers, which rebuild their models), the
@@ -16,7 +17,7 @@ from .engine import Engine, Start
 from .parameters import SystemParameters
 from .sweep import amplitude_protocol, frequency_protocol
 
-__all__ = ["height", "protocol", "ringdown", "window_ell", "SERIES_SAMPLES", "SERIES_EXTRAS"]
+__all__ = ["height", "protocol", "ringdown", "exit_force", "window_ell", "SERIES_SAMPLES", "SERIES_EXTRAS"]
 
 #: Samples kept of a height run's time series for figures (decimated evenly).
 SERIES_SAMPLES = 4000
@@ -115,3 +116,37 @@ def ringdown(engine: Engine, params: SystemParameters, duration: float, dy: floa
     rd = run_ringdown(engine, params, duration, dy=dy, start_params=sp)
     row = {"label": label, "zeta": params.zeta, **rd.row(), "wall": time.perf_counter() - t0}
     return {"row": row, "strobe": rd.strobe}
+
+
+def exit_force(engine: Engine, params: SystemParameters, duration: float, ds: float, dy: float = 3e-3,
+               flare=None, skip: float = 2.0, label: str = "") -> dict:
+    """One run from the reduced model's orbit with the tip moved by ``dy`` along the sleeve axis (the
+    ringdown's start), and the fit of the axial force its tip feels beyond the reduced model's
+    (:func:`reduced.detent.fit_exit_force`, cell length ``ds`` [m], against ``flare`` or the sharp exit).
+
+    Returns
+    -------
+    dict with ``row`` (label, engine, freq, outcome, the fit's scalars, wall [s]) and ``fit``
+    (:meth:`reduced.detent.ExitForceFit.to_dict`, or None when the run did not stay up).
+    """
+    import time
+
+    from .detent import fit_exit_force
+    from .engine import EngineState, OrbitStart, orbit_tip_state
+    from .parameters import ParameterError
+
+    t0 = time.perf_counter()
+    ini, settle = orbit_tip_state(params, OrbitStart(phase_fraction=0.25))
+    if ini is None:
+        raise ParameterError(f"freq = {params.freq} Hz: the reduced model has no orbit to start on ({settle.outcome})")
+    state = EngineState("reduced", 0.0, ini.phase, ini.x, ini.y + dy, ini.vx, ini.vy, params,
+                        origin={"start": "exit_force", "dy": dy})
+    res = engine.run(params, duration, state)
+    row = {"label": label, "engine": engine.name, "freq": float(params.freq), "dy": float(dy), "outcome": res.outcome}
+    fit = None
+    if res.outcome == "sustained":
+        f = fit_exit_force(res, params, ds, flare=flare, skip=skip)
+        fit = f.to_dict()
+        row.update({k: v for k, v in fit.items() if isinstance(v, (int, float))})
+    row["wall"] = time.perf_counter() - t0
+    return {"row": row, "fit": fit}

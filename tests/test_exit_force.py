@@ -1,0 +1,122 @@
+"""The exit drag of reduced.detent and the exit-force fit (reduced.detent.fit_exit_force), each against
+something independent: Liouville's formula for the drag's place in the equations, and a reduced run with a
+known exit for the fit (the kernel makes the force, the fit must find it)."""
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import simpson
+
+from reduced import dynamics
+from reduced.detent import Detent, fit_exit_force
+from reduced.dynamics import TipInitialState, simulate
+from reduced.engine import OrbitStart, orbit_tip_state
+from reduced.floquet import periodic_orbit
+from reduced.parameters import ParameterError, get_preset
+
+LIGHT = get_preset("exp130").replace(tip_mass=0.195, rod_mass=0.002, freq=2.25)
+KNOWN = Detent(ds=0.005, psi=0.7, pp_table=(0.03,) * 4, drag=0.05, drag_theta2=0.1)
+
+
+def test_the_exit_drag_enters_the_trace_of_the_tip_equations():
+    """With the drag -D(theta) d ell/dt on the axial force, the trace of the tip equations is
+    -c/m_lat - c/m - D(theta) (d ell/dy)/m, so det(dP/dz) = exp of its integral over the orbit. Simpson on 400
+    samples against the monodromy's central differences: ~1e-8 apart; 1e-6 leaves room."""
+    guess, _ = orbit_tip_state(LIGHT, OrbitStart(settle_periods=600, phase_fraction=0.0))
+    det = Detent(ds=0.005, scale=0.0, drag=0.05, drag_theta2=0.1)
+    r = periodic_orbit(LIGHT, guess, detent=det)
+    run = simulate(LIGHT, LIGHT.period, TipInitialState(*r.state), steps_per_period=400, samples_per_period=400,
+                   detent=det)
+    m, B = LIGHT.mass, LIGHT.bending_stiffness
+    values, slopes, d_alpha, _ = dynamics._table_arrays()
+    gy = np.array([dynamics._ell_gradient(x, y, values, slopes, d_alpha)[1] for x, y in zip(run.x_tip, run.y_tip)])
+    c = 2.0 * LIGHT.zeta * np.sqrt(3.0 * m * B / run.ell ** 3)
+    trace = -2.0 * c / m - (det.drag + det.drag_theta2 * run.theta_tip ** 2) * gy / m
+    assert math.log(abs(np.prod(r.multipliers))) == pytest.approx(simpson(trace, x=run.t), rel=1e-6)
+    # and the drag damps: the multipliers' product shrinks against the plain orbit's
+    plain = periodic_orbit(LIGHT, guess)
+    assert abs(np.prod(r.multipliers)) < abs(np.prod(plain.multipliers))
+
+
+def test_zero_drag_and_zero_ripple_are_the_paper_model_bit_for_bit():
+    a = simulate(LIGHT, 2.0)
+    b = simulate(LIGHT, 2.0, detent=Detent(ds=0.005, scale=0.0, drag=0.0, drag_theta2=0.0))
+    np.testing.assert_array_equal(a.ell, b.ell)
+
+
+def _run(detent):
+    ini, _ = orbit_tip_state(LIGHT, OrbitStart(phase_fraction=0.25))
+    ini = TipInitialState(ini.x, ini.y + 0.003, ini.vx, ini.vy, ini.phase)   # off the orbit: a ringdown
+    return simulate(LIGHT, 20.0, ini, samples_per_period=400, steps_per_period=800, detent=detent)
+
+
+def test_the_fit_finds_a_known_exit_in_a_reduced_run():
+    """The kernel's ripple (a = 0.015, psi = 0.7 rad) and drag (0.05 + 0.1 theta^2 N s/m) are found from the
+    trajectory alone. Measured: a within 1.2 %, psi within 0.005 rad, drags within 2e-4 relative; the
+    bounds leave room for the differentiated velocity (the fit's residual, 2e-4 N)."""
+    f = fit_exit_force(_run(KNOWN), LIGHT, 0.005)
+    np.testing.assert_allclose(f.amplitude, 0.015, rtol=0.03)
+    np.testing.assert_allclose(f.phase, 0.7, atol=0.02)
+    assert f.psi == pytest.approx(0.7, abs=0.02)
+    assert f.drag == pytest.approx(0.05, rel=0.01)
+    assert f.drag_theta2 == pytest.approx(0.1, rel=0.02)
+    assert f.residual_rms < 0.02 * f.force_rms
+    d = f.detent()
+    assert d.drag == f.drag and d.psi == f.psi and d.pp_table == tuple(2 * a for a in f.amplitude)
+
+
+def test_the_fit_finds_nothing_in_the_plain_model():
+    """No extension: every term is the differentiation's noise, under 1/15 of the known exit's."""
+    f = fit_exit_force(_run(None), LIGHT, 0.005)
+    assert max(f.amplitude) < 1e-3
+    assert abs(f.drag) < 1e-3 and abs(f.drag_theta2) < 5e-3
+
+
+def test_bad_fit_inputs_are_refused():
+    r = _run(None)
+    with pytest.raises(ParameterError, match="ds"):
+        fit_exit_force(r, LIGHT, 0.0)
+    with pytest.raises(ParameterError, match="lumping"):
+        fit_exit_force(r, LIGHT.replace(lumping="rayleigh"), 0.005)
+    with pytest.raises(ParameterError, match="samples"):
+        fit_exit_force(r, LIGHT, 0.005, skip=19.9)
+    with pytest.raises(ParameterError, match="skip"):
+        fit_exit_force(r, LIGHT, 0.005, skip=-1.0)
+    with pytest.raises(ParameterError, match="drag"):
+        Detent(drag=-0.1)
+    with pytest.raises(ParameterError, match="drag_theta2"):
+        Detent(drag_theta2=math.inf)
+
+
+def test_the_exit_force_task_runs_an_engine_from_the_ringdown_start():
+    """reduced.tasks.exit_force on the reduced engine with the known exit: the row carries the fit, and the
+    fit finds the kernel's psi and drag (same bounds as above)."""
+    from reduced.engine import ReducedEngine
+    from reduced.tasks import exit_force
+
+    out = exit_force(ReducedEngine(samples_per_period=400, steps_per_period=800, detent=KNOWN), LIGHT, 20.0, 0.005,
+                     label="known")
+    row = out["row"]
+    assert row["outcome"] == "sustained" and row["label"] == "known" and row["engine"] == "reduced"
+    assert row["psi"] == pytest.approx(0.7, abs=0.02) and row["drag"] == pytest.approx(0.05, rel=0.01)
+    assert len(out["fit"]["profile"]) == 24 and out["fit"]["samples"] == row["samples"]
+
+
+def test_the_chains_exit_has_a_cell_ripple_and_the_flare_explains_part_of_its_force():
+    """The N = 80 chain (ds = 10 mm, h = 1e-4 s), 4 s from the ringdown start: its tip feels a cell ripple
+    the reduced model has not (measured 2.7-3.5 % of M^2/(2B) in the upper quartiles of |theta_L|, 20x its
+    standard error; the plain model's is under 0.02 %, test above), and the flare extension takes part of the
+    residual force away (measured rms 0.098 N against 0.117 N with the sharp exit)."""
+    from mjsim.engine import MujocoEngine
+    from reduced.engine import EngineState
+    from reduced.flare import Flare
+
+    ini, _ = orbit_tip_state(LIGHT, OrbitStart(phase_fraction=0.25))
+    start = EngineState("reduced", 0.0, ini.phase, ini.x, ini.y + 0.003, ini.vx, ini.vy, LIGHT)
+    res = MujocoEngine(n_segments=80, timestep=1e-4, samples_per_period=400).run(LIGHT, 4.0, start)
+    assert res.outcome == "sustained"
+    flare = fit_exit_force(res, LIGHT, 0.01, flare=Flare(), skip=1.0)
+    sharp = fit_exit_force(res, LIGHT, 0.01, skip=1.0)
+    assert min(flare.amplitude[2:]) > 0.01
+    assert all(a > 10 * e for a, e in zip(flare.amplitude[2:], flare.amplitude_error[2:]))
+    assert flare.force_rms < 0.95 * sharp.force_rms

@@ -182,7 +182,9 @@ class ExitForceFit:
     profile: tuple = ()
 
     def detent(self, psi: Optional[float] = None, scale: float = 1.0) -> "Detent":
-        """The fitted exit as a :class:`Detent` (ripple table at the quartiles, one psi, the drag)."""
+        """The fitted exit as a :class:`Detent`: the ripple table at the quartiles' mean rotations, one psi
+        (``psi``, default the fitted one), the drag (its theta_L = 0 value clamped at 0: an exit that feeds
+        energy in at rest is outside the model)."""
         return Detent(ds=self.ds, psi=self.psi if psi is None else psi, scale=scale,
                       theta_table=tuple(self.theta_bands), pp_table=tuple(2.0 * a for a in self.amplitude),
                       drag=max(self.drag, 0.0), drag_theta2=self.drag_theta2)

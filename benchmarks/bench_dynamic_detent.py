@@ -50,6 +50,9 @@ SHIFTS = (1, 2, 3)
 #: cell-phase ringdowns: name -> (fine_factor, shift k); the k = 0 rows are the baselines'
 SHIFT_RUNS = {**{f"cell{k}": (2, k) for k in SHIFTS}, "ds2.5mm-cell2": (4, 2), "ds2.5mm-cell1": (4, 1),
               "ds2.5mm-cell3": (4, 3)}
+#: the 5 mm shifts also at 2.5 Hz, where the baseline's mode is at the unit circle (0.999)
+FREQ_UP = 2.5
+SHIFT_RUNS_UP = {"cell1": (2, 1), "cell2": (2, 2)}
 #: exit-force runs: name -> (what it is, guide contact time constant [s], fine_factor, hinge shift k)
 EXIT_RUNS = {
     "tc2e-4": ("5 mm, contact time constant 2e-4 s (baseline)", 2e-4, 2, 0),
@@ -77,10 +80,10 @@ def engine(solref=(2e-4, 1.0), fine_factor=2, samples_per_period=100):
 
 
 def ringdown_tasks() -> list:
-    return [Task(f"{name}-f2.25", "reduced.tasks:ringdown",
-                 dict(engine=engine(fine_factor=ff), params=LIGHT.replace(freq=FREQ, rod_length=rod_length(k, ff)),
+    return [Task(f"{name}-f{f:g}", "reduced.tasks:ringdown",
+                 dict(engine=engine(fine_factor=ff), params=LIGHT.replace(freq=f, rod_length=rod_length(k, ff)),
                       duration=DURATION, label=("" if ff == 2 else "2.5 mm, ") + f"hinges +{k}/4 cell"))
-            for name, (ff, k) in SHIFT_RUNS.items()]
+            for f, runs in ((FREQ, SHIFT_RUNS), (FREQ_UP, SHIFT_RUNS_UP)) for name, (ff, k) in runs.items()]
 
 
 def exit_params(name: str):
@@ -101,22 +104,22 @@ def exit_tasks() -> list:
     return out
 
 
-def chain_ringdowns(ring_outcomes) -> dict:
-    """name -> ringdown row of the chain at FREQ (the baseline from bench_slow_mode, the contact and ds
+def chain_ringdowns(ring_outcomes, freq: float = FREQ) -> dict:
+    """name -> ringdown row of the chain at ``freq`` (the baseline from bench_slow_mode, the contact and ds
     runs from bench_mode_attribution, the shifts from this benchmark's store)."""
     rows = {}
     base_tasks = slow_mode_tasks()
     base = run_or_read(base_tasks, HERE / "results" / "bench_slow_mode", report_only=True).outcomes
     for t, (case, f, *_r) in zip(base_tasks, SLOW_MODE_RUNS):
-        if case == "graded2_h5e-5" and f == FREQ and t.key in base and base[t.key].status == "done":
+        if case == "graded2_h5e-5" and f == freq and t.key in base and base[t.key].status == "done":
             rows["tc2e-4"] = _with_envelope(base[t.key].value)
     att_tasks = attribution_tasks()
     att = run_or_read(att_tasks, HERE / "results" / "bench_mode_attribution", report_only=True).outcomes
     for t, (c, f) in zip(att_tasks, ATTRIBUTION_RUNS):
-        if f == FREQ and c in EXIT_RUNS and t.key in att and att[t.key].status == "done":
+        if f == freq and c in EXIT_RUNS and t.key in att and att[t.key].status == "done":
             rows[c] = _with_envelope(att[t.key].value)
     for name in SHIFT_RUNS:
-        o = ring_outcomes.get(f"{name}-f2.25")
+        o = ring_outcomes.get(f"{name}-f{freq:g}")
         if o is not None and o.status == "done":
             rows[name] = _with_envelope(o.value)
     return rows
@@ -282,6 +285,19 @@ def main(argv=None):
     for n, cv in curves.items():
         lines.append(f"reduced + flare + the {EXIT_RUNS[n][0]} exit, hinges shifted [cell] -> |mu| (ripple and drag / "
                      "ripple): " + ", ".join(f"{x:.2f}: {p:.4f}/{q:.4f}" for x, p, q in cv[::2]))
+    up = chain_ringdowns(ring.outcomes, FREQ_UP)
+    ref_up = floquet_scan(LIGHT.replace(freq=FREQ_UP), [FREQ_UP])[0].modulation()
+    cells = []
+    for name, k in [("tc2e-4", 0)] + [(n, kk) for n, (_, kk) in SHIFT_RUNS_UP.items()]:
+        r = up.get(name)
+        if r is not None and r.get("outcome") == "sustained":
+            env = r.get("envelope", (math.nan, math.nan))
+            cells.append(f"+{k}/4: {r['modulation_modulus']:.4f} / {r['modulation_rotation']:.4f} "
+                         f"({env[0] * 1e3:.2f} → {env[1] * 1e3:.2f} mm)")
+        else:
+            cells.append(f"+{k}/4: " + ("not run" if r is None else str(r.get("outcome"))))
+    lines.append(f"at {FREQ_UP} Hz, 5 mm chain, hinges shifted [cell]: |mu| / nu (strobe rms first → last 30 periods): "
+                 + "; ".join(cells) + f"; reduced model {ref_up[0]:.4f} / {ref_up[1]:.4f}")
     figure(fits, preds, rings, curves, HERE / "bench_dynamic_detent.png")
     lines.append("figure: benchmarks/bench_dynamic_detent.png")
     (HERE / "bench_dynamic_detent.txt").write_text("\n".join(lines) + "\n")

@@ -17,7 +17,8 @@ chain itself, in two parts:
 2. The cell phase: the baseline's 80 s ringdown repeated with the rod lengthened so that the hinges
    cross the exit a quarter, a half and three quarters of a cell later (:func:`rod_length`: the hinge
    phase at the orbit's centre ell = 0.465 m moves by k/4 of a cell; the rod's length and ds change by
-   under 1 %, which moves nothing else measurably), at ds = 5 mm and at 2.5 mm. If the detent sets the mode, |mu| follows the
+   under 1 %, which moves nothing else measurably), at ds = 5 mm and at 2.5 mm, and the 5 mm shifts
+   1/4 and 2/4 at 2.5 Hz as well. If the detent sets the mode, |mu| follows the
    phase as the reduced model with the measured ripple predicts; if not, it stays put. The predictions
    in the txt were computed from the k = 0 fit before these ringdowns ran.
 

@@ -88,12 +88,13 @@ def ringdown_tasks() -> list:
 
 
 def exit_params(name: str):
-    return LIGHT.replace(freq=FREQ, rod_length=rod_length(EXIT_RUNS[name][3]))
+    _, _, ff, k = EXIT_RUNS[name]
+    return LIGHT.replace(freq=FREQ, rod_length=rod_length(k, ff))
 
 
 def exit_ds(name: str) -> float:
     _, _, ff, k = EXIT_RUNS[name]
-    return rod_length(k) / (80 * ff)
+    return rod_length(k, ff) / (80 * ff)
 
 
 def exit_tasks() -> list:
@@ -105,24 +106,25 @@ def exit_tasks() -> list:
     return out
 
 
-def chain_ringdowns(ring_outcomes, freq: float = FREQ) -> dict:
-    """name -> ringdown row of the chain at ``freq`` (the baseline from bench_slow_mode, the contact and ds
-    runs from bench_mode_attribution, the shifts from this benchmark's store)."""
-    rows = {}
+def chain_ringdowns(ring_outcomes) -> dict:
+    """freq -> name -> ringdown row of the chain, at FREQ and FREQ_UP (the baseline from bench_slow_mode,
+    the contact and ds runs from bench_mode_attribution, the shifts from this benchmark's store)."""
+    rows = {FREQ: {}, FREQ_UP: {}}
     base_tasks = slow_mode_tasks()
     base = run_or_read(base_tasks, HERE / "results" / "bench_slow_mode", report_only=True).outcomes
     for t, (case, f, *_r) in zip(base_tasks, SLOW_MODE_RUNS):
-        if case == "graded2_h5e-5" and f == freq and t.key in base and base[t.key].status == "done":
-            rows["tc2e-4"] = _with_envelope(base[t.key].value)
+        if case == "graded2_h5e-5" and f in rows and t.key in base and base[t.key].status == "done":
+            rows[f]["tc2e-4"] = _with_envelope(base[t.key].value)
     att_tasks = attribution_tasks()
     att = run_or_read(att_tasks, HERE / "results" / "bench_mode_attribution", report_only=True).outcomes
     for t, (c, f) in zip(att_tasks, ATTRIBUTION_RUNS):
-        if f == freq and c in EXIT_RUNS and t.key in att and att[t.key].status == "done":
-            rows[c] = _with_envelope(att[t.key].value)
-    for name in SHIFT_RUNS:
-        o = ring_outcomes.get(f"{name}-f{freq:g}")
-        if o is not None and o.status == "done":
-            rows[name] = _with_envelope(o.value)
+        if f in rows and c in EXIT_RUNS and t.key in att and att[t.key].status == "done":
+            rows[f][c] = _with_envelope(att[t.key].value)
+    for f, runs in rows.items():
+        for name in SHIFT_RUNS:
+            o = ring_outcomes.get(f"{name}-f{f:g}")
+            if o is not None and o.status == "done":
+                runs[name] = _with_envelope(o.value)
     return rows
 
 
@@ -139,7 +141,7 @@ def _with_envelope(value: dict) -> dict:
 
 def detent_from(fit: dict):
     from reduced.detent import ExitForceFit
-    return ExitForceFit(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in fit.items()}).detent()
+    return ExitForceFit.from_dict(fit).detent()
 
 
 def predictions(name: str, fit: dict, guess) -> dict:
@@ -243,7 +245,8 @@ def main(argv=None):
                       jobs=a.jobs, desc="exit-force runs")
     ring = run_or_read(ringdown_tasks(), HERE / "results" / "bench_dynamic_detent", report_only=a.report_only,
                        jobs=a.jobs, desc="cell-phase ringdowns")
-    rings = chain_ringdowns(ring.outcomes)
+    by_freq = chain_ringdowns(ring.outcomes)
+    rings = by_freq[FREQ]
     base = floquet_scan(LIGHT.replace(freq=FREQ), [FREQ])[0]
     fits, preds = {}, {}
     for name in EXIT_RUNS:
@@ -286,7 +289,7 @@ def main(argv=None):
     for n, cv in curves.items():
         lines.append(f"reduced + flare + the {EXIT_RUNS[n][0]} exit, hinges shifted [cell] -> |mu| (ripple and drag / "
                      "ripple): " + ", ".join(f"{x:.2f}: {p:.4f}/{q:.4f}" for x, p, q in cv[::2]))
-    up = chain_ringdowns(ring.outcomes, FREQ_UP)
+    up = by_freq[FREQ_UP]
     ref_up = floquet_scan(LIGHT.replace(freq=FREQ_UP), [FREQ_UP])[0].modulation()
     cells = []
     for name, k in [("tc2e-4", 0)] + [(n, kk) for n, (_, kk) in SHIFT_RUNS_UP.items()]:

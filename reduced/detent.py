@@ -192,6 +192,11 @@ class ExitForceFit:
     def to_dict(self) -> dict:
         return {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.__dict__.items()}
 
+    @classmethod
+    def from_dict(cls, d: dict) -> "ExitForceFit":
+        """The inverse of :meth:`to_dict` (e.g. a fit read back from a task store)."""
+        return cls(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in d.items()})
+
 
 def fit_exit_force(result, params, ds: float, *, flare=None, skip: float = 2.0) -> ExitForceFit:
     """Fit the axial force an engine's tip feels beyond the reduced model's, along ``result``.
@@ -245,7 +250,7 @@ def fit_exit_force(result, params, ds: float, *, flare=None, skip: float = 2.0) 
     fl = FLARE_OFF if flare is None else flare.as_array()
     B, m, g = params.bending_stiffness, params.axial_mass, params.gravity
     n = t.size
-    fy, ell_k, ell0, ell_dot = (np.empty(n) for _ in range(4))
+    fy, ell_k, ell_dot = (np.empty(n) for _ in range(3))
     for k in range(n):
         _, ny, ell_k[k], st = dyn._tip_force(x[k], y[k], B, values, slopes, d_alpha, alpha_max, fl)
         if st != dyn._RUNNING:
@@ -253,7 +258,7 @@ def fit_exit_force(result, params, ds: float, *, flare=None, skip: float = 2.0) 
         fy[k] = -ny
         gx, gy = dyn._ell_gradient(x[k], y[k], values, slopes, d_alpha)
         ell_dot[k] = gx * vx[k] + gy * vy[k]
-        ell0[k] = dyn._force(x[k], y[k], B, values, slopes, d_alpha, alpha_max)[2]
+    ell0 = dyn.family_ell(x, y)          # the sharp exit's ell, which sets the moment and the drag's rate
     z = np.column_stack([x, y, vx, vy])
     theta, moment, _ = dyn.observables(params, z, ell0)
     fe = moment ** 2 / (2.0 * B)

@@ -33,7 +33,7 @@ from .analysis import poincare
 from .engine import Engine, EngineState, OrbitStart, orbit_tip_state
 from .parameters import ParameterError, SystemParameters
 
-__all__ = ["FloquetResult", "periodic_orbit", "floquet_scan", "neimark_sacker", "DampedRotation",
+__all__ = ["FloquetResult", "periodic_orbit", "perturbed_orbit_state", "floquet_scan", "neimark_sacker", "DampedRotation",
            "StrobeModes", "fit_strobe_modes", "Ringdown", "ringdown"]
 
 #: RK4 steps per period of the period map (the protocol runs use 100; 200 moves the multipliers by < 1e-5).
@@ -313,6 +313,19 @@ class Ringdown:
         return out
 
 
+def perturbed_orbit_state(params: SystemParameters, dy: float, start: OrbitStart = OrbitStart(phase_fraction=0.25),
+                          origin: str = "ringdown") -> EngineState:
+    """The reduced model's settled orbit (``start``) with the tip moved by ``dy`` [m] along the sleeve axis,
+    as an engine-neutral state any engine starts from (``origin`` names the start in its record). Raises
+    ParameterError where the reduced model has no orbit at these parameters."""
+    ini, settle = orbit_tip_state(params, start)
+    if ini is None:
+        raise ParameterError(f"freq = {params.freq} Hz: the reduced model has no orbit to start the {origin} on "
+                             f"({settle.outcome})")
+    return EngineState("reduced", 0.0, ini.phase, ini.x, ini.y + dy, ini.vx, ini.vy, params,
+                       origin={"start": origin, "dy": dy})
+
+
 def ringdown(engine: Engine, params: SystemParameters, duration: float, *, dy: float = 3e-3,
              start: OrbitStart = OrbitStart(phase_fraction=0.25), skip: int = 20,
              start_params: Optional[SystemParameters] = None) -> Ringdown:
@@ -335,18 +348,13 @@ def ringdown(engine: Engine, params: SystemParameters, duration: float, *, dy: f
         raise ParameterError("start_params may differ from params only in zeta")
     if sp.freq != params.freq:
         raise ParameterError(f"start_params.freq = {sp.freq} Hz must equal params.freq = {params.freq} Hz")
-    ini, settle = orbit_tip_state(sp, start)
-    if ini is None:
-        raise ParameterError(f"freq = {params.freq} Hz: the reduced model has no orbit to start the ringdown on "
-                             f"({settle.outcome})")
+    state = perturbed_orbit_state(sp, dy, start, origin="ringdown")
     reference = None
     try:
         whole, _ = orbit_tip_state(sp, OrbitStart(settle_periods=start.settle_periods, phase_fraction=0.0))
         reference = periodic_orbit(params, whole)
     except ParameterError:
         pass
-    state = EngineState("reduced", 0.0, ini.phase, ini.x, ini.y + dy, ini.vx, ini.vy, sp,
-                        origin={"start": "ringdown", "dy": dy})
     res = engine.run(params, duration, state)
     # once per period at the start's drive phase (engines differ in where their clock starts)
     _, strobe = poincare(res.t, res.ell, params.freq, math.fmod(res.t[0] * params.freq, 1.0))

@@ -132,15 +132,10 @@ def exit_force(engine: Engine, params: SystemParameters, duration: float, ds: fl
     import time
 
     from .detent import fit_exit_force
-    from .engine import EngineState, OrbitStart, orbit_tip_state
-    from .parameters import ParameterError
+    from .floquet import perturbed_orbit_state
 
     t0 = time.perf_counter()
-    ini, settle = orbit_tip_state(params, OrbitStart(phase_fraction=0.25))
-    if ini is None:
-        raise ParameterError(f"freq = {params.freq} Hz: the reduced model has no orbit to start on ({settle.outcome})")
-    state = EngineState("reduced", 0.0, ini.phase, ini.x, ini.y + dy, ini.vx, ini.vy, params,
-                        origin={"start": "exit_force", "dy": dy})
+    state = perturbed_orbit_state(params, dy, origin="exit_force")
     res = engine.run(params, duration, state)
     row = {"label": label, "engine": engine.name, "freq": float(params.freq), "dy": float(dy), "outcome": res.outcome}
     fit = None

@@ -100,6 +100,8 @@ def test_the_exit_force_task_runs_an_engine_from_the_ringdown_start():
     assert row["outcome"] == "sustained" and row["label"] == "known" and row["engine"] == "reduced"
     assert row["psi"] == pytest.approx(0.7, abs=0.02) and row["drag"] == pytest.approx(0.05, rel=0.01)
     assert len(out["fit"]["profile"]) == 24 and out["fit"]["samples"] == row["samples"]
+    from reduced.detent import ExitForceFit
+    assert ExitForceFit.from_dict(out["fit"]).to_dict() == out["fit"]      # what a store reads back
 
 
 def test_the_chains_exit_has_a_cell_ripple_and_the_flare_explains_part_of_its_force():

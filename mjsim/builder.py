@@ -213,6 +213,14 @@ class ModelSettings:
         ``fine_factor`` equal segments; the rest keeps ds. None (default): the uniform chain.
     fine_factor : int
         Segments of the band per segment of the uniform grid (ds_fine = ds / fine_factor), in [2, 8].
+    hinge_shift : float
+        Hinge phase sigma in [0, 1): every hinge above the rigid root sits sigma * ds_exit nearer the tip
+        than on the grid (ds_exit = ds / fine_factor on a graded chain, else ds). The rigid root is that
+        much longer and the tip segment that much shorter, so L, the mass and its distribution stay the
+        same to O(sigma ds); only which material points are hinges changes, and with it where the cells
+        cross the exit. The chain's slow mode depends on this phase (benchmarks/bench_dynamic_detent.txt),
+        so an ensemble over sigma (:func:`reduced.ensemble.protocol_ensemble`, ``over='hinge-phase'``)
+        samples what a single discretization cannot. Ignored by the clamped cantilever.
     """
 
     n_segments: int = 80
@@ -234,6 +242,7 @@ class ModelSettings:
     guide: GuideSettings = field(default_factory=GuideSettings)
     fine_band: Optional[tuple] = None  # (ell_lo, ell_hi) [m]
     fine_factor: int = 2
+    hinge_shift: float = 0.0           # sigma [-], in cells of the exit's ds
 
     def __post_init__(self) -> None:
         lo, hi = N_SEGMENTS_RANGE
@@ -259,6 +268,8 @@ class ModelSettings:
             object.__setattr__(self, "fine_band", band)
         _require("fine_factor", isinstance(self.fine_factor, (int, np.integer)) and 2 <= self.fine_factor <= 8,
                  "integers [2, 8]", self.fine_factor)
+        _require("hinge_shift", isinstance(self.hinge_shift, (int, float, np.floating)) and 0.0 <= self.hinge_shift < 1.0,
+                 "[0, 1) cells", self.hinge_shift)
         _require("drive", self.drive in ("oscillator", "servo"), "'oscillator' or 'servo'", self.drive)
         _require("tip_gyration_radius", 1e-4 <= self.tip_gyration_radius <= 0.1, "[1e-4, 0.1] m",
                  self.tip_gyration_radius)
@@ -268,6 +279,15 @@ class ModelSettings:
         _require("oscillator_mass", 1.0 <= self.oscillator_mass <= 1e8, "[1, 1e8] kg", self.oscillator_mass)
         _require("sleeve_mass", self.sleeve_mass > 0.0, "(0, inf) kg", self.sleeve_mass)
         _require("drive_frequency", self.drive_frequency > 0.0, "(0, inf) Hz", self.drive_frequency)
+
+    def to_dict(self) -> dict:
+        """The fields as a JSON-ready dict; ``hinge_shift`` only where it is not 0, so that the grid-phase
+        chain's records (store fingerprints, state files, continuation caches) do not depend on it."""
+        import dataclasses
+        d = dataclasses.asdict(self)
+        if not self.hinge_shift:
+            d.pop("hinge_shift")
+        return d
 
     def replace(self, **changes) -> "ModelSettings":
         """A copy with some fields changed; a new ``n_segments`` re-derives the default rigid root."""
@@ -322,6 +342,16 @@ class BuiltModel:
         """The compiled model as MJCF text (exactly what a run uses)."""
         return self.spec.to_xml()
 
+    @property
+    def ell_cap(self) -> float:
+        """External length at which the rigid root's top reaches the exit [m]: L - n_root ds - sigma ds_exit."""
+        return float(self.params.rod_length - self.node_s[1]) if not self.clamped else float("nan")
+
+    @property
+    def shift(self) -> float:
+        """How far every hinge above the root sits off the grid, toward the tip [m] (``hinge_shift`` cells)."""
+        return hinge_offset(self.params.rod_length, self.settings)
+
 
 def _band_pieces(rod_length: float, n_segments: int, fine_band: Optional[tuple], fine_factor: int) -> list:
     """Segments each grid segment of ds = L/N is cut into: ``fine_factor`` where it overlaps the material band
@@ -333,6 +363,12 @@ def _band_pieces(rod_length: float, n_segments: int, fine_band: Optional[tuple],
     ds = L / N
     s_lo, s_hi = L - fine_band[1], L - fine_band[0]
     return [fine_factor if ((k + 1) * ds > s_lo and k * ds < s_hi) else 1 for k in range(N)]
+
+
+def hinge_offset(rod_length: float, settings: "ModelSettings") -> float:
+    """sigma * ds_exit [m]: how far ``settings.hinge_shift`` moves the hinges toward the tip."""
+    ds = rod_length / int(settings.n_segments)
+    return float(settings.hinge_shift) * (ds if settings.fine_band is None else ds / settings.fine_factor)
 
 
 def segment_lengths(rod_length: float, n_segments: int, fine_band: Optional[tuple] = None,
@@ -439,8 +475,8 @@ def build_model(params: SystemParameters, settings: ModelSettings = ModelSetting
     N = int(st.n_segments)
     L = p.rod_length
     ds = L / N
-    top = L - (1 if clamped else st.rigid_root_segments) * ds
-    _require("ell", 2 * ds < ell < top, f"({2 * ds:.4g}, {top:.4g}) m (2 ds, L - n_root ds)", ell)
+    top = L - (1 if clamped else st.rigid_root_segments) * ds - (0.0 if clamped else hinge_offset(L, st))
+    _require("ell", 2 * ds < ell < top, f"({2 * ds:.4g}, {top:.4g}) m (2 ds, L - n_root ds - sigma ds_exit)", ell)
     spec = mujoco.MjSpec.from_file(str(SCENE_XML))
     spec.option.timestep = st.timestep
     spec.option.integrator = _INTEGRATORS[st.integrator]
@@ -525,14 +561,18 @@ def build_model(params: SystemParameters, settings: ModelSettings = ModelSetting
         lengths = segment_lengths(L, N, st.fine_band, st.fine_factor)
         # the root is the first n_root grid segments (any band below its top is inside the rigid body)
         j_root = sum(_band_pieces(L, N, st.fine_band, st.fine_factor)[:n_root])
-        root = add_segment(sleeve, "rod_0", [0, 0, z_bottom], n_root * ds, "slide")
-        parent, z = root, n_root * ds
+        # the hinge phase: the root grows and the tip segment shrinks by the same offset
+        shift = hinge_offset(L, st)
+        lengths[-1] -= shift
+        root = add_segment(sleeve, "rod_0", [0, 0, z_bottom], n_root * ds + shift, "slide")
+        parent, z = root, n_root * ds + shift
         hinge_dual = []
+        graded = st.fine_band is not None or shift > 0.0
         for k in range(j_root, len(lengths)):
             jn = f"rod_hinge_{k}"
             seg = lengths[k]
             dual = 0.5 * (lengths[k - 1] + seg)
-            body = add_segment(parent, f"rod_{k}", [0, 0, z], seg, jn, None if st.fine_band is None else dual)
+            body = add_segment(parent, f"rod_{k}", [0, 0, z], seg, jn, dual if graded else None)
             body.add_geom(name=f"rod_node_{k}", default=spec.find_default("rod_node"),
                           type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[node_r, 0, 0],
                           contype=1 if st.collision == "nodes" else 0)
@@ -542,10 +582,10 @@ def build_model(params: SystemParameters, settings: ModelSettings = ModelSetting
             hinge_names.append(jn)
             hinge_dual.append(dual)
             parent, z = body, seg
-        if st.fine_band is None:
+        if not graded:
             hinge_s = ds * np.arange(n_root, N)
         else:
-            hinge_s = np.cumsum([0.0] + lengths)[j_root:len(lengths)]
+            hinge_s = np.cumsum([0.0] + lengths)[j_root:len(lengths)] + shift
         last = parent
         tip_pos = z
         n_nodes = len(lengths)

@@ -97,11 +97,18 @@ class MujocoEngine:
             return self.settings
         return ModelSettings(n_segments=int(self.n_segments), timestep=float(self.timestep))
 
+    def with_hinge_shift(self, sigma: float) -> "MujocoEngine":
+        """The same engine with its chain's hinges moved sigma cells of the exit's ds toward the tip
+        (:attr:`mjsim.builder.ModelSettings.hinge_shift`): one member of an ensemble over hinge phase."""
+        import dataclasses
+        return dataclasses.replace(self, settings=self.model_settings().replace(hinge_shift=float(sigma)))
+
     def describe(self) -> dict:
         st = self.model_settings()
         return {"engine": self.name, "n_segments": st.n_segments, "timestep": st.timestep,
                 "samples_per_period": self.samples_per_period, "integrator": st.integrator,
-                "solver": st.solver, "drive": st.drive, "fine_band": st.fine_band, "fine_factor": st.fine_factor}
+                "solver": st.solver, "drive": st.drive, "fine_band": st.fine_band, "fine_factor": st.fine_factor,
+                **({"hinge_shift": st.hinge_shift} if st.hinge_shift else {})}
 
     def run(self, params: SystemParameters, duration: float, start: Optional[Start] = None, *,
             whole_periods: bool = False, **run_kw) -> SimulationResult:
@@ -176,7 +183,7 @@ def _cache_key(params: SystemParameters, engine: MujocoEngine, start: MassContin
     except metadata.PackageNotFoundError:  # pragma: no cover
         ver = "unknown"
     st = engine.model_settings()
-    blob = json.dumps({"params": params.to_dict(), "settings": dataclasses.asdict(st),
+    blob = json.dumps({"params": params.to_dict(), "settings": st.to_dict(),
                        "samples_per_period": engine.samples_per_period,
                        "start": {k: v for k, v in dataclasses.asdict(start).items() if k != "cache"},
                        "version": ver}, sort_keys=True, default=str)

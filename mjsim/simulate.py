@@ -211,7 +211,7 @@ def run_mujoco(params: SystemParameters, duration: float, start: Union[str, Path
 
     ds = built.ds          # from the built model: a saved start keeps its own N whatever n_segments says
     inj = run.injection_length if run.injection_length is not None else injection_length(ds)
-    ejl = params.rod_length - built.settings.rigid_root_segments * ds
+    ejl = built.ell_cap
     root_history = [(0.0, int(built.settings.rigid_root_segments))]
     n_samples = int(math.ceil(duration / (steps_per_sample * h) - 1e-9))
     t0 = sim.d.time
@@ -245,7 +245,7 @@ def run_mujoco(params: SystemParameters, duration: float, start: Union[str, Path
             sim = shorten_root(sim, obs["ell"] + max(built.settings.root_inner_length, 2 * ROOT_RELEASE_AHEAD))
             if sim.built is not built:
                 built = sim.built
-                ejl = params.rod_length - built.settings.rigid_root_segments * ds
+                ejl = built.ell_cap
                 root_history.append((float(sim.d.time - t0), int(built.settings.rigid_root_segments)))
         if obs["ell"] < inj:
             outcome, t_event = "injected", sim.d.time
@@ -255,7 +255,7 @@ def run_mujoco(params: SystemParameters, duration: float, start: Union[str, Path
             t_event = sim.d.time
             if built.settings.rigid_root_segments > 1:   # a model limit, not the rod leaving the sleeve
                 outcome = "diverged"
-                message = (f"diverged: the rigid root reached the exit (ell > L - n_root ds = {ejl:.4g} m); "
+                message = (f"diverged: the rigid root reached the exit (ell > L - n_root ds - sigma ds_exit = {ejl:.4g} m); "
                            "rebuild with a shorter ModelSettings.rigid_root_segments")
             else:
                 outcome = "ejected"
@@ -284,7 +284,7 @@ def run_mujoco(params: SystemParameters, duration: float, start: Union[str, Path
         "start_grace": [START_GRACE, START_GRACE_LIMIT] if start_used == "reduced" else None,
         "rigid_root_segments": built.settings.rigid_root_segments,
         "rigid_root_history": root_history,   # (t - t_start [s], n_root) at the start and at each release
-        "ell_cap": params.rod_length - built.settings.rigid_root_segments * built.ds,
+        "ell_cap": built.ell_cap, "hinge_shift": built.settings.hinge_shift,
         "fine_band": built.settings.fine_band, "fine_factor": built.settings.fine_factor,
     }
     if built.settings.fine_band is not None:

@@ -10,7 +10,6 @@ import dataclasses
 import json
 import math
 import os
-from dataclasses import asdict
 from pathlib import Path
 from typing import Optional
 
@@ -95,4 +94,4 @@ def load_engine_state(path) -> EngineState:
 
 
 def _settings_dict(st: ModelSettings) -> dict:
-    return asdict(st)
+    return st.to_dict()

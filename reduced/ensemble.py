@@ -1,10 +1,18 @@
-"""Ensembles: K runs of one engine from starts perturbed at rounding level, summarised as distributions.
+"""Ensembles: K runs of one engine that differ below the physics, summarised as distributions.
 
-Member k starts with its tip moved laterally by ``k * perturbation`` (default 1e-9 m; member 0 is the
-unperturbed start), so the ensemble is reproducible. The chain's sustained state and thresholds change
-with such perturbations (the real rod at 2.7 Hz falls in after 15 s in one run and stays up in another),
-so a single run does not measure them. Outputs: the fraction of members still sustained against time
-(a survival curve), ell_mean over the survivors, thresholds as median and min-max. Members run through
+Two kinds of member (``over``):
+
+- ``'start'`` (default): member k starts with its tip moved laterally by ``k * perturbation`` (default
+  1e-9 m; member 0 is the unperturbed start). The chain's sustained state and thresholds change with such
+  perturbations (the real rod at 2.7 Hz falls in after 15 s in one run and stays up in another).
+- ``'hinge-phase'``: member k runs the engine with its hinges moved k/K of a cell toward the tip
+  (``engine.with_hinge_shift``; the MuJoCo chain only), from the same start. The chain's slow mode, and
+  with it the upper island edge, depends on where its hinges cross the exit
+  (benchmarks/bench_dynamic_detent.txt, benchmarks/bench_edge_hinge_phase.txt), which rounding-level
+  perturbations do not sample.
+
+Both are reproducible. Outputs: the fraction of members still sustained against time (a survival curve),
+ell_mean over the survivors, thresholds as median and min-max. Members run through
 :func:`reduced.execution.run_tasks` (local processes or Dask, resumable).
 """
 from __future__ import annotations
@@ -22,10 +30,14 @@ from .execution import Task, run_tasks
 from .io import write_json
 from .parameters import ParameterError, SystemParameters
 
-__all__ = ["perturbed", "run_ensemble", "protocol_ensemble", "survival", "DEFAULT_PERTURBATION"]
+__all__ = ["perturbed", "members", "run_ensemble", "protocol_ensemble", "survival", "DEFAULT_PERTURBATION",
+           "ENSEMBLE_KINDS"]
 
 #: Lateral tip offset between members [m]: rounding level for a 0.4 m rod.
 DEFAULT_PERTURBATION = 1e-9
+
+#: What the members of an ensemble differ in.
+ENSEMBLE_KINDS = ("start", "hinge-phase")
 
 
 def perturbed(start: Optional[Start], k: int, perturbation: float = DEFAULT_PERTURBATION) -> Start:
@@ -36,6 +48,22 @@ def perturbed(start: Optional[Start], k: int, perturbation: float = DEFAULT_PERT
         return dataclasses.replace(start, tip_offset=start.tip_offset + k * perturbation)
     raise ParameterError(f"an ensemble needs a start that can be perturbed (orbit, counterphase, "
                          f"mass-continuation), not {getattr(start, 'name', type(start).__name__)!r}")
+
+
+def members(engine: Engine, start: Optional[Start], k: int, over: str = "start",
+            perturbation: float = DEFAULT_PERTURBATION) -> list:
+    """(engine, start) of each of the K members: perturbed starts (``over='start'``) or the engine with its
+    hinges shifted by j/K cell from the unchanged start (``over='hinge-phase'``)."""
+    if not (isinstance(k, int) and 1 <= k <= 1024):
+        raise ParameterError(f"ensemble = {k!r} must be an integer in [1, 1024]")
+    if over == "start":
+        return [(engine, perturbed(start, j, perturbation)) for j in range(k)]
+    if over == "hinge-phase":
+        shift = getattr(engine, "with_hinge_shift", None)
+        if shift is None:
+            raise ParameterError(f"over = 'hinge-phase' needs an engine with hinges (mujoco), not {engine.name!r}")
+        return [(shift(j / k), start) for j in range(k)]
+    raise ParameterError(f"over = {over!r} must be one of {', '.join(ENSEMBLE_KINDS)}")
 
 
 def survival(t_events, t_end: float, n: int = 200):
@@ -54,23 +82,23 @@ def _dist(v) -> dict:
 
 def run_ensemble(engine: Engine, params: SystemParameters, start: Optional[Start], duration: float, k: int,
                  out_dir, *, average_periods: int = 60, perturbation: float = DEFAULT_PERTURBATION,
-                 jobs: Optional[int] = None, scheduler: Optional[str] = None, progress: bool = False) -> dict:
+                 over: str = "start", jobs: Optional[int] = None, scheduler: Optional[str] = None,
+                 progress: bool = False) -> dict:
     """K members of one run; writes ``results.csv``, ``ensemble.json`` and ``survival.png`` in ``out_dir``."""
-    if not (isinstance(k, int) and 1 <= k <= 1024):
-        raise ParameterError(f"ensemble = {k!r} must be an integer in [1, 1024]")
     tasks = [Task(f"member-{j:03d}", "reduced.tasks:height",
-                  dict(engine=engine, params=params, start=perturbed(start, j, perturbation), duration=duration,
-                       average_periods=average_periods, label=f"member {j}")) for j in range(k)]
+                  dict(engine=e, params=params, start=s, duration=duration,
+                       average_periods=average_periods, label=f"member {j}"))
+             for j, (e, s) in enumerate(members(engine, start, k, over, perturbation))]
     run = run_tasks(tasks, out_dir, jobs=jobs, scheduler=scheduler, progress=progress,
                     manifest={"study": "ensemble run", "engine": engine.describe(), "params": params.to_dict(),
-                              "duration": duration, "members": k, "perturbation": perturbation})
+                              "duration": duration, "members": k, "over": over, "perturbation": perturbation})
     rows = [o.value["row"] if o.status == "done" else None for o in run.outcomes]
     t0 = [o.value["series"]["t"][0] if o.status == "done" else 0.0 for o in run.outcomes]
     events = [None if r is None or r["t_event"] is None else r["t_event"] - t for r, t in zip(rows, t0)]
     done = [r for r in rows if r is not None]
     t, frac = survival([e for r, e in zip(rows, events) if r is not None], duration)
     surv = [r for r in done if r["outcome"] == "sustained"]
-    summary = {"engine": engine.name, "members": k, "perturbation": perturbation, "duration": duration,
+    summary = {"engine": engine.name, "members": k, "over": over, "perturbation": perturbation, "duration": duration,
                # a member whose start could not be made (e.g. a mass continuation that lost the state) counts
                # as not sustained; its error is in results.csv
                "sustained": len(surv), "failed_tasks": len(run.failed),
@@ -88,24 +116,23 @@ def run_ensemble(engine: Engine, params: SystemParameters, start: Optional[Start
 
 
 def protocol_ensemble(engine: Engine, params: SystemParameters, kind: str, start: Optional[Start], k: int,
-                      out_dir, *, perturbation: float = DEFAULT_PERTURBATION, jobs: Optional[int] = None,
-                      scheduler: Optional[str] = None, progress: bool = False, **protocol_kw) -> dict:
+                      out_dir, *, perturbation: float = DEFAULT_PERTURBATION, over: str = "start",
+                      jobs: Optional[int] = None, scheduler: Optional[str] = None, progress: bool = False,
+                      **protocol_kw) -> dict:
     """K members of one protocol; the critical value as a distribution (``ensemble.json``, ``results.csv``)."""
-    if not (isinstance(k, int) and 1 <= k <= 1024):
-        raise ParameterError(f"ensemble = {k!r} must be an integer in [1, 1024]")
     tasks = [Task(f"member-{j:03d}", "reduced.tasks:protocol",
-                  dict(engine=engine, params=params, kind=kind, start=perturbed(start, j, perturbation),
-                       label=f"member {j}", **protocol_kw)) for j in range(k)]
+                  dict(engine=e, params=params, kind=kind, start=s, label=f"member {j}", **protocol_kw))
+             for j, (e, s) in enumerate(members(engine, start, k, over, perturbation))]
     run = run_tasks(tasks, out_dir, jobs=jobs, scheduler=scheduler, progress=progress,
                     manifest={"study": f"ensemble protocol ({kind})", "engine": engine.describe(),
-                              "params": params.to_dict(), "members": k, "perturbation": perturbation,
-                              "protocol": protocol_kw})
+                              "params": params.to_dict(), "members": k, "over": over,
+                              "perturbation": perturbation, "protocol": protocol_kw})
     crit = "freq_critical" if kind == "frequency" else "u_amp_critical"
     rows = [o.value["row"] if o.status == "done" else None for o in run.outcomes]
     done = [r for r in rows if r is not None]
     t_end = max((r["t_end"] for r in done), default=0.0)
     t, frac = survival([r["t_end"] if r["outcome"] != "sustained" else None for r in done], t_end)
-    summary = {"engine": engine.name, "kind": kind, "members": k, "perturbation": perturbation,
+    summary = {"engine": engine.name, "kind": kind, "members": k, "over": over, "perturbation": perturbation,
                crit: _dist([r[crit] for r in done]), "outcomes": [None if r is None else r["outcome"] for r in rows],
                "t_end": _dist([r["t_end"] for r in done]), "failed_tasks": len(run.failed),
                "execution": run.summary(), "params": params.to_dict()}

@@ -37,7 +37,8 @@ def jsonable(o):
     if dataclasses.is_dataclass(o) and not isinstance(o, type):
         if hasattr(o, "to_dict"):
             return jsonable(o.to_dict())
-        return jsonable(dataclasses.asdict(o))
+        # field by field, so that a nested dataclass's own to_dict is honoured
+        return {f.name: jsonable(getattr(o, f.name)) for f in dataclasses.fields(o)}
     raise TypeError(f"not JSON serialisable: {type(o).__name__}")
 
 

@@ -126,6 +126,14 @@ def _add_engine_args(p: argparse.ArgumentParser) -> None:
     g.add_argument("--drive", choices=("oscillator", "servo"), default="oscillator",
                    help="mujoco engine: sleeve drive, a free oscillator re-phased every sample (default, fast) or "
                         "the per-step PD servo (previous default)")
+    g.add_argument("--hinge-shift", type=float, default=0.0, help="mujoco engine: hinges moved this fraction of the "
+                   "exit's cell toward the tip, in [0, 1) (default 0; the chain's hinge phase)")
+
+
+def _add_ensemble_over(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--ensemble-over", choices=("start", "hinge-phase"), default="start",
+                   help="what the --ensemble members differ in: start (tip 1e-9 m apart, default) or hinge-phase "
+                        "(mujoco: member j's hinges shifted j/K of the exit's cell)")
 
 
 def _fine_band(text):
@@ -160,11 +168,13 @@ def _engine(args):
         Engine(n_segments=args.n_segments, timestep=args.timestep)        # the engine's own range checks
         from mjsim.builder import ModelSettings
         st = ModelSettings(n_segments=args.n_segments, timestep=args.timestep, fine_band=band,
-                           fine_factor=getattr(args, "fine_factor", 2), drive=getattr(args, "drive", "oscillator"))
+                           fine_factor=getattr(args, "fine_factor", 2), drive=getattr(args, "drive", "oscillator"),
+                           hinge_shift=getattr(args, "hinge_shift", 0.0))
         return Engine(n_segments=args.n_segments, timestep=args.timestep, settings=st)
     except ParameterError as e:
         raise CLIError(str(e).replace("n_segments", "--n-segments").replace("timestep", "--timestep")
-                       .replace("fine_factor", "--fine-factor").replace("fine_band", "--fine-band"))
+                       .replace("fine_factor", "--fine-factor").replace("fine_band", "--fine-band")
+                       .replace("hinge_shift", "--hinge-shift"))
 
 
 def _add_start_args(p: argparse.ArgumentParser) -> None:
@@ -311,19 +321,23 @@ def cmd_run(args) -> int:
     return 0
 
 
-def _ensemble_members(args, out) -> int:
+def _ensemble_members(args, out, engine) -> int:
     _positive("--ensemble", args.ensemble, integer=True)
     if out is None:
         raise CLIError("--ensemble needs --out DIR (the members' store; running again resumes it)")
+    if args.ensemble_over == "hinge-phase" and engine.name != "mujoco":
+        raise CLIError("--ensemble-over hinge-phase needs --engine mujoco (the reduced model has no hinges)")
+    if args.ensemble_over == "hinge-phase" and getattr(args, "hinge_shift", 0.0):
+        raise CLIError("--ensemble-over hinge-phase sets each member's hinge shift: leave --hinge-shift at 0")
     return int(args.ensemble)
 
 
 def _run_ensemble(args, engine, p, start, out) -> int:
     from reduced.ensemble import run_ensemble
 
-    k = _ensemble_members(args, out)
+    k = _ensemble_members(args, out, engine)
     s = run_ensemble(engine, p, start, args.duration, k, out, average_periods=args.average_periods,
-                     progress=_show(args), **_exec(args))
+                     over=args.ensemble_over, progress=_show(args), **_exec(args))
     lm = s["ell_mean_survivors"]
     _emit(args, s, [f"{engine.name}: {s['sustained']} of {k} members sustained {args.duration:g} s; "
                     f"losses at {s['t_loss']['values']} s; ell_mean over survivors: median {lm['median']}, "
@@ -405,8 +419,9 @@ def cmd_protocol(args) -> int:
 def _protocol_ensemble(args, engine, p, start, out, **kw) -> int:
     from reduced.ensemble import protocol_ensemble
 
-    k = _ensemble_members(args, out)
-    s = protocol_ensemble(engine, p, args.kind, start, k, out, progress=_show(args), **_exec(args), **kw)
+    k = _ensemble_members(args, out, engine)
+    s = protocol_ensemble(engine, p, args.kind, start, k, out, over=args.ensemble_over, progress=_show(args),
+                          **_exec(args), **kw)
     crit = "freq_critical" if args.kind == "frequency" else "u_amp_critical"
     d = s[crit]
     _emit(args, s, [f"protocol ({args.kind}, {engine.name}), {k} members: {crit} median {d['median']}, range "
@@ -773,8 +788,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_start_args(r)
     r.add_argument("--duration", type=float, default=60.0, help="simulated time [s] (default 60)")
     r.add_argument("--average-periods", type=int, default=60, help="periods in the analysis window (paper: 60)")
-    r.add_argument("--ensemble", type=int, help="K members from starts 1e-9 m apart at the tip (needs --out): "
-                                                "survival curve, ell_mean over survivors")
+    r.add_argument("--ensemble", type=int, help="K members (needs --out): survival curve, ell_mean over survivors")
+    _add_ensemble_over(r)
     _add_exec_args(r)
     r.add_argument("--out", help="output directory (data, figures, summary.json)")
     r.add_argument("--json", action="store_true")
@@ -805,8 +820,8 @@ def build_parser() -> argparse.ArgumentParser:
     pr.add_argument("--freq-step", type=float, default=0.05, help="frequency step magnitude [Hz] (paper: 0.05)")
     pr.add_argument("--step-seconds", type=float, default=None, help="seconds per step (paper: 10 amplitude, 15 frequency)")
     pr.add_argument("--hold-seconds", type=float, default=60.0, help="initial hold [s] (paper: 60)")
-    pr.add_argument("--ensemble", type=int, help="K members from starts 1e-9 m apart (needs --out): the critical "
-                                                 "value as a distribution")
+    pr.add_argument("--ensemble", type=int, help="K members (needs --out): the critical value as a distribution")
+    _add_ensemble_over(pr)
     _add_exec_args(pr)
     pr.add_argument("--out")
     pr.add_argument("--json", action="store_true")

@@ -75,6 +75,10 @@ def test_overrides_reach_the_parameters(capsys):
     ("critical-curve --system A --settle-periods 0", "--settle-periods"),
     ("asymptotics --freq 1e-300", "range"),
     ("run --system B --freq 0.5", "freq"),
+    ("run --engine mujoco --hinge-shift 1 --duration 1", "--hinge-shift"),
+    ("protocol frequency --freq-stop 3 --ensemble 2 --ensemble-over hinge-phase --out /tmp/sleeve_x", "--engine mujoco"),
+    ("run --engine mujoco --hinge-shift 0.5 --ensemble 2 --ensemble-over hinge-phase --out /tmp/sleeve_x",
+     "--hinge-shift"),
 ])
 def test_bad_input_exits_2_with_one_line(capsys, argv, word):
     try:

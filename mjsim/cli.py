@@ -472,6 +472,8 @@ def cmd_crosscheck(args) -> int:
     if args.ensemble is not None:
         _positive("--ensemble", args.ensemble, integer=True)
         over["ensemble"] = args.ensemble
+    if args.ensemble_over != "start":
+        over["ensemble_over"] = args.ensemble_over
     if args.n_segments is not None:
         _positive("--n-segments", args.n_segments, integer=True)
         over["n_segments"] = args.n_segments
@@ -847,7 +849,8 @@ def build_parser() -> argparse.ArgumentParser:
     x = sub.add_parser("crosscheck", help="main job: heights and island edges, MuJoCo against the reduced model")
     x.add_argument("--quick", action="store_true",
                    help="fewer frequencies, short runs, coarse protocol steps (minutes; thresholds not converged)")
-    x.add_argument("--ensemble", type=int, help="MuJoCo members per protocol, starts 1e-9 m apart (default 4, quick 2)")
+    x.add_argument("--ensemble", type=int, help="MuJoCo members per protocol (default 4, quick 2)")
+    _add_ensemble_over(x)
     x.add_argument("--n-segments", type=int, help="MuJoCo N (default 80)")
     x.add_argument("--timestep", type=float, help="MuJoCo h [s] (default 1e-4)")
     x.add_argument("--no-real-rod", action="store_true", help="light rod only")

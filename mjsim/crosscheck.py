@@ -28,6 +28,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import re
 import statistics
 from dataclasses import dataclass
 from pathlib import Path
@@ -79,6 +80,10 @@ class CrosscheckConfig:
         Protocol (ii): start [Hz], step [Hz], seconds per step, initial hold [s], limits [Hz].
     ensemble : int
         MuJoCo members per protocol (starts perturbed by k * PERTURBATION).
+    ensemble_over : {'start', 'hinge-phase'}
+        What the light rod's MuJoCo protocol members differ in: the start (k * PERTURBATION, default) or
+        the chain's hinge phase (member k's hinges shifted k / ensemble of the exit's cell,
+        :func:`reduced.ensemble.members`), from the unperturbed orbit.
     reduced_ensemble : int
         Reduced members per protocol (the reduced model's edges do not move with rounding-level
         perturbations; one member shows it, more cost little).
@@ -122,6 +127,7 @@ class CrosscheckConfig:
     freq_up_stop: float = 4.5
     freq_down_stop: float = 0.8
     ensemble: int = 4
+    ensemble_over: str = "start"
     reduced_ensemble: int = 2
     n_segments: int = 80
     timestep: float = 1e-4
@@ -143,6 +149,8 @@ class CrosscheckConfig:
                      "protocol_freq", "mass_settle_seconds", "mass_step"))
         if not (isinstance(self.ensemble, int) and 1 <= self.ensemble <= 256):
             raise ParameterError(f"ensemble = {self.ensemble!r} must be an integer in [1, 256]")
+        if self.ensemble_over not in ("start", "hinge-phase"):
+            raise ParameterError(f"ensemble_over = {self.ensemble_over!r} must be 'start' or 'hinge-phase'")
         if not (isinstance(self.reduced_ensemble, int) and 1 <= self.reduced_ensemble <= 256):
             raise ParameterError(f"reduced_ensemble = {self.reduced_ensemble!r} must be an integer in [1, 256]")
         if not (self.freq_down_stop < self.protocol_freq < self.freq_up_stop):
@@ -188,7 +196,12 @@ class CrosscheckConfig:
                     hold_seconds=self.hold_seconds)
 
     def to_dict(self) -> dict:
-        return dataclasses.asdict(self)
+        """The fields; ``ensemble_over`` only where it is not 'start', so that the tasks of a start ensemble
+        (whose kwargs hold the config) keep their store fingerprints."""
+        d = dataclasses.asdict(self)
+        if self.ensemble_over == "start":
+            d.pop("ensemble_over")
+        return d
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -287,12 +300,13 @@ def light_tasks(cfg: CrosscheckConfig) -> tuple[list, dict]:
             tasks.append(Task(f"light-ringdown-{eng.name}-{_fkey(f)}", "reduced.tasks:ringdown",
                               dict(engine=eng, params=p.replace(freq=f), duration=cfg.ringdown_seconds,
                                    label="light")))
+    from reduced.ensemble import members
     for direction in ("up", "down"):
-        for eng, k_max in ((red, cfg.reduced_ensemble), (mj, cfg.ensemble)):
-            for k in range(k_max):
-                tasks.append(Task(f"light-{direction}-{eng.name}-k{k}", "reduced.tasks:protocol",
-                                  dict(engine=eng, params=p, kind="frequency",
-                                       start=OrbitStart(tip_offset=k * PERTURBATION), label=f"light {direction}",
+        for eng, k_max, over in ((red, cfg.reduced_ensemble, "start"), (mj, cfg.ensemble, cfg.ensemble_over)):
+            for k, (e, s) in enumerate(members(eng, OrbitStart(), k_max, over, PERTURBATION)):
+                key = f"light-{direction}-{eng.name}-" + ("k" if over == "start" else "s") + str(k)
+                tasks.append(Task(key, "reduced.tasks:protocol",
+                                  dict(engine=e, params=p, kind="frequency", start=s, label=f"light {direction}",
                                        **cfg.protocol_kw(direction))))
         # the reduced model with the chain's measured cell detent (reduced.detent), over the hinge phase psi
         for k in range(cfg.detent_phases):
@@ -399,14 +413,18 @@ def _dist(values) -> dict:
     return {"n": len(v), "median": statistics.median(v), "min": min(v), "max": max(v), "values": list(values)}
 
 
+#: the member part of a task key: k<j> (perturbed start) or s<j> (hinge phase j / K)
+_MEMBER = re.compile(r"[ks]\d+")
+
+
 def _edges(outcomes: dict, prefix: str) -> dict:
     """{direction: {engine/rule: distribution of f_cr}} from protocol tasks whose keys start with prefix."""
     out: dict = {}
     for key, o in outcomes.items():
         if not key.startswith(prefix) or o.status != "done" or "steps" not in (o.value or {}):
             continue
-        parts = key[len(prefix):].split("-")      # e.g. up-mujoco-k0, down-reduced-paper
-        direction, who = parts[0], "-".join(p for p in parts[1:] if not p.startswith("k"))
+        parts = key[len(prefix):].split("-")      # e.g. up-mujoco-k0, up-mujoco-s1 (hinge phase), down-reduced-paper
+        direction, who = parts[0], "-".join(p for p in parts[1:] if not _MEMBER.fullmatch(p))
         out.setdefault(direction, {}).setdefault(who, []).append(o.value["row"]["freq_critical"])
     # a member still sustained at the protocol's last frequency has no f_cr (censored: the edge lies beyond)
     return {d: {w: {**_dist(v), "censored": sum(x is None for x in v)} for w, v in ws.items()} for d, ws in out.items()}

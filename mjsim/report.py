@@ -201,7 +201,10 @@ def _markdown(cfg, s: dict) -> str:
     L.append(f"Numerics: MuJoCo N = {cfg.n_segments} (ds = {0.8 / cfg.n_segments * 1e3:.1f} mm), h = {cfg.timestep:g} s; "
              f"reduced model RK4, 100 steps per period. Drive ū = {cfg.u_amp * 1e3:g} mm, ζ = {cfg.zeta}. "
              f"Protocol (ii): {cfg.freq_step} Hz every {cfg.step_seconds} s after a {cfg.hold_seconds} s hold "
-             f"from {cfg.protocol_freq} Hz; MuJoCo members start {1e-9:g} m apart at the tip.\n")
+             f"from {cfg.protocol_freq} Hz; "
+             + (f"MuJoCo members start {1e-9:g} m apart at the tip.\n" if cfg.ensemble_over == "start" else
+                f"the light rod's MuJoCo members have their hinges shifted j/{cfg.ensemble} of the exit's cell "
+                "(hinge phase), from the same start.\n"))
     lr = s["light_rod"]
     L.append(f"## Light rod (m_L = {cfg.light_tip_mass * 1e3:g} g, γL = {cfg.light_rod_mass * 1e3:g} g)\n")
     L.append(f"Both engines start from the same reduced-model state at each frequency; statistics over the last "

@@ -135,3 +135,24 @@ def test_the_crosscheck_runs_ringdowns_in_both_engines_where_asked():
     assert all(t.fn == "reduced.tasks:ringdown" and t.kwargs["duration"] == 80.0 for t in rd)
     with pytest.raises(ParameterError, match="ringdown_seconds"):
         CrosscheckConfig(ringdown_seconds=20.0)
+
+
+def test_hinge_phase_members_of_the_light_rods_protocols():
+    """``ensemble_over='hinge-phase'``: the light rod's MuJoCo protocol members are the chain at hinge shifts
+    j/K from one start, and their edges are grouped as the chain's; the default config's record (and with it
+    every start-ensemble task's fingerprint) does not carry the field."""
+    from mjsim.crosscheck import _edges, light_tasks
+    from reduced.execution import TaskOutcome
+
+    assert "ensemble_over" not in CrosscheckConfig().to_dict()
+    cfg = CrosscheckConfig.quick_config(ensemble=4, ensemble_over="hinge-phase")
+    up = [t for t in light_tasks(cfg)[0] if t.key.startswith("light-up-mujoco-")]
+    assert [t.key for t in up] == [f"light-up-mujoco-s{j}" for j in range(4)]
+    assert [t.kwargs["engine"].model_settings().hinge_shift for t in up] == [0.0, 0.25, 0.5, 0.75]
+    assert all(t.kwargs["start"] == OrbitStart() for t in up)
+    outs = {t.key: TaskOutcome(t.key, "done", {"steps": [], "row": {"freq_critical": 3.0 + 0.05 * j}}, None, 1, 0.0)
+            for j, t in enumerate(up)}
+    e = _edges(outs, "light-")["up"]
+    assert list(e) == ["mujoco"] and e["mujoco"]["n"] == 4 and e["mujoco"]["min"] == 3.0
+    with pytest.raises(Exception, match="ensemble_over"):
+        CrosscheckConfig(ensemble_over="hinges")

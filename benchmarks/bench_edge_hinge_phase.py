@@ -1,20 +1,21 @@
 """The light rod's upper island edge over the chain's hinge phase, beside its spread over rounding-level starts.
 
 Protocol (ii) up (60 s hold at 2.5 Hz, then +0.05 Hz every 15 s), u_amp = 5 mm, light rod (m_L = 0.195 kg,
-gamma L = 0.002 kg), oscillator drive, N = 80 grid with the 5 mm band of ``bench_edge_convergence.py``
-(``graded2``: fine_band 0.32-0.50 m, h = 1e-4 s, guide contact time constant 2e-4 s). Member sigma = j/4
-runs the chain with its hinges moved sigma of a 5 mm cell toward the tip
-(``ModelSettings.hinge_shift``; L, the mass and the start unchanged), all from the unperturbed 2.5 Hz
-reduced orbit. Beside them, ``bench_edges_graded.py``'s members of the same case, whose starts differ by
-k nm in x_tip (read from its store; they ran on the code of 2026-12-16), give the rounding-level spread.
+gamma L = 0.002 kg), oscillator drive, h = 1e-4 s, guide contact time constant 2e-4 s, N = 80 grid, in two
+cases of ``bench_edge_convergence.py``: ``graded2`` (ds = 5 mm for ell in 0.32-0.50 m) at 8 hinge phases
+and ``uniform`` (ds = 10 mm) at 4. Member sigma runs the chain with its hinges moved sigma of the exit's
+cell toward the tip (``ModelSettings.hinge_shift``; L, the mass and the start unchanged), all from the
+unperturbed 2.5 Hz reduced orbit. Beside them, ``bench_edge_convergence``'s members of the same case, whose
+starts differ by k nm in x_tip (read from its stores; they ran on the code of 2026-12-16), give the
+rounding-level spread.
 
 Why: the chain's slow modulation mode, which sets this edge, moves with the hinge phase by more than the
 reduced model's margin (|mu| 0.980-1.007 over quarter-cell shifts at 2.25 Hz,
 ``bench_dynamic_detent.txt``), and during the protocol the orbit's centre moves about a cell per 0.05 Hz
 step.
 
-Run: ``python benchmarks/bench_edge_hinge_phase.py [--jobs 2] [--report-only]``; output
-benchmarks/bench_edge_hinge_phase.txt (resumable store benchmarks/results/bench_edge_hinge_phase).
+Run: ``python benchmarks/bench_edge_hinge_phase.py [--cases uniform,graded2] [--jobs 2] [--report-only]``;
+output benchmarks/bench_edge_hinge_phase.txt and .png (resumable stores in benchmarks/results/).
 """
 import argparse
 import statistics
@@ -23,60 +24,106 @@ from pathlib import Path
 from reduced.engine import OrbitStart
 from reduced.execution import Task, run_or_read
 
-from bench_edge_convergence import LIGHT, PROTOCOL, engine as convergence_engine, tasks_for
+from bench_edge_convergence import CASES as CONVERGENCE_CASES, LIGHT, PROTOCOL, engine as convergence_engine, tasks_for
 
 HERE = Path(__file__).resolve().parent
-CASE = "graded2"
-SHIFTS = (0, 1, 2, 3)       # sigma = j / 4
-STORE = HERE / "results" / "bench_edge_hinge_phase"
-START_STORE = HERE / "results" / "bench_edges_graded_N80"
+REDUCED_EDGE = 3.65          # [Hz]: the paper's model from the same start (bench_edge_convergence.txt)
+#: case -> (store, [(task key, hinge shift sigma)])
+CASES = {
+    "graded2": ("bench_edge_hinge_phase",
+                [(f"up-s{j}", j / 4) for j in range(4)] + [(f"up-s{j}o8", j / 8) for j in (1, 3, 5, 7)]),
+    "uniform": ("bench_edge_hinge_phase_uniform", [(f"up-s{j}", j / 4) for j in range(4)]),
+}
 
 
-def shift_tasks() -> list:
-    eng = convergence_engine(CASE)
-    return [Task(f"up-s{j}", "reduced.tasks:protocol",
-                 dict(engine=eng.with_hinge_shift(j / 4), params=LIGHT, kind="frequency", start=OrbitStart(),
+def shift_tasks(case: str) -> list:
+    eng = convergence_engine(case)
+    return [Task(key, "reduced.tasks:protocol",
+                 dict(engine=eng.with_hinge_shift(sigma), params=LIGHT, kind="frequency", start=OrbitStart(),
                       label="light up graded", **PROTOCOL))
-            for j in SHIFTS]
+            for key, sigma in CASES[case][1]]
 
 
-def _edges(outs, tasks) -> list:
-    return [(t.key, outs[t.key].value["row"]) for t in tasks if t.key in outs and outs[t.key].status == "done"]
+def _rows(outs, tasks) -> dict:
+    return {t.key: outs[t.key].value["row"] for t in tasks if t.key in outs and outs[t.key].status == "done"}
+
+
+def _dist(v) -> str:
+    v = [x for x in v if x is not None]
+    return (f"median {statistics.median(v):.3f} Hz, min-max {min(v):.2f}-{max(v):.2f} Hz over {len(v)}"
+            if v else "no members")
+
+
+def figure(results: dict, path: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 3.6))
+    for (case, (shifts, starts)), color in zip(results.items(), ("tab:blue", "tab:orange")):
+        ds = CONVERGENCE_CASES[case][0]
+        pts = sorted((s, r["freq_critical"]) for s, r in shifts if r["freq_critical"] is not None)
+        if pts:
+            ax.plot([p[0] for p in pts], [p[1] for p in pts], "o-", color=color,
+                    label=f"{case} (ds = {ds * 1e3:g} mm): over hinge phase")
+        fs = [r["freq_critical"] for r in starts if r["freq_critical"] is not None]
+        if fs:
+            ax.axhspan(min(fs) - 0.005, max(fs) + 0.005, color=color, alpha=0.18,
+                       label=f"{case}: over {len(fs)} starts k nm apart (shift 0)")
+    ax.axhline(REDUCED_EDGE, color="k", ls="--", lw=1, label="reduced model (paper's), same start")
+    ax.set_xlabel("hinge shift σ [cells of the exit's ds]")
+    ax.set_ylabel("upper edge: injected at f̄ [Hz]")
+    ax.set_xlim(-0.05, 1.0)
+    ax.set_title("light rod, protocol (ii) up from 2.5 Hz, ū = 5 mm, h = 1e-4 s", fontsize=9)
+    ax.legend(fontsize=7, loc="center right")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser()
+    ap.add_argument("--cases", default=",".join(CASES))
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--report-only", action="store_true", help="run nothing: tabulate what the stores hold")
     a = ap.parse_args(argv)
-    starts = tasks_for(CASE, 4)
-    start_rows = _edges(run_or_read(starts, START_STORE, report_only=True).outcomes, starts)
-    shifted = shift_tasks()
-    shift_rows = _edges(run_or_read(shifted, STORE, report_only=a.report_only, jobs=a.jobs, progress=True,
-                                    desc="up edge over hinge phase").outcomes, shifted)
+    cases = [c.strip() for c in a.cases.split(",") if c.strip()]
+    for case in cases:             # run in the order asked
+        if not a.report_only:
+            run_or_read(shift_tasks(case), HERE / "results" / CASES[case][0], jobs=a.jobs, progress=True,
+                        desc=f"up edge over hinge phase, {case}")
     lines = ["light rod, protocol (ii) up from the 2.5 Hz orbit (60 s hold, 0.05 Hz per 15 s), u_amp = 5 mm, "
-             "oscillator drive, N = 80 grid, ds = 5 mm for ell in 0.32-0.5 m, h = 1e-4 s, contact time constant 2e-4 s",
-             "| member | hinge shift [cell] | start | outcome | injected at [Hz] | t_end [s] |",
-             "|---|---|---|---|---|---|"]
-    by_shift = {}
-    for key, r in start_rows:
-        k = int(key.split("k")[-1])
-        lines.append(f"| {key} | 0 | orbit + {k} nm | {r['outcome']} | {r['freq_critical']:.2f} | {r['t_end']:.1f} |")
-    for key, r in shift_rows:
-        j = int(key.split("s")[-1])
-        by_shift[j] = r
-        lines.append(f"| {key} | {j}/4 | orbit | {r['outcome']} | {r['freq_critical']:.2f} | {r['t_end']:.1f} |")
-
-    def dist(rows):
-        v = [r["freq_critical"] for r in rows if r is not None and r["freq_critical"] is not None]
-        return (f"median {statistics.median(v):.3f} Hz, min-max {min(v):.2f}-{max(v):.2f} Hz over {len(v)}"
-                if v else "no members")
-    lines.append("over rounding-level starts (hinge shift 0): " + dist([r for _, r in start_rows]))
-    lines.append("over hinge phase (start unperturbed): " + dist([by_shift[j] for j in sorted(by_shift)]))
-    lines.append("reduced model from the same start: 3.65 Hz (bench_edge_convergence.txt)")
-    missing = [t.key for t in shifted if t.key not in dict(shift_rows)]
-    if missing:
-        lines.append("still to run: " + ", ".join(missing))
+             "oscillator drive, N = 80 grid, h = 1e-4 s, contact time constant 2e-4 s",
+             "| case | ds at exit | member | hinge shift [cell] | start | outcome | injected at [Hz] | t_end [s] |",
+             "|---|---|---|---|---|---|---|---|"]
+    results, summary = {}, []
+    for case in CASES:
+        store, shifts = CASES[case]
+        ds = CONVERGENCE_CASES[case][0]
+        starts = tasks_for(case, 4)
+        srows = _rows(run_or_read(starts, HERE / "results" / CONVERGENCE_CASES[case][2], report_only=True).outcomes,
+                      starts)
+        tasks = shift_tasks(case)
+        hrows = _rows(run_or_read(tasks, HERE / "results" / store, report_only=True).outcomes, tasks)
+        for key, r in srows.items():
+            lines.append(f"| {case} | {ds * 1e3:g} mm | {key} | 0 | orbit + {key.split('k')[-1]} nm | {r['outcome']} | "
+                         f"{r['freq_critical']:.2f} | {r['t_end']:.1f} |")
+        for key, sigma in sorted(shifts, key=lambda x: x[1]):
+            if key in hrows:
+                r = hrows[key]
+                lines.append(f"| {case} | {ds * 1e3:g} mm | {key} | {sigma:g} | orbit | {r['outcome']} | "
+                             f"{r['freq_critical']:.2f} | {r['t_end']:.1f} |")
+        results[case] = ([(s, hrows[k]) for k, s in shifts if k in hrows], list(srows.values()))
+        summary.append(f"{case} ({ds * 1e3:g} mm): over rounding-level starts (shift 0): "
+                       + _dist([r["freq_critical"] for r in srows.values()])
+                       + "; over hinge phase (start unperturbed): " + _dist([r["freq_critical"] for r in hrows.values()]))
+        missing = [k for k, _ in shifts if k not in hrows]
+        if missing:
+            summary.append(f"{case}: still to run: " + ", ".join(missing))
+    lines += summary
+    lines.append(f"reduced model (the paper's) from the same start: {REDUCED_EDGE} Hz (bench_edge_convergence.txt)")
+    figure(results, HERE / "bench_edge_hinge_phase.png")
     print("\n".join(lines))
     return lines
 

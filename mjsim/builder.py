@@ -349,8 +349,9 @@ class BuiltModel:
 
     @property
     def shift(self) -> float:
-        """How far every hinge above the root sits off the grid, toward the tip [m] (``hinge_shift`` cells)."""
-        return hinge_offset(self.params.rod_length, self.settings)
+        """How far every hinge above the root sits off the grid, toward the tip [m] (``hinge_shift`` cells;
+        0 for the clamped cantilever, which ignores it)."""
+        return 0.0 if self.clamped else hinge_offset(self.params.rod_length, self.settings)
 
 
 def _band_pieces(rod_length: float, n_segments: int, fine_band: Optional[tuple], fine_factor: int) -> list:

@@ -91,7 +91,12 @@ def _emit(args, payload: dict, lines: list[str]) -> None:
 
 
 def _out_dir(args, required: bool = False):
-    """The --out directory, created and checked for writing before any work is done."""
+    """The --out directory (or --resume's), created and checked for writing before any work is done."""
+    resume = getattr(args, "resume", None)
+    if resume is not None:
+        if not (Path(resume) / "manifest.json").is_file():
+            raise CLIError(f"--resume = {resume!r} holds no study (no manifest.json): start one with --out DIR")
+        args.out = resume
     if not getattr(args, "out", None):
         if required:
             raise CLIError("--out DIR is required")
@@ -226,6 +231,8 @@ def _add_exec_args(p: argparse.ArgumentParser) -> None:
     g.add_argument("--jobs", type=int, help="local worker processes (default: the cores available)")
     g.add_argument("--scheduler", help="Dask scheduler address tcp://HOST:PORT (default $SLEEVE_SCHEDULER); "
                                        "runs the tasks on that cluster instead of local processes")
+    g.add_argument("--resume", metavar="DIR", help="continue the study (or ensemble) stored in DIR, which must exist: "
+                   "finished tasks are read back, the rest run (overrides --out; the same as --out DIR on it)")
 
 
 def _exec(args):
@@ -282,6 +289,7 @@ def cmd_run(args) -> int:
     p = _params(args)
     _positive("--duration", args.duration)
     _positive("--average-periods", args.average_periods, integer=True)
+    _resume_needs_ensemble(args)
     out = _out_dir(args)
     engine = _engine(args)
     start = _start(args, engine, p)
@@ -319,6 +327,11 @@ def cmd_run(args) -> int:
         lines.append(f"wrote {out}/")
     _emit(args, summary, lines)
     return 0
+
+
+def _resume_needs_ensemble(args) -> None:
+    if args.resume is not None and args.ensemble is None:
+        raise CLIError("--resume continues an ensemble: give --ensemble K as when it started")
 
 
 def _ensemble_members(args, out, engine) -> int:
@@ -382,6 +395,7 @@ def cmd_protocol(args) -> int:
     p = _params(args)
     _positive("--step-seconds", args.step_seconds)
     _positive("--hold-seconds", args.hold_seconds)
+    _resume_needs_ensemble(args)
     out = _out_dir(args)
     engine = _engine(args)
     if args.kind == "amplitude":

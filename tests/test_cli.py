@@ -135,3 +135,18 @@ def test_main_job_on_a_short_range(capsys, tmp_path):
     assert set(d["branches"]) == {"high", "island_up", "island_down"}
     for name in ("bifurcation_high.png", "bifurcation_island.png", "summary.json", "high/sweep.csv"):
         assert (tmp_path / name).exists()
+
+
+def test_resume_reads_a_finished_ensemble_back(capsys, tmp_path):
+    """--resume DIR continues the store --out DIR started: nothing that finished runs again (counted by the
+    execution summary), and a directory that holds no study, or a single run, is refused with exit 2."""
+    argv = "run --system B --freq 2.5 --duration 2 --ensemble 2 --jobs 1 --json".split()
+    assert main(argv + ["--out", str(tmp_path / "ens")]) == 0
+    first = json.loads(capsys.readouterr().out)
+    assert main(argv + ["--resume", str(tmp_path / "ens")]) == 0
+    again = json.loads(capsys.readouterr().out)
+    assert first["execution"]["resumed"] == 0 and again["execution"]["resumed"] == 2
+    assert again["outcomes"] == first["outcomes"]
+    assert main(argv + ["--resume", str(tmp_path / "none")]) == 2
+    assert main("run --system B --duration 1 --resume".split() + [str(tmp_path / "ens")]) == 2
+    assert "--resume" in capsys.readouterr().err

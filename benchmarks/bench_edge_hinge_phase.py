@@ -5,8 +5,9 @@ gamma L = 0.002 kg), oscillator drive, h = 1e-4 s, guide contact time constant 2
 cases of ``bench_edge_convergence.py``: ``graded2`` (ds = 5 mm for ell in 0.32-0.50 m) at 8 hinge phases
 and ``uniform`` (ds = 10 mm) at 4. Member sigma runs the chain with its hinges moved sigma of the exit's
 cell toward the tip (``ModelSettings.hinge_shift``; L, the mass and the start unchanged), all from the
-unperturbed 2.5 Hz reduced orbit. Beside them, members k = 1..3 of the unshifted chain whose starts differ
-by k nm in x_tip (k = 0 is the sigma = 0 member) give the rounding-level spread on the same code.
+unperturbed 2.5 Hz reduced orbit. Beside them, ``bench_edge_convergence``'s members of the unshifted chain,
+whose starts differ by k nm in x_tip, give the rounding-level spread (read from its stores; they ran on
+the code of 2026-12-16, and today's sigma = 0 member reproduces its k = 0 member's t_end bit for bit).
 
 Why: the chain's slow modulation mode, which sets this edge, moves with the hinge phase by more than the
 reduced model's margin (|mu| 0.980-1.007 over quarter-cell shifts at 2.25 Hz,
@@ -33,8 +34,6 @@ CASES = {
                 [(f"up-s{j}", j / 4) for j in range(4)] + [(f"up-s{j}o8", j / 8) for j in (1, 3, 5, 7)]),
     "uniform": ("bench_edge_hinge_phase_uniform", [(f"up-s{j}", j / 4) for j in range(4)]),
 }
-#: start members k = 1..3 (x_tip + k nm) of the unshifted chain
-STARTS = (1, 2, 3)
 
 
 def shift_tasks(case: str) -> list:
@@ -45,15 +44,6 @@ def shift_tasks(case: str) -> list:
             for key, sigma in CASES[case][1]]
 
 
-def start_tasks(case: str) -> list:
-    """The unshifted chain from starts k nm apart (the same tasks as ``bench_edge_convergence``'s)."""
-    return [t for t in tasks_for(case, 1 + max(STARTS)) if int(t.key.split("k")[-1]) in STARTS]
-
-
-def run_order(case: str) -> list:
-    """The quarter shifts, then the start members, then the eighths."""
-    shifts = shift_tasks(case)
-    return [t for t in shifts if "o8" not in t.key] + start_tasks(case) + [t for t in shifts if "o8" in t.key]
 
 
 def _rows(outs, tasks) -> dict:
@@ -103,8 +93,8 @@ def main(argv=None):
     cases = [c.strip() for c in a.cases.split(",") if c.strip()]
     for case in cases:             # run in the order asked
         if not a.report_only:
-            run_or_read(run_order(case), HERE / "results" / CASES[case][0], jobs=a.jobs, progress=True,
-                        desc=f"up edge over hinge phase and starts, {case}")
+            run_or_read(shift_tasks(case), HERE / "results" / CASES[case][0], jobs=a.jobs, progress=True,
+                        desc=f"up edge over hinge phase, {case}")
     lines = ["light rod, protocol (ii) up from the 2.5 Hz orbit (60 s hold, 0.05 Hz per 15 s), u_amp = 5 mm, "
              "oscillator drive, N = 80 grid, h = 1e-4 s, contact time constant 2e-4 s",
              "| case | ds at exit | member | hinge shift σ [cell] | start | outcome | injected at [Hz] | t_end [s] |",
@@ -113,15 +103,16 @@ def main(argv=None):
     for case in CASES:
         store, shifts = CASES[case]
         ds = CONVERGENCE_CASES[case][0]
-        starts, tasks = start_tasks(case), shift_tasks(case)
-        outs = run_or_read(starts + tasks, HERE / "results" / store, report_only=True).outcomes
+        starts, tasks = tasks_for(case, 4), shift_tasks(case)
+        srows = _rows(run_or_read(starts, HERE / "results" / CONVERGENCE_CASES[case][2], report_only=True).outcomes,
+                      starts)
+        outs = run_or_read(tasks, HERE / "results" / store, report_only=True).outcomes
         hrows = _rows(outs, tasks)
-        srows = {**({"up-k0": hrows["up-s0"]} if "up-s0" in hrows else {}), **_rows(outs, starts)}
         for key, r in srows.items():
             lines.append(f"| {case} | {ds * 1e3:g} mm | {key} | 0 | orbit + {key.split('k')[-1]} nm | {r['outcome']} | "
                          f"{r['freq_critical']:.2f} | {r['t_end']:.1f} |")
         for key, sigma in sorted(shifts, key=lambda x: x[1]):
-            if key in hrows and sigma > 0:
+            if key in hrows:
                 r = hrows[key]
                 lines.append(f"| {case} | {ds * 1e3:g} mm | {key} | {sigma:g} | orbit | {r['outcome']} | "
                              f"{r['freq_critical']:.2f} | {r['t_end']:.1f} |")
@@ -129,7 +120,7 @@ def main(argv=None):
         summary.append(f"{case} ({ds * 1e3:g} mm): over rounding-level starts (shift 0, orbit + k nm): "
                        + _dist([r["freq_critical"] for r in srows.values()])
                        + "; over hinge phase (start unperturbed): " + _dist([r["freq_critical"] for r in hrows.values()]))
-        missing = [t.key for t in run_order(case) if t.key not in outs]
+        missing = [t.key for t in tasks if t.key not in outs]
         if missing:
             summary.append(f"{case}: still to run: " + ", ".join(missing))
     lines += summary

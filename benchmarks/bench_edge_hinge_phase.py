@@ -3,7 +3,8 @@
 Protocol (ii) up (60 s hold at 2.5 Hz, then +0.05 Hz every 15 s), u_amp = 5 mm, light rod (m_L = 0.195 kg,
 gamma L = 0.002 kg), oscillator drive, h = 1e-4 s, guide contact time constant 2e-4 s, N = 80 grid, in two
 cases of ``bench_edge_convergence.py``: ``graded2`` (ds = 5 mm for ell in 0.32-0.50 m) at 8 hinge phases
-and ``uniform`` (ds = 10 mm) at 4. Member sigma runs the chain with its hinges moved sigma of the exit's
+and ``uniform`` (ds = 10 mm) at 4, and ``graded2_h5e-5`` (the same band at h = 5e-5 s) at shifts 1/4 and
+1/2 beside its two start members. Member sigma runs the chain with its hinges moved sigma of the exit's
 cell toward the tip (``ModelSettings.hinge_shift``; L, the mass and the start unchanged), all from the
 unperturbed 2.5 Hz reduced orbit. Beside them, ``bench_edge_convergence``'s members of the unshifted chain,
 whose starts differ by k nm in x_tip, give the rounding-level spread (read from its stores; they ran on
@@ -33,6 +34,8 @@ CASES = {
     "graded2": ("bench_edge_hinge_phase",
                 [(f"up-s{j}", j / 4) for j in range(4)] + [(f"up-s{j}o8", j / 8) for j in (1, 3, 5, 7)]),
     "uniform": ("bench_edge_hinge_phase_uniform", [(f"up-s{j}", j / 4) for j in range(4)]),
+    # the 5 mm band at h = 5e-5 s (sigma = 0 is the start ensemble's k = 0 member)
+    "graded2_h5e-5": ("bench_edge_hinge_phase_h5e-5", [(f"up-s{j}", j / 4) for j in (1, 2)]),
 }
 
 
@@ -62,7 +65,7 @@ def figure(results: dict, path: Path) -> None:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6.4, 3.6))
-    for (case, (shifts, starts)), color in zip(results.items(), ("tab:blue", "tab:orange")):
+    for (case, (shifts, starts)), color in zip(results.items(), ("tab:blue", "tab:orange", "tab:green")):
         ds = CONVERGENCE_CASES[case][0]
         pts = sorted((s, r["freq_critical"]) for s, r in shifts if r["freq_critical"] is not None)
         if pts:
@@ -76,7 +79,7 @@ def figure(results: dict, path: Path) -> None:
     ax.set_xlabel("hinge shift σ [cells of the exit's ds]")
     ax.set_ylabel("upper edge: injected at f̄ [Hz]")
     ax.set_xlim(-0.05, 1.0)
-    ax.set_title("light rod, protocol (ii) up from 2.5 Hz, ū = 5 mm, h = 1e-4 s", fontsize=9)
+    ax.set_title("light rod, protocol (ii) up from 2.5 Hz, ū = 5 mm (h = 1e-4 s unless named)", fontsize=9)
     ax.legend(fontsize=7, loc="center right")
     ax.grid(alpha=0.3)
     fig.tight_layout()
@@ -96,14 +99,14 @@ def main(argv=None):
             run_or_read(shift_tasks(case), HERE / "results" / CASES[case][0], jobs=a.jobs, progress=True,
                         desc=f"up edge over hinge phase, {case}")
     lines = ["light rod, protocol (ii) up from the 2.5 Hz orbit (60 s hold, 0.05 Hz per 15 s), u_amp = 5 mm, "
-             "oscillator drive, N = 80 grid, h = 1e-4 s, contact time constant 2e-4 s",
+             "oscillator drive, N = 80 grid, h = 1e-4 s unless the case says 5e-5, contact time constant 2e-4 s",
              "| case | ds at exit | member | hinge shift σ [cell] | start | outcome | injected at [Hz] | t_end [s] |",
              "|---|---|---|---|---|---|---|---|"]
     results, summary = {}, []
     for case in CASES:
         store, shifts = CASES[case]
         ds = CONVERGENCE_CASES[case][0]
-        starts, tasks = tasks_for(case, 4), shift_tasks(case)
+        starts, tasks = tasks_for(case, 4 if case != "graded2_h5e-5" else 2), shift_tasks(case)
         srows = _rows(run_or_read(starts, HERE / "results" / CONVERGENCE_CASES[case][2], report_only=True).outcomes,
                       starts)
         outs = run_or_read(tasks, HERE / "results" / store, report_only=True).outcomes

@@ -123,6 +123,9 @@ def main(argv=None):
         summary.append(f"{case} ({ds * 1e3:g} mm): over rounding-level starts (shift 0, orbit + k nm): "
                        + _dist([r["freq_critical"] for r in srows.values()])
                        + "; over hinge phase (start unperturbed): " + _dist([r["freq_critical"] for r in hrows.values()]))
+        pooled = [r["freq_critical"] for r in srows.values()] + [r["freq_critical"] for k, r in hrows.items()
+                                                                 if k != "up-s0"]   # up-s0 is up-k0's run
+        summary.append(f"{case}: pooled, every distinct member: " + _dist(pooled))
         missing = [t.key for t in tasks if t.key not in outs]
         if missing:
             summary.append(f"{case}: still to run: " + ", ".join(missing))

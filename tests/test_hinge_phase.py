@@ -113,3 +113,15 @@ def test_hinge_phase_members():
         members(eng, start, 2, over="hinges")
     with pytest.raises(ParameterError, match="ensemble"):
         members(eng, start, 0, over="hinge-phase")
+
+
+def test_hinge_phase_ensemble_runs_the_shifted_chains(tmp_path):
+    """Two members at shifts 0 and 1/2 through the execution layer: both sustained for 1 s, their ell_mean
+    apart (the shift changes the trajectory) by less than the cell detent could move a height (0.5 %)."""
+    from reduced.ensemble import run_ensemble
+
+    s = run_ensemble(MujocoEngine(), LIGHT, OrbitStart(), 1.0, 2, tmp_path, average_periods=2, over="hinge-phase",
+                     jobs=1)
+    assert s["over"] == "hinge-phase" and s["sustained"] == 2
+    a, b = s["ell_mean_survivors"]["values"]
+    assert a != b and abs(a / b - 1) < 0.005

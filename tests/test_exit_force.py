@@ -122,3 +122,38 @@ def test_the_chains_exit_has_a_cell_ripple_and_the_flare_explains_part_of_its_fo
     assert min(flare.amplitude[2:]) > 0.01
     assert all(a > 10 * e for a, e in zip(flare.amplitude[2:], flare.amplitude_error[2:]))
     assert flare.force_rms < 0.95 * sharp.force_rms
+
+
+#: The baseline chain's fitted exit drag (5 mm band, h = 5e-5 s, contact time constant 2e-4 s, 2.25 Hz;
+#: benchmarks/bench_dynamic_detent.txt): -(drag + drag_theta2 theta_L^2) ell' [N].
+CHAIN_DRAG = dict(drag=0.100, drag_theta2=-0.367)
+
+
+def test_the_measured_exit_drag_destabilises_the_modulation_pair_and_lowers_the_edge():
+    """An axial drag at the exit makes the orbit's slow modulation less stable (benchmarks/bench_exit_drag.txt):
+    the constant term alone takes |mu| at 2.5 Hz from 0.991 past 1 (measured 1.003), the fitted drag to 0.997
+    (the chain's mean over hinge phases: 1.000); and protocol (ii) up from 2.5 Hz loses the rod at 3.1 Hz
+    instead of 3.65 Hz. Bounds: half the measured shifts, so a drag of the wrong sign or none fails."""
+    from reduced.engine import ReducedEngine
+    from reduced.flare import Flare
+    from reduced.floquet import floquet_scan
+    from reduced.sweep import frequency_protocol
+
+    p = LIGHT.replace(freq=2.5)
+    mods = {}
+    for name, det in (("none", None), ("drag", Detent(scale=0.0, **CHAIN_DRAG)),
+                      ("constant", Detent(scale=0.0, drag=CHAIN_DRAG["drag"]))):
+        scan = floquet_scan(p, [2.0, 2.25, 2.5], flare=Flare(), detent=det)
+        assert scan[-1].freq == 2.5
+        mods[name] = scan[-1].modulation()[0]
+    assert mods["none"] < 0.992
+    assert mods["drag"] - mods["none"] > 0.5 * (0.9969 - 0.9909)
+    assert mods["constant"] - mods["none"] > 0.5 * (1.003 - 0.9909)
+
+    def edge(det):
+        r = frequency_protocol(p, 4.0, initial=OrbitStart(), progress=False,
+                               engine=ReducedEngine(flare=Flare(), detent=det))
+        return r.critical_value
+
+    plain, dragged = edge(None), edge(Detent(scale=0.0, **CHAIN_DRAG))
+    assert plain >= 3.6 and plain - dragged > 0.5 * (3.65 - 3.1)

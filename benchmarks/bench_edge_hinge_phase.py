@@ -53,6 +53,26 @@ def _rows(outs, tasks) -> dict:
     return {t.key: outs[t.key].value["row"] for t in tasks if t.key in outs and outs[t.key].status == "done"}
 
 
+#: start members stored per case (bench_edge_convergence ran 2 at h = 5e-5 s)
+START_MEMBERS = {"graded2": 4, "uniform": 4, "graded2_h5e-5": 2}
+
+
+def case_rows(case: str) -> tuple:
+    """(start members' rows, hinge-shift members' rows, shift tasks not yet stored) of ``case``, read from
+    the stores: {key: protocol row}."""
+    starts, tasks = tasks_for(case, START_MEMBERS[case]), shift_tasks(case)
+    srows = _rows(run_or_read(starts, HERE / "results" / CONVERGENCE_CASES[case][2], report_only=True).outcomes,
+                  starts)
+    hrows = _rows(run_or_read(tasks, HERE / "results" / CASES[case][0], report_only=True).outcomes, tasks)
+    return srows, hrows, [t.key for t in tasks if t.key not in hrows]
+
+
+def pooled(case: str) -> list:
+    """f_cr [Hz] of every distinct member of ``case`` (up-s0 is up-k0's run)."""
+    srows, hrows, _ = case_rows(case)
+    return [r["freq_critical"] for r in srows.values()] + [r["freq_critical"] for k, r in hrows.items() if k != "up-s0"]
+
+
 def _dist(v) -> str:
     v = [x for x in v if x is not None]
     return (f"median {statistics.median(v):.3f} Hz, min-max {min(v):.2f}-{max(v):.2f} Hz over {len(v)}"
@@ -104,13 +124,9 @@ def main(argv=None):
              "|---|---|---|---|---|---|---|---|"]
     results, summary = {}, []
     for case in CASES:
-        store, shifts = CASES[case]
+        shifts = CASES[case][1]
         ds = CONVERGENCE_CASES[case][0]
-        starts, tasks = tasks_for(case, 4 if case != "graded2_h5e-5" else 2), shift_tasks(case)
-        srows = _rows(run_or_read(starts, HERE / "results" / CONVERGENCE_CASES[case][2], report_only=True).outcomes,
-                      starts)
-        outs = run_or_read(tasks, HERE / "results" / store, report_only=True).outcomes
-        hrows = _rows(outs, tasks)
+        srows, hrows, missing = case_rows(case)
         for key, r in srows.items():
             lines.append(f"| {case} | {ds * 1e3:g} mm | {key} | 0 | orbit + {key.split('k')[-1]} nm | {r['outcome']} | "
                          f"{r['freq_critical']:.2f} | {r['t_end']:.1f} |")
@@ -123,10 +139,7 @@ def main(argv=None):
         summary.append(f"{case} ({ds * 1e3:g} mm): over rounding-level starts (shift 0, orbit + k nm): "
                        + _dist([r["freq_critical"] for r in srows.values()])
                        + "; over hinge phase (start unperturbed): " + _dist([r["freq_critical"] for r in hrows.values()]))
-        pooled = [r["freq_critical"] for r in srows.values()] + [r["freq_critical"] for k, r in hrows.items()
-                                                                 if k != "up-s0"]   # up-s0 is up-k0's run
-        summary.append(f"{case}: pooled, every distinct member: " + _dist(pooled))
-        missing = [t.key for t in tasks if t.key not in outs]
+        summary.append(f"{case}: pooled, every distinct member: " + _dist(pooled(case)))
         if missing:
             summary.append(f"{case}: still to run: " + ", ".join(missing))
     lines += summary

@@ -18,7 +18,6 @@ Beside them, the chain's own upper edges at the same numerics (``bench_edge_conv
 Run: ``python benchmarks/bench_exit_drag.py``; output benchmarks/bench_exit_drag.txt.
 """
 import dataclasses
-import math
 import statistics
 from pathlib import Path
 
@@ -31,12 +30,9 @@ from reduced.sweep import frequency_grid, frequency_protocol
 
 from bench_dynamic_detent import EXIT_RUNS, detent_from, exit_tasks
 from bench_edge_convergence import LIGHT, PROTOCOL
+from bench_edge_hinge_phase import pooled
 
 HERE = Path(__file__).resolve().parent
-#: the chain's upper edges [Hz] at the exit fits' numerics, from the stores named (None: not run)
-CHAIN_EDGES = {
-    "tc2e-4": ("bench_edge_conv_graded2_h5e-5", "bench_edge_hinge_phase_h5e-5"),
-}
 
 
 def edge(engine) -> tuple:
@@ -46,28 +42,16 @@ def edge(engine) -> tuple:
     return r.outcome, r.critical_value
 
 
-def ns_point(detent) -> str:
+def ns_point(detent, flare=Flare()) -> str:
     """The modulation pair's crossing [Hz] along 2.0-4.0 Hz, or where the scan ended without one (the
     settling run lost the rod, or Newton failed: past the crossing of a noisy torus)."""
-    scan = floquet_scan(LIGHT, frequency_grid(2.0, 4.0, 0.05), flare=Flare(), detent=detent)
+    scan = floquet_scan(LIGHT, frequency_grid(2.0, 4.0, 0.05), flare=flare, detent=detent)
     ns = neimark_sacker(scan)
     if scan and scan[0].modulation()[0] >= 1.0:
         return f"<= {scan[0].freq:.2f} (past it at the scan's start)"
     if ns is not None:
         return f"{ns:.2f}"
     return f"none to {scan[-1].freq:.2f} (scan ended)" if scan else "no orbit at 2.0"
-
-
-def chain_edges() -> list:
-    vals = []
-    for store in CHAIN_EDGES["tc2e-4"]:
-        tdir = HERE / "results" / store / "tasks"
-        for f in sorted(tdir.glob("*.json")) if tdir.exists() else []:
-            import json
-            d = json.loads(f.read_text())
-            if d.get("status") == "done":
-                vals.append((store, f.stem, d["value"]["row"]["freq_critical"]))
-    return vals
 
 
 def main() -> list:
@@ -91,7 +75,7 @@ def main() -> list:
         print(lines[-1], flush=True)
 
     out, f = edge(ReducedEngine())
-    lines.append(f"| paper's model (sharp exit) | 0 | 0 | 3.22 (README) | {out} | {f} |")
+    lines.append(f"| paper's model (sharp exit) | 0 | 0 | {ns_point(None, flare=None)} | {out} | {f} |")
     row("flare alone", None)
     for name, fit in fits.items():
         det = detent_from(fit)
@@ -103,14 +87,13 @@ def main() -> list:
         row("baseline: drag's theta_L^2 term only", dataclasses.replace(base, drag=0.0))
         for s in (0.5, 1.5):
             row(f"baseline drag x {s:g}", dataclasses.replace(base, drag=s * base.drag, drag_theta2=s * base.drag_theta2))
-    ce = chain_edges()
-    if ce:
-        v = [x[2] for x in ce if x[2] is not None]
-        lines.append(f"chain, 5 mm band, h = 5e-5 s, contact time constant 2e-4 s (the baseline fit's numerics): "
-                     + ", ".join(f"{k} {x}" for _, k, x in ce)
-                     + (f" Hz; median {statistics.median(v):.3f} Hz" if v else ""))
-    lines.append("chain, 5 mm band, h = 1e-4 s: 2.90-3.05 Hz over 7 members (starts and hinge phases, "
-                 "bench_edge_hinge_phase.txt); 2.5 mm band, h = 1e-4 s: 2.90, 2.95 Hz (bench_edge_convergence.txt)")
+    def chain(case):
+        v = [x for x in pooled(case) if x is not None]
+        return f"{', '.join(f'{x:.2f}' for x in v)} Hz (median {statistics.median(v):.3f} Hz)" if v else "not run"
+    lines.append("chain, 5 mm band, h = 5e-5 s, contact time constant 2e-4 s (the baseline fit's numerics): "
+                 + chain("graded2_h5e-5"))
+    lines.append("chain, 5 mm band, h = 1e-4 s: " + chain("graded2") + "; 10 mm uniform, h = 1e-4 s: " + chain("uniform")
+                 + " (starts and hinge phases, bench_edge_hinge_phase.txt)")
     print("\n".join(lines))
     return lines
 

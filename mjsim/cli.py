@@ -136,7 +136,8 @@ def _add_engine_args(p: argparse.ArgumentParser) -> None:
 
 
 def _add_ensemble_over(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--ensemble-over", choices=("start", "hinge-phase"), default="start",
+    from reduced.ensemble import ENSEMBLE_KINDS
+    p.add_argument("--ensemble-over", choices=ENSEMBLE_KINDS, default="start",
                    help="what the --ensemble members differ in: start (tip 1e-9 m apart, default) or hinge-phase "
                         "(mujoco: member j's hinges shifted j/K of the exit's cell)")
 

@@ -37,6 +37,7 @@ from typing import Optional
 import numpy as np
 
 from reduced.detent import Detent
+from reduced.ensemble import ENSEMBLE_KINDS, members
 from reduced.engine import EngineState, MassContinuationStart, OrbitStart, ReducedEngine, orbit_tip_state
 from reduced.execution import Task, run_tasks
 from reduced.flare import Flare
@@ -149,8 +150,8 @@ class CrosscheckConfig:
                      "protocol_freq", "mass_settle_seconds", "mass_step"))
         if not (isinstance(self.ensemble, int) and 1 <= self.ensemble <= 256):
             raise ParameterError(f"ensemble = {self.ensemble!r} must be an integer in [1, 256]")
-        if self.ensemble_over not in ("start", "hinge-phase"):
-            raise ParameterError(f"ensemble_over = {self.ensemble_over!r} must be 'start' or 'hinge-phase'")
+        if self.ensemble_over not in ENSEMBLE_KINDS:
+            raise ParameterError(f"ensemble_over = {self.ensemble_over!r} must be one of {', '.join(ENSEMBLE_KINDS)}")
         if not (isinstance(self.reduced_ensemble, int) and 1 <= self.reduced_ensemble <= 256):
             raise ParameterError(f"reduced_ensemble = {self.reduced_ensemble!r} must be an integer in [1, 256]")
         if not (self.freq_down_stop < self.protocol_freq < self.freq_up_stop):
@@ -300,7 +301,6 @@ def light_tasks(cfg: CrosscheckConfig) -> tuple[list, dict]:
             tasks.append(Task(f"light-ringdown-{eng.name}-{_fkey(f)}", "reduced.tasks:ringdown",
                               dict(engine=eng, params=p.replace(freq=f), duration=cfg.ringdown_seconds,
                                    label="light")))
-    from reduced.ensemble import members
     for direction in ("up", "down"):
         for eng, k_max, over in ((red, cfg.reduced_ensemble, "start"), (mj, cfg.ensemble, cfg.ensemble_over)):
             for k, (e, s) in enumerate(members(eng, OrbitStart(), k_max, over, PERTURBATION)):

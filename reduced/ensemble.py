@@ -8,8 +8,8 @@ Two kinds of member (``over``):
 - ``'hinge-phase'``: member k runs the engine with its hinges moved k/K of a cell toward the tip
   (``engine.with_hinge_shift``; the MuJoCo chain only), from the same start. The chain's slow mode, and
   with it the upper island edge, depends on where its hinges cross the exit
-  (benchmarks/bench_dynamic_detent.txt, benchmarks/bench_edge_hinge_phase.txt), which rounding-level
-  perturbations do not sample.
+  (benchmarks/bench_dynamic_detent.txt); for the upper edge these members spread as far as perturbed
+  starts do (benchmarks/bench_edge_hinge_phase.txt).
 
 Both are reproducible. Outputs: the fraction of members still sustained against time (a survival curve),
 ell_mean over the survivors, thresholds as median and min-max. Members run through

@@ -68,6 +68,18 @@ def tasks_for(case: str, members: int) -> list:
             for k in range(members)]
 
 
+def _previous_rows(path: Path) -> dict:
+    """{case: its table row} from an earlier output (empty where there is none)."""
+    if not path.exists():
+        return {}
+    out = {}
+    for line in path.read_text().splitlines():
+        cells = [c.strip() for c in line.split("|")]
+        if len(cells) > 2 and cells[1] in CASES:
+            out[cells[1]] = line
+    return out
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--cases", default=",".join(CASES))
@@ -102,10 +114,18 @@ def main(argv=None):
                      f"{', '.join(f'{c:.2f}' for c in crit) or '-'} | {med} | "
                      f"{statistics.median(det):.3f} ({min(det):.2f}-{max(det):.2f}) |")
         print(lines[-1], flush=True)
+    # the cases not run here keep their rows from the previous output (in the table's case order)
+    previous = _previous_rows(HERE / "bench_edge_convergence.txt")
+    kept = [c for c in CASES if c not in cases and c in previous]
+    rows = {c: previous[c] for c in kept}
+    rows.update({c: l for c, l in zip(cases, lines[3:])})
+    lines[3:] = [rows[c] for c in CASES if c in rows]
     lines.append("paper's model (no detent) from the same start: 3.65 Hz; each ds's detent is its own measured static "
                  "table (reduced.detent.Detent.for_chain, benchmarks/bench_eshelby.txt)")
-    if set(CASES) - set(cases):
-        lines.append("not in this table: " + ", ".join(c for c in CASES if c not in cases))
+    if kept:
+        lines.append("rows kept from the previous output, not rerun by this invocation: " + ", ".join(kept))
+    if set(CASES) - set(cases) - set(kept):
+        lines.append("not in this table: " + ", ".join(c for c in CASES if c not in cases and c not in kept))
     print("\n".join(lines))
     return lines
 

@@ -19,6 +19,12 @@ model rerun with zeta + zeta_num, zeta_num = pi f h measured by free decay in
 ``benchmarks/bench_validation.txt``), the 2 g rod's distributed inertia (reduced model under
 ``rayleigh``), the guide's flare (the reduced model with ``reduced.flare``), and the chain's ds (a run at 2N).
 
+The light rod's edges get an account of their own (:func:`exit_drag_edges`): the axial force the chain's tip
+feels beyond the reduced model's is fitted on the chain's own trajectory (:func:`reduced.detent.fit_exit_force`,
+a run from the ringdown's start at ``exit_fit_freq``), and the reduced model with the flare and that fitted exit
+(its drag alone, and drag with cell ripple) runs the same protocols. Nothing in it is fitted to an edge. The
+same fit on the reduced model's own trajectory (with the flare) is its null control.
+
 Everything is a set of tasks for :func:`reduced.execution.run_tasks` (local processes, or Dask), stored
 in the output directory and resumable. :func:`write_report` turns the store into ``crosscheck.json``,
 ``report.md`` and figures.
@@ -57,6 +63,11 @@ PERTURBATION = 1e-9
 
 #: Periods the reduced model settles at each frequency of its own continuation when no fresh orbit exists.
 CONTINUATION_SETTLE_PERIODS = 400
+
+#: Seconds the exit-force fit leaves out at the start of its run (the start's transient) [s].
+EXIT_FIT_SKIP = 2.0
+#: Samples per period of the exit-force runs: the fit differentiates the tip velocity (~100 or more needed).
+EXIT_FIT_SAMPLES = 400
 
 
 @dataclass(frozen=True)
@@ -106,6 +117,11 @@ class CrosscheckConfig:
         stability of the sustained orbit, which sets the upper edge); empty: none.
     ringdown_seconds : float
         Length of each ringdown [s] (at least 92 periods).
+    exit_fit_freq : float
+        Frequency [Hz] of the run on which the exit force of each engine is fitted (:func:`exit_drag_edges`);
+        0: none.
+    exit_fit_seconds : float
+        Length of that run [s] (the fit leaves out its first 2 s).
     quick : bool
         Marks a quick (not converged) run in the report.
     """
@@ -143,6 +159,8 @@ class CrosscheckConfig:
     audit_periods: int = 8
     ringdown_freqs: tuple = (2.25, 2.5)
     ringdown_seconds: float = 80.0
+    exit_fit_freq: float = 2.25
+    exit_fit_seconds: float = 30.0
     quick: bool = False
 
     def __post_init__(self) -> None:
@@ -162,6 +180,12 @@ class CrosscheckConfig:
         for f in tuple(self.height_freqs) + tuple(self.real_freqs) + tuple(self.ringdown_freqs):
             if not (math.isfinite(f) and 0.1 <= f <= 100):
                 raise ParameterError(f"frequency {f!r} Hz is outside [0.1, 100] Hz")
+        if not (self.exit_fit_freq == 0 or (math.isfinite(self.exit_fit_freq) and 0.1 <= self.exit_fit_freq <= 100)):
+            raise ParameterError(f"exit_fit_freq = {self.exit_fit_freq!r} Hz must be 0 (none) or lie in [0.1, 100] Hz")
+        if self.exit_fit_freq and not (math.isfinite(self.exit_fit_seconds)
+                                       and self.exit_fit_seconds - EXIT_FIT_SKIP >= 4.0 / self.exit_fit_freq):
+            raise ParameterError(f"exit_fit_seconds = {self.exit_fit_seconds!r} s must exceed the fit's skipped "
+                                 f"{EXIT_FIT_SKIP} s by at least 4 periods at {self.exit_fit_freq} Hz")
         for f in self.ringdown_freqs:
             if not self.ringdown_seconds * f >= 92:
                 raise ParameterError(f"ringdown_seconds = {self.ringdown_seconds!r} s must cover at least 92 periods "
@@ -188,8 +212,14 @@ class CrosscheckConfig:
         return get_preset(self.real_system, u_amp=self.u_amp, zeta=self.zeta, freq=self.protocol_freq,
                           lumping=lumping, **over)
 
-    def mujoco(self, n_segments: Optional[int] = None) -> MujocoEngine:
-        return MujocoEngine(n_segments=n_segments or self.n_segments, timestep=self.timestep)
+    def mujoco(self, n_segments: Optional[int] = None, samples_per_period: int = 100) -> MujocoEngine:
+        return MujocoEngine(n_segments=n_segments or self.n_segments, timestep=self.timestep,
+                            samples_per_period=samples_per_period)
+
+    def flare(self) -> Optional[Flare]:
+        """The chain's guide flare as the reduced model's :class:`~reduced.flare.Flare` (None for a sharp exit)."""
+        g = self.mujoco().model_settings().guide
+        return Flare(g.flare_radius, g.flare_height) if g.flare_radius > 0 and g.exit_shape == "ellipsoid" else None
 
     def protocol_kw(self, direction: str) -> dict:
         stop = self.freq_up_stop if direction == "up" else self.freq_down_stop
@@ -202,7 +232,14 @@ class CrosscheckConfig:
         d = dataclasses.asdict(self)
         if self.ensemble_over == "start":
             d.pop("ensemble_over")
+        # the exit fit's fields where they are at their defaults, for the same reason
+        for name in ("exit_fit_freq", "exit_fit_seconds"):
+            if d[name] == _FIELD_DEFAULTS[name]:
+                d.pop(name)
         return d
+
+
+_FIELD_DEFAULTS = {f.name: f.default for f in dataclasses.fields(CrosscheckConfig)}
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -301,6 +338,15 @@ def light_tasks(cfg: CrosscheckConfig) -> tuple[list, dict]:
             tasks.append(Task(f"light-ringdown-{eng.name}-{_fkey(f)}", "reduced.tasks:ringdown",
                               dict(engine=eng, params=p.replace(freq=f), duration=cfg.ringdown_seconds,
                                    label="light")))
+    if cfg.exit_fit_freq:
+        f, fl = cfg.exit_fit_freq, cfg.flare()
+        ds = p.rod_length / cfg.n_segments
+        # the chain, and the reduced model with the same flare as the fit's null control
+        for eng in (ReducedEngine(steps_per_period=EXIT_FIT_SAMPLES, samples_per_period=EXIT_FIT_SAMPLES, flare=fl),
+                    cfg.mujoco(samples_per_period=EXIT_FIT_SAMPLES)):
+            tasks.append(Task(f"light-exit-{eng.name}-{_fkey(f)}", "reduced.tasks:exit_force",
+                              dict(engine=eng, params=p.replace(freq=f), duration=cfg.exit_fit_seconds, ds=ds,
+                                   flare=fl, skip=EXIT_FIT_SKIP, label="light")))
     for direction in ("up", "down"):
         for eng, k_max, over in ((red, cfg.reduced_ensemble, "start"), (mj, cfg.ensemble, cfg.ensemble_over)):
             for k, (e, s) in enumerate(members(eng, OrbitStart(), k_max, over, PERTURBATION)):
@@ -471,6 +517,73 @@ def damping_corrected_edges(cfg: CrosscheckConfig, outcomes: dict) -> Optional[d
     return out
 
 
+def _ns_text(scan) -> dict:
+    """The Neimark-Sacker point of a Floquet scan, and how the scan ended where it has none."""
+    from reduced.floquet import neimark_sacker
+    if not scan:
+        return {"neimark_sacker": None, "scan": "no orbit at the scan's first frequency"}
+    if scan[0].modulation()[0] >= 1.0:
+        return {"neimark_sacker": None, "scan": f"past it at the scan's first frequency, {scan[0].freq:.2f} Hz"}
+    ns = neimark_sacker(scan)
+    return {"neimark_sacker": ns, "scan": "crossed" if ns is not None else f"none up to {scan[-1].freq:.2f} Hz (the scan ended there)"}
+
+
+def exit_drag_edges(cfg: CrosscheckConfig, outcomes: dict) -> Optional[dict]:
+    """The light rod's edges in the reduced model with the exit each engine's own run measures.
+
+    Each engine's exit-force fit (task ``light-exit-<engine>-<f>``, :func:`reduced.detent.fit_exit_force`
+    against the reduced model with the flare) becomes a :class:`~reduced.detent.Detent`; the reduced model
+    with the flare and that exit runs protocol (ii) up and down from the same orbit as the cross-check's
+    reduced members, and its modulation pair is followed up from ``exit_fit_freq`` (Neimark-Sacker point).
+    Models: the flare alone (the reference), the chain's fitted drag alone, its fitted drag with the fitted
+    cell ripple (the reduced model's own fit, the null control, is reported but adds no rows). Nothing is fitted to an edge. None where no fit is stored.
+
+    Returns
+    -------
+    dict with ``fits`` ({engine: the fit's scalars}) and ``rows`` (one per model: source engine, model,
+    drag [N s/m], drag_theta2 [N s/(m rad^2)], up/down f_cr [Hz] and outcomes, Neimark-Sacker [Hz]).
+    """
+    from reduced.detent import ExitForceFit
+    from reduced.floquet import floquet_scan
+    from reduced.sweep import frequency_grid, frequency_protocol
+
+    if not cfg.exit_fit_freq:
+        return None
+    fits = {}
+    for eng in ("reduced", "mujoco"):
+        o = outcomes.get(f"light-exit-{eng}-{_fkey(cfg.exit_fit_freq)}")
+        if o is not None and o.status == "done" and o.value and o.value.get("fit"):
+            fits[eng] = ExitForceFit.from_dict(o.value["fit"])
+    if not fits:
+        return None
+    fl, p = cfg.flare(), cfg.light_params()
+    grid = frequency_grid(min(cfg.exit_fit_freq, cfg.protocol_freq), cfg.freq_up_stop, max(cfg.freq_step, 0.05))
+    models = [("reduced", "flare alone", None)]
+    for eng, fit in fits.items():
+        if eng == "reduced":        # the null control: its fit is reported, its (zero) exit adds no rows
+            continue
+        det = fit.detent()
+        models += [(eng, "flare + fitted drag", dataclasses.replace(det, scale=0.0)),
+                   (eng, "flare + fitted drag and ripple", det)]
+    rows = []
+    for source, model, det in models:
+        row = {"source": source, "model": model, "drag": 0.0 if det is None else det.drag,
+               "drag_theta2": 0.0 if det is None else det.drag_theta2}
+        red = ReducedEngine(flare=fl, detent=det)
+        for direction in ("up", "down"):
+            kw = cfg.protocol_kw(direction)
+            r = frequency_protocol(p, kw.pop("freq_stop"), engine=red, initial=OrbitStart(), progress=False, **kw)
+            row[direction], row[f"{direction}_outcome"] = r.critical_value, r.outcome
+        try:
+            row.update(_ns_text(floquet_scan(p, grid, flare=fl, detent=det)))
+        except ParameterError as e:
+            row.update(neimark_sacker=None, scan=f"Newton failed ({e})")
+        rows.append(row)
+    return {"fit_freq": cfg.exit_fit_freq, "fit_seconds": cfg.exit_fit_seconds, "rows": rows,
+            "fits": {eng: {k: v for k, v in f.to_dict().items() if isinstance(v, (int, float))} | {
+                "amplitude": list(f.amplitude)} for eng, f in fits.items()}}
+
+
 def error_budget(cfg: CrosscheckConfig, outcomes: dict) -> list:
     """Term-by-term account of the light rod's height residual (MuJoCo - reduced) at each frequency."""
     from reduced.tasks import height
@@ -479,8 +592,7 @@ def error_budget(cfg: CrosscheckConfig, outcomes: dict) -> list:
     p = cfg.light_params()
     st_mj = cfg.mujoco().model_settings()
     h = st_mj.timestep
-    g = st_mj.guide
-    fl = Flare(g.flare_radius, g.flare_height) if g.flare_radius > 0 and g.exit_shape == "ellipsoid" else None
+    fl = cfg.flare()
     for f in cfg.height_freqs:
         k_mj, k_red = f"light-height-mujoco-{_fkey(f)}", f"light-height-reduced-{_fkey(f)}"
         if k_mj not in outcomes or k_red not in outcomes:

@@ -4,7 +4,8 @@ Figures (PNG, SI units on the axes):
 
 * ``heights.png``: ell_mean with ell_min/ell_max bars against bar f for every engine and lumping rule, with
   the asymptotic ell_m^+- and ell_c; light rod and real rod;
-* ``edges.png``: the island's edges under protocol (ii), each member a dot, the median a bar;
+* ``edges.png``: the island's edges under protocol (ii), each member a dot, the median a bar; the reduced
+  model with the exit fitted on the chain (:func:`mjsim.crosscheck.exit_drag_edges`) as diamonds;
 * ``ell_t.png``: ell(t) of both engines from the same start at ``protocol_freq``;
 * ``eshelby.png``: the chain's measured axial contact force against M^2/(2B) from its own exit moment.
 """
@@ -37,7 +38,8 @@ def _rows(outcomes: dict, prefix: str) -> list:
 def write_report(cfg, out: Path, outcomes: dict, starts: dict, missing=None) -> dict:
     """Write figures and ``report.md`` in ``out``; return the summary that goes to ``crosscheck.json``.
     ``missing``: keys of tasks not yet finished (listed in the report)."""
-    from .crosscheck import _edges, _fkey, best_fit_delta_mass, damping_corrected_edges, error_budget, stability
+    from .crosscheck import (_edges, _fkey, best_fit_delta_mass, damping_corrected_edges, error_budget,
+                             exit_drag_edges, stability)
 
     out = Path(out)
     light = {}
@@ -56,6 +58,7 @@ def write_report(cfg, out: Path, outcomes: dict, starts: dict, missing=None) -> 
                      if k.startswith("light-audit") and o.status == "done"), key=lambda r: r["freq"])
     corrected = damping_corrected_edges(cfg, outcomes)
     stab = stability(cfg, outcomes)
+    exit_drag = exit_drag_edges(cfg, outcomes)
     real = {}
     real_edges = _edges(outcomes, "real-") if cfg.real_rod else {}
     cont = {k: o.value["row"] for k, o in outcomes.items()
@@ -77,11 +80,11 @@ def write_report(cfg, out: Path, outcomes: dict, starts: dict, missing=None) -> 
             real[_fkey(f)] = row
     summary = {"config": cfg.to_dict(), "quick": cfg.quick, "light_rod": {"heights": light, "edges": edges_light,
                "error_budget": budget, "dissipation": audits, "damping_corrected_reduced_edges": corrected,
-               "stability": stab}, "real_rod": {"heights": real, "edges": real_edges,
+               "stability": stab, "exit_drag": exit_drag}, "real_rod": {"heights": real, "edges": real_edges,
                                                      "mass_continuation": cont}}
     if missing:
         summary["missing_tasks"] = list(missing)
-    figs = _figures(cfg, out, outcomes, light, real, edges_light, real_edges)
+    figs = _figures(cfg, out, outcomes, light, real, edges_light, real_edges, exit_drag)
     summary["figures"] = [str(f.name) for f in figs]
     write_text_atomic(out / "report.md", _markdown(cfg, summary))
     return summary
@@ -89,7 +92,7 @@ def write_report(cfg, out: Path, outcomes: dict, starts: dict, missing=None) -> 
 
 # ---------------------------------------------------------------------------------------------------
 
-def _figures(cfg, out, outcomes, light, real, edges_light, real_edges) -> list:
+def _figures(cfg, out, outcomes, light, real, edges_light, real_edges, exit_drag=None) -> list:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -143,6 +146,12 @@ def _figures(cfg, out, outcomes, light, real, edges_light, real_edges) -> list:
                     ax.plot([dist["median"]] * 2, [y - 0.3, y + 0.3], "k-", lw=2)
                 labels.append(f"{name} {direction}: {who}")
                 y += 1
+            if name == "light" and exit_drag:
+                for r in exit_drag["rows"]:
+                    if r["source"] == "mujoco" and r.get(direction) is not None:
+                        ax.plot([r[direction]], [y], "D", color="tab:olive", ms=6)
+                        labels.append(f"light {direction}: reduced, {r['model']} (chain's fit)")
+                        y += 1
     ax.set_yticks(range(len(labels))); ax.set_yticklabels(labels, fontsize=7)
     ax.set_xlabel("f_cr: frequency in force at injection [Hz]")
     ax.set_title("island edges, protocol (ii): members (dots), median (bar)", fontsize=10)
@@ -187,6 +196,42 @@ def _edge_table(L: list, edges: dict, who_title: str) -> None:
             cens = f" (+{d['censored']} sustained to the limit)" if d.get("censored") else ""
             L.append(f"| {direction} | {who} | {d['n']}{cens} | {_fmt(d['median'], '.2f')} | {_fmt(d['min'], '.2f')}–"
                      f"{_fmt(d['max'], '.2f')} | {', '.join(_fmt(v, '.2f', 'beyond the limit') for v in d['values'])} |")
+    L.append("")
+
+
+def _exit_drag_section(L: list, xd, edges: dict) -> None:
+    """The reduced model with the exit measured on each engine's own trajectory, beside the chain's edges."""
+    if not xd:
+        return
+    L.append("### What the chain's exit adds: the reduced model with the exit force fitted on the chain\n")
+    L.append(f"The axial force each engine's tip feels beyond the reduced model's (with the flare) is fitted on "
+             f"{xd['fit_seconds']:g} s of its own run at {xd['fit_freq']:g} Hz from the ringdown's start "
+             "(`reduced.detent.fit_exit_force`): a smooth part, a cell ripple and a drag −(d₀ + d₂θ_L²)ℓ'. "
+             "The reduced model with the flare and that fitted exit then runs the same protocols; nothing in it "
+             "is fitted to an edge. The fit on the reduced model's own run is the null control: its drag should "
+             "be ~0.\n")
+    L.append("| fitted on | drag d₀ [N s/m] | d₂ [N s/(m rad²)] | ripple / M²/(2B), upper quartile | residual rms [N] |")
+    L.append("|---|---|---|---|---|")
+    for eng, f in xd["fits"].items():
+        L.append(f"| {eng} | {f['drag']:.4f} ± {f['drag_error']:.4f} | {f['drag_theta2']:+.3f} ± "
+                 f"{f['drag_theta2_error']:.3f} | {f['amplitude'][-1]:.4f} | {f['residual_rms']:.4f} |")
+    L.append("")
+    L.append("| reduced model | exit fitted on | down f_cr [Hz] | up f_cr [Hz] | Neimark-Sacker [Hz] |")
+    L.append("|---|---|---|---|---|")
+    for r in xd["rows"]:
+        src = "–" if r["model"] == "flare alone" else r["source"]
+        ns = _fmt(r.get("neimark_sacker"), ".2f") if r.get("neimark_sacker") is not None else r.get("scan", "–")
+        L.append(f"| {r['model']} | {src} | {_fmt(r['down'], '.2f')} ({r['down_outcome']}) | "
+                 f"{_fmt(r['up'], '.2f')} ({r['up_outcome']}) | {ns} |")
+    L.append("")
+    for direction in ("down", "up"):
+        dm = edges.get(direction, {}).get("mujoco")
+        drag = [r for r in xd["rows"] if r["source"] == "mujoco" and r["model"] == "flare + fitted drag"]
+        if dm and dm["median"] is not None and drag and drag[0][direction] is not None:
+            v = drag[0][direction]
+            L.append(f"* {direction}: the reduced model with the flare and the chain's fitted drag loses the rod at "
+                     f"{v:.2f} Hz against the chain's median {dm['median']:.2f} Hz ({v - dm['median']:+.2f} Hz, "
+                     f"{'within' if abs(v - dm['median']) <= 0.1 + 1e-9 else 'outside'} 0.1 Hz).")
     L.append("")
 
 
@@ -242,6 +287,7 @@ def _markdown(cfg, s: dict) -> str:
     L.append("`reduced_detent` is the reduced model with the axial force M²/(2B) modulated with the chain's cell "
              "period ds and its measured static peak-to-peak detent (`reduced.detent`, from `sleeve eshelby`; "
              "not fitted to any edge), over hinge phases ψ = 2πk/K.\n")
+    _exit_drag_section(L, lr.get("exit_drag"), ed)
     st = lr.get("stability") or {}
     if st:
         L.append("### Stability of the sustained orbit (what sets the upper edge)\n")

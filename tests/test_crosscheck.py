@@ -15,7 +15,7 @@ TINY = dict(height_freqs=(2.5,), real_freqs=(2.5,), height_seconds=0.8, average_
             step_seconds=0.4, freq_step=0.5, freq_up_stop=3.6, freq_down_stop=1.4, ensemble=1, reduced_ensemble=1,
             budget_ds=False, real_rod=True, real_edges=False, real_tip_mass=0.191, real_rod_mass=0.006,
             mass_step=0.004, mass_settle_seconds=0.8, lumpings=("paper", "rayleigh"), ringdown_freqs=(),
-            quick=True)
+            exit_fit_seconds=4.0, quick=True)
 
 
 def test_crosscheck_smoke(tmp_path, monkeypatch):
@@ -36,6 +36,11 @@ def test_crosscheck_smoke(tmp_path, monkeypatch):
     assert set(s["light_rod"]["edges"]) == {"up", "down"}
     assert "neimark_sacker_reduced" in s["light_rod"]["stability"]
     assert "Neimark-Sacker" in (out / "report.md").read_text()
+    xd = s["light_rod"]["exit_drag"]
+    assert set(xd["fits"]) == {"reduced", "mujoco"}
+    assert abs(xd["fits"]["reduced"]["drag"]) < 1e-3      # the null control: the reduced model's own exit
+    assert [r["model"] for r in xd["rows"]] == ["flare alone", "flare + fitted drag", "flare + fitted drag and ripple"]
+    assert "fitted on the chain" in (out / "report.md").read_text()
     cont = s["real_rod"]["mass_continuation"]["real-continuation-mujoco-k0"]
     assert cont["ok"] is True and cont["steps"] == 2      # 2 g -> 6 g in one 4 g step, after the light start
     real = s["real_rod"]["heights"]["2.50"]
@@ -156,3 +161,42 @@ def test_hinge_phase_members_of_the_light_rods_protocols():
     assert list(e) == ["mujoco"] and e["mujoco"]["n"] == 4 and e["mujoco"]["min"] == 3.0
     with pytest.raises(Exception, match="ensemble_over"):
         CrosscheckConfig(ensemble_over="hinges")
+
+
+def test_the_exit_drag_edges_put_a_fitted_exit_into_the_reduced_models_protocols():
+    """Closed loop through exit_drag_edges: a reduced run with a known exit drag (0.1 N s/m, the size the
+    chain's baseline exit measures) stands in for the chain's stored exit-force run. The fit must recover the
+    drag (measured to 2e-6 relative; bound 1e-3: the differentiated velocity), and the reduced model with it
+    must lose the rod going up well before the flare alone does (measured 3.4 against 4.0 Hz in this short
+    protocol; bound 0.3 Hz), as the drag's constant term does at the paper's protocol
+    (benchmarks/bench_exit_drag.txt). A fit that lost the drag, or a report that ignored it, fails."""
+    from mjsim.crosscheck import exit_drag_edges
+    from reduced.detent import Detent
+    from reduced.execution import TaskOutcome
+    from reduced.flare import Flare
+    from reduced.tasks import exit_force
+
+    cfg = CrosscheckConfig(hold_seconds=20.0, step_seconds=5.0, freq_step=0.1, exit_fit_seconds=12.0)
+    assert cfg.flare() == Flare()
+    known = Detent(ds=0.01, scale=0.0, drag=0.1)
+    v = exit_force(ReducedEngine(steps_per_period=400, samples_per_period=400, flare=Flare(), detent=known),
+                   cfg.light_params().replace(freq=2.25), 12.0, 0.01, flare=Flare())
+    xd = exit_drag_edges(cfg, {"light-exit-mujoco-2.25": TaskOutcome("light-exit-mujoco-2.25", "done", v, None, 1, 0.0)})
+    assert xd["fits"]["mujoco"]["drag"] == pytest.approx(0.1, rel=1e-3)
+    rows = {r["model"]: r for r in xd["rows"]}
+    assert rows["flare + fitted drag"]["drag"] == pytest.approx(0.1, rel=1e-3)
+    assert rows["flare + fitted drag"]["up"] <= rows["flare alone"]["up"] - 0.3
+    assert rows["flare alone"]["neimark_sacker"] == pytest.approx(3.25, abs=0.05)   # bench_exit_drag.txt: 3.25 Hz
+    assert exit_drag_edges(cfg, {}) is None
+    assert exit_drag_edges(CrosscheckConfig(exit_fit_freq=0.0), {}) is None
+
+
+def test_the_exit_fit_settings_are_checked_and_stay_out_of_the_default_record():
+    from reduced.parameters import ParameterError
+    d = CrosscheckConfig().to_dict()
+    assert "exit_fit_freq" not in d and "exit_fit_seconds" not in d      # old stores keep their fingerprints
+    assert CrosscheckConfig(exit_fit_seconds=12.0).to_dict()["exit_fit_seconds"] == 12.0
+    with pytest.raises(ParameterError, match="exit_fit_freq"):
+        CrosscheckConfig(exit_fit_freq=-1.0)
+    with pytest.raises(ParameterError, match="exit_fit_seconds"):
+        CrosscheckConfig(exit_fit_seconds=3.0)

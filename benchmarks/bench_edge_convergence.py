@@ -122,6 +122,9 @@ def main(argv=None):
     lines[3:] = [rows[c] for c in CASES if c in rows]
     lines.append("paper's model (no detent) from the same start: 3.65 Hz; each ds's detent is its own measured static "
                  "table (reduced.detent.Detent.for_chain, benchmarks/bench_eshelby.txt)")
+    lines.append("the detent column is one start per hinge phase; with a detent the reduced model's edge moves with "
+                 "rounding-level perturbations of its start (bench_detent.txt), so rows computed on different builds "
+                 "differ within that spread")
     if kept:
         lines.append("rows kept from the previous output, not rerun by this invocation: " + ", ".join(kept))
     if set(CASES) - set(cases) - set(kept):

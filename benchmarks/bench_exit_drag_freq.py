@@ -1,10 +1,12 @@
-"""Does the chain's exit drag depend on where along the island it is measured? Fits at 2.25, 2.5 and 2.75 Hz.
+"""Does the chain's exit drag depend on where along the island it is measured? Fits at 2.25, 2.5 and 2.75 Hz,
+at two contact time constants.
 
 ``bench_exit_drag.py`` puts into the reduced model the exit drag -(drag + drag_theta2 theta_L^2) ell' fitted
 on the chain at 2.25 Hz only, and finds the upper edge 3.65 -> 3.10 Hz (the chain: 3.00-3.05 Hz). The edge
 lies near 3 Hz, where the orbit has a shorter ell and larger tip rotations than at 2.25 Hz. This benchmark
 repeats the fit on the baseline chain (5 mm band, h = 5e-5 s, contact time constant 2e-4 s, flare 0.6 m, the
-light rod, u_amp = 5 mm; 30 s from the ringdown's start, 400 samples per period,
+light rod, u_amp = 5 mm; 30 s from the ringdown's start, 400 samples per period, and with the stiffer contact
+1e-4 s, whose drag at 2.25 Hz predicted an edge of 3.35 Hz where the chain gives 3.05 and 3.15 Hz;
 :func:`reduced.detent.fit_exit_force`) at 2.25 Hz (the earlier fit's frequency: a reproducibility check
 against ``bench_exit_drag.txt``), 2.5 and 2.75 Hz, and with each fitted drag runs the reduced model with the
 flare through protocol (ii) up and down from the 2.5 Hz orbit (60 s hold, 0.05 Hz per 15 s) and follows its
@@ -24,19 +26,24 @@ from reduced.flare import Flare
 from reduced.parameters import ParameterError
 from reduced.sweep import frequency_protocol
 
-from bench_dynamic_detent import EXIT_SECONDS, engine, exit_ds, exit_params
+from bench_dynamic_detent import EXIT_RUNS, EXIT_SECONDS, engine, exit_ds, exit_params
 from bench_edge_convergence import LIGHT, PROTOCOL
 from bench_exit_drag import ns_point
 
 HERE = Path(__file__).resolve().parent
 FREQS = (2.25, 2.5, 2.75)
+#: contact time constants [s] (bench_dynamic_detent.EXIT_RUNS names)
+CONTACTS = ("tc2e-4", "tc1e-4")
+#: the chain's own upper edges at these numerics (bench_edge_convergence.txt, bench_edge_hinge_phase.txt)
+CHAIN_EDGES = {"tc2e-4": "3.00-3.05 Hz (median 3.025, 4 members)", "tc1e-4": "3.05, 3.15 Hz (median 3.10, 2 members)"}
 
 
 def tasks() -> list:
-    return [Task(f"exit-tc2e-4-f{f:g}", "reduced.tasks:exit_force",
-                 dict(engine=engine((2e-4, 1.0), 2, samples_per_period=400), params=exit_params("tc2e-4").replace(freq=f),
-                      duration=EXIT_SECONDS, ds=exit_ds("tc2e-4"), flare=Flare(), label=f"baseline at {f:g} Hz"))
-            for f in FREQS]
+    return [Task(f"exit-{name}-f{f:g}", "reduced.tasks:exit_force",
+                 dict(engine=engine((EXIT_RUNS[name][1], 1.0), 2, samples_per_period=400),
+                      params=exit_params(name).replace(freq=f), duration=EXIT_SECONDS, ds=exit_ds(name), flare=Flare(),
+                      label=f"{EXIT_RUNS[name][0]} at {f:g} Hz"))
+            for name in CONTACTS for f in FREQS]
 
 
 def edges(detent) -> tuple:
@@ -57,22 +64,23 @@ def main(argv=None) -> list:
     ts = tasks()
     res = run_or_read(ts, HERE / "results" / "bench_exit_drag_freq", report_only=a.report_only, jobs=a.jobs,
                       progress=True, desc="exit fits").outcomes
-    lines = ["light rod, u_amp = 5 mm; the baseline chain (5 mm band, h = 5e-5 s, contact time constant 2e-4 s) "
+    lines = ["light rod, u_amp = 5 mm; the 5 mm chain (band, h = 5e-5 s) at two contact time constants "
              "fitted over 30 s at each frequency; the reduced model with the flare and the fitted drag (no ripple): "
              "protocol (ii) from the 2.5 Hz orbit (60 s hold, 0.05 Hz per 15 s)",
-             "| fitted at [Hz] | chain's run | drag [N s/m] | drag_theta2 [N s/(m rad^2)] | ripple, upper quartile "
+             "| contact time constant | fitted at [Hz] | chain's run | drag [N s/m] | drag_theta2 [N s/(m rad^2)] | ripple, upper quartile "
              "[-] | residual rms [N] | Neimark-Sacker [Hz] | up f_cr [Hz] | down f_cr [Hz] |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|"]
     up, down = edges(None)
-    lines.append(f"| (flare alone) | | 0 | 0 | | | {ns_point(None)} | {up} | {down} |")
-    for t, f in zip(ts, FREQS):
+    lines.append(f"| (flare alone) | | | 0 | 0 | | | {ns_point(None)} | {up} | {down} |")
+    for t, (name, f) in zip(ts, [(n, f) for n in CONTACTS for f in FREQS]):
+        tc = f"{EXIT_RUNS[name][1]:g} s"
         o = res.get(t.key)
         if o is None or o.status != "done":
-            lines.append(f"| {f:g} | not run | | | | | | | |")
+            lines.append(f"| {tc} | {f:g} | not run | | | | | | | |")
             continue
         v = o.value
         if not v["fit"]:
-            lines.append(f"| {f:g} | {v['row']['outcome']} | | | | | | | |")
+            lines.append(f"| {tc} | {f:g} | {v['row']['outcome']} | | | | | | | |")
             continue
         fit = ExitForceFit.from_dict(v["fit"])
         det = dataclasses.replace(fit.detent(), scale=0.0)
@@ -81,13 +89,14 @@ def main(argv=None) -> list:
         except ParameterError as e:
             ns = f"Newton failed ({e})"
         up, down = edges(det)
-        lines.append(f"| {f:g} | {v['row']['outcome']}, {v['row']['wall']:.0f} s wall | {fit.drag:.3f} ± "
+        lines.append(f"| {tc} | {f:g} | {v['row']['outcome']}, {v['row']['wall']:.0f} s wall | {fit.drag:.3f} ± "
                      f"{fit.drag_error:.3f} | {fit.drag_theta2:+.3f} ± {fit.drag_theta2_error:.3f} | "
                      f"{fit.amplitude[-1]:.4f} | {fit.residual_rms:.4f} | {ns} | {up} | {down} |")
         print(lines[-1], flush=True)
-    lines.append("the earlier fit at 2.25 Hz (bench_exit_drag.txt): drag 0.100, drag_theta2 -0.367 N s/m; "
-                 "Neimark-Sacker 2.68 Hz, up edge 3.1 Hz. The chain at these numerics: up 3.00-3.05 Hz "
-                 "(median 3.025, 4 members)")
+    lines.append("the earlier fits at 2.25 Hz (bench_exit_drag.txt): drag 0.100 / 0.047, drag_theta2 -0.367 / -0.154 "
+                 "N s/m at 2e-4 / 1e-4 s; up edges 3.1 / 3.35 Hz")
+    lines.append("the chain's own upper edges at these numerics: " + "; ".join(
+        f"{EXIT_RUNS[n][1]:g} s: {e}" for n, e in CHAIN_EDGES.items()))
     print("\n".join(lines))
     return lines
 

@@ -10,7 +10,9 @@ light rod, u_amp = 5 mm; 30 s from the ringdown's start, 400 samples per period,
 :func:`reduced.detent.fit_exit_force`) at 2.25 Hz (the earlier fit's frequency: a reproducibility check
 against ``bench_exit_drag.txt``), 2.5 and 2.75 Hz, and with each fitted drag runs the reduced model with the
 flare through protocol (ii) up and down from the 2.5 Hz orbit (60 s hold, 0.05 Hz per 15 s) and follows its
-modulation pair from 2.0 Hz. Nothing is fitted to an edge.
+modulation pair from 2.0 Hz. Nothing is fitted to an edge. The 2.25 Hz fits are repeated from starts 1 and 2 nm
+further along the sleeve axis: the chain's motion is quasi-periodic, so a rounding-level change of the start
+(or of the build) changes the 30 s trajectory, and these repeats measure how much that moves the fit.
 
 Run: ``python benchmarks/bench_exit_drag_freq.py [--jobs 2] [--report-only]``; output
 benchmarks/bench_exit_drag_freq.txt (the runs in the resumable store benchmarks/results/bench_exit_drag_freq).
@@ -43,7 +45,19 @@ def tasks() -> list:
                  dict(engine=engine((EXIT_RUNS[name][1], 1.0), 2, samples_per_period=400),
                       params=exit_params(name).replace(freq=f), duration=EXIT_SECONDS, ds=exit_ds(name), flare=Flare(),
                       label=f"{EXIT_RUNS[name][0]} at {f:g} Hz"))
-            for name in CONTACTS for f in FREQS]
+            for name in CONTACTS for f in FREQS] + repeat_tasks()
+
+
+#: rounding-level repeats of the 2.25 Hz fits: the ringdown's start moved by k nm more along the sleeve axis
+REPEATS = (1, 2)
+
+
+def repeat_tasks() -> list:
+    return [Task(f"exit-{name}-f2.25-dy{k}nm", "reduced.tasks:exit_force",
+                 dict(engine=engine((EXIT_RUNS[name][1], 1.0), 2, samples_per_period=400),
+                      params=exit_params(name).replace(freq=2.25), duration=EXIT_SECONDS, ds=exit_ds(name),
+                      dy=3e-3 + k * 1e-9, flare=Flare(), label=f"{EXIT_RUNS[name][0]} at 2.25 Hz, start + {k} nm"))
+            for name in CONTACTS for k in REPEATS]
 
 
 def edges(detent) -> tuple:
@@ -72,15 +86,17 @@ def main(argv=None) -> list:
              "|---|---|---|---|---|---|---|---|---|---|"]
     up, down = edges(None)
     lines.append(f"| (flare alone) | | | 0 | 0 | | | {ns_point(None)} | {up} | {down} |")
-    for t, (name, f) in zip(ts, [(n, f) for n in CONTACTS for f in FREQS]):
+    cases = [(n, f"{f:g}") for n in CONTACTS for f in FREQS] + [(n, f"2.25, start + {k} nm") for n in CONTACTS
+                                                                 for k in REPEATS]
+    for t, (name, f) in zip(ts, cases):
         tc = f"{EXIT_RUNS[name][1]:g} s"
         o = res.get(t.key)
         if o is None or o.status != "done":
-            lines.append(f"| {tc} | {f:g} | not run | | | | | | | |")
+            lines.append(f"| {tc} | {f} | not run | | | | | | | |")
             continue
         v = o.value
         if not v["fit"]:
-            lines.append(f"| {tc} | {f:g} | {v['row']['outcome']} | | | | | | | |")
+            lines.append(f"| {tc} | {f} | {v['row']['outcome']} | | | | | | | |")
             continue
         fit = ExitForceFit.from_dict(v["fit"])
         det = dataclasses.replace(fit.detent(), scale=0.0)
@@ -89,7 +105,7 @@ def main(argv=None) -> list:
         except ParameterError as e:
             ns = f"Newton failed ({e})"
         up, down = edges(det)
-        lines.append(f"| {tc} | {f:g} | {v['row']['outcome']}, {v['row']['wall']:.0f} s wall | {fit.drag:.3f} ± "
+        lines.append(f"| {tc} | {f} | {v['row']['outcome']}, {v['row']['wall']:.0f} s wall | {fit.drag:.3f} ± "
                      f"{fit.drag_error:.3f} | {fit.drag_theta2:+.3f} ± {fit.drag_theta2_error:.3f} | "
                      f"{fit.amplitude[-1]:.4f} | {fit.residual_rms:.4f} | {ns} | {up} | {down} |")
         print(lines[-1], flush=True)

@@ -106,13 +106,24 @@ def test_sleeve_lumping_tiny(tmp_path, capsys):
         assert set(r["rules"]) == {"none", "paper", "rayleigh"}
         assert all(x["outcome"] == "sustained" for x in r["rules"].values())
     heavy = next(r for r in rows if r["rod_mass"] > 0.003)
-    # the chain with a 6 g rod is below its 2 g self at the same tip mass + rod (more mass moves laterally)
     light = next(r for r in rows if r["rod_mass"] < 0.003)
-    assert heavy["mujoco_ell_mean"] < light["mujoco_ell_mean"]
+    # the reduced model, deterministic: 4 g more mass, lumped into the tip, shortens the rod
+    assert heavy["rules"]["paper"]["ell_mean"] < light["rules"]["paper"]["ell_mean"]
+    # the chain's 3 s runs average 4 periods, half its slow beat, whose ell range is +-14 % of the mean
+    # (benchmarks/bench_stepping.txt), so only a sanity bound holds: within 15 % of the reduced model. The
+    # 4 g difference between the rows (under 1 % in ell) is below what such a window resolves.
+    for r in rows:
+        assert abs(r["mujoco_ell_mean"] / r["rules"]["none"]["ell_mean"] - 1.0) < 0.15
     # the sampled reduced curve ell(Delta m) falls monotonically, and the bias-corrected fit lies on it
     curve = np.array(heavy["fit_curve"], float)
     assert np.all(np.diff(curve[:, 1]) < 0)
-    assert heavy["best_fit_delta_mass_bias_corrected"] is not None
+    # the bias-corrected fit inverts that curve where the corrected target lies on it, and is None elsewhere
+    target = heavy["mujoco_ell_mean"] / (1.0 + heavy["light_bias"])
+    fit = heavy["best_fit_delta_mass_bias_corrected"]
+    if curve[:, 1].min() <= target <= curve[:, 1].max():
+        assert fit is not None and np.interp(fit, curve[:, 0], curve[:, 1]) == pytest.approx(target, abs=1e-9)
+    else:
+        assert fit is None
     assert (out / "report.md").read_text().startswith("# `sleeve lumping`")
     assert (out / "heights_vs_rod_mass.png").stat().st_size > 10_000
     with open(out / "results.csv") as fh:

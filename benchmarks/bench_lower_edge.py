@@ -2,15 +2,16 @@
 
 Protocol (ii) down (60 s hold at 2.5 Hz, then -0.05 Hz every 15 s; the paper's protocol), u_amp = 5 mm, light
 rod (m_L = 0.195 kg, gamma L = 0.002 kg), members from the reduced orbit perturbed by k nm in x_tip, oscillator
-drive, h = 1e-4 s. Going down, ell grows from 0.43 m at 2.5 Hz to about 0.65 m near 1.3 Hz, so the graded
+drive, contact time constant 2e-4 s. Going down, ell grows from 0.43 m at 2.5 Hz to about 0.65 m near 1.3 Hz, so the graded
 case cuts the rod that passes the exit over ell in 0.36-0.72 m (``ModelSettings.fine_band``) twice finer:
 
-==========  ============  ==================
-case        ds at exit    fine band [m]
-==========  ============  ==================
-uniform     10 mm         none (N = 80 grid)
-graded2     5 mm          0.36-0.72
-==========  ============  ==================
+==============  ============  ==================  ========
+case            ds at exit    fine band [m]       h [s]
+==============  ============  ==================  ========
+uniform         10 mm         none (N = 80 grid)  1e-4
+graded2         5 mm          0.36-0.72           1e-4
+graded2_h5e-5   5 mm          0.36-0.72           5e-5
+==============  ============  ==================  ========
 
 Beside them, the reduced model from the same start: the paper's model, with the guide's flare
 (``reduced.flare``), and with the flare and the chain's exit drag fitted at 2.25 Hz on the 5 mm chain at
@@ -18,7 +19,8 @@ h = 5e-5 s (d0 = 0.100, d2 = -0.367 N s/m; ``benchmarks/bench_exit_drag.txt``), 
 zeta + 0.002 (the tip damping that would move its lower edge onto the chain's single run at 1.45 Hz,
 ``benchmarks/bench_detent.txt``).
 
-Run: ``python benchmarks/bench_lower_edge.py [--cases a,b] [--members K] [--jobs 2] [--report-only]``;
+Run: ``python benchmarks/bench_lower_edge.py [--cases a,b] [--members K] [--jobs 2] [--report-only]`` (2 members
+by default; the h = 5e-5 s case was run with ``--members 1``);
 output benchmarks/bench_lower_edge.txt (resumable stores in benchmarks/results/).
 """
 import argparse
@@ -39,6 +41,7 @@ HERE = Path(__file__).resolve().parent
 CASES = {
     "graded2": (0.005, {"fine_band": (0.36, 0.72)}, "bench_lower_edge_graded2"),
     "uniform": (0.01, {}, "bench_lower_edge_uniform"),
+    "graded2_h5e-5": (0.005, {"fine_band": (0.36, 0.72), "timestep": 5e-5}, "bench_lower_edge_graded2_h5e-5"),
 }
 #: the chain's exit drag at the baseline numerics, fitted at 2.25 Hz (bench_exit_drag.txt)
 BASELINE_DRAG = Detent(scale=0.0, drag=0.100, drag_theta2=-0.367)
@@ -66,7 +69,7 @@ def reduced_rows() -> list:
                           ("paper's model, zeta + 0.002", ReducedEngine(), LIGHT.replace(zeta=LIGHT.zeta + 0.002))):
         kw = dict(PROTOCOL)
         r = frequency_protocol(p, kw.pop("freq_stop"), engine=eng, initial=OrbitStart(), progress=False, **kw)
-        out.append(f"| reduced, {label} | | 1 | {r.critical_value} ({r.outcome}) | |")
+        out.append(f"| reduced, {label} | | | 1 | {r.critical_value} ({r.outcome}) | |")
     return out
 
 
@@ -82,9 +85,9 @@ def main(argv=None):
     ap.add_argument("--report-only", action="store_true", help="run nothing: tabulate what the stores hold")
     a = ap.parse_args(argv)
     lines = ["light rod, protocol (ii) down from the 2.5 Hz orbit (60 s hold, -0.05 Hz per 15 s), u_amp = 5 mm, "
-             "oscillator drive, h = 1e-4 s, N = 80 grid; chain members start k nm apart in x_tip",
-             "| engine | ds at exit | members | lost at [Hz] (outcome) | median [Hz] |",
-             "|---|---|---|---|---|"]
+             "oscillator drive, contact time constant 2e-4 s, N = 80 grid; chain members start k nm apart in x_tip",
+             "| engine | ds at exit | h [s] | members | lost at [Hz] (outcome) | median [Hz] |",
+             "|---|---|---|---|---|---|"]
     for case in [c.strip() for c in a.cases.split(",") if c.strip()]:
         ds, kw, store_name = CASES[case]
         tasks = tasks_for(case, a.members)
@@ -93,7 +96,7 @@ def main(argv=None):
         done = [outs[t.key].value["row"] for t in tasks if t.key in outs and outs[t.key].status == "done"]
         crit = [r["freq_critical"] for r in done if r["freq_critical"] is not None]
         med = f"{statistics.median(crit):.3f}" if crit else "-"
-        lines.append(f"| chain, {case} | {ds * 1e3:g} mm | {len(done)} | "
+        lines.append(f"| chain, {case} | {ds * 1e3:g} mm | {kw.get('timestep', 1e-4):g} | {len(done)} | "
                      f"{lost(done)} | {med} |")
         print(lines[-1], flush=True)
     lines += reduced_rows()

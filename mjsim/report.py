@@ -209,7 +209,9 @@ def _exit_drag_section(L: list, xd, edges: dict) -> None:
              "(`reduced.detent.fit_exit_force`): a smooth part, a cell ripple and a drag −(d₀ + d₂θ_L²)ℓ'. "
              "The reduced model with the flare and that fitted exit then runs the same protocols; nothing in it "
              "is fitted to an edge. The fit on the reduced model's own run is the null control: its drag should "
-             "be ~0.\n")
+             "be ~0. One fit is one sample of a quasi-periodic trajectory: on the 5 mm chain, fits from starts 1 nm "
+             "apart scatter by 20-50 % in d₀, well beyond the quoted standard error "
+             "(`benchmarks/bench_exit_drag_freq.txt`).\n")
     L.append("| fitted on | drag d₀ [N s/m] | d₂ [N s/(m rad²)] | ripple / M²/(2B), upper quartile | residual rms [N] |")
     L.append("|---|---|---|---|---|")
     for eng, f in xd["fits"].items():

@@ -15,8 +15,9 @@ graded2_h5e-5   5 mm          0.36-0.72           5e-5
 
 Beside them, the reduced model from the same start: the paper's model, with the guide's flare
 (``reduced.flare``), and with the flare and the chain's exit drag fitted at 2.25 Hz on the 5 mm chain at
-h = 5e-5 s (d0 = 0.100, d2 = -0.367 N s/m; ``benchmarks/bench_exit_drag.txt``), and the paper's model with
-zeta + 0.002 (the tip damping that would move its lower edge onto the chain's single run at 1.45 Hz,
+h = 5e-5 s (d0 = 0.100, d2 = -0.367 N s/m; ``benchmarks/bench_exit_drag.txt``), the paper's model with the
+chain's measured extra dissipation as tip damping (zeta + 0.00058 and + 0.00092, the dissipation audit at 1.5
+and 2.5 Hz), and with zeta + 0.002 (the tip damping that would move its lower edge onto the chain's single run at 1.45 Hz,
 ``benchmarks/bench_detent.txt``).
 
 Run: ``python benchmarks/bench_lower_edge.py [--cases a,b] [--members K] [--jobs 2] [--report-only]`` (2 members
@@ -43,6 +44,9 @@ CASES = {
     "uniform": (0.01, {}, "bench_lower_edge_uniform"),
     "graded2_h5e-5": (0.005, {"fine_band": (0.36, 0.72), "timestep": 5e-5}, "bench_lower_edge_graded2_h5e-5"),
 }
+#: the chain's extra dissipation beyond the tip damper as tip damping (zeta_extra, mjsim.energy; README) at 1.5 and
+#: 2.5 Hz: the lowest audited frequency and the protocol's start
+AUDIT = ((0.00058, 1.5), (0.00092, 2.5))
 #: the chain's exit drag at the baseline numerics, fitted at 2.25 Hz (bench_exit_drag.txt)
 BASELINE_DRAG = Detent(scale=0.0, drag=0.100, drag_theta2=-0.367)
 
@@ -66,6 +70,8 @@ def reduced_rows() -> list:
     for label, eng, p in (("paper's model", ReducedEngine(), LIGHT),
                           ("with the flare", ReducedEngine(flare=Flare()), LIGHT),
                           ("with the flare and the chain's exit drag", ReducedEngine(flare=Flare(), detent=BASELINE_DRAG), LIGHT),
+                          *((f"paper's model, zeta + {dz:g} (the chain's audit at {f:g} Hz)", ReducedEngine(),
+                             LIGHT.replace(zeta=LIGHT.zeta + dz)) for dz, f in AUDIT),
                           ("paper's model, zeta + 0.002", ReducedEngine(), LIGHT.replace(zeta=LIGHT.zeta + 0.002))):
         kw = dict(PROTOCOL)
         r = frequency_protocol(p, kw.pop("freq_stop"), engine=eng, initial=OrbitStart(), progress=False, **kw)

@@ -77,7 +77,7 @@ def main(out="benchmarks/bench_detent.txt"):
                                   progress=False).critical_value for j in range(STARTS)]
         lines.append(f"{label}, {STARTS} starts j nm apart: up {ups}")
     lines.append("chain (h = 1e-4 s, the same start and protocol): ds 10 mm up 2.60-2.90 (median 2.825, 4 members), "
-                 "down 1.25-1.40 (median 1.25, 3 members; bench_lower_edge.txt); ds 5 mm at the exit (graded) up 2.95-3.05 (median 2.95); benchmarks/bench_edge_convergence.txt")
+                 "down 1.25-1.40 (median 1.25, 4 members; bench_lower_edge.txt); ds 5 mm at the exit (graded) up 2.95-3.05 (median 2.95); benchmarks/bench_edge_convergence.txt")
     Path(out).write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

@@ -24,7 +24,7 @@ from pathlib import Path
 from reduced.engine import OrbitStart, ReducedEngine
 from reduced.execution import run_or_read
 from reduced.flare import Flare
-from reduced.floquet import floquet_scan, neimark_sacker
+from reduced.floquet import floquet_scan, neimark_sacker_status
 from reduced.parameters import ParameterError
 from reduced.sweep import frequency_grid, frequency_protocol
 
@@ -45,13 +45,9 @@ def edge(engine) -> tuple:
 def ns_point(detent, flare=Flare()) -> str:
     """The modulation pair's crossing [Hz] along 2.0-4.0 Hz, or where the scan ended without one (the
     settling run lost the rod, or Newton failed: past the crossing of a noisy torus)."""
-    scan = floquet_scan(LIGHT, frequency_grid(2.0, 4.0, 0.05), flare=flare, detent=detent)
-    ns = neimark_sacker(scan)
-    if scan and scan[0].modulation()[0] >= 1.0:
-        return f"<= {scan[0].freq:.2f} (past it at the scan's start)"
-    if ns is not None:
-        return f"{ns:.2f}"
-    return f"none to {scan[-1].freq:.2f} (scan ended)" if scan else "no orbit at 2.0"
+    grid = frequency_grid(2.0, 4.0, 0.05)
+    ns, how = neimark_sacker_status(floquet_scan(LIGHT, grid, flare=flare, detent=detent), grid)
+    return f"{ns:.2f}" if ns is not None else how
 
 
 def main() -> list:

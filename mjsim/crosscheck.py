@@ -517,17 +517,6 @@ def damping_corrected_edges(cfg: CrosscheckConfig, outcomes: dict) -> Optional[d
     return out
 
 
-def _ns_text(scan) -> dict:
-    """The Neimark-Sacker point of a Floquet scan, and how the scan ended where it has none."""
-    from reduced.floquet import neimark_sacker
-    if not scan:
-        return {"neimark_sacker": None, "scan": "no orbit at the scan's first frequency"}
-    if scan[0].modulation()[0] >= 1.0:
-        return {"neimark_sacker": None, "scan": f"past it at the scan's first frequency, {scan[0].freq:.2f} Hz"}
-    ns = neimark_sacker(scan)
-    return {"neimark_sacker": ns, "scan": "crossed" if ns is not None else f"none up to {scan[-1].freq:.2f} Hz (the scan ended there)"}
-
-
 def exit_drag_edges(cfg: CrosscheckConfig, outcomes: dict) -> Optional[dict]:
     """The light rod's edges in the reduced model with the exit each engine's own run measures.
 
@@ -544,7 +533,7 @@ def exit_drag_edges(cfg: CrosscheckConfig, outcomes: dict) -> Optional[dict]:
     drag [N s/m], drag_theta2 [N s/(m rad^2)], up/down f_cr [Hz] and outcomes, Neimark-Sacker [Hz]).
     """
     from reduced.detent import ExitForceFit
-    from reduced.floquet import floquet_scan
+    from reduced.floquet import floquet_scan, neimark_sacker_status
     from reduced.sweep import frequency_grid, frequency_protocol
 
     if not cfg.exit_fit_freq:
@@ -559,12 +548,10 @@ def exit_drag_edges(cfg: CrosscheckConfig, outcomes: dict) -> Optional[dict]:
     fl, p = cfg.flare(), cfg.light_params()
     grid = frequency_grid(min(cfg.exit_fit_freq, cfg.protocol_freq), cfg.freq_up_stop, max(cfg.freq_step, 0.05))
     models = [("reduced", "flare alone", None)]
-    for eng, fit in fits.items():
-        if eng == "reduced":        # the null control: its fit is reported, its (zero) exit adds no rows
-            continue
-        det = fit.detent()
-        models += [(eng, "flare + fitted drag", dataclasses.replace(det, scale=0.0)),
-                   (eng, "flare + fitted drag and ripple", det)]
+    if "mujoco" in fits:            # the reduced model's own fit, the null control, is reported but adds no rows
+        det = fits["mujoco"].detent()
+        models += [("mujoco", "flare + fitted drag", dataclasses.replace(det, scale=0.0)),
+                   ("mujoco", "flare + fitted drag and ripple", det)]
     rows = []
     for source, model, det in models:
         row = {"source": source, "model": model, "drag": 0.0 if det is None else det.drag,
@@ -575,7 +562,8 @@ def exit_drag_edges(cfg: CrosscheckConfig, outcomes: dict) -> Optional[dict]:
             r = frequency_protocol(p, kw.pop("freq_stop"), engine=red, initial=OrbitStart(), progress=False, **kw)
             row[direction], row[f"{direction}_outcome"] = r.critical_value, r.outcome
         try:
-            row.update(_ns_text(floquet_scan(p, grid, flare=fl, detent=det)))
+            scan = floquet_scan(p, grid, flare=fl, detent=det)
+            row["neimark_sacker"], row["scan"] = neimark_sacker_status(scan, grid)
         except ParameterError as e:
             row.update(neimark_sacker=None, scan=f"Newton failed ({e})")
         rows.append(row)

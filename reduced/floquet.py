@@ -33,7 +33,7 @@ from .analysis import poincare
 from .engine import Engine, EngineState, OrbitStart, orbit_tip_state
 from .parameters import ParameterError, SystemParameters
 
-__all__ = ["FloquetResult", "periodic_orbit", "perturbed_orbit_state", "floquet_scan", "neimark_sacker", "DampedRotation",
+__all__ = ["FloquetResult", "periodic_orbit", "perturbed_orbit_state", "floquet_scan", "neimark_sacker", "neimark_sacker_status", "DampedRotation",
            "StrobeModes", "fit_strobe_modes", "Ringdown", "ringdown"]
 
 #: RK4 steps per period of the period map (the protocol runs use 100; 200 moves the multipliers by < 1e-5).
@@ -192,6 +192,17 @@ def neimark_sacker(results: Sequence[FloquetResult]) -> Optional[float]:
             return f0 + (1.0 - m0) * (r.freq - f0) / (mod - m0)
         prev = (r.freq, mod)
     return None
+
+
+def neimark_sacker_status(results: Sequence[FloquetResult], freqs: Sequence[float]) -> tuple:
+    """(crossing [Hz] or None, how the scan along ``freqs`` ended): 'crossed', or why it has no crossing
+    (no orbit at its first frequency, past the crossing there already, or the scan ended before one)."""
+    if not results:
+        return None, f"no orbit at {float(freqs[0]):.2f} Hz"
+    if results[0].modulation()[0] >= 1.0:
+        return None, f"<= {results[0].freq:.2f} (past it at the scan's start)"
+    ns = neimark_sacker(results)
+    return (ns, "crossed") if ns is not None else (None, f"none to {results[-1].freq:.2f} (scan ended)")
 
 
 @dataclass(frozen=True)

@@ -8,8 +8,8 @@ import pytest
 from reduced.analysis import classify
 from reduced.dynamics import TipInitialState, simulate
 from reduced.engine import OrbitStart, ReducedEngine, orbit_tip_state
-from reduced.floquet import (DampedRotation, fit_strobe_modes, floquet_scan, neimark_sacker, periodic_orbit,
-                             ringdown)
+from reduced.floquet import (DampedRotation, fit_strobe_modes, floquet_scan, neimark_sacker, neimark_sacker_status,
+                             periodic_orbit, ringdown)
 from reduced.parameters import ParameterError, get_preset
 
 LIGHT = get_preset("exp130").replace(tip_mass=0.195, rod_mass=0.002)
@@ -122,3 +122,19 @@ def test_a_ringdown_runs_on_the_chain_and_finds_the_same_modulation_mode():
     assert rd.engine == "mujoco" and rd.outcome == "sustained" and len(rd.strobe) == 93
     assert row["modulation_rotation"] == pytest.approx(row["reduced_modulation_rotation"], abs=0.02)
     assert 0.9 < row["modulation_modulus"] < 1.1
+
+
+def test_the_scan_status_says_why_a_scan_has_no_crossing():
+    """Stand-ins with a modulation modulus: a crossing is interpolated; otherwise the status names the case."""
+    class R:
+        def __init__(self, freq, mod):
+            self.freq, self._mod = freq, mod
+
+        def modulation(self):
+            return self._mod, 0.1
+
+    grid = (2.0, 2.5, 3.0)
+    assert neimark_sacker_status([R(2.0, 0.98), R(2.5, 1.02)], grid) == (pytest.approx(2.25), "crossed")
+    assert neimark_sacker_status([R(2.0, 0.98), R(2.5, 0.99)], grid) == (None, "none to 2.50 (scan ended)")
+    assert neimark_sacker_status([R(2.0, 1.01)], grid) == (None, "<= 2.00 (past it at the scan's start)")
+    assert neimark_sacker_status([], grid) == (None, "no orbit at 2.00 Hz")

@@ -78,6 +78,8 @@ _INTEGRATORS = {
 }
 _SOLVERS = {"newton": mujoco.mjtSolver.mjSOL_NEWTON, "pgs": mujoco.mjtSolver.mjSOL_PGS,
             "cg": mujoco.mjtSolver.mjSOL_CG}
+_JACOBIANS = {"dense": mujoco.mjtJacobian.mjJAC_DENSE, "sparse": mujoco.mjtJacobian.mjJAC_SPARSE,
+              "auto": mujoco.mjtJacobian.mjJAC_AUTO}
 
 
 def _require(name: str, ok: bool, allowed: str, value) -> None:
@@ -189,6 +191,11 @@ class ModelSettings:
         Bandwidth of the 'servo' drive's PD loop [Hz]; kp = M (2 pi f)^2, kv = 2 M (2 pi f).
     solver : str
         'newton', 'pgs' or 'cg'.
+    jacobian : str
+        MuJoCo's constraint Jacobian: 'dense' (default), 'sparse' or 'auto' (MuJoCo's choice: sparse from
+        nv = 60 up, i.e. every chain finer than N = 80). Dense is 1.2-1.4x faster per step over nv = 28-120
+        with the same trajectories to rounding (3e-10 m at the tip after 0.5 s at nv = 73;
+        benchmarks/bench_step_profile.txt).
     tip_disk_radius : float
         Radius of the tip disks (visual) [m].
     tip_gyration_radius : float
@@ -232,6 +239,7 @@ class ModelSettings:
     sleeve_mass: float = 5.0          # [kg]
     drive_frequency: float = 50.0     # [Hz]
     solver: str = "newton"
+    jacobian: str = "dense"
     iterations: int = 100
     tolerance: float = 1e-10
     tip_disk_radius: float = 0.02     # [m]
@@ -260,6 +268,7 @@ class ModelSettings:
         _require("timestep", lo <= self.timestep <= hi, f"[{lo}, {hi}] s", self.timestep)
         _require("integrator", self.integrator in _INTEGRATORS, sorted(_INTEGRATORS), self.integrator)
         _require("solver", self.solver in _SOLVERS, sorted(_SOLVERS), self.solver)
+        _require("jacobian", self.jacobian in _JACOBIANS, sorted(_JACOBIANS), self.jacobian)
         _require("hinge_damping", 0.0 <= self.hinge_damping <= 1.0, "[0, 1] s", self.hinge_damping)
         if self.fine_band is not None:
             band = tuple(float(x) for x in self.fine_band)
@@ -281,12 +290,15 @@ class ModelSettings:
         _require("drive_frequency", self.drive_frequency > 0.0, "(0, inf) Hz", self.drive_frequency)
 
     def to_dict(self) -> dict:
-        """The fields as a JSON-ready dict; ``hinge_shift`` only where it is not 0, so that the grid-phase
-        chain's records (store fingerprints, state files, continuation caches) do not depend on it."""
+        """The fields as a JSON-ready dict; ``hinge_shift`` only where it is not 0 and ``jacobian`` only
+        where it is not 'dense', so that the grid-phase chain's records (store fingerprints, state files,
+        continuation caches) do not depend on them (the Jacobian's layout changes rounding, not physics)."""
         import dataclasses
         d = dataclasses.asdict(self)
         if not self.hinge_shift:
             d.pop("hinge_shift")
+        if self.jacobian == "dense":
+            d.pop("jacobian")
         return d
 
     def replace(self, **changes) -> "ModelSettings":
@@ -482,6 +494,7 @@ def build_model(params: SystemParameters, settings: ModelSettings = ModelSetting
     spec.option.timestep = st.timestep
     spec.option.integrator = _INTEGRATORS[st.integrator]
     spec.option.solver = _SOLVERS[st.solver]
+    spec.option.jacobian = _JACOBIANS[st.jacobian]
     spec.option.iterations = st.iterations
     spec.option.tolerance = st.tolerance
     spec.option.gravity = [0.0, 0.0, -p.gravity]

@@ -55,6 +55,8 @@ def test_bad_inputs_name_the_parameter():
         ModelSettings(timestep=0.01)
     with pytest.raises(ValueError, match="integrator"):
         ModelSettings(integrator="leapfrog")
+    with pytest.raises(ValueError, match="jacobian"):
+        ModelSettings(jacobian="banded")
     with pytest.raises(ValueError, match="clearance"):
         GuideSettings(clearance=-1e-3)
     with pytest.raises(ValueError, match="ell"):
@@ -96,3 +98,22 @@ def test_cli_model_is_the_model_a_run_compiles(tmp_path, capsys):
     r = run_mujoco(p, 0.01, model_out=tmp_path / "run.xml")
     assert r.metadata["rigid_root_segments"] == info["rigid_root_segments"]
     assert (tmp_path / "cli.xml").read_text() == (tmp_path / "run.xml").read_text()
+
+
+def test_the_dense_jacobian_is_the_default_and_changes_only_rounding():
+    """From nv = 60 up MuJoCo's automatic choice is the sparse Jacobian, 1.2-1.4x slower per step here
+    (benchmarks/bench_step_profile.txt); the builder asks for the dense one. At N = 160 (nv ~ 100) both
+    give the same tip over 0.05 s to 1e-9 m (measured 3e-10 m after 0.5 s at nv = 73): the layout changes
+    the floating-point sums, not the equations."""
+    p = get_preset("exp130").replace(tip_mass=0.195, rod_mass=0.002)
+    tips = {}
+    for jac, code in (("dense", mujoco.mjtJacobian.mjJAC_DENSE), ("auto", mujoco.mjtJacobian.mjJAC_AUTO)):
+        b = build_model(p, ModelSettings(n_segments=160, jacobian=jac), ell=0.44)
+        assert b.model.opt.jacobian == code and b.model.nv >= 60
+        sim = Simulation(b, 0.0)
+        sim.set_reduced_state(0.02, 0.43)
+        sim.step(500)
+        tips[jac] = sim.d.xpos[b.tip_body].copy()
+    assert np.abs(tips["dense"] - tips["auto"]).max() < 1e-9
+    assert "jacobian" not in ModelSettings().to_dict()        # the stores of earlier runs keep their fingerprints
+    assert ModelSettings(jacobian="sparse").to_dict()["jacobian"] == "sparse"

@@ -495,6 +495,8 @@ def cmd_crosscheck(args) -> int:
     if args.timestep is not None:
         _positive("--timestep", args.timestep)
         over["timestep"] = args.timestep
+    if args.fine_band is not None:
+        over["fine_band"] = None if args.fine_band.strip().lower() == "none" else _fine_band(args.fine_band)
     if args.no_real_rod:
         over["real_rod"] = False
     try:
@@ -502,7 +504,7 @@ def cmd_crosscheck(args) -> int:
         cfg.mujoco()
     except ParameterError as e:
         raise CLIError(str(e).replace("n_segments", "--n-segments").replace("timestep", "--timestep")
-                       .replace("ensemble", "--ensemble"))
+                       .replace("fine_band", "--fine-band").replace("ensemble", "--ensemble"))
     summary = run_crosscheck(cfg, out, progress=_show(args), report_only=args.report_only, **ex)
     lr = summary["light_rod"]
     lines = []
@@ -866,8 +868,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="fewer frequencies, short runs, coarse protocol steps (minutes; thresholds not converged)")
     x.add_argument("--ensemble", type=int, help="MuJoCo members per protocol (default 4, quick 2)")
     _add_ensemble_over(x)
-    x.add_argument("--n-segments", type=int, help="MuJoCo N (default 80)")
-    x.add_argument("--timestep", type=float, help="MuJoCo h [s] (default 1e-4)")
+    x.add_argument("--n-segments", type=int, help="MuJoCo grid N, ds = L / N (default 80)")
+    x.add_argument("--timestep", type=float, help="MuJoCo h [s] (default 5e-5; quick 1e-4)")
+    x.add_argument("--fine-band", metavar="ELL_LO,ELL_HI|none",
+                   help="MuJoCo graded chain: the rod that passes the exit while ell [m] is in this band gets "
+                        "segments of ds / 2 (default 0.28,0.75; quick none); 'none': uniform")
     x.add_argument("--no-real-rod", action="store_true", help="light rod only")
     x.add_argument("--report-only", action="store_true",
                    help="run nothing: write the report from the tasks --out already holds (a study in progress)")

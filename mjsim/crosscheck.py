@@ -50,6 +50,7 @@ from reduced.flare import Flare
 from reduced.io import write_json
 from reduced.parameters import ParameterError, SystemParameters, get_preset, require_positive
 
+from .builder import ModelSettings
 from .engine import MujocoEngine
 from .report import write_report
 
@@ -63,6 +64,17 @@ PERTURBATION = 1e-9
 
 #: Periods the reduced model settles at each frequency of its own continuation when no fresh orbit exists.
 CONTINUATION_SETTLE_PERIODS = 400
+
+#: The chain's numerics at which its light-rod upper edge counts as converged to 0.1 Hz, two protocol
+#: steps (benchmarks/bench_edge_convergence.txt, medians over 2-4 members): the exit's ds 10 -> 5 -> 2.5 mm
+#: gives 2.825 -> 2.95 -> 2.925 Hz at h = 1e-4 s; h 1e-4 -> 5e-5 s at 5 mm gives 2.95 -> 3.025 Hz; the
+#: contact time constant 2e-4 -> 1e-4 s at h = 5e-5 s gives 3.025 -> 3.10 Hz. The lower edge's medians
+#: are 1.25 Hz at every numerics measured (benchmarks/bench_lower_edge.txt). So: ds = 5 mm at the exit
+#: (the grid's 10 mm halved over the band), h = 5e-5 s, the guide's default contact.
+CONVERGED_TIMESTEP = 5e-5
+#: External lengths [m] whose rod is cut finer where it passes the exit: from below the light rod's
+#: shortest sustained ell near its upper edge to above its longest near the lower edge.
+CONVERGED_FINE_BAND = (0.28, 0.75)
 
 #: Seconds the exit-force fit leaves out at the start of its run (the start's transient) [s].
 EXIT_FIT_SKIP = 2.0
@@ -100,7 +112,13 @@ class CrosscheckConfig:
         Reduced members per protocol (the reduced model's edges do not move with rounding-level
         perturbations; one member shows it, more cost little).
     n_segments, timestep : int, float
-        The chain's numerics N and h [s].
+        The chain's numerics: N, segments of the grid over the rod length L (ds = L / N), and h [s].
+    fine_band, fine_factor : (float, float) or None, int
+        The graded chain's band of external lengths (ell_lo, ell_hi) [m] whose rod, where it passes the
+        exit, is cut ``fine_factor`` times finer (:class:`mjsim.builder.ModelSettings`); None: uniform.
+        The default band covers every ell the light and the real rod reach in the protocols (the
+        light rod's lower edge at ~1.2 Hz is the highest), so the exit's ds is L / (N fine_factor)
+        throughout.
     budget_ds : bool
         Include a run at 2N for the error budget.
     real_rod : bool
@@ -147,7 +165,9 @@ class CrosscheckConfig:
     ensemble_over: str = "start"
     reduced_ensemble: int = 2
     n_segments: int = 80
-    timestep: float = 1e-4
+    timestep: float = CONVERGED_TIMESTEP
+    fine_band: Optional[tuple] = CONVERGED_FINE_BAND
+    fine_factor: int = 2
     budget_ds: bool = True
     real_rod: bool = True
     real_edges: bool = True
@@ -186,6 +206,7 @@ class CrosscheckConfig:
                                        and self.exit_fit_seconds - EXIT_FIT_SKIP >= 4.0 / self.exit_fit_freq):
             raise ParameterError(f"exit_fit_seconds = {self.exit_fit_seconds!r} s must exceed the fit's skipped "
                                  f"{EXIT_FIT_SKIP} s by at least 4 periods at {self.exit_fit_freq} Hz")
+        self.model_settings()          # the chain's numerics (N, h, band) checked where they are set
         for f in self.ringdown_freqs:
             if not self.ringdown_seconds * f >= 92:
                 raise ParameterError(f"ringdown_seconds = {self.ringdown_seconds!r} s must cover at least 92 periods "
@@ -194,9 +215,9 @@ class CrosscheckConfig:
     @classmethod
     def quick_config(cls, **over) -> "CrosscheckConfig":
         """Fewer frequencies, 8 s runs, protocol steps of 0.1 Hz every 4 s after an 8 s hold, 2 members, the
-        real rod's height at 2.5 Hz only, at today's numerics (N = 80, h = 1e-4 s): about 210 simulated
-        seconds of the chain. Its thresholds are not converged."""
-        base = dict(height_freqs=(2.0, 2.5, 3.0), real_freqs=(2.5,), height_seconds=8.0, average_periods=16,
+        real rod's height at 2.5 Hz only, at the coarse numerics (uniform N = 80, h = 1e-4 s): about 210
+        simulated seconds of the chain. Its thresholds are not converged."""
+        base = dict(n_segments=80, timestep=1e-4, fine_band=None, height_freqs=(2.0, 2.5, 3.0), real_freqs=(2.5,), height_seconds=8.0, average_periods=16,
                     freq_step=0.1, step_seconds=4.0, hold_seconds=8.0, ensemble=2, reduced_ensemble=1,
                     budget_ds=False, real_edges=False, lumpings=("paper", "rayleigh", "elastica", "none"),
                     mass_settle_seconds=4.0, detent_phases=4, audit_periods=0, ringdown_freqs=(), quick=True)
@@ -212,9 +233,31 @@ class CrosscheckConfig:
         return get_preset(self.real_system, u_amp=self.u_amp, zeta=self.zeta, freq=self.protocol_freq,
                           lumping=lumping, **over)
 
+    def model_settings(self, n_segments: Optional[int] = None) -> ModelSettings:
+        """The chain's model settings (grid N, h, the graded band); ``n_segments`` overrides N."""
+        return ModelSettings(n_segments=n_segments or self.n_segments, timestep=self.timestep,
+                             fine_band=self.fine_band, fine_factor=self.fine_factor)
+
     def mujoco(self, n_segments: Optional[int] = None, samples_per_period: int = 100) -> MujocoEngine:
-        return MujocoEngine(n_segments=n_segments or self.n_segments, timestep=self.timestep,
-                            samples_per_period=samples_per_period)
+        st = self.model_settings(n_segments)
+        # a uniform chain's engine as the stores of uniform runs record it (settings derived from N and h)
+        return MujocoEngine(n_segments=st.n_segments, timestep=st.timestep, samples_per_period=samples_per_period,
+                            settings=st if self.fine_band is not None else None)
+
+    def exit_ds(self) -> float:
+        """The chain's segment length where the rod passes the exit [m] (the band's, for a graded chain)."""
+        ds = self.light_params().rod_length / self.n_segments
+        return ds / self.fine_factor if self.fine_band is not None else ds
+
+    def numerics(self) -> str:
+        """The chain's numerics in words."""
+        L = self.light_params().rod_length
+        if self.fine_band is None:
+            return f"N = {self.n_segments} (ds = {L / self.n_segments * 1e3:.1f} mm), h = {self.timestep:g} s"
+        lo, hi = self.fine_band
+        return (f"graded chain: ds = {self.exit_ds() * 1e3:.1f} mm where the rod passes the exit while "
+                f"{lo:g} m < ℓ < {hi:g} m, {L / self.n_segments * 1e3:.1f} mm elsewhere (grid N = "
+                f"{self.n_segments}), h = {self.timestep:g} s")
 
     def flare(self) -> Optional[Flare]:
         """The chain's guide flare as the reduced model's :class:`~reduced.flare.Flare` (None for a sharp exit)."""
@@ -236,6 +279,10 @@ class CrosscheckConfig:
         for name in ("exit_fit_freq", "exit_fit_seconds"):
             if d[name] == _FIELD_DEFAULTS[name]:
                 d.pop(name)
+        # a uniform chain's record as before the graded band existed
+        if self.fine_band is None:
+            d.pop("fine_band")
+            d.pop("fine_factor")
         return d
 
 
@@ -274,11 +321,14 @@ def common_start(params: SystemParameters, freq: float, via_freq: float, step: f
     return st, f"reduced continuation from {via_freq} Hz ({step} Hz steps, {CONTINUATION_SETTLE_PERIODS} periods)"
 
 
-def audit_task(params: SystemParameters, periods: int, n_segments: int, timestep: float) -> dict:
-    """The chain's dissipation audit (:func:`mjsim.energy.dissipation_audit`) at ``params.freq``."""
+def audit_task(params: SystemParameters, periods: int, n_segments: int = 80, timestep: float = 1e-4,
+               settings: Optional[ModelSettings] = None) -> dict:
+    """The chain's dissipation audit (:func:`mjsim.energy.dissipation_audit`) at ``params.freq``; ``settings``
+    (a graded chain) replaces ``n_segments`` and ``timestep``."""
     from .energy import dissipation_audit
     try:
-        return {"row": dissipation_audit(params, periods, n_segments=n_segments, timestep=timestep).to_dict()}
+        return {"row": dissipation_audit(params, periods, n_segments=n_segments, timestep=timestep,
+                                         settings=settings).to_dict()}
     except ValueError as e:
         return {"row": {"freq": params.freq, "error": str(e)}}
 
@@ -324,7 +374,8 @@ def light_tasks(cfg: CrosscheckConfig) -> tuple[list, dict]:
             if starts.get(_fkey(f), "").startswith("reduced orbit"):
                 tasks.append(Task(f"light-audit-mujoco-{_fkey(f)}", "mjsim.crosscheck:audit_task",
                                   dict(params=p.replace(freq=f), periods=cfg.audit_periods,
-                                       n_segments=cfg.n_segments, timestep=cfg.timestep)))
+                                       **({"n_segments": cfg.n_segments, "timestep": cfg.timestep}
+                                          if cfg.fine_band is None else {"settings": cfg.model_settings()}))))
     if cfg.budget_ds:
         f = cfg.protocol_freq
         st, _ = common_start(p, f, cfg.protocol_freq)
@@ -340,7 +391,7 @@ def light_tasks(cfg: CrosscheckConfig) -> tuple[list, dict]:
                                    label="light")))
     if cfg.exit_fit_freq:
         f, fl = cfg.exit_fit_freq, cfg.flare()
-        ds = p.rod_length / cfg.n_segments
+        ds = cfg.exit_ds()
         # the chain, and the reduced model with the same flare as the fit's null control
         for eng in (ReducedEngine(steps_per_period=EXIT_FIT_SAMPLES, samples_per_period=EXIT_FIT_SAMPLES, flare=fl),
                     cfg.mujoco(samples_per_period=EXIT_FIT_SAMPLES)):
@@ -356,7 +407,7 @@ def light_tasks(cfg: CrosscheckConfig) -> tuple[list, dict]:
                                        **cfg.protocol_kw(direction))))
         # the reduced model with the chain's measured cell detent (reduced.detent), over the hinge phase psi
         for k in range(cfg.detent_phases):
-            det = ReducedEngine(detent=Detent.for_chain(cfg.light_params().rod_length / cfg.n_segments,
+            det = ReducedEngine(detent=Detent.for_chain(cfg.exit_ds(),
                                                         psi=2 * math.pi * k / cfg.detent_phases))
             tasks.append(Task(f"light-{direction}-reduced_detent-k{k}", "reduced.tasks:protocol",
                               dict(engine=det, params=p, kind="frequency", start=OrbitStart(),

@@ -245,7 +245,7 @@ def _markdown(cfg, s: dict) -> str:
                  f"{cfg.freq_step} Hz every {cfg.step_seconds} s after a {cfg.hold_seconds} s hold, "
                  f"{cfg.ensemble} MuJoCo members. **Its thresholds are not converged** and not the paper's protocol; "
                  "run without `--quick` for those.\n")
-    L.append(f"Numerics: MuJoCo N = {cfg.n_segments} (ds = {0.8 / cfg.n_segments * 1e3:.1f} mm), h = {cfg.timestep:g} s; "
+    L.append(f"Numerics: MuJoCo {cfg.numerics()}; "
              f"reduced model RK4, 100 steps per period. Drive ū = {cfg.u_amp * 1e3:g} mm, ζ = {cfg.zeta}. "
              f"Protocol (ii): {cfg.freq_step} Hz every {cfg.step_seconds} s after a {cfg.hold_seconds} s hold "
              f"from {cfg.protocol_freq} Hz; "

@@ -28,6 +28,7 @@ def test_crosscheck_smoke(tmp_path, monkeypatch):
     for f in ("report.md", "results.csv", "manifest.json", "heights.png", "edges.png", "ell_t.png", "eshelby.png"):
         assert (out / f).exists(), f
     assert "not converged" in (out / "report.md").read_text()
+    assert "ds = 5.0 mm where the rod passes the exit" in (out / "report.md").read_text()   # the default chain
     row = s["light_rod"]["heights"]["2.50"]
     assert row["reduced"]["outcome"] == row["mujoco"]["outcome"] == "sustained"
     assert abs(row["ell_mean_rel_diff"]) < 0.05          # 0.8 s from the same state: a few % at most
@@ -200,3 +201,24 @@ def test_the_exit_fit_settings_are_checked_and_stay_out_of_the_default_record():
         CrosscheckConfig(exit_fit_freq=-1.0)
     with pytest.raises(ParameterError, match="exit_fit_seconds"):
         CrosscheckConfig(exit_fit_seconds=3.0)
+
+
+def test_the_default_numerics_are_the_converged_ones_and_quick_keeps_the_coarse_chain():
+    """The default cross-check runs the chain at the numerics where its upper edge is converged to 0.1 Hz
+    (5 mm at the exit over the band of ell the protocols reach, h = 5e-5 s; CONVERGED_* in
+    mjsim.crosscheck); --quick keeps the uniform N = 80, h = 1e-4 s chain, and its record (the store
+    fingerprints of quick runs such as docs/crosscheck) is what it was before the band existed."""
+    from mjsim.crosscheck import CONVERGED_FINE_BAND, CONVERGED_TIMESTEP
+    cfg = CrosscheckConfig()
+    st = cfg.mujoco().model_settings()
+    assert st.fine_band == CONVERGED_FINE_BAND and st.fine_factor == 2 and st.timestep == CONVERGED_TIMESTEP == 5e-5
+    assert cfg.exit_ds() == pytest.approx(0.005)
+    lo, hi = CONVERGED_FINE_BAND
+    assert lo <= 0.30 and hi >= 0.72        # the light rod's ell near its upper and its lower edge
+    assert "ds = 5.0 mm where the rod passes the exit" in cfg.numerics()
+    q = CrosscheckConfig.quick_config()
+    assert q.fine_band is None and q.timestep == 1e-4 and q.exit_ds() == pytest.approx(0.01)
+    assert q.mujoco().settings is None and "fine_band" not in q.to_dict() and "fine_factor" not in q.to_dict()
+    assert cfg.to_dict()["fine_band"] == CONVERGED_FINE_BAND
+    with pytest.raises(ValueError, match="fine_band"):
+        CrosscheckConfig(fine_band=(0.7, 0.3))

@@ -22,6 +22,15 @@ its orbit carries a part proportional to the sliding rate (:func:`fit_exit_force
 
 acts along the sleeve axis as the detent does (ell the configurational family's external length of the
 tip position). Detent(scale=0, drag=...) is the drag alone.
+
+For sensitivity studies the extension can also add a prescribed axial force at the tip,
+
+    F_tones = sum_k a_k sin(2 pi f_k t + phi_k),
+
+a stand-in for what a chain's exit does at frequencies far above the orbit's (contact and hinge
+vibration: the part of the measured exit force that :func:`fit_exit_force` leaves). :func:`broadband`
+makes equal-amplitude tones with random phases over a band, of a given rms. It is deterministic in t,
+so the RK4 integration stays smooth; the step must resolve the highest tone.
 """
 from __future__ import annotations
 
@@ -33,7 +42,7 @@ import numpy as np
 
 from .parameters import ParameterError
 
-__all__ = ["Detent", "ExitForceFit", "fit_exit_force", "CHAIN_DETENT_THETA", "CHAIN_DETENT_PP_DS10", "CHAIN_DETENT_PP_DS5", "CHAIN_DETENT_PP_DS2_5",
+__all__ = ["Detent", "ExitForceFit", "fit_exit_force", "broadband", "CHAIN_DETENT_THETA", "CHAIN_DETENT_PP_DS10", "CHAIN_DETENT_PP_DS5", "CHAIN_DETENT_PP_DS2_5",
            "CHAIN_DETENT_TABLES", "N_TABLE"]
 
 #: Tip rotations theta_L [rad] of the static detent measurements (tip loads 1.8, 5, 8.5, 12 N, ell = 0.4 m).
@@ -73,6 +82,9 @@ class Detent:
     drag_theta2 : float
         Its change with the tip rotation [N s/(m rad^2)]: the drag is drag + drag_theta2 theta_L^2
         (a fit of a measured exit may make it slightly negative at the orbit's largest rotations).
+    tones : tuple of (float, float, float)
+        Prescribed axial tip force, (amplitude a_k [N], frequency f_k [Hz], phase phi_k [rad]) per tone
+        (default none; :func:`broadband`).
     """
 
     ds: float = 0.01
@@ -82,6 +94,7 @@ class Detent:
     pp_table: tuple = CHAIN_DETENT_PP_DS10
     drag: float = 0.0
     drag_theta2: float = 0.0
+    tones: tuple = ()
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.ds) and 1e-4 <= self.ds <= 0.1):
@@ -99,6 +112,12 @@ class Detent:
             raise ParameterError(f"detent drag = {self.drag!r} N s/m must lie in [0, 100]")
         if not (math.isfinite(self.drag_theta2) and abs(self.drag_theta2) <= 100.0):
             raise ParameterError(f"detent drag_theta2 = {self.drag_theta2!r} N s/(m rad^2) must lie in [-100, 100]")
+        tones = tuple(tuple(float(x) for x in t) for t in self.tones)
+        for t in tones:
+            if len(t) != 3 or not all(math.isfinite(x) for x in t) or not (0.0 <= t[0] <= 100.0 and 0.0 < t[1] <= 1e4):
+                raise ParameterError(f"detent tone {t!r} must be (amplitude in [0, 100] N, frequency in (0, 1e4] Hz, "
+                                     "phase in rad)")
+        object.__setattr__(self, "tones", tones)
 
     @classmethod
     def for_chain(cls, ds: float, psi: float = 0.0, scale: float = 1.0) -> "Detent":
@@ -114,13 +133,42 @@ class Detent:
         return float(_amplitude(self.as_array(), abs(theta_tip)))
 
     def as_array(self) -> np.ndarray:
-        """Kernel layout: [ds, scale, psi, theta_0..3, pp_0..3, drag, drag_theta2]."""
+        """Kernel layout: [ds, scale, psi, theta_0..3, pp_0..3, drag, drag_theta2, then a_k, 2 pi f_k, phi_k
+        per tone]."""
         return np.array([self.ds, self.scale, self.psi, *self.theta_table, *self.pp_table, self.drag,
-                         self.drag_theta2], dtype=float)
+                         self.drag_theta2, *(x for a, f, ph in self.tones for x in (a, 2 * math.pi * f, ph))],
+                        dtype=float)
+
+    def to_dict(self) -> dict:
+        """The fields; ``tones`` only where there are some (records of detents without them unchanged)."""
+        import dataclasses
+        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        if not self.tones:
+            d.pop("tones")
+        return d
+
+    def tones_rms(self) -> float:
+        """The rms of the prescribed axial force [N] (tones of distinct frequencies)."""
+        return math.sqrt(sum(0.5 * a * a for a, _, _ in self.tones))
 
     def drag_at(self, theta_tip: float) -> float:
         """The exit drag drag + drag_theta2 theta_L^2 [N s/m]."""
         return self.drag + self.drag_theta2 * theta_tip * theta_tip
+
+
+def broadband(rms: float, freq_lo: float, freq_hi: float, n_tones: int = 64, seed: int = 0) -> tuple:
+    """``n_tones`` tones of equal amplitude, evenly spaced over [freq_lo, freq_hi] [Hz] with phases drawn
+    from ``seed``, whose sum has the rms ``rms`` [N]: the ``tones`` of a :class:`Detent`."""
+    if not (math.isfinite(rms) and rms >= 0.0):
+        raise ParameterError(f"rms = {rms!r} N must be finite and >= 0")
+    if not (0.0 < freq_lo < freq_hi and math.isfinite(freq_hi)):
+        raise ParameterError(f"the band [{freq_lo!r}, {freq_hi!r}] Hz must satisfy 0 < freq_lo < freq_hi")
+    if not (isinstance(n_tones, int) and 1 <= n_tones <= 4096):
+        raise ParameterError(f"n_tones = {n_tones!r} must be an integer in [1, 4096]")
+    a = rms * math.sqrt(2.0 / n_tones)
+    freqs = np.linspace(freq_lo, freq_hi, n_tones)
+    phases = np.random.default_rng(seed).uniform(0.0, 2 * math.pi, n_tones)
+    return tuple((a, float(f), float(ph)) for f, ph in zip(freqs, phases))
 
 
 #: The kernel's "no detent" array (ds = 0 switches it off).

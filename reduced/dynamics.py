@@ -268,6 +268,11 @@ def _rhs(t, z, m, m_lat0, m_lat1, B, g, zeta, u_amp, omega, phase, values, slope
             # exit drag on the family's sliding rate (reduced.detent)
             gx, gy = _ell_gradient(z[0], z[1], values, slopes, d_alpha)
             fy += -(det[11] + det[12] * th * th) * (gx * z[2] + gy * z[3])
+        # prescribed axial tones (reduced.detent.broadband): a_k sin(w_k t + phi_k)
+        k = 13
+        while k + 2 < det.shape[0]:
+            fy += det[k] * math.sin(det[k + 1] * t + det[k + 2])
+            k += 3
     if m_lat1 != 0.0 and st == _RUNNING:
         lx, ly = _ell_gradient(z[0], z[1], values, slopes, d_alpha)
         ell_dot = lx * z[2] + ly * z[3]
@@ -496,6 +501,10 @@ def simulate(params: SystemParameters, duration: float, initial: Optional[TipIni
     z0 = initial.as_array().astype(float)
     from .detent import OFF
     det = OFF if detent is None else detent.as_array()
+    if detent is not None and detent.tones:
+        # the kernel's clock starts at 0: the tones' phases at t_start, so that a continued run (a protocol's
+        # next step) carries on the same force
+        det[15::3] += det[14::3] * t_start
     from . import flare as _flare
     fl = _flare.OFF if flare is None else flare.as_array()
     # the kernel's drive is u_amp cos(omega (t - t_start) + phase)
@@ -538,7 +547,10 @@ def simulate(params: SystemParameters, duration: float, initial: Optional[TipIni
                   "detent": None if detent is None else {"ds": detent.ds, "psi": detent.psi, "scale": detent.scale,
                                                          "theta_table": list(detent.theta_table),
                                                          "pp_table": list(detent.pp_table),
-                                                         "drag": detent.drag, "drag_theta2": detent.drag_theta2},
+                                                         "drag": detent.drag, "drag_theta2": detent.drag_theta2,
+                                                         **({"tones_rms": detent.tones_rms(),
+                                                             "tones": [list(t) for t in detent.tones]}
+                                                            if detent.tones else {})},
                   "flare": None if flare is None else {"radius": flare.radius, "height": flare.height}},
     )
 

@@ -217,7 +217,8 @@ class CrosscheckConfig:
         """Fewer frequencies, 8 s runs, protocol steps of 0.1 Hz every 4 s after an 8 s hold, 2 members, the
         real rod's height at 2.5 Hz only, at the coarse numerics (uniform N = 80, h = 1e-4 s): about 210
         simulated seconds of the chain. Its thresholds are not converged."""
-        base = dict(n_segments=80, timestep=1e-4, fine_band=None, height_freqs=(2.0, 2.5, 3.0), real_freqs=(2.5,), height_seconds=8.0, average_periods=16,
+        base = dict(n_segments=80, timestep=1e-4, fine_band=None,
+                    height_freqs=(2.0, 2.5, 3.0), real_freqs=(2.5,), height_seconds=8.0, average_periods=16,
                     freq_step=0.1, step_seconds=4.0, hold_seconds=8.0, ensemble=2, reduced_ensemble=1,
                     budget_ds=False, real_edges=False, lumpings=("paper", "rayleigh", "elastica", "none"),
                     mass_settle_seconds=4.0, detent_phases=4, audit_periods=0, ringdown_freqs=(), quick=True)

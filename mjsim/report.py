@@ -343,7 +343,7 @@ def _markdown(cfg, s: dict) -> str:
                  "`benchmarks/bench_validation.txt`); *rod inertia*, the reduced model under `rayleigh` for the 2 g "
                  "rod; *flare*, the reduced model with the rod wrapping the guide's flare (`reduced.flare`: where "
                  "the exit curvature exceeds 1/R_f the free part leaves the flare higher up, tilted); *ds*, the "
-                 "chain at N against 2N (where run). The terms are run one at a time and added. *exit* is the mean height of the highest loaded "
+                 "chain at its grid N against 2N, every segment halved (where run). The terms are run one at a time and added. *exit* is the mean height of the highest loaded "
                  "guide contact above the flare vertex (reported, not a term: a rod on a curved flare leaves it "
                  "tilted, so its free length is not ℓ − exit), and ℓ − exit is the length from that contact.\n")
         L.append("| f̄ [Hz] | MuJoCo − reduced | geometry | damping | rod inertia | flare | ds | unexplained | unexplained [%] | exit | ℓ from exit contact [m] |")

@@ -1,5 +1,5 @@
-"""Does the chain's exit drag depend on where along the island it is measured? Fits at 2.25, 2.5 and 2.75 Hz,
-at two contact time constants.
+"""Does the chain's exit drag depend on where along the island it is measured? Fits at 2.25, 2.5, 2.75 and
+3.0 Hz (beside the chain's own upper edge), at two contact time constants.
 
 ``bench_exit_drag.py`` puts into the reduced model the exit drag -(drag + drag_theta2 theta_L^2) ell' fitted
 on the chain at 2.25 Hz only, and finds the upper edge 3.65 -> 3.10 Hz (the chain: 3.00-3.05 Hz). The edge
@@ -8,7 +8,7 @@ repeats the fit on the baseline chain (5 mm band, h = 5e-5 s, contact time const
 light rod, u_amp = 5 mm; 30 s from the ringdown's start, 400 samples per period, and with the stiffer contact
 1e-4 s, whose drag at 2.25 Hz predicted an edge of 3.35 Hz where the chain gives 3.05 and 3.15 Hz;
 :func:`reduced.detent.fit_exit_force`) at 2.25 Hz (the earlier fit's frequency: a reproducibility check
-against ``bench_exit_drag.txt``), 2.5 and 2.75 Hz, and with each fitted drag runs the reduced model with the
+against ``bench_exit_drag.txt``), 2.5, 2.75 and 3.0 Hz, and with each fitted drag runs the reduced model with the
 flare through protocol (ii) up and down from the 2.5 Hz orbit (60 s hold, 0.05 Hz per 15 s) and follows its
 modulation pair from 2.0 Hz. Nothing is fitted to an edge. The 2.25 Hz fits are repeated from starts 1 and 2 nm
 further along the sleeve axis: the chain's motion is quasi-periodic, so a rounding-level change of the start
@@ -33,7 +33,7 @@ from bench_edge_convergence import LIGHT, PROTOCOL
 from bench_exit_drag import ns_point
 
 HERE = Path(__file__).resolve().parent
-FREQS = (2.25, 2.5, 2.75)
+FREQS = (2.25, 2.5, 2.75, 3.0)
 #: contact time constants [s] (bench_dynamic_detent.EXIT_RUNS names)
 CONTACTS = ("tc2e-4", "tc1e-4")
 #: the chain's own upper edges at these numerics (bench_edge_convergence.txt, bench_edge_hinge_phase.txt)

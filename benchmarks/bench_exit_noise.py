@@ -54,20 +54,19 @@ def protocol_task(drag: float, drag_theta2: float, band: tuple, steps: int, rms:
 
 
 def tasks():
+    """The drag alone once per drag (rms 0, first band), every band x rms > 0 x seed; up for all, down
+    too for the baseline drag at rms 0 and 0.05 N in the first band."""
     from reduced.execution import Task
     out = []
     for label, d0, d2 in DRAGS:
-        for band, steps in BANDS:
-            for rms in RMS:
-                for seed in (SEEDS if rms > 0 else (0,)):
-                    if rms == 0 and band != BANDS[0][0]:
-                        continue        # the drag alone once per drag
-                    for direction in ("up", "down") if (label == DRAGS[0][0] and rms <= 0.05
-                                                         and band == BANDS[0][0]) else ("up",):
-                        key = f"{direction}-d{d0:g}-b{band[0]:g}-{band[1]:g}-rms{rms:g}-s{seed}"
-                        out.append(Task(key, "bench_exit_noise:protocol_task",
-                                        dict(drag=d0, drag_theta2=d2, band=band, steps=steps, rms=rms, seed=seed,
-                                             direction=direction)))
+        cases = [(BANDS[0], 0.0, 0)] + [(b, rms, seed) for b in BANDS for rms in RMS if rms > 0 for seed in SEEDS]
+        for (band, steps), rms, seed in cases:
+            both = label == DRAGS[0][0] and band == BANDS[0][0] and rms <= 0.05
+            for direction in ("up", "down") if both else ("up",):
+                key = f"{direction}-d{d0:g}-b{band[0]:g}-{band[1]:g}-rms{rms:g}-s{seed}"
+                out.append(Task(key, "bench_exit_noise:protocol_task",
+                                dict(drag=d0, drag_theta2=d2, band=band, steps=steps, rms=rms, seed=seed,
+                                     direction=direction)))
     return out
 
 

@@ -27,8 +27,9 @@ import time
 import numpy as np
 
 from reduced import get_preset
-from reduced.engine import OrbitStart, orbit_start
 from mjsim.builder import ModelSettings
+
+from bench_stepping import cpu_rate, orbit
 
 LIGHT = get_preset("exp130").replace(tip_mass=0.195, rod_mass=0.002, freq=2.5)
 REAL = get_preset("exp130").replace(freq=2.5)
@@ -39,19 +40,14 @@ def settled(params, settings, seconds=1.0):
     """The Simulation after ``seconds`` of a run from the reduced orbit (its model and data)."""
     import mjsim.simulate as S
     sims = []
-    S.run_mujoco(params, seconds, "reduced", initial=orbit_start(params, OrbitStart())[0], settings=settings,
+    S.run_mujoco(params, seconds, "reduced", initial=orbit(params), settings=settings,
                  sample_callback=lambda s: sims.append(s))
     return sims[-1]
 
 
 def run_rate(params, settings, seconds):
     """CPU s per simulated s of a whole run, between its first and its last output sample."""
-    import mjsim.simulate as S
-    marks = []
-    S.run_mujoco(params, seconds, "reduced", initial=orbit_start(params, OrbitStart())[0], settings=settings,
-                 sample_callback=lambda sim: marks.append((time.process_time(), sim.d.time)))
-    (c0, t0), (c1, t1) = marks[0], marks[-1]
-    return (c1 - c0) / (t1 - t0)
+    return cpu_rate(params, settings, seconds)[0]
 
 
 def bare_rate(m, d, seconds):

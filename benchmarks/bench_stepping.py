@@ -36,16 +36,21 @@ REAL = get_preset("exp130").replace(freq=2.5)
 _ORBITS = {}
 
 
-def cpu_rate(params, settings, seconds):
-    """(CPU s per simulated s, outcome) of the stepping of one run from the reduced orbit: process time
-    between the first and the last output sample (the orbit, the model build and the start excluded)."""
+def orbit(params):
+    """The reduced model's settled orbit state for ``params`` (computed once per parameter set)."""
     from reduced.engine import orbit_start
-    from mjsim.simulate import run_mujoco
     key = repr(params)
     if key not in _ORBITS:
         _ORBITS[key] = orbit_start(params, OrbitStart())[0]
+    return _ORBITS[key]
+
+
+def cpu_rate(params, settings, seconds):
+    """(CPU s per simulated s, outcome) of the stepping of one run from the reduced orbit: process time
+    between the first and the last output sample (the orbit, the model build and the start excluded)."""
+    from mjsim.simulate import run_mujoco
     marks = []
-    r = run_mujoco(params, seconds, "reduced", initial=_ORBITS[key], settings=settings,
+    r = run_mujoco(params, seconds, "reduced", initial=orbit(params), settings=settings,
                    sample_callback=lambda sim: marks.append((time.process_time(), sim.d.time)))
     (c0, t0), (c1, t1) = marks[0], marks[-1]
     return (c1 - c0) / (t1 - t0), r.outcome

@@ -544,13 +544,8 @@ def simulate(params: SystemParameters, duration: float, initial: Optional[TipIni
                   "steps_per_period": steps_per_period, "samples_per_period": samples_per_period,
                   "injection_length": injection_length, "wall_time": wall,
                   "initial": initial.__dict__, "final_state": final.__dict__,
-                  "detent": None if detent is None else {"ds": detent.ds, "psi": detent.psi, "scale": detent.scale,
-                                                         "theta_table": list(detent.theta_table),
-                                                         "pp_table": list(detent.pp_table),
-                                                         "drag": detent.drag, "drag_theta2": detent.drag_theta2,
-                                                         **({"tones_rms": detent.tones_rms(),
-                                                             "tones": [list(t) for t in detent.tones]}
-                                                            if detent.tones else {})},
+                  "detent": None if detent is None else {
+                      **detent.to_dict(), **({"tones_rms": detent.tones_rms()} if detent.tones else {})},
                   "flare": None if flare is None else {"radius": flare.radius, "height": flare.height}},
     )
 

@@ -84,7 +84,7 @@ def _common_over(args) -> dict:
 #: Configuration fields that have a command-line option of the same name (``--n-segments`` for n_segments).
 _OPTIONS = ("n_segments", "timestep", "height_seconds", "tip_masses", "rod_masses", "u_amps", "freqs", "rules",
             "mujoco_edges", "ds_check", "systems", "system", "mujoco_freqs", "freq_start", "freq_stop", "freq_step",
-            "tip_gyration_radii", "roller_pitches")
+            "tip_gyration_radii", "roller_pitches", "orbit_rules")
 
 
 def _config_error(e: Exception) -> CLIError:
@@ -191,6 +191,9 @@ def cmd_critical_curves(args) -> int:
         over["systems"] = tuple(x.strip() for x in args.systems.split(",") if x.strip())
     if args.rules is not None:
         over["rules"] = tuple(x.strip() for x in args.rules.split(",") if x.strip())
+    if args.orbit_rules is not None:
+        over["orbit_rules"] = () if args.orbit_rules.strip().lower() == "none" else \
+            tuple(x.strip() for x in args.orbit_rules.split(",") if x.strip())
     if args.mujoco_freqs is not None:
         over["mujoco_freqs"] = () if args.mujoco_freqs.strip().lower() == "none" else \
             _floats(args.mujoco_freqs, "--mujoco-freqs", lo=0.1 - 1e-12, hi=100.0)
@@ -264,6 +267,8 @@ def add_parsers(sub) -> None:
     cc.add_argument("--freq-start", type=float, help="reduced grid start [Hz] (default 2.5)")
     cc.add_argument("--freq-stop", type=float, help="reduced grid stop [Hz] (default 17)")
     cc.add_argument("--freq-step", type=float, help="reduced grid step [Hz] (default 0.5)")
-    cc.add_argument("--mujoco-freqs", help="chain frequencies [Hz], or 'none' (default 3,5,8,12,17)")
+    cc.add_argument("--mujoco-freqs", help="chain frequencies [Hz], or 'none' (default 2.5,3,5,8,10.5,12,17)")
+    cc.add_argument("--orbit-rules", help="rules whose reduced orbit of the real rod the chain is started on when "
+                                          f"its own starts fail, from {LUMPING_RULES}, or 'none' (default all)")
     _add_common(cc, "results/critical_curves", height=False)
     cc.set_defaults(func=cmd_critical_curves)

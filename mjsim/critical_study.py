@@ -9,7 +9,9 @@ asks whether the chain's distributed inertia sustains what the reduced model can
   continuation or fresh starts at amplitudes up to ``u_max``), on ``freqs``;
 * the chain, at each of ``mujoco_freqs``: a sustained start is sought at each amplitude of ``u_starts``
   (mass continuation from the light rod's reduced orbit; then hold-and-release of the real rod at
-  ell_m^-), each checked over ``settle_seconds``; from the first that holds, protocol (i) runs down.
+  ell_m^-; then the reduced model's own settled orbit of the real rod under each rule of
+  ``orbit_rules``, where that rule has one), each checked over ``settle_seconds``; from the first that
+  holds, protocol (i) runs down.
   Where none holds, the row says so and what was tried: that is the answer at that frequency (the chain,
   like the reduced model, found nothing to sustain), not a missing value.
 """
@@ -23,7 +25,7 @@ from typing import Optional
 
 import numpy as np
 
-from reduced.engine import HoldStart, MassContinuationStart, ReducedEngine, default_ell_hold
+from reduced.engine import HoldStart, MassContinuationStart, OrbitStart, ReducedEngine, default_ell_hold
 from reduced.execution import Task, run_or_read
 from reduced.io import write_json, write_text_atomic
 from reduced.parameters import LUMPING_RULES, ParameterError, SystemParameters, get_preset, require_positive
@@ -51,6 +53,10 @@ class CriticalConfig:
         Amplitude of the continuation sweep, the largest tried for a sustained start, protocol (i)'s step [m].
     u_starts : tuple of float
         Amplitudes at which the chain seeks a sustained start [m], in order.
+    orbit_rules : tuple of str
+        Lumping rules whose reduced orbit of the real rod the chain is started on (in order) when the mass
+        continuation and the hold-and-release start fail at an amplitude: where a rule sustains motion that
+        the chain's own routes do not reach, this asks whether the chain holds the rule's state.
     step_seconds, hold_seconds, settle_seconds : float
         Protocol (i)'s seconds per step and initial hold; the chain's start check [s].
     n_segments, timestep : int, float
@@ -64,11 +70,12 @@ class CriticalConfig:
     freq_start: float = 2.5
     freq_stop: float = 17.0
     freq_step: float = 0.5
-    mujoco_freqs: tuple = (3.0, 5.0, 8.0, 12.0, 17.0)
+    mujoco_freqs: tuple = (2.5, 3.0, 5.0, 8.0, 10.5, 12.0, 17.0)
     u_start: float = 0.005
     u_max: float = 0.010
     u_step: float = 1e-4
     u_starts: tuple = (0.005, 0.0075, 0.010)
+    orbit_rules: tuple = ("elastica", "rayleigh", "paper", "none")
     step_seconds: float = 10.0
     hold_seconds: float = 60.0
     settle_seconds: float = 10.0
@@ -87,9 +94,10 @@ class CriticalConfig:
             raise ParameterError(f"u_max = {self.u_max} m must be >= u_start = {self.u_start} m")
         for s in self.systems:
             get_preset(s)
-        for r in self.rules:
-            if r not in LUMPING_RULES:
-                raise ParameterError(f"rules: {r!r} is not one of {LUMPING_RULES}")
+        for name in ("rules", "orbit_rules"):
+            for r in getattr(self, name):
+                if r not in LUMPING_RULES:
+                    raise ParameterError(f"{name}: {r!r} is not one of {LUMPING_RULES}")
         for f in self.mujoco_freqs:
             if not (math.isfinite(f) and 0.1 <= f <= 100):
                 raise ParameterError(f"mujoco_freqs: {f!r} Hz is outside [0.1, 100] Hz")
@@ -99,7 +107,7 @@ class CriticalConfig:
     def tiny(cls, **over) -> "CriticalConfig":
         """Smoke test: exp130 only, two rules, 2.5-3.0 Hz, one chain frequency outside every island."""
         base = dict(systems=("exp130",), rules=("paper", "none"), freq_start=2.5, freq_stop=3.0, freq_step=0.5,
-                    mujoco_freqs=(8.0,), u_starts=(0.010,), step_seconds=2.0, hold_seconds=4.0, settle_seconds=2.0,
+                    mujoco_freqs=(8.0,), u_starts=(0.010,), orbit_rules=("paper",), step_seconds=2.0, hold_seconds=4.0, settle_seconds=2.0,
                     u_step=1e-3, mass_settle_seconds=1.0, mass_step=0.067)
         base.update(over)
         return cls(**base)
@@ -128,37 +136,51 @@ def reduced_curve_task(params: SystemParameters, freqs: tuple, u_start: float, u
             "points": c.summary()["points"]}
 
 
+def _start_attempts(p: SystemParameters, engine: MujocoEngine, mass_start: MassContinuationStart,
+                    settle_seconds: float, orbit_rules: tuple):
+    """(label, attempt) pairs in the order tried at one amplitude; attempt() -> (state or None, reason)."""
+    from .engine import mass_continuation
+
+    def continuation():
+        return mass_continuation(p, engine, mass_start)[0], None
+
+    def checked(params, start):
+        res = engine.run(params, settle_seconds, start)
+        return (res.final_state if res.outcome == "sustained" else None), res.outcome
+
+    yield "mass-continuation", continuation
+    yield "hold", lambda: checked(p, HoldStart(ell_hold=default_ell_hold(p)))
+    for rule in orbit_rules:
+        # the chain ignores the lumping (its rod has its own mass); the rule only picks the reduced orbit
+        yield f"orbit-{rule}", lambda rule=rule: checked(p.replace(lumping=rule), OrbitStart())
+
+
 def mujoco_point_task(params: SystemParameters, engine: MujocoEngine, u_starts: tuple, settle_seconds: float,
-                      mass_start: MassContinuationStart, protocol_kw: dict) -> dict:
-    """The chain's u_amp,cr at ``params.freq``: the first sustained start over ``u_starts`` (mass continuation,
-    then hold-and-release), then protocol (i) down from it. Row: u_amp_critical [m] (None: no start held)."""
+                      mass_start: MassContinuationStart, protocol_kw: dict, orbit_rules: tuple = ()) -> dict:
+    """The chain's u_amp,cr at ``params.freq``: the first start over ``u_starts`` (mass continuation, then
+    hold-and-release, then each rule's reduced orbit) that is sustained over ``settle_seconds`` and through
+    the protocol's hold, then protocol (i) down from it. Row: u_amp_critical [m] (None: no start held)."""
     from reduced.tasks import protocol
-    from .engine import MassContinuationFailed, mass_continuation
+    from .engine import MassContinuationFailed
 
     tried = []
     for u in u_starts:
         p = params.replace(u_amp=u)
-        state = None
-        try:
-            state, _, _ = mass_continuation(p, engine, mass_start)
-            tried.append({"u_amp": u, "start": "mass-continuation", "ok": True})
-        except (MassContinuationFailed, ParameterError) as e:
-            tried.append({"u_amp": u, "start": "mass-continuation", "ok": False, "reason": str(e)[:200]})
-        if state is None:
+        for label, attempt in _start_attempts(p, engine, mass_start, settle_seconds, orbit_rules):
             try:
-                res = engine.run(p, settle_seconds, HoldStart(ell_hold=default_ell_hold(p)))
-                ok = res.outcome == "sustained"
-                tried.append({"u_amp": u, "start": "hold", "ok": ok, "reason": res.outcome})
-                state = res.final_state if ok else None
-            except ParameterError as e:
-                tried.append({"u_amp": u, "start": "hold", "ok": False, "reason": str(e)[:200]})
-        if state is not None:
+                state, reason = attempt()
+            except (MassContinuationFailed, ParameterError) as e:
+                state, reason = None, str(e)[:200]
+            tried.append({"u_amp": u, "start": label, "ok": state is not None,
+                          **({"reason": reason} if reason else {})})
+            if state is None:
+                continue
             out = protocol(engine, p, "amplitude", state, label="chain", u_start=u, **protocol_kw)
             if out["row"]["last_sustained_value"] is None:
                 # lost in the protocol's own hold at u: the start was a transient, not a sustained state
                 tried[-1].update(ok=False, reason=f"{out['row']['outcome']} in the protocol's hold")
                 continue
-            out["row"].update(freq=params.freq, tip_mass=params.tip_mass, u_amp_start=u, start=tried[-1]["start"])
+            out["row"].update(freq=params.freq, tip_mass=params.tip_mass, u_amp_start=u, start=label)
             out["tried"] = tried
             return out
     return {"row": {"engine": engine.name, "kind": "amplitude", "freq": params.freq, "tip_mass": params.tip_mass,
@@ -184,7 +206,8 @@ def critical_tasks(cfg: CriticalConfig) -> list:
         for f in cfg.mujoco_freqs:
             tasks.append(Task(f"mujoco-{_sys_key(s)}-f{f:.2f}", "mjsim.critical_study:mujoco_point_task",
                               dict(params=cfg.params(s, "paper", f), engine=eng, u_starts=tuple(cfg.u_starts),
-                                   settle_seconds=cfg.settle_seconds, mass_start=ms, protocol_kw=cfg.protocol_kw())))
+                                   settle_seconds=cfg.settle_seconds, mass_start=ms, protocol_kw=cfg.protocol_kw(),
+                                   orbit_rules=tuple(cfg.orbit_rules))))
     return tasks
 
 
@@ -237,7 +260,8 @@ def _markdown(cfg: CriticalConfig, s: dict) -> str:
          f"Protocol (i): amplitude lowered by {cfg.u_step * 1e3:g} mm every {cfg.step_seconds:g} s after a "
          f"{cfg.hold_seconds:g} s hold, from a sustained start at up to {cfg.u_max * 1e3:g} mm. Chain: N = "
          f"{cfg.n_segments}, h = {cfg.timestep:g} s, starts sought at {', '.join(f'{u * 1e3:g}' for u in cfg.u_starts)} mm "
-         "(mass continuation, then hold-and-release).", ""]
+         "(mass continuation, then hold-and-release"
+         + (f", then the reduced orbit under {', '.join(cfg.orbit_rules)}" if cfg.orbit_rules else "") + ").", ""]
     for sname in cfg.systems:
         L += [f"## {sname}", "", "Reduced model: frequencies with a sustained start, and u_cr there [mm]:", ""]
         for rule, pts in s["reduced"].get(sname, {}).items():

@@ -155,6 +155,7 @@ def test_sleeve_inertia_tiny(tmp_path, capsys):
     (["inertia", "--system", "nope"], "--system"),
     (["critical-curves", "--systems", "nope"], "--system"),
     (["critical-curves", "--rules", "magic"], "--rules"),
+    (["critical-curves", "--orbit-rules", "elastica,magic"], "--orbit-rules"),
 ])
 def test_study_commands_refuse_bad_input(tmp_path, capsys, argv, needle):
     assert main(argv + ["--out", str(tmp_path / "o")]) == 2
@@ -180,6 +181,9 @@ def test_sleeve_critical_curves_tiny(tmp_path, capsys):
         assert [p["freq"] for p in pts] == [2.5, 3.0] and all(p["u_amp_start"] is not None for p in pts)
     (pt,) = s["mujoco"]["exp130"]
     assert pt["freq"] == 8.0 and pt["tried"] and all("start" in t for t in pt["tried"])
+    # every start route is tried at each amplitude until one holds: the paper rule's reduced orbit comes last
+    labels = [t["start"] for t in pt["tried"]]
+    assert labels[:2] == ["mass-continuation", "hold"] and (pt["u_amp_start"] is not None or labels[-1] == "orbit-paper")
     # a start that is lost in the protocol's own hold is not a sustained state
     assert (pt["u_amp_start"] is None) == (pt["outcome"] == "no sustained start")
     assert (out / "critical_curves.png").stat().st_size > 10_000
@@ -195,7 +199,7 @@ def test_default_study_grids_are_valid():
 
     # 400 reduced rows and edges, 60 chain rows, 2 ds checks, 2 x 2 chain edges
     assert len(lumping_tasks(LumpingConfig())) == 466
-    assert len(critical_tasks(CriticalConfig())) == 2 * 4 + 2 * 5
+    assert len(critical_tasks(CriticalConfig())) == 2 * 4 + 2 * 7
     v = InertiaConfig().variants()
     assert [x.factor for x in v].count("sleeve") == 2 and len({x.key for x in v}) == len(v)
 

@@ -84,7 +84,7 @@ def _common_over(args) -> dict:
 #: Configuration fields that have a command-line option of the same name (``--n-segments`` for n_segments).
 _OPTIONS = ("n_segments", "timestep", "height_seconds", "tip_masses", "rod_masses", "u_amps", "freqs", "rules",
             "mujoco_edges", "ds_check", "systems", "system", "mujoco_freqs", "freq_start", "freq_stop", "freq_step",
-            "tip_gyration_radii", "roller_pitches", "orbit_rules")
+            "tip_gyration_radii", "roller_pitches", "orbit_rules", "ds_check_freqs")
 
 
 def _config_error(e: Exception) -> CLIError:
@@ -191,6 +191,9 @@ def cmd_critical_curves(args) -> int:
         over["systems"] = tuple(x.strip() for x in args.systems.split(",") if x.strip())
     if args.rules is not None:
         over["rules"] = tuple(x.strip() for x in args.rules.split(",") if x.strip())
+    if args.ds_check_freqs is not None:
+        over["ds_check_freqs"] = () if args.ds_check_freqs.strip().lower() == "none" else \
+            _floats(args.ds_check_freqs, "--ds-check-freqs", lo=0.1 - 1e-12, hi=100.0)
     if args.orbit_rules is not None:
         over["orbit_rules"] = () if args.orbit_rules.strip().lower() == "none" else \
             tuple(x.strip() for x in args.orbit_rules.split(",") if x.strip())
@@ -268,6 +271,8 @@ def add_parsers(sub) -> None:
     cc.add_argument("--freq-stop", type=float, help="reduced grid stop [Hz] (default 17)")
     cc.add_argument("--freq-step", type=float, help="reduced grid step [Hz] (default 0.5)")
     cc.add_argument("--mujoco-freqs", help="chain frequencies [Hz], or 'none' (default 2.5,3,5,8,10.5,12,17)")
+    cc.add_argument("--ds-check-freqs", help="chain frequencies [Hz] rerun at 2N (ds / 2), or 'none' (default: "
+                                             "every --mujoco-freqs)")
     cc.add_argument("--orbit-rules", help="rules whose reduced orbit of the real rod the chain is started on when "
                                           f"its own starts fail, from {LUMPING_RULES}, or 'none' (default all)")
     _add_common(cc, "results/critical_curves", height=False)

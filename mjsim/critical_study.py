@@ -61,6 +61,9 @@ class CriticalConfig:
         Protocol (i)'s seconds per step and initial hold; the chain's start check [s].
     n_segments, timestep : int, float
         The chain's N and h [s].
+    ds_check_freqs : tuple of float, optional
+        Chain frequencies [Hz] that are run a second time at 2N (ds / 2), the rows' convergence column
+        (default None: every one of ``mujoco_freqs``; () for none).
     mass_step, mass_settle_seconds : float
         The mass continuation's step [kg] and settle [s].
     """
@@ -81,6 +84,7 @@ class CriticalConfig:
     settle_seconds: float = 10.0
     n_segments: int = 80
     timestep: float = 1e-4
+    ds_check_freqs: Optional[tuple] = None
     mass_step: float = 0.010
     mass_settle_seconds: float = 5.0
     zeta: float = 0.005
@@ -101,7 +105,11 @@ class CriticalConfig:
         for f in self.mujoco_freqs:
             if not (math.isfinite(f) and 0.1 <= f <= 100):
                 raise ParameterError(f"mujoco_freqs: {f!r} Hz is outside [0.1, 100] Hz")
+        for f in self.checked_freqs():
+            if not any(abs(f - g) < 1e-9 for g in self.mujoco_freqs):
+                raise ParameterError(f"ds_check_freqs: {f!r} Hz is not one of mujoco_freqs {self.mujoco_freqs}")
         MujocoEngine(n_segments=self.n_segments, timestep=self.timestep)
+        MujocoEngine(n_segments=2 * self.n_segments, timestep=self.timestep)
 
     @classmethod
     def tiny(cls, **over) -> "CriticalConfig":
@@ -111,6 +119,10 @@ class CriticalConfig:
                     u_step=1e-3, mass_settle_seconds=1.0, mass_step=0.067)
         base.update(over)
         return cls(**base)
+
+    def checked_freqs(self) -> tuple:
+        """The chain frequencies [Hz] rerun at 2N."""
+        return tuple(self.mujoco_freqs) if self.ds_check_freqs is None else tuple(self.ds_check_freqs)
 
     def params(self, system: str, lumping="paper", freq: float = 2.5, u_amp: Optional[float] = None):
         return get_preset(system, lumping=lumping, freq=freq, zeta=self.zeta,
@@ -200,15 +212,20 @@ def critical_tasks(cfg: CriticalConfig) -> list:
             tasks.append(Task(f"reduced-{_sys_key(s)}-{rule}", "mjsim.critical_study:reduced_curve_task",
                               dict(params=cfg.params(s, rule), freqs=freqs, u_start=cfg.u_start, u_max=cfg.u_max,
                                    protocol_kw=cfg.protocol_kw())))
-    eng = MujocoEngine(n_segments=cfg.n_segments, timestep=cfg.timestep)
     ms = MassContinuationStart(mass_step=cfg.mass_step, settle_seconds=cfg.mass_settle_seconds)
-    for s in cfg.systems:
-        for f in cfg.mujoco_freqs:
-            tasks.append(Task(f"mujoco-{_sys_key(s)}-f{f:.2f}", "mjsim.critical_study:mujoco_point_task",
-                              dict(params=cfg.params(s, "paper", f), engine=eng, u_starts=tuple(cfg.u_starts),
-                                   settle_seconds=cfg.settle_seconds, mass_start=ms, protocol_kw=cfg.protocol_kw(),
-                                   orbit_rules=tuple(cfg.orbit_rules))))
+    for n, checks in ((cfg.n_segments, cfg.mujoco_freqs), (2 * cfg.n_segments, cfg.checked_freqs())):
+        eng = MujocoEngine(n_segments=n, timestep=cfg.timestep)
+        for s in cfg.systems:
+            for f in checks:
+                tasks.append(Task(_mujoco_key(cfg, s, f, n), "mjsim.critical_study:mujoco_point_task",
+                                  dict(params=cfg.params(s, "paper", f), engine=eng, u_starts=tuple(cfg.u_starts),
+                                       settle_seconds=cfg.settle_seconds, mass_start=ms, protocol_kw=cfg.protocol_kw(),
+                                       orbit_rules=tuple(cfg.orbit_rules))))
     return tasks
+
+
+def _mujoco_key(cfg: CriticalConfig, system: str, freq: float, n_segments: int) -> str:
+    return f"mujoco-{_sys_key(system)}-f{freq:.2f}" + ("" if n_segments == cfg.n_segments else f"-N{n_segments}")
 
 
 def run_critical(cfg: CriticalConfig, out_dir, *, jobs: Optional[int] = None, scheduler: Optional[str] = None,
@@ -233,12 +250,18 @@ def _summary(cfg: CriticalConfig, outcomes: dict) -> dict:
             if o is not None and o.status == "done":
                 red.setdefault(s, {})[rule] = o.value["points"]
         for f in cfg.mujoco_freqs:
-            o = outcomes.get(f"mujoco-{_sys_key(s)}-f{f:.2f}")
+            o = outcomes.get(_mujoco_key(cfg, s, f, cfg.n_segments))
             if o is not None and o.status == "done":
                 r = o.value["row"]
-                mj.setdefault(s, []).append({"freq": f, "u_amp_critical": r.get("u_amp_critical"),
-                                             "outcome": r.get("outcome"), "u_amp_start": r.get("u_amp_start"),
-                                             "start": r.get("start"), "tried": o.value.get("tried", [])})
+                pt = {"freq": f, "u_amp_critical": r.get("u_amp_critical"), "outcome": r.get("outcome"),
+                      "u_amp_start": r.get("u_amp_start"), "start": r.get("start"), "tried": o.value.get("tried", [])}
+                c = outcomes.get(_mujoco_key(cfg, s, f, 2 * cfg.n_segments))
+                if c is not None and c.status == "done":
+                    rc = c.value["row"]
+                    pt["ds_check"] = {"n_segments": 2 * cfg.n_segments, "u_amp_critical": rc.get("u_amp_critical"),
+                                      "outcome": rc.get("outcome"), "u_amp_start": rc.get("u_amp_start"),
+                                      "start": rc.get("start"), "tried": c.value.get("tried", [])}
+                mj.setdefault(s, []).append(pt)
     # where the chain sustains at a frequency at which a rule has no sustained start (and the reverse)
     findings = []
     for s, pts in mj.items():
@@ -269,11 +292,15 @@ def _markdown(cfg: CriticalConfig, s: dict) -> str:
             txt = ", ".join(f"{p['freq']:g}: {'–' if p['u_amp_critical'] is None else format(p['u_amp_critical'] * 1e3, '.1f')}"
                             for p in held) or "none"
             L.append(f"- `{rule}`: {len(held)} of {len(pts)} frequencies: {txt}")
-        L += ["", "| chain f [Hz] | start | from u [mm] | u_cr [mm] | outcome | tried |", "|---|---|---|---|---|---|"]
+        L += ["", f"| chain f [Hz] | start | from u [mm] | u_cr [mm] | outcome | at 2N = {2 * cfg.n_segments}: u_cr [mm], "
+              "outcome (start) | tried (N) |", "|---|---|---|---|---|---|---|"]
         for p in s["mujoco"].get(sname, []):
             tried = "; ".join(f"{t['start']} {t['u_amp'] * 1e3:g} mm: {'ok' if t['ok'] else 'no'}" for t in p["tried"])
+            c = p.get("ds_check")
+            conv = "not run" if c is None else \
+                f"{_mm(c['u_amp_critical'])}, {c['outcome']} ({c['start'] or 'no start held'})"
             L.append(f"| {p['freq']:g} | {p['start'] or '–'} | {'–' if p['u_amp_start'] is None else format(p['u_amp_start'] * 1e3, 'g')} | "
-                     f"{'–' if p['u_amp_critical'] is None else format(p['u_amp_critical'] * 1e3, '.1f')} | {p['outcome']} | {tried} |")
+                     f"{_mm(p['u_amp_critical'])} | {p['outcome']} | {conv} | {tried} |")
         L.append("")
     if s["disagreements"]:
         L += ["## Where the chain and a rule disagree on whether anything is sustained", ""]
@@ -289,6 +316,10 @@ def _markdown(cfg: CriticalConfig, s: dict) -> str:
     if s.get("failed_tasks"):
         L += ["", "## Failed tasks", ""] + [f"- {k}: {v}" for k, v in s["failed_tasks"].items()]
     return "\n".join(L) + "\n"
+
+
+def _mm(u: Optional[float]) -> str:
+    return "–" if u is None else f"{u * 1e3:.1f}"
 
 
 def _figure(cfg: CriticalConfig, out: Path, s: dict) -> list:
@@ -313,6 +344,12 @@ def _figure(cfg: CriticalConfig, out: Path, s: dict) -> list:
             ax.plot(p["freq"], p["u_amp_critical"] * 1e3 if held else cfg.u_max * 1e3, "o" if held else "x",
                     color="tab:red", ms=7, label=None if lab in seen else lab)
             seen.add(lab)
+            c = p.get("ds_check")
+            if c is not None and c["u_amp_critical"] is not None:
+                lab = f"chain, 2N = {c['n_segments']}"
+                ax.plot(p["freq"], c["u_amp_critical"] * 1e3, "s", mfc="none", color="tab:red", ms=9,
+                        label=None if lab in seen else lab)
+                seen.add(lab)
         ax.set_xlabel("bar f [Hz]")
         ax.set_title(sname)
         ax.set_ylim(0, cfg.u_max * 1e3 * 1.1)

@@ -156,6 +156,7 @@ def test_sleeve_inertia_tiny(tmp_path, capsys):
     (["critical-curves", "--systems", "nope"], "--system"),
     (["critical-curves", "--rules", "magic"], "--rules"),
     (["critical-curves", "--orbit-rules", "elastica,magic"], "--orbit-rules"),
+    (["critical-curves", "--mujoco-freqs", "3", "--ds-check-freqs", "5"], "--ds-check-freqs"),
 ])
 def test_study_commands_refuse_bad_input(tmp_path, capsys, argv, needle):
     assert main(argv + ["--out", str(tmp_path / "o")]) == 2
@@ -184,6 +185,9 @@ def test_sleeve_critical_curves_tiny(tmp_path, capsys):
     # every start route is tried at each amplitude until one holds: the paper rule's reduced orbit comes last
     labels = [t["start"] for t in pt["tried"]]
     assert labels[:2] == ["mass-continuation", "hold"] and (pt["u_amp_start"] is not None or labels[-1] == "orbit-paper")
+    # the convergence column: the same point at 2N, with its own starts
+    assert pt["ds_check"]["n_segments"] == 160 and pt["ds_check"]["tried"]
+    assert "at 2N = 160" in (out / "report.md").read_text()
     # a start that is lost in the protocol's own hold is not a sustained state
     assert (pt["u_amp_start"] is None) == (pt["outcome"] == "no sustained start")
     assert (out / "critical_curves.png").stat().st_size > 10_000
@@ -199,7 +203,8 @@ def test_default_study_grids_are_valid():
 
     # 400 reduced rows and edges, 60 chain rows, 2 ds checks, 2 x 2 chain edges
     assert len(lumping_tasks(LumpingConfig())) == 466
-    assert len(critical_tasks(CriticalConfig())) == 2 * 4 + 2 * 7
+    # 2 systems x 4 rules, the chain at 7 frequencies per system, each again at 2N
+    assert len(critical_tasks(CriticalConfig())) == 2 * 4 + 2 * 7 * 2
     v = InertiaConfig().variants()
     assert [x.factor for x in v].count("sleeve") == 2 and len({x.key for x in v}) == len(v)
 

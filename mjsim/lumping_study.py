@@ -423,6 +423,7 @@ def analyse(cfg: LumpingConfig, outcomes: dict) -> dict:
                                                         "t_end": v["row"].get("t_end")}
         if e:
             edges[ck] = {"tip_mass": m, "rod_mass": r, "u_amp": u, "freq_start": fs[len(fs) // 2], **e}
+    shifts = edge_shifts(cfg, edges)
     ds = []
     for (m, r) in cfg.ds_check:
         u, fs = cfg.u_amps[0], cfg.freqs[0]
@@ -439,7 +440,39 @@ def analyse(cfg: LumpingConfig, outcomes: dict) -> dict:
     corr = [s for s in stats if stats[s]["mean_abs_bias_corrected"] is not None]
     best_corr = min(corr, key=lambda s: stats[s]["mean_abs_bias_corrected"]) if corr else None
     return {"rows": rows, "rule_errors": stats, "supported_rule": best, "supported_rule_bias_corrected": best_corr,
-            "edges": edges, "ds_check": ds}
+            "edges": edges, "edge_shifts": shifts, "ds_check": ds}
+
+
+def _edge_value(d: Optional[dict]) -> Optional[float]:
+    """An edge's f_cr [Hz], or None where there is none to compare (still sustained, lost in the hold)."""
+    if d is None or d["freq_critical"] is None or d.get("last_sustained") is None:
+        return None
+    return float(d["freq_critical"])
+
+
+def edge_shifts(cfg: LumpingConfig, edges: dict) -> list:
+    """How far each rod mass moves each edge from the light rod's at the same (m_L, u): f_cr(gamma L) -
+    f_cr(light) [Hz], for the chain and each rule. A shift compares each engine with itself, so the engines'
+    common light-rod difference (the chain's island is narrower at any rod mass) cancels and what is left is
+    the lumping's share."""
+    out = []
+    whos = ["mujoco"] + [f"reduced-{x}" for x in cfg.rules]
+    for e in edges.values():
+        if e["rod_mass"] <= cfg.light_rod_mass + 1e-12:
+            continue
+        light = edges.get(_ckey(e["tip_mass"], cfg.light_rod_mass, e["u_amp"]))
+        if light is None:
+            continue
+        for direction in ("up", "down"):
+            if direction not in e or direction not in light:
+                continue
+            sh = {}
+            for who in whos:
+                a, b = _edge_value(e[direction].get(who)), _edge_value(light[direction].get(who))
+                sh[who] = None if a is None or b is None else a - b
+            out.append({"tip_mass": e["tip_mass"], "rod_mass": e["rod_mass"], "u_amp": e["u_amp"],
+                        "direction": direction, "shift": sh})
+    return out
 
 
 def write_lumping_report(cfg: LumpingConfig, out: Path, outcomes: dict, missing=None, failed=None) -> dict:
@@ -546,6 +579,21 @@ def _markdown(cfg: LumpingConfig, s: dict) -> str:
                         cells.append(f"{d['freq_critical']:.2f}")
                 L.append(f"| {e['tip_mass'] * 1e3:g} | {e['rod_mass'] * 1e3:g} | {e['u_amp'] * 1e3:g} | "
                          f"{e['freq_start']:.2f} | {direction} | " + " | ".join(cells) + " |")
+    if s.get("edge_shifts"):
+        L += ["", "## Edge shifts: what the rod's mass does to each edge", "",
+              f"f_cr(gamma L) - f_cr({_g(cfg.light_rod_mass)} g) [Hz] at the same m_L and u, each engine against "
+              "itself, so that the engines' common difference cancels; in brackets, the rule's shift minus the "
+              "chain's.", "",
+              "| m_L [g] | gamma L [g] | u [mm] | direction | " + " | ".join(["chain"] + list(cfg.rules)) + " |",
+              "|---|---|---|---|" + "---|" * (1 + len(cfg.rules))]
+        for d in s["edge_shifts"]:
+            ch = d["shift"].get("mujoco")
+            cells = ["–" if ch is None else f"{ch:+.2f}"]
+            for rule in cfg.rules:
+                v = d["shift"].get(f"reduced-{rule}")
+                cells.append("–" if v is None else f"{v:+.2f}" + ("" if ch is None else f" ({v - ch:+.2f})"))
+            L.append(f"| {d['tip_mass'] * 1e3:g} | {d['rod_mass'] * 1e3:g} | {d['u_amp'] * 1e3:g} | {d['direction']} | "
+                     + " | ".join(cells) + " |")
     if s["ds_check"]:
         L += ["", "## Convergence in ds", "", "| m_L [g] | gamma L [g] | f [Hz] | ell_mean N [m] | ell_mean 2N [m] | change |",
               "|---|---|---|---|---|---|"]

@@ -215,3 +215,33 @@ def test_python_dash_m_reports_study_errors_without_a_traceback(tmp_path):
     r = subprocess.run([sys.executable, "-m", "mjsim.cli", "inertia", "--roller-pitches", "0.001",
                         "--out", str(tmp_path / "o")], capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and "Traceback" not in r.stderr and "roller_pitch" in r.stderr
+
+
+def test_lumping_edge_shifts_compare_each_engine_with_its_own_light_rod():
+    """The shift of an edge with rod mass is taken per engine against its own light-rod edge; edges that
+    are not numbers (still sustained, lost in the protocol's hold) give no shift rather than a wrong one."""
+    from mjsim.lumping_study import LumpingConfig, _markdown, _ckey, edge_shifts
+
+    cfg = LumpingConfig.tiny(rules=("paper", "none"), tip_masses=(0.303,), rod_masses=(0.002, 0.067))
+
+    def e(fc, last=0.0):
+        return {"freq_critical": fc, "outcome": "injected", "last_sustained": last, "t_end": 100.0}
+
+    edges = {
+        _ckey(0.303, 0.002, 0.005): {"tip_mass": 0.303, "rod_mass": 0.002, "u_amp": 0.005, "freq_start": 2.3,
+                                      "up": {"mujoco": e(3.20), "reduced-paper": e(3.90), "reduced-none": e(3.85)},
+                                      "down": {"mujoco": e(1.40), "reduced-paper": e(1.05, last=None)}},
+        _ckey(0.303, 0.067, 0.005): {"tip_mass": 0.303, "rod_mass": 0.067, "u_amp": 0.005, "freq_start": 2.3,
+                                      "up": {"mujoco": e(3.10), "reduced-paper": e(3.70), "reduced-none": e(3.85)},
+                                      "down": {"mujoco": e(1.45), "reduced-paper": e(1.10)}},
+    }
+    (up, down) = edge_shifts(cfg, edges)
+    assert up["direction"] == "up" and up["rod_mass"] == 0.067
+    assert up["shift"]["mujoco"] == pytest.approx(-0.10) and up["shift"]["reduced-paper"] == pytest.approx(-0.20)
+    assert up["shift"]["reduced-none"] == pytest.approx(0.0)
+    # the light rod's paper edge was lost in the hold: no shift, and no rule is missing from the row
+    assert down["shift"]["mujoco"] == pytest.approx(0.05) and down["shift"]["reduced-paper"] is None
+    assert down["shift"]["reduced-none"] is None
+    md = _markdown(cfg, {"rows": [], "rule_errors": {}, "supported_rule": None, "supported_rule_bias_corrected": None,
+                         "edges": edges, "edge_shifts": [up, down], "ds_check": [], "figures": []})
+    assert "| 303 | 67 | 5 | up | -0.10 | -0.20 (-0.10) | +0.00 (+0.10) |" in md

@@ -11,7 +11,8 @@ asks whether the chain's distributed inertia sustains what the reduced model can
   (mass continuation from the light rod's reduced orbit; then hold-and-release of the real rod at
   ell_m^-; then the reduced model's own settled orbit of the real rod under each rule of
   ``orbit_rules``, where that rule has one), each checked over ``settle_seconds``; from the first that
-  holds, protocol (i) runs down.
+  holds, protocol (i) runs down. Each chain frequency of ``ds_check_freqs`` (default all) is run again
+  at 2N, with its own starts: the row's convergence in ds.
   Where none holds, the row says so and what was tried: that is the answer at that frequency (the chain,
   like the reduced model, found nothing to sustain), not a missing value.
 """

@@ -515,6 +515,28 @@ def _dist(values) -> dict:
 _MEMBER = re.compile(r"[ks]\d+")
 
 
+def edge_shifts(edges_light: dict, edges_real: dict) -> dict:
+    """{direction: {who: shift}} of the real rod's edges from the light rod's [Hz], each engine against
+    itself: the chain's member medians (and the widest min-max difference), each rule's real-rod edge
+    minus the reduced model's light-rod edge. The light rod (B) carries nearly the real rod's total mass
+    at its tip, so a shift is what distributing the rod's mass does to the edge, with the engines' common
+    difference cancelled; ``None`` where either side has no edge."""
+    out: dict = {}
+    for direction in ("down", "up"):
+        light, real = edges_light.get(direction, {}), edges_real.get(direction, {})
+        row = {}
+        a, b = real.get("mujoco"), light.get("mujoco")
+        if a and b and a["median"] is not None and b["median"] is not None:
+            row["mujoco"] = {"shift": a["median"] - b["median"], "min": a["min"] - b["max"], "max": a["max"] - b["min"]}
+        ref = light.get("reduced")
+        for who, d in real.items():
+            if who.startswith("reduced-") and ref and ref["median"] is not None and d["median"] is not None:
+                row[who] = {"shift": d["median"] - ref["median"]}
+        if row:
+            out[direction] = row
+    return out
+
+
 def _edges(outcomes: dict, prefix: str) -> dict:
     """{direction: {engine/rule: distribution of f_cr}} from protocol tasks whose keys start with prefix."""
     out: dict = {}

@@ -38,7 +38,7 @@ def _rows(outcomes: dict, prefix: str) -> list:
 def write_report(cfg, out: Path, outcomes: dict, starts: dict, missing=None) -> dict:
     """Write figures and ``report.md`` in ``out``; return the summary that goes to ``crosscheck.json``.
     ``missing``: keys of tasks not yet finished (listed in the report)."""
-    from .crosscheck import (_edges, _fkey, best_fit_delta_mass, damping_corrected_edges, error_budget,
+    from .crosscheck import (_edges, _fkey, best_fit_delta_mass, damping_corrected_edges, edge_shifts, error_budget,
                              exit_drag_edges, stability)
 
     out = Path(out)
@@ -81,6 +81,7 @@ def write_report(cfg, out: Path, outcomes: dict, starts: dict, missing=None) -> 
     summary = {"config": cfg.to_dict(), "quick": cfg.quick, "light_rod": {"heights": light, "edges": edges_light,
                "error_budget": budget, "dissipation": audits, "damping_corrected_reduced_edges": corrected,
                "stability": stab, "exit_drag": exit_drag}, "real_rod": {"heights": real, "edges": real_edges,
+                                                     "edge_shifts": edge_shifts(edges_light, real_edges),
                                                      "mass_continuation": cont}}
     if missing:
         summary["missing_tasks"] = list(missing)
@@ -387,6 +388,24 @@ def _markdown(cfg, s: dict) -> str:
         L.append("")
         if rr["edges"]:
             _edge_table(L, rr["edges"], "engine / rule")
+        if rr.get("edge_shifts"):
+            L.append(f"Edge shifts from the light rod ({cfg.light_tip_mass * 1e3:g} g at the tip + "
+                     f"{cfg.light_rod_mass * 1e3:g} g of rod, nearly the real rod's total mass): each engine "
+                     "against itself, so the engines' common difference cancels and what is left is what "
+                     "distributing the rod's mass does. The chain's shift is of the member medians, with the "
+                     "widest spread the members allow; each rule's is its real-rod edge minus the reduced "
+                     "model's light-rod edge.\n")
+            L.append("| direction | engine / rule | shift [Hz] | rule − chain [Hz] |")
+            L.append("|---|---|---|---|")
+            for direction, row in rr["edge_shifts"].items():
+                ch = row.get("mujoco")
+                for who, d in sorted(row.items(), key=lambda kv: (kv[0] != "mujoco", kv[0])):
+                    if who == "mujoco":
+                        L.append(f"| {direction} | mujoco | {d['shift']:+.3f} ({d['min']:+.2f} to {d['max']:+.2f}) | |")
+                    else:
+                        L.append(f"| {direction} | {who} | {d['shift']:+.3f} | "
+                                 f"{'–' if ch is None else format(d['shift'] - ch['shift'], '+.3f')} |")
+            L.append("")
     missing = s.get("missing_tasks")
     if missing:
         L.append(f"## Not yet run\n\nThis report was written from a partial store (`--report-only`): {len(missing)} "

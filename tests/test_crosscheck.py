@@ -222,3 +222,22 @@ def test_the_default_numerics_are_the_converged_ones_and_quick_keeps_the_coarse_
     assert cfg.to_dict()["fine_band"] == CONVERGED_FINE_BAND
     with pytest.raises(ValueError, match="fine_band"):
         CrosscheckConfig(fine_band=(0.7, 0.3))
+
+
+def test_edge_shifts_compare_each_engine_with_its_own_light_rod():
+    """The real rod's edge shift is the chain's member medians against the light rod's, with the widest
+    spread the members allow, and each rule's real-rod edge against the reduced model's light-rod edge."""
+    from mjsim.crosscheck import _dist, edge_shifts
+
+    light = {"up": {"mujoco": _dist([3.05, 3.10, 3.10, 3.00]), "reduced": _dist([3.65, 3.65])},
+             "down": {"mujoco": _dist([1.20, 1.15])}}
+    real = {"up": {"mujoco": _dist([2.90, 3.25, 3.20, 3.10]), "reduced-paper": _dist([3.65]),
+                   "reduced-rayleigh": _dist([3.90])},
+            "down": {"mujoco": _dist([1.40, 1.50]), "reduced-paper": _dist([1.30])}}
+    s = edge_shifts(light, real)
+    up = s["up"]
+    assert up["mujoco"]["shift"] == pytest.approx(3.15 - 3.075)
+    assert (up["mujoco"]["min"], up["mujoco"]["max"]) == (pytest.approx(2.90 - 3.10), pytest.approx(3.25 - 3.00))
+    assert up["reduced-paper"]["shift"] == pytest.approx(0.0) and up["reduced-rayleigh"]["shift"] == pytest.approx(0.25)
+    # no reduced light-rod edge going down: the rule has no shift there, the chain still has one
+    assert set(s["down"]) == {"mujoco"} and s["down"]["mujoco"]["shift"] == pytest.approx(0.275)

@@ -408,7 +408,8 @@ def critical_curve(params: SystemParameters, freqs: Sequence[float], *, u_start:
     Each run needs a sustained start. A continuation sweep at ``u_start`` [m] on a ``continuation_step``
     grid spanning ``freqs`` (not stopping at losses) provides one where the orbit can be followed; where
     it cannot, :func:`find_sustained_start` tries amplitudes from ``u_start`` up to ``u_max`` (the rig's
-    10 mm) with fresh starts. Frequencies with no sustained start get nan (the reduced model has no
+    10 mm) with fresh starts. A start that is lost in the protocol's own hold was a transient: the next
+    larger amplitude is tried. Frequencies with no sustained start get nan (the reduced model has no
     sustained motion there at any tried amplitude); that is a result, not a failure.
     """
     freqs = [float(f) for f in freqs]
@@ -424,13 +425,23 @@ def critical_curve(params: SystemParameters, freqs: Sequence[float], *, u_start:
     for f in _progress(freqs, desc="critical curve", enabled=progress):
         pf = p.replace(freq=f)
         cand = by_freq.get(round(f, 6))
-        state, u0, how = find_sustained_start(pf, amplitudes, settle_periods=settle_periods, candidates=[cand],
-                                              engine=engine)
-        if state is None:
+        remaining, transients, pr = list(amplitudes), [], None
+        while remaining:
+            state, u0, how = find_sustained_start(pf, remaining, settle_periods=settle_periods,
+                                                  candidates=[cand], engine=engine)
+            if state is None:
+                break
+            pr = amplitude_protocol(pf, u0, initial=state, progress=False, engine=engine, **protocol_kw)
+            if pr.summary()["last_sustained_value"] is not None:
+                break
+            # lost in the protocol's own hold at u0: the start was a transient, not a sustained state
+            transients.append(f"{how} at {u0:g} m: {pr.outcome} in the protocol's hold")
+            remaining, pr = [u for u in remaining if u > u0 + 1e-12], None
+        if pr is None:
             u_cr.append(float("nan")); u_st.append(float("nan")); starts.append(None)
-            outcomes.append(f"no sustained start for u_amp in [{u_start}, {u_max}] m")
+            outcomes.append(f"no sustained start for u_amp in [{u_start}, {u_max}] m"
+                            + (f" ({'; '.join(transients)})" if transients else ""))
             continue
-        pr = amplitude_protocol(pf, u0, initial=state, progress=False, engine=engine, **protocol_kw)
         u_cr.append(pr.critical_value if pr.critical_value is not None else float("nan"))
         u_st.append(u0); starts.append(how); outcomes.append(pr.outcome)
     return CriticalCurve(np.array(freqs), np.array(u_cr, float), np.array(u_st, float), starts, outcomes,

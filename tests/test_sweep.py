@@ -80,3 +80,30 @@ def test_critical_curve_runs_protocols_from_sustained_starts():
                            u_step=1e-3, step_seconds=3.0, hold_seconds=1.0)
     assert len(curve.freqs) == 2 and curve.starts == ["continuation", "continuation"]
     assert np.all((curve.u_critical >= 0) & (curve.u_critical < 0.005))
+
+
+def test_critical_curve_does_not_report_a_start_lost_in_the_protocols_hold_as_u_cr(monkeypatch):
+    """A start that survives its settle but is lost in the protocol's hold is a transient: the curve tries
+    the next amplitude, and with none left reports no sustained start (not u_cr = the start's amplitude)."""
+    import reduced.sweep as sw
+
+    p = get_preset("A")
+    real = sw.amplitude_protocol
+    calls = []
+
+    def lost_in_hold_at_5mm(params, u0, **kw):
+        calls.append(u0)
+        pr = real(params, u0, **kw)
+        if u0 < 0.006:      # fake a loss in the hold: one step at u0, not sustained
+            return sw.ProtocolResult("amplitude", u0, "ejected", 1.0,
+                                     [dict(pr.steps[0], outcome="ejected")], params)
+        return pr
+
+    monkeypatch.setattr(sw, "amplitude_protocol", lost_in_hold_at_5mm)
+    kw = dict(u_start=0.005, settle_periods=100, progress=False, u_step=1e-3, step_seconds=3.0, hold_seconds=1.0)
+    curve = critical_curve(p, [31.0], u_max=0.0075, **kw)
+    assert calls == [0.005, 0.0075] and curve.u_starts[0] == 0.0075 and curve.u_critical[0] < 0.0075
+    calls.clear()
+    curve = critical_curve(p, [31.0], u_max=0.005, **kw)
+    assert calls == [0.005] and np.isnan(curve.u_critical[0]) and np.isnan(curve.u_starts[0])
+    assert "in the protocol's hold" in curve.outcomes[0]

@@ -515,6 +515,24 @@ def _dist(values) -> dict:
 _MEMBER = re.compile(r"[ks]\d+")
 
 
+def loss_lengths(outcomes: dict, prefix: str) -> dict:
+    """{'down': {engine/rule: distribution of the ell reached before the loss [m]}}: the longest step mean
+    over a protocol-down run's sustained steps. Going down ell grows as f falls and a collapse (injection)
+    only lowers a step's mean, so the longest mean is the last settled length. Going up the same collapse
+    would be the shortest mean, so the up direction has no such measure here. Where an edge is a length
+    rather than a frequency, this is what the engines share or not."""
+    out: dict = {}
+    for key, o in outcomes.items():
+        if not key.startswith(prefix) or o.status != "done" or "steps" not in (o.value or {}):
+            continue
+        parts = key[len(prefix):].split("-")
+        direction, who = parts[0], "-".join(p for p in parts[1:] if not _MEMBER.fullmatch(p))
+        ells = [st["ell_mean"] for st in o.value["steps"] if st["outcome"] == "sustained" and st.get("ell_mean")]
+        if direction == "down" and ells and o.value["row"].get("freq_critical") is not None:
+            out.setdefault(direction, {}).setdefault(who, []).append(max(ells))
+    return {d: {w: _dist(v) for w, v in ws.items()} for d, ws in out.items()}
+
+
 def edge_shifts(edges_light: dict, edges_real: dict) -> dict:
     """{direction: {who: shift}} of the real rod's edges from the light rod's [Hz], each engine against
     itself: the chain's member medians (and the widest min-max difference), each rule's real-rod edge

@@ -39,7 +39,7 @@ def write_report(cfg, out: Path, outcomes: dict, starts: dict, missing=None) -> 
     """Write figures and ``report.md`` in ``out``; return the summary that goes to ``crosscheck.json``.
     ``missing``: keys of tasks not yet finished (listed in the report)."""
     from .crosscheck import (_edges, _fkey, best_fit_delta_mass, damping_corrected_edges, edge_shifts, error_budget,
-                             exit_drag_edges, stability)
+                             exit_drag_edges, loss_lengths, stability)
 
     out = Path(out)
     light = {}
@@ -82,6 +82,8 @@ def write_report(cfg, out: Path, outcomes: dict, starts: dict, missing=None) -> 
                "error_budget": budget, "dissipation": audits, "damping_corrected_reduced_edges": corrected,
                "stability": stab, "exit_drag": exit_drag}, "real_rod": {"heights": real, "edges": real_edges,
                                                      "edge_shifts": edge_shifts(edges_light, real_edges),
+                                                     "loss_lengths": {"light": loss_lengths(outcomes, "light-"),
+                                                                      "real": loss_lengths(outcomes, "real-")},
                                                      "mass_continuation": cont}}
     if missing:
         summary["missing_tasks"] = list(missing)
@@ -405,6 +407,19 @@ def _markdown(cfg, s: dict) -> str:
                     else:
                         L.append(f"| {direction} | {who} | {d['shift']:+.3f} | "
                                  f"{'–' if ch is None else format(d['shift'] - ch['shift'], '+.3f')} |")
+            L.append("")
+        ll = rr.get("loss_lengths") or {}
+        if ll.get("real"):
+            L.append("The length each protocol-down run reached before the loss (its longest step mean), light "
+                     "rod and real rod: where an engine loses the rod at a length rather than at a frequency, a "
+                     "rule with the right height but the wrong loss length still misses the edge.\n")
+            L.append("| direction | rod | engine / rule | members | median ℓ [m] | min–max [m] |")
+            L.append("|---|---|---|---|---|---|")
+            for direction in ("down",):
+                for rod in ("light", "real"):
+                    for who, d in sorted(ll.get(rod, {}).get(direction, {}).items()):
+                        L.append(f"| {direction} | {rod} | {who} | {d['n']} | {_fmt(d['median'], '.3f')} | "
+                                 f"{_fmt(d['min'], '.3f')}–{_fmt(d['max'], '.3f')} |")
             L.append("")
     missing = s.get("missing_tasks")
     if missing:

@@ -241,3 +241,23 @@ def test_edge_shifts_compare_each_engine_with_its_own_light_rod():
     assert up["reduced-paper"]["shift"] == pytest.approx(0.0) and up["reduced-rayleigh"]["shift"] == pytest.approx(0.25)
     # no reduced light-rod edge going down: the rule has no shift there, the chain still has one
     assert set(s["down"]) == {"mujoco"} and s["down"]["mujoco"]["shift"] == pytest.approx(0.275)
+
+
+def test_loss_lengths_take_the_longest_settled_step_going_down():
+    """Going down, the loss length is the longest step mean (a collapsing step's mean is lower, so it
+    cannot be picked); protocols still sustained at their limit and the up direction give none."""
+    from mjsim.crosscheck import loss_lengths
+    from reduced.execution import TaskOutcome
+
+    def proto(ells, fcr, outcomes=None):
+        steps = [{"value": 2.0 - 0.05 * j, "outcome": (outcomes or {}).get(j, "sustained"), "ell_mean": e}
+                 for j, e in enumerate(ells)]
+        return {"steps": steps, "row": {"freq_critical": fcr}}
+
+    outs = {"real-down-mujoco-k0": proto([0.60, 0.63, 0.66, 0.37, 0.11], 1.80, {4: "injected"}),
+            "real-down-mujoco-k1": proto([0.60, 0.64, 0.65, 0.12], 1.85, {3: "injected"}),
+            "real-down-mujoco-k2": proto([0.60, 0.64], None),
+            "real-up-mujoco-k0": proto([0.45, 0.40, 0.30], 2.9)}
+    outs = {k: TaskOutcome(k, "done", v, None, 1, 0.0) for k, v in outs.items()}
+    d = loss_lengths(outs, "real-")
+    assert set(d) == {"down"} and d["down"]["mujoco"]["values"] == [0.66, 0.65]

@@ -157,9 +157,9 @@ def _figures(cfg, out, outcomes, light, real, edges_light, real_edges, exit_drag
                         y += 1
     ax.set_yticks(range(len(labels))); ax.set_yticklabels(labels, fontsize=7)
     ax.set_xlabel("f_cr: frequency in force at injection [Hz]")
-    ax.set_title("island edges, protocol (ii): members (dots), median (bar)", fontsize=10)
+    ax.set_title("island edges, protocol (ii)\nmembers (dots), median (bar)", fontsize=9)
     ax.grid(alpha=0.3, axis="x"); fig.tight_layout()
-    f = out / "edges.png"; fig.savefig(f, dpi=120); plt.close(fig); figs.append(f)
+    f = out / "edges.png"; fig.savefig(f, dpi=120, bbox_inches="tight"); plt.close(fig); figs.append(f)
 
     # ell(t) and the emergent force at protocol_freq
     key = _fkey(cfg.protocol_freq)

@@ -391,10 +391,12 @@ def _markdown(cfg, s: dict) -> str:
         if rr["edges"]:
             _edge_table(L, rr["edges"], "engine / rule")
         if rr.get("edge_shifts"):
+            rp = cfg.real_params()
             L.append(f"Edge shifts from the light rod ({cfg.light_tip_mass * 1e3:g} g at the tip + "
-                     f"{cfg.light_rod_mass * 1e3:g} g of rod, nearly the real rod's total mass): each engine "
-                     "against itself, so the engines' common difference cancels and what is left is what "
-                     "distributing the rod's mass does. The chain's shift is of the member medians, with the "
+                     f"{cfg.light_rod_mass * 1e3:g} g of rod; the real rod: {rp.tip_mass * 1e3:g} g + "
+                     f"{rp.rod_mass * 1e3:g} g): each engine against itself, so the engines' common difference "
+                     "cancels. Where the two totals are close, what is left is what distributing the rod's "
+                     "mass does. The chain's shift is of the member medians, with the "
                      "widest spread the members allow; each rule's is its real-rod edge minus the reduced "
                      "model's light-rod edge.\n")
             L.append("| direction | engine / rule | shift [Hz] | rule − chain [Hz] |")

@@ -41,6 +41,15 @@ def _freq_lists(text, n_amps: int) -> tuple:
     return tuple(_floats(p, "--freqs", lo=0.1 - 1e-12, hi=100.0) for p in parts)
 
 
+def _none_or(text: str, parse) -> tuple:
+    """() for 'none', else ``parse(text)``."""
+    return () if text.strip().lower() == "none" else parse(text)
+
+
+def _names(text: str) -> tuple:
+    return tuple(x.strip() for x in text.split(",") if x.strip())
+
+
 def _tuples(text, option: str, size: int, what: str) -> tuple:
     """';'-separated groups of ``size`` comma-separated numbers (``what`` names them), or () for 'none'."""
     if text is None or str(text).strip().lower() == "none":
@@ -112,7 +121,7 @@ def cmd_lumping(args) -> int:
     elif "u_amps" in over:
         raise CLIError("--u-amps needs --freqs (the frequencies inside each amplitude's island)")
     if args.rules is not None:
-        rules = tuple(r.strip() for r in args.rules.split(",") if r.strip())
+        rules = _names(args.rules)
         bad = [r for r in rules if r not in LUMPING_RULES]
         if bad or not rules:
             raise CLIError(f"--rules = {args.rules!r}: each must be one of {LUMPING_RULES}")
@@ -188,18 +197,16 @@ def cmd_critical_curves(args) -> int:
     ex = _exec(args)
     over = _common_over(args)
     if args.systems is not None:
-        over["systems"] = tuple(x.strip() for x in args.systems.split(",") if x.strip())
+        over["systems"] = _names(args.systems)
     if args.rules is not None:
-        over["rules"] = tuple(x.strip() for x in args.rules.split(",") if x.strip())
-    if args.ds_check_freqs is not None:
-        over["ds_check_freqs"] = () if args.ds_check_freqs.strip().lower() == "none" else \
-            _floats(args.ds_check_freqs, "--ds-check-freqs", lo=0.1 - 1e-12, hi=100.0)
+        over["rules"] = _names(args.rules)
+    for name in ("mujoco_freqs", "ds_check_freqs"):
+        text = getattr(args, name)
+        if text is not None:
+            opt = "--" + name.replace("_", "-")
+            over[name] = _none_or(text, lambda t: _floats(t, opt, lo=0.1 - 1e-12, hi=100.0))
     if args.orbit_rules is not None:
-        over["orbit_rules"] = () if args.orbit_rules.strip().lower() == "none" else \
-            tuple(x.strip() for x in args.orbit_rules.split(",") if x.strip())
-    if args.mujoco_freqs is not None:
-        over["mujoco_freqs"] = () if args.mujoco_freqs.strip().lower() == "none" else \
-            _floats(args.mujoco_freqs, "--mujoco-freqs", lo=0.1 - 1e-12, hi=100.0)
+        over["orbit_rules"] = _none_or(args.orbit_rules, _names)
     for name in ("freq_start", "freq_stop", "freq_step"):
         v = getattr(args, name)
         if v is not None:

@@ -243,6 +243,13 @@ def run_critical(cfg: CriticalConfig, out_dir, *, jobs: Optional[int] = None, sc
     return s
 
 
+def _point(value: dict) -> dict:
+    """What the summary keeps of one chain point task's result."""
+    r = value["row"]
+    return {"u_amp_critical": r.get("u_amp_critical"), "outcome": r.get("outcome"),
+            "u_amp_start": r.get("u_amp_start"), "start": r.get("start"), "tried": value.get("tried", [])}
+
+
 def _summary(cfg: CriticalConfig, outcomes: dict) -> dict:
     red, mj = {}, {}
     for s in cfg.systems:
@@ -253,15 +260,10 @@ def _summary(cfg: CriticalConfig, outcomes: dict) -> dict:
         for f in cfg.mujoco_freqs:
             o = outcomes.get(_mujoco_key(cfg, s, f, cfg.n_segments))
             if o is not None and o.status == "done":
-                r = o.value["row"]
-                pt = {"freq": f, "u_amp_critical": r.get("u_amp_critical"), "outcome": r.get("outcome"),
-                      "u_amp_start": r.get("u_amp_start"), "start": r.get("start"), "tried": o.value.get("tried", [])}
+                pt = {"freq": f, **_point(o.value)}
                 c = outcomes.get(_mujoco_key(cfg, s, f, 2 * cfg.n_segments))
                 if c is not None and c.status == "done":
-                    rc = c.value["row"]
-                    pt["ds_check"] = {"n_segments": 2 * cfg.n_segments, "u_amp_critical": rc.get("u_amp_critical"),
-                                      "outcome": rc.get("outcome"), "u_amp_start": rc.get("u_amp_start"),
-                                      "start": rc.get("start"), "tried": c.value.get("tried", [])}
+                    pt["ds_check"] = {"n_segments": 2 * cfg.n_segments, **_point(c.value)}
                 mj.setdefault(s, []).append(pt)
     # where the chain sustains at a frequency at which a rule has no sustained start (and the reverse)
     findings = []

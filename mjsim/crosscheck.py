@@ -515,6 +515,16 @@ def _dist(values) -> dict:
 _MEMBER = re.compile(r"[ks]\d+")
 
 
+def _protocol_runs(outcomes: dict, prefix: str):
+    """(direction, engine/rule, value) of each finished protocol task whose key starts with ``prefix``:
+    keys such as up-mujoco-k0, up-mujoco-s1 (hinge phase), down-reduced-paper, with the member part dropped."""
+    for key, o in outcomes.items():
+        if not key.startswith(prefix) or o.status != "done" or "steps" not in (o.value or {}):
+            continue
+        parts = key[len(prefix):].split("-")
+        yield parts[0], "-".join(p for p in parts[1:] if not _MEMBER.fullmatch(p)), o.value
+
+
 def loss_lengths(outcomes: dict, prefix: str) -> dict:
     """{'down': {engine/rule: distribution of the ell reached before the loss [m]}}: the longest step mean
     over a protocol-down run's sustained steps. Going down ell grows as f falls and a collapse (injection)
@@ -522,13 +532,9 @@ def loss_lengths(outcomes: dict, prefix: str) -> dict:
     would be the shortest mean, so the up direction has no such measure here. Where an edge is a length
     rather than a frequency, this is what the engines share or not."""
     out: dict = {}
-    for key, o in outcomes.items():
-        if not key.startswith(prefix) or o.status != "done" or "steps" not in (o.value or {}):
-            continue
-        parts = key[len(prefix):].split("-")
-        direction, who = parts[0], "-".join(p for p in parts[1:] if not _MEMBER.fullmatch(p))
-        ells = [st["ell_mean"] for st in o.value["steps"] if st["outcome"] == "sustained" and st.get("ell_mean")]
-        if direction == "down" and ells and o.value["row"].get("freq_critical") is not None:
+    for direction, who, value in _protocol_runs(outcomes, prefix):
+        ells = [st["ell_mean"] for st in value["steps"] if st["outcome"] == "sustained" and st.get("ell_mean")]
+        if direction == "down" and ells and value["row"].get("freq_critical") is not None:
             out.setdefault(direction, {}).setdefault(who, []).append(max(ells))
     return {d: {w: _dist(v) for w, v in ws.items()} for d, ws in out.items()}
 
@@ -538,7 +544,7 @@ def edge_shifts(edges_light: dict, edges_real: dict) -> dict:
     itself: the chain's member medians (and the widest min-max difference), each rule's real-rod edge
     minus the reduced model's light-rod edge. The light rod (B) carries nearly the real rod's total mass
     at its tip, so a shift is what distributing the rod's mass does to the edge, with the engines' common
-    difference cancelled; ``None`` where either side has no edge."""
+    difference cancelled. An engine or rule without an edge on either side has no entry."""
     out: dict = {}
     for direction in ("down", "up"):
         light, real = edges_light.get(direction, {}), edges_real.get(direction, {})
@@ -558,12 +564,8 @@ def edge_shifts(edges_light: dict, edges_real: dict) -> dict:
 def _edges(outcomes: dict, prefix: str) -> dict:
     """{direction: {engine/rule: distribution of f_cr}} from protocol tasks whose keys start with prefix."""
     out: dict = {}
-    for key, o in outcomes.items():
-        if not key.startswith(prefix) or o.status != "done" or "steps" not in (o.value or {}):
-            continue
-        parts = key[len(prefix):].split("-")      # e.g. up-mujoco-k0, up-mujoco-s1 (hinge phase), down-reduced-paper
-        direction, who = parts[0], "-".join(p for p in parts[1:] if not _MEMBER.fullmatch(p))
-        out.setdefault(direction, {}).setdefault(who, []).append(o.value["row"]["freq_critical"])
+    for direction, who, value in _protocol_runs(outcomes, prefix):
+        out.setdefault(direction, {}).setdefault(who, []).append(value["row"]["freq_critical"])
     # a member still sustained at the protocol's last frequency has no f_cr (censored: the edge lies beyond)
     return {d: {w: {**_dist(v), "censored": sum(x is None for x in v)} for w, v in ws.items()} for d, ws in out.items()}
 

@@ -243,14 +243,17 @@ class ProtocolResult:
         d["params"] = self.params.to_dict()
         return d
 
+    @property
+    def last_sustained_value(self) -> Optional[float]:
+        """The value of the last step the rod was sustained through; None if it was lost in the hold."""
+        return next((s["value"] for s in reversed(self.steps) if s["outcome"] == "sustained"), None)
+
     def summary(self) -> dict:
         """The keys every command prints (``freq_critical`` or ``u_amp_critical``)."""
         crit = "u_amp_critical" if self.kind == "amplitude" else "freq_critical"
         return {"kind": self.kind, crit: self.critical_value, "outcome": self.outcome, "t_end": self.t_end,
                 "n_steps": len(self.steps), "engine": self.engine, "start": self.start,
-                "last_sustained_value": next((s["value"] for s in reversed(self.steps)
-                                              if s["outcome"] == "sustained"), None),
-                "params": self.params.to_dict()}
+                "last_sustained_value": self.last_sustained_value, "params": self.params.to_dict()}
 
 
 #: Periods at the end of each protocol step over which its ell_mean/min/max are taken.
@@ -432,7 +435,7 @@ def critical_curve(params: SystemParameters, freqs: Sequence[float], *, u_start:
             if state is None:
                 break
             pr = amplitude_protocol(pf, u0, initial=state, progress=False, engine=engine, **protocol_kw)
-            if pr.summary()["last_sustained_value"] is not None:
+            if pr.last_sustained_value is not None:
                 break
             # lost in the protocol's own hold at u0: the start was a transient, not a sustained state
             transients.append(f"{how} at {u0:g} m: {pr.outcome} in the protocol's hold")

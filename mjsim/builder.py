@@ -532,6 +532,7 @@ def build_model(params: SystemParameters, settings: ModelSettings = ModelSetting
         body.ipos = [0.0, 0.0, 0.5 * length]
         body.inertia = _strip_inertia(m, length, W, H)
         body.explicitinertial = True
+        body.gravcomp = 1.0 - p.rod_weight    # 0 for the physical rod; an exact -(1 - w) m g at the body's COM
         if joint == "slide":
             body.add_joint(name="rod_slide", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, 0, 1])
         elif joint is not None:

@@ -56,13 +56,17 @@ def _add_system_args(p: argparse.ArgumentParser, default_system: str = "B", freq
     g.add_argument("--zeta", type=float, help="zeta, tip damping ratio [-]")
     g.add_argument("--u-amp", type=float, help="bar u_g, sleeve amplitude [m]")
     g.add_argument("--gravity", type=float, help="g [m/s^2]")
+    g.add_argument("--rod-weight", type=float,
+                   help="w in [0, 1], fraction of the rod's weight applied (default 1, the physical rod; below 1 "
+                        "the rod keeps its inertia: separates the rod's weight from its inertia)")
     if freq:
         g.add_argument("--freq", type=float, help="bar f, sleeve frequency [Hz]")
 
 
 def _params(args) -> SystemParameters:
     over = {}
-    for name in ("tip_mass", "rod_mass", "lumping", "bending_stiffness", "rod_length", "zeta", "u_amp", "gravity", "freq"):
+    for name in ("tip_mass", "rod_mass", "lumping", "bending_stiffness", "rod_length", "zeta", "u_amp", "gravity",
+                 "rod_weight", "freq"):
         v = getattr(args, name, None)
         if v is not None:
             over[name] = v
@@ -257,10 +261,10 @@ def cmd_asymptotics(args) -> int:
     from reduced.asymptotics import appendix_regimes, asymptotics
 
     p = _params(args)
-    a = asymptotics(p.mass, p.bending_stiffness, p.freq, p.u_amp, p.gravity)
+    a = asymptotics(p.mass, p.bending_stiffness, p.freq, p.u_amp, p.weight_gravity)
     out = {"mass": p.mass, "bending_stiffness": p.bending_stiffness, "freq": p.freq, "u_amp": p.u_amp,
            "gravity": p.gravity, **a.to_dict(), "ratio_minus_plus": a.ell_m_minus / a.ell_m_plus,
-           "appendix": appendix_regimes(p.mass, p.bending_stiffness, p.freq, p.u_amp, p.gravity)}
+           "appendix": appendix_regimes(p.mass, p.bending_stiffness, p.freq, p.u_amp, p.weight_gravity)}
     _emit(args, out, [
         f"m = {p.mass:.6g} kg, B = {p.bending_stiffness:.6g} N m^2, f = {p.freq:.6g} Hz, u_amp = {p.u_amp:.6g} m",
         f"ell_c      = {a.ell_c:.6f} m   (clamped rod at resonance)",

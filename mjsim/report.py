@@ -116,7 +116,7 @@ def _figures(cfg, out, outcomes, light, real, edges_light, real_edges, exit_drag
         lp, lm, lc = [], [], []
         for f in fgrid:
             try:
-                a = asymptotics(p.mass, p.bending_stiffness, f, p.u_amp, p.gravity)
+                a = asymptotics(p.mass, p.bending_stiffness, f, p.u_amp, p.weight_gravity)
                 lp.append(a.ell_m_plus); lm.append(a.ell_m_minus); lc.append(a.ell_c)
             except Exception:
                 lp.append(np.nan); lm.append(np.nan); lc.append(np.nan)

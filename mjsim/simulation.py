@@ -233,7 +233,8 @@ class Simulation:
     def rod_energy(self) -> float:
         """Mechanical energy of rod and tip mass [J]: absolute kinetic energy, gravity (world z), hinge
         springs; MuJoCo's total (mj_energyPos + mj_energyVel, evaluated here rather than at every step) less
-        the driven sleeve's kinetic, gravity and (oscillator drive) spring terms. Call after :func:`mujoco.mj_forward`."""
+        the driven sleeve's kinetic, gravity and (oscillator drive) spring terms, and less the share of the
+        weight that gravity compensation cancels (``rod_weight`` < 1). Call after :func:`mujoco.mj_forward`."""
         m, d, b = self.m, self.d, self.built
         mujoco.mj_energyPos(m, d)
         mujoco.mj_energyVel(m, d)
@@ -242,7 +243,9 @@ class Simulation:
         j = m.dof_jntid[b.sleeve_dof]
         spring = 0.5 * m.jnt_stiffness[j] * (d.qpos[b.sleeve_qpos] - m.qpos_spring[b.sleeve_qpos]) ** 2
         sleeve = 0.5 * ms * d.qvel[b.sleeve_dof] ** 2 - ms * float(np.dot(m.opt.gravity, d.xipos[sb])) + spring
-        return float(d.energy[0] + d.energy[1] - sleeve)
+        comp = m.body_gravcomp * m.body_mass
+        cancelled = float(np.dot(comp, d.xipos @ m.opt.gravity)) if comp.any() else 0.0
+        return float(d.energy[0] + d.energy[1] - sleeve + cancelled)
 
     def _move_window(self) -> None:
         """Switch guide collisions on only for nodes inside the collision window around the exit."""

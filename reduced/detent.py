@@ -296,7 +296,7 @@ def fit_exit_force(result, params, ds: float, *, flare=None, skip: float = 2.0) 
         raise ParameterError(f"{t.size} samples after skip = {skip} s: the fit needs at least 400")
     values, slopes, d_alpha, alpha_max = dyn._table_arrays()
     fl = FLARE_OFF if flare is None else flare.as_array()
-    B, m, g = params.bending_stiffness, params.axial_mass, params.gravity
+    B, m, g = params.bending_stiffness, params.axial_mass, params.weight_gravity
     n = t.size
     fy, ell_k, ell_dot = (np.empty(n) for _ in range(3))
     for k in range(n):

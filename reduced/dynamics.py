@@ -404,7 +404,7 @@ def energy(params: SystemParameters, t, z, ell, phase: float = 0.0, bending=None
     u_dot = -params.u_amp * params.omega * np.sin(params.omega * t + phase)
     m0, m1 = params.lateral_mass_coefficients
     kinetic = 0.5 * (m0 + m1 * ell) * (z[:, VX] + u_dot) ** 2 + 0.5 * params.mass * z[:, VY] ** 2
-    return kinetic + params.mass * params.gravity * z[:, Y] + bending
+    return kinetic + params.mass * params.weight_gravity * z[:, Y] + bending
 
 
 #: Most output samples one run may return. Memory, not time, sets it: the kernel writes 6 float64 columns
@@ -520,7 +520,7 @@ def simulate(params: SystemParameters, duration: float, initial: Optional[TipIni
     else:
         ns, status, t_event, z_final, t_final = _integrate(
             z0, 0.0, dt, n_steps, every, params.mass, *params.lateral_mass_coefficients,
-            params.bending_stiffness, params.gravity, params.zeta,
+            params.bending_stiffness, params.weight_gravity, params.zeta,
             params.rod_length, params.u_amp, params.omega, initial.phase, injection_length, max_step_phase,
             values, slopes, d_alpha, alpha_max, out_t, out_z, out_ell, det, fl)
     wall = time.perf_counter() - wall
@@ -578,7 +578,7 @@ def counterphase_initial_state(params: SystemParameters) -> TipInitialState:
 
     At t = 0 (u_g = +u_amp): theta_L = eps_theta^- (< 0), ell = ell_m^- (1 - eps_ell), both at rest.
     """
-    a = asymptotics(params.mass, params.bending_stiffness, params.freq, params.u_amp, params.gravity)
+    a = asymptotics(params.mass, params.bending_stiffness, params.freq, params.u_amp, params.weight_gravity)
     ell0 = a.ell_m_minus * (1.0 - a.eps_ell_minus)
     if not ell0 < params.rod_length:
         raise ParameterError(
@@ -691,7 +691,7 @@ def simulate_direct(params: SystemParameters, duration: float, initial: Optional
                              "scalar-mass rules); use simulate")
     if initial is None:
         initial = counterphase_initial_state(params)
-    m, B, g, zeta = params.mass, params.bending_stiffness, params.gravity, params.zeta
+    m, B, g, zeta = params.mass, params.bending_stiffness, params.weight_gravity, params.zeta
     w, U, ph = params.omega, params.u_amp, initial.phase
     m_lat0, m_lat1 = params.lateral_mass_coefficients
     guess = [None]

@@ -225,7 +225,7 @@ def default_ell_hold(params: SystemParameters) -> float:
     ell_m^-, capped at 0.9 L [m] (both engines)."""
     from .asymptotics import asymptotics
 
-    a = asymptotics(params.mass, params.bending_stiffness, params.freq, params.u_amp, params.gravity)
+    a = asymptotics(params.mass, params.bending_stiffness, params.freq, params.u_amp, params.weight_gravity)
     return float(min(a.ell_m_minus, 0.9 * params.rod_length))
 
 

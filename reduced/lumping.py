@@ -27,7 +27,8 @@ J = [a(1) | b(1)], so in the tip coordinates the reduced model integrates,
     G = J^-T K J^-1,   g = J^-T e_1 = grad ell,   h = J^-T P   (dimensionless, functions of alpha only).
 
 The u_g'^2 coefficient is constant, so unlike the 'rayleigh' rule's m_lat(ell) (X')^2/2 it exerts no
-force. The rod's weight under the same kinematics is V_rod = gamma g [ell^2 Y(alpha) - (L - ell)^2 / 2],
+force. The rod's weight under the same kinematics is V_rod = w gamma g [ell^2 Y(alpha) - (L - ell)^2 / 2]
+(w = ``rod_weight``, 1 for the physical rod),
 Y = int f_y d xi. In the small-deflection limit (alpha -> 0, the cubic cantilever shape
 phi = (3 xi^2 - xi^3)/2): G -> diag(33/140, 1) (Rayleigh's lateral mass and the whole rod axially),
 g -> (0, 1), h -> (3/8, 0) (the sleeve drives the bent part with int phi = 3/8, not 33/140) and Y -> 1/2
@@ -381,7 +382,7 @@ def energy(params: SystemParameters, t, z, ell, phase: float, bending):
     u_dot = -params.u_amp * params.omega * np.sin(params.omega * t + phase)
     kin = kinetic_energy(params, z[:, 0], z[:, 1], z[:, 2], z[:, 3], u_dot)
     L = params.rod_length
-    v_rod = params.rod_density * params.gravity * (ell * ell * c["height"] - 0.5 * (L - ell) ** 2)
+    v_rod = params.rod_weight * params.rod_density * params.gravity * (ell * ell * c["height"] - 0.5 * (L - ell) ** 2)
     return kin + params.tip_mass * params.gravity * z[:, 1] + v_rod + bending
 
 
@@ -437,7 +438,7 @@ def orbit_mass(params: SystemParameters, t, x, y, vx, vy, phase: float = 0.0) ->
 # ---------------------------------------------------------------------------------------------------
 
 @njit(cache=True, fastmath=_FASTMATH)
-def _rhs(t, z, mL, gam, L, B, grav, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max, iv, isl):
+def _rhs(t, z, mL, gam, L, B, grav, grav_rod, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max, iv, isl):
     """Accelerations of the tip under M(q) q'' = F (module docstring), evaluated on the x >= 0 side.
 
     Lagrange: M q'' + M' q' - 1/2 grad(q'^T M q') + u_g'' p + u_g' W q' = -grad V - c v + elastic,
@@ -500,8 +501,8 @@ def _rhs(t, z, mL, gam, L, B, grav, zeta, u_amp, omega, phase, values, slopes, d
     py = gam * ell * hy
     Wxy = gam * (hx * gy + ell * dhx * ay - hy * gx - ell * dhy * ax)     # d_y p_x - d_x p_y
     hgt = 2.0 * ell * Yh + Lm
-    dVx = gam * grav * (hgt * gx + ell * ell * dYh * ax)
-    dVy = gam * grav * (hgt * gy + ell * ell * dYh * ay)
+    dVx = gam * grav_rod * (hgt * gx + ell * ell * dYh * ax)
+    dVy = gam * grav_rod * (hgt * gy + ell * ell * dYh * ay)
     c = 2.0 * zeta * math.sqrt(3.0 * (mL + _RAYLEIGH * gam * ell) * B / (ell * ell * ell)) if ell > 0.0 else 0.0
     Fx = -nxa - c * (vx + ud) - udd * px - Cx - ud * Wxy * vy - dVx
     Fy = -ny - mL * grav - c * vy - udd * py - Cy + ud * Wxy * vx - dVy
@@ -512,7 +513,7 @@ def _rhs(t, z, mL, gam, L, B, grav, zeta, u_amp, omega, phase, values, slopes, d
 
 
 @njit(cache=True, fastmath=_FASTMATH)
-def _integrate(z0, t0, dt, n_steps, sample_every, mL, gam, B, g, zeta, L, u_amp, omega, phase, ell_inject,
+def _integrate(z0, t0, dt, n_steps, sample_every, mL, gam, B, g, g_rod, zeta, L, u_amp, omega, phase, ell_inject,
                max_phase, values, slopes, d_alpha, alpha_max, iv, isl, out_t, out_z, out_ell):
     """RK4 as :func:`reduced.dynamics._integrate` (same sub-step rule with the lateral frequency of
     m_L + 33/140 gamma ell, the smallest lateral inertia on the family; same events), on :func:`_rhs`."""
@@ -538,19 +539,19 @@ def _integrate(z0, t0, dt, n_steps, sample_every, mL, gam, B, g, zeta, L, u_amp,
         for sub in range(n_sub):
             ts = t0 + step * dt + sub * h
             ell_prev = ell
-            a0, a1, a2, a3, _, s1 = _rhs(ts, z, mL, gam, L, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max, iv, isl)
+            a0, a1, a2, a3, _, s1 = _rhs(ts, z, mL, gam, L, B, g, g_rod, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max, iv, isl)
             k1[0] = a0; k1[1] = a1; k1[2] = a2; k1[3] = a3
             for j in range(4):
                 tmp[j] = z[j] + 0.5 * h * k1[j]
-            a0, a1, a2, a3, _, s2 = _rhs(ts + 0.5 * h, tmp, mL, gam, L, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max, iv, isl)
+            a0, a1, a2, a3, _, s2 = _rhs(ts + 0.5 * h, tmp, mL, gam, L, B, g, g_rod, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max, iv, isl)
             k2[0] = a0; k2[1] = a1; k2[2] = a2; k2[3] = a3
             for j in range(4):
                 tmp[j] = z[j] + 0.5 * h * k2[j]
-            a0, a1, a2, a3, _, s3 = _rhs(ts + 0.5 * h, tmp, mL, gam, L, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max, iv, isl)
+            a0, a1, a2, a3, _, s3 = _rhs(ts + 0.5 * h, tmp, mL, gam, L, B, g, g_rod, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max, iv, isl)
             k3[0] = a0; k3[1] = a1; k3[2] = a2; k3[3] = a3
             for j in range(4):
                 tmp[j] = z[j] + h * k3[j]
-            a0, a1, a2, a3, _, s4 = _rhs(ts + h, tmp, mL, gam, L, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max, iv, isl)
+            a0, a1, a2, a3, _, s4 = _rhs(ts + h, tmp, mL, gam, L, B, g, g_rod, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max, iv, isl)
             k4[0] = a0; k4[1] = a1; k4[2] = a2; k4[3] = a3
             if s1 + s2 + s3 + s4 != 0:
                 return ns, _FOLDED, ts, z, ts
@@ -583,6 +584,7 @@ def integrate(params: SystemParameters, z0, dt, n_steps, sample_every, phase, in
     tab = elastica.table()
     it = inertia_table(tab.values.shape[0])
     return _integrate(z0, 0.0, dt, n_steps, sample_every, params.tip_mass, params.rod_density,
-                      params.bending_stiffness, params.gravity, params.zeta, params.rod_length, params.u_amp,
+                      params.bending_stiffness, params.gravity, params.rod_weight * params.gravity, params.zeta,
+                      params.rod_length, params.u_amp,
                       params.omega, phase, injection_length, max_step_phase, tab.values, tab.slopes, tab.d_alpha,
                       tab.alpha_max, it.values, it.slopes, out_t, out_z, out_ell)

@@ -74,6 +74,12 @@ class SystemParameters:
         limit m_L + (33/140) gamma*ell, which also sets the damper as for 'rayleigh'.
     rod_width, rod_thickness : float
         Cross-section of the carbon-fibre strip [m] (Table 1); used by the MuJoCo engine only.
+    rod_weight : float
+        w [-] in [0, 1], the fraction of the rod's weight that gravity applies. 1 (default) is the physical
+        rod; below 1 the rod keeps all its inertia and weighs w gamma L, which separates what the rod's
+        weight does from what its inertia does (an attribution knob, in both engines: the reduced model
+        weighs m_L + w Delta m; 'elastica' weighs the rod w gamma g along its shape; the chain's rod bodies
+        get MuJoCo's gravity compensation 1 - w).
     """
 
     tip_mass: float               # m_L [kg]
@@ -87,6 +93,7 @@ class SystemParameters:
     lumping: Union[str, float] = "paper"   # Delta m rule
     rod_width: float = 25.33e-3   # strip width [m]
     rod_thickness: float = 2.04e-3  # strip thickness [m]
+    rod_weight: float = 1.0       # w [-], fraction of the rod's weight applied
 
     def __post_init__(self) -> None:
         _check("tip_mass", self.tip_mass, 0.0, 1e3, low_open=False)
@@ -99,6 +106,7 @@ class SystemParameters:
         _check("gravity", self.gravity, 0.0, 1e3, low_open=False)
         _check("rod_width", self.rod_width, 0.0, 1.0)
         _check("rod_thickness", self.rod_thickness, 0.0, 1.0)
+        _check("rod_weight", self.rod_weight, 0.0, 1.0, low_open=False)
         if isinstance(self.lumping, str):
             if self.lumping not in LUMPING_RULES:
                 raise ParameterError(
@@ -128,6 +136,14 @@ class SystemParameters:
         """m = m_L + Delta m [kg], the reduced model's effective tip mass (axial and weight; for
         'rayleigh' the lateral inertia is :meth:`lateral_mass` instead)."""
         return self.tip_mass + self.delta_mass
+
+    @property
+    def weight_gravity(self) -> float:
+        """g_w = g (m_L + w Delta m) / m [m/s^2]: the gravity that makes the effective mass m weigh
+        m_L + w Delta m (= g for the physical rod, w = 1)."""
+        if self.rod_weight == 1.0:
+            return self.gravity
+        return self.gravity * (self.tip_mass + self.rod_weight * self.delta_mass) / self.mass
 
     @property
     def axial_mass(self) -> float:
@@ -168,6 +184,8 @@ class SystemParameters:
 
     def to_dict(self) -> dict:
         d = dataclasses.asdict(self)
+        if self.rod_weight == 1.0:     # the physical rod: records (store fingerprints) stay as they were
+            d.pop("rod_weight")
         d["mass"] = self.mass
         d["delta_mass"] = self.delta_mass
         return d

@@ -116,7 +116,7 @@ def bifurcation(sweep_result, path, title: str = ""):
         ax.plot(fs, y, "k" + style, lw=1.2 if name == "ell_mean" else 0.8,
                 label={"ell_mean": r"$\ell_m^{num}$", "ell_min": r"$\ell_{min}, \ell_{max}$"}.get(name))
     grid = np.linspace(max(fs.min() - df, 1e-3), fs.max() + df, 300)
-    asy = [asymptotics(p.mass, p.bending_stiffness, g, p.u_amp, p.gravity) for g in grid]
+    asy = [asymptotics(p.mass, p.bending_stiffness, g, p.u_amp, p.weight_gravity) for g in grid]
     ax.plot(grid, [a.ell_m_plus for a in asy], color="C0", lw=1, label=r"$\ell_m^+$")
     ax.plot(grid, [a.ell_m_minus for a in asy], color="C3", lw=1, label=r"$\ell_m^-$")
     ax.plot(grid, [a.ell_c for a in asy], "--", color="purple", lw=1, label=r"$\ell_c$")

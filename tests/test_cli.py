@@ -64,6 +64,7 @@ def test_overrides_reach_the_parameters(capsys):
     ("sweep --system A --freq-start 32 --freq-stop 26 --freq-step 0", "--freq-step"),
     ("run --system B --duration 0", "--duration"),
     ("run --system B --zeta -1", "zeta"),
+    ("run --system exp130 --rod-weight 2", "rod_weight"),
     ("run --system B --lumping half", "--lumping"),
     ("run --system B --freq abc", "--freq"),
     ("sweep --system A --freq-stop 26", "--freq-start"),

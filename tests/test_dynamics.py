@@ -237,3 +237,16 @@ def test_family_ell_of_the_reduced_tip_is_its_ell():
     from reduced.dynamics import family_ell
     r = simulate(get_preset("B"), 4.0)
     assert np.abs(family_ell(r.x_tip, r.y_tip) - r.ell).max() < 1e-12
+
+
+def test_rod_weight_is_the_weight_of_the_tip_model():
+    """The tip model weighs m_L + w Delta m: the rod without its weight (w = 0) under 'rayleigh' is the same
+    run as the whole rod under gravity g m_L / m (same inertia, same weight), from the start on."""
+    from reduced import get_preset as _preset
+    p = _preset("exp130", lumping="rayleigh")
+    a = simulate(p.replace(rod_weight=0.0), 2.0)
+    b = simulate(p.replace(gravity=p.gravity * p.tip_mass / p.mass), 2.0)
+    assert a.outcome == b.outcome == "sustained"
+    assert np.max(np.abs(a.ell - b.ell)) < 1e-12
+    c = simulate(p, 2.0)
+    assert np.max(np.abs(a.ell - c.ell)) > 1e-3     # the weight matters: not the same run as w = 1

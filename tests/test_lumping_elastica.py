@@ -101,10 +101,13 @@ def test_orbit_mass_on_a_small_swing_at_fixed_length_is_rayleigh():
     assert o.ell_mean == pytest.approx(ell, rel=1e-9)
 
 
-def test_elastica_lagrangian_conserves_energy():
+@pytest.mark.parametrize("rod_weight", [1.0, 0.3])
+def test_elastica_lagrangian_conserves_energy(rod_weight):
     """zeta = 0, u_amp = 0: T(q, q') with the configuration-dependent M(q) + bending + tip and rod weight is a
-    first integral of the kernel (RK4 error ~h^4: measured 1.4e-9 relative at 400 steps per period)."""
-    p = EXP130.replace(lumping="elastica", zeta=0.0, u_amp=0.0)
+    first integral of the kernel (RK4 error ~h^4: measured 1.4e-9 relative at 400 steps per period). With
+    rod_weight = 0.3 the kernel's rod weight and the energy's V_rod must scale together (a kernel that
+    kept the whole weight drifts by ~1e-2 of the energy)."""
+    p = EXP130.replace(lumping="elastica", zeta=0.0, u_amp=0.0, rod_weight=rod_weight)
     ini = initial_from_ell_theta(0.45, 0.6)
     r = simulate(p, 2.0, TipInitialState(ini.x, ini.y, 0.3, 0.5), steps_per_period=400)
     e = r.extra["energy"]

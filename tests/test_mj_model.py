@@ -117,3 +117,16 @@ def test_the_dense_jacobian_is_the_default_and_changes_only_rounding():
     assert np.abs(tips["dense"] - tips["auto"]).max() < 1e-9
     assert "jacobian" not in ModelSettings().to_dict()        # the stores of earlier runs keep their fingerprints
     assert ModelSettings(jacobian="sparse").to_dict()["jacobian"] == "sparse"
+
+
+@pytest.mark.parametrize("rod_weight", [1.0, 0.4, 0.0])
+def test_rod_weight_is_gravity_compensation_of_the_rod_bodies(rod_weight):
+    """rod_weight w: the generalized weight on the rod's axial slide (gravity minus MuJoCo's gravity
+    compensation, at rest) is (m_L + w gamma L) g to rounding, and the tip mass keeps its whole weight."""
+    p = get_preset("exp130", rod_weight=rod_weight)
+    b = build_model(p, ModelSettings(), ell=0.5)
+    m, d = b.model, mujoco.MjData(b.model)
+    mujoco.mj_forward(m, d)
+    weight = d.qfrc_bias[b.slide_dof] - d.qfrc_gravcomp[b.slide_dof]
+    assert weight == pytest.approx((p.tip_mass + rod_weight * p.rod_mass) * p.gravity, rel=1e-9)
+    assert m.body_gravcomp[b.tip_body] == 0.0

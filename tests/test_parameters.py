@@ -25,6 +25,7 @@ def test_lumping_rules():
 @pytest.mark.parametrize("field, value", [
     ("bending_stiffness", -1.0), ("bending_stiffness", 0.0), ("rod_length", 0.0), ("zeta", -0.1),
     ("freq", 0.0), ("u_amp", -1e-3), ("tip_mass", -0.1), ("gravity", math.nan), ("lumping", "half"),
+    ("rod_weight", 1.5), ("rod_weight", -0.1), ("rod_weight", math.nan),
 ])
 def test_rejects_unphysical_values_naming_the_field(field, value):
     with pytest.raises(ParameterError, match=field):
@@ -39,3 +40,15 @@ def test_zero_effective_mass_is_rejected():
 def test_unknown_preset():
     with pytest.raises(ParameterError, match="system"):
         get_preset("C")
+
+
+def test_rod_weight_weighs_tip_and_a_share_of_the_rod():
+    """w = rod_weight: the tip-model rules weigh m_L + w Delta m through g_w = g (m_L + w Delta m) / m; the
+    physical rod (w = 1) keeps g and leaves the field out of its record (store fingerprints unchanged)."""
+    p = get_preset("exp130")
+    assert p.weight_gravity == p.gravity and "rod_weight" not in p.to_dict()
+    for rule, dm in (("paper", 0.067), ("rayleigh", 0.067), ("none", 0.0), (0.01, 0.01)):
+        q = p.replace(lumping=rule, rod_weight=0.25)
+        assert q.mass * q.weight_gravity == pytest.approx((0.130 + 0.25 * dm) * 9.81, rel=1e-14)
+        assert q.to_dict()["rod_weight"] == 0.25
+        assert SystemParameters.from_dict(q.to_dict()) == q

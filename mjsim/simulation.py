@@ -8,7 +8,8 @@ sample) in one ``mj_step(m, d, nstep)`` call; with ``drive='servo'`` the positio
 M u_g'' applied to the slide) is driven from Python at every step. The tip damper of the reduced model,
 c(ell) = 2 zeta sqrt(3 m B / ell^3) (paper, after Eq. boundcond), acts on the tip mass's absolute
 velocity as an applied force (``xfrc_applied``); ell is the measured external length and m the reduced
-model's lateral mass. The servo drive updates the damper at every step; the oscillator drive at the start
+model's damper mass (its lateral mass, or the paper's m_L + gamma L with ``damper_mass='paper'``). The
+servo drive updates the damper at every step; the oscillator drive at the start
 of every chunk, holding -c v for the chunk: over a sample of 1/100 period that lags the force by
 omega dt / 2 = 0.031 rad, which changes the work it dissipates by 5e-4 of itself and adds a stiffness of
 ~3e-4 of the rod's lateral 3B/ell^3 (benchmarks/bench_stepping.txt measures the effect on the heights).
@@ -124,7 +125,7 @@ class Simulation:
         self._qfrc = self.d.qfrc_applied
         self._tip_xfrc = self.d.xfrc_applied[built.tip_body]
         self._warning_number = self.d.warning.number
-        self._m_lat0, self._m_lat1 = self.p.lateral_mass_coefficients
+        self._m_lat0, self._m_lat1 = self.p.damper_mass_coefficients
 
     # ---- kinematics --------------------------------------------------------------------------
     def u_g(self, t: float) -> tuple[float, float, float]:
@@ -158,7 +159,7 @@ class Simulation:
         f[:3] = self.tip_force
         if self.damper and self.c_coef > 0.0:
             ell = max(self.ell, 1e-3)
-            # c = 2 zeta sqrt(3 m B / ell^3) with the reduced model's lateral mass (m, or the rayleigh m_lat(ell))
+            # c = 2 zeta sqrt(3 m_c B / ell^3), m_c the reduced model's damper mass (params.damper_mass)
             c = self.c_coef * math.sqrt(self._m_lat0 + self._m_lat1 * ell) / ell ** 1.5
             v6 = self._v6
             mujoco.mj_objectVelocity(self.m, d, mujoco.mjtObj.mjOBJ_BODY, self.built.tip_body, v6, 0)

@@ -6,7 +6,8 @@ The mass moves in the sleeve frame (x, y relative to the exit) under
     c = 2 zeta sqrt(3 m B / ell^3),              u_g = u_amp cos(omega t + phase),
 
 (with lumping='rayleigh' the lateral equation and c use m_L + (33/140) gamma ell instead of m; with
-lumping='elastica' the tip carries the rod's configuration-dependent mass matrix, :mod:`reduced.lumping`),
+lumping='elastica' the tip carries the rod's configuration-dependent mass matrix, :mod:`reduced.lumping`;
+``damper_mass='paper'`` sizes c with m_L + gamma L whatever the rule),
 
 where N = (N_x, N_y) is the exact configurational elastica force for the current tip position
 (:mod:`reduced.elastica`): the DAE is a 2-DOF ODE once the algebraic part is solved by the alpha table.
@@ -241,15 +242,16 @@ def _detent_amplitude(det, th):
 
 
 @njit(cache=True, fastmath=_FASTMATH)
-def _rhs(t, z, m, m_lat0, m_lat1, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max, det, fl):
-    """Accelerations. m: axial mass and weight; lateral mass m_lat0 + m_lat1 ell.
+def _rhs(t, z, m, m_lat0, m_lat1, c_m0, c_m1, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max,
+         det, fl):
+    """Accelerations. m: axial mass and weight; lateral mass m_lat0 + m_lat1 ell; damper mass c_m0 + c_m1 ell.
 
     With m_lat1 != 0 ('rayleigh') the equations are Lagrange's for T = m_lat(ell) X'^2 / 2 + m y'^2 / 2
     (X' = x' + u_g' the absolute lateral velocity), so energy is conserved without drive and damping.
     """
     nx, ny, ell, st = _tip_force(z[0], z[1], B, values, slopes, d_alpha, alpha_max, fl)
     m_lat = m_lat0 + m_lat1 * ell
-    c = 2.0 * zeta * math.sqrt(3.0 * m_lat * B / (ell * ell * ell)) if ell > 0.0 else 0.0
+    c = 2.0 * zeta * math.sqrt(3.0 * (c_m0 + c_m1 * ell) * B / (ell * ell * ell)) if ell > 0.0 else 0.0
     wt = omega * t + phase
     u_dot = -u_amp * omega * math.sin(wt)
     u_ddot = -u_amp * omega * omega * math.cos(wt)
@@ -282,7 +284,7 @@ def _rhs(t, z, m, m_lat0, m_lat1, B, g, zeta, u_amp, omega, phase, values, slope
 
 
 @njit(cache=True, fastmath=_FASTMATH)
-def _integrate(z0, t0, dt, n_steps, sample_every, m, m_lat0, m_lat1, B, g, zeta, L, u_amp, omega, phase, ell_inject,
+def _integrate(z0, t0, dt, n_steps, sample_every, m, m_lat0, m_lat1, c_m0, c_m1, B, g, zeta, L, u_amp, omega, phase, ell_inject,
                max_phase, values, slopes, d_alpha, alpha_max, out_t, out_z, out_ell, det, fl):
     """RK4 from t0 for n_steps of dt; writes samples every ``sample_every`` steps.
 
@@ -312,19 +314,19 @@ def _integrate(z0, t0, dt, n_steps, sample_every, m, m_lat0, m_lat1, B, g, zeta,
         for sub in range(n_sub):
             ts = t0 + step * dt + sub * h
             ell_prev = ell
-            a0, a1, a2, a3, _, s1 = _rhs(ts, z, m, m_lat0, m_lat1, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max, det, fl)
+            a0, a1, a2, a3, _, s1 = _rhs(ts, z, m, m_lat0, m_lat1, c_m0, c_m1, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max, det, fl)
             k1[0] = a0; k1[1] = a1; k1[2] = a2; k1[3] = a3
             for j in range(4):
                 tmp[j] = z[j] + 0.5 * h * k1[j]
-            a0, a1, a2, a3, _, s2 = _rhs(ts + 0.5 * h, tmp, m, m_lat0, m_lat1, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max, det, fl)
+            a0, a1, a2, a3, _, s2 = _rhs(ts + 0.5 * h, tmp, m, m_lat0, m_lat1, c_m0, c_m1, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max, det, fl)
             k2[0] = a0; k2[1] = a1; k2[2] = a2; k2[3] = a3
             for j in range(4):
                 tmp[j] = z[j] + 0.5 * h * k2[j]
-            a0, a1, a2, a3, _, s3 = _rhs(ts + 0.5 * h, tmp, m, m_lat0, m_lat1, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max, det, fl)
+            a0, a1, a2, a3, _, s3 = _rhs(ts + 0.5 * h, tmp, m, m_lat0, m_lat1, c_m0, c_m1, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max, det, fl)
             k3[0] = a0; k3[1] = a1; k3[2] = a2; k3[3] = a3
             for j in range(4):
                 tmp[j] = z[j] + h * k3[j]
-            a0, a1, a2, a3, _, s4 = _rhs(ts + h, tmp, m, m_lat0, m_lat1, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max, det, fl)
+            a0, a1, a2, a3, _, s4 = _rhs(ts + h, tmp, m, m_lat0, m_lat1, c_m0, c_m1, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max, det, fl)
             k4[0] = a0; k4[1] = a1; k4[2] = a2; k4[3] = a3
             if s1 + s2 + s3 + s4 != 0:
                 return ns, _FOLDED, ts, z, ts       # z: the last valid state, at ts
@@ -520,7 +522,7 @@ def simulate(params: SystemParameters, duration: float, initial: Optional[TipIni
     else:
         ns, status, t_event, z_final, t_final = _integrate(
             z0, 0.0, dt, n_steps, every, params.mass, *params.lateral_mass_coefficients,
-            params.bending_stiffness, params.weight_gravity, params.zeta,
+            *params.damper_mass_coefficients, params.bending_stiffness, params.weight_gravity, params.zeta,
             params.rod_length, params.u_amp, params.omega, initial.phase, injection_length, max_step_phase,
             values, slopes, d_alpha, alpha_max, out_t, out_z, out_ell, det, fl)
     wall = time.perf_counter() - wall
@@ -694,6 +696,7 @@ def simulate_direct(params: SystemParameters, duration: float, initial: Optional
     m, B, g, zeta = params.mass, params.bending_stiffness, params.weight_gravity, params.zeta
     w, U, ph = params.omega, params.u_amp, initial.phase
     m_lat0, m_lat1 = params.lateral_mass_coefficients
+    c_m0, c_m1 = params.damper_mass_coefficients
     guess = [None]
 
     def solve(x, y):
@@ -704,7 +707,7 @@ def simulate_direct(params: SystemParameters, duration: float, initial: Optional
     def rhs(t, s):
         st = solve(s[0], s[1])
         m_lat = m_lat0 + m_lat1 * st.ell
-        c = 2.0 * zeta * math.sqrt(3.0 * m_lat * B / st.ell ** 3)
+        c = 2.0 * zeta * math.sqrt(3.0 * (c_m0 + c_m1 * st.ell) * B / st.ell ** 3)
         u_dot = -U * w * math.sin(w * t + ph)
         u_ddot = -U * w * w * math.cos(w * t + ph)
         vX = s[2] + u_dot                     # absolute lateral velocity X'

@@ -37,8 +37,9 @@ by :func:`integrate` (the same RK4 step rule and events as :mod:`reduced.dynamic
 
 What it keeps from the reduced model: the rod's shape is quasi-static (the massless elastica; the rod's
 own inertial and weight loads do not bend it), the exit is sharp and the sleeve frictionless. The damper
-is the 'rayleigh' rule's, c = 2 zeta sqrt(3 (m_L + 33/140 gamma ell) B / ell^3), so 'elastica' and
-'rayleigh' differ only in inertia and the rod's weight.
+is the 'rayleigh' rule's, c = 2 zeta sqrt(3 (m_L + 33/140 gamma ell) B / ell^3) (or, with
+``damper_mass='paper'``, the paper's m_L + gamma L in place of the bracket), so 'elastica' and 'rayleigh'
+differ only in inertia and the rod's weight.
 """
 from __future__ import annotations
 
@@ -438,7 +439,7 @@ def orbit_mass(params: SystemParameters, t, x, y, vx, vy, phase: float = 0.0) ->
 # ---------------------------------------------------------------------------------------------------
 
 @njit(cache=True, fastmath=_FASTMATH)
-def _rhs(t, z, mL, gam, L, B, grav, grav_rod, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max, iv, isl):
+def _rhs(t, z, mL, gam, L, B, grav, grav_rod, c_m0, c_m1, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max, iv, isl):
     """Accelerations of the tip under M(q) q'' = F (module docstring), evaluated on the x >= 0 side.
 
     Lagrange: M q'' + M' q' - 1/2 grad(q'^T M q') + u_g'' p + u_g' W q' = -grad V - c v + elastic,
@@ -503,7 +504,7 @@ def _rhs(t, z, mL, gam, L, B, grav, grav_rod, zeta, u_amp, omega, phase, values,
     hgt = 2.0 * ell * Yh + Lm
     dVx = gam * grav_rod * (hgt * gx + ell * ell * dYh * ax)
     dVy = gam * grav_rod * (hgt * gy + ell * ell * dYh * ay)
-    c = 2.0 * zeta * math.sqrt(3.0 * (mL + _RAYLEIGH * gam * ell) * B / (ell * ell * ell)) if ell > 0.0 else 0.0
+    c = 2.0 * zeta * math.sqrt(3.0 * (c_m0 + c_m1 * ell) * B / (ell * ell * ell)) if ell > 0.0 else 0.0
     Fx = -nxa - c * (vx + ud) - udd * px - Cx - ud * Wxy * vy - dVx
     Fy = -ny - mL * grav - c * vy - udd * py - Cy + ud * Wxy * vx - dVy
     det = Mxx * Myy - Mxy * Mxy
@@ -513,7 +514,7 @@ def _rhs(t, z, mL, gam, L, B, grav, grav_rod, zeta, u_amp, omega, phase, values,
 
 
 @njit(cache=True, fastmath=_FASTMATH)
-def _integrate(z0, t0, dt, n_steps, sample_every, mL, gam, B, g, g_rod, zeta, L, u_amp, omega, phase, ell_inject,
+def _integrate(z0, t0, dt, n_steps, sample_every, mL, gam, B, g, g_rod, c_m0, c_m1, zeta, L, u_amp, omega, phase, ell_inject,
                max_phase, values, slopes, d_alpha, alpha_max, iv, isl, out_t, out_z, out_ell):
     """RK4 as :func:`reduced.dynamics._integrate` (same sub-step rule with the lateral frequency of
     m_L + 33/140 gamma ell, the smallest lateral inertia on the family; same events), on :func:`_rhs`."""
@@ -539,19 +540,19 @@ def _integrate(z0, t0, dt, n_steps, sample_every, mL, gam, B, g, g_rod, zeta, L,
         for sub in range(n_sub):
             ts = t0 + step * dt + sub * h
             ell_prev = ell
-            a0, a1, a2, a3, _, s1 = _rhs(ts, z, mL, gam, L, B, g, g_rod, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max, iv, isl)
+            a0, a1, a2, a3, _, s1 = _rhs(ts, z, mL, gam, L, B, g, g_rod, c_m0, c_m1, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max, iv, isl)
             k1[0] = a0; k1[1] = a1; k1[2] = a2; k1[3] = a3
             for j in range(4):
                 tmp[j] = z[j] + 0.5 * h * k1[j]
-            a0, a1, a2, a3, _, s2 = _rhs(ts + 0.5 * h, tmp, mL, gam, L, B, g, g_rod, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max, iv, isl)
+            a0, a1, a2, a3, _, s2 = _rhs(ts + 0.5 * h, tmp, mL, gam, L, B, g, g_rod, c_m0, c_m1, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max, iv, isl)
             k2[0] = a0; k2[1] = a1; k2[2] = a2; k2[3] = a3
             for j in range(4):
                 tmp[j] = z[j] + 0.5 * h * k2[j]
-            a0, a1, a2, a3, _, s3 = _rhs(ts + 0.5 * h, tmp, mL, gam, L, B, g, g_rod, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max, iv, isl)
+            a0, a1, a2, a3, _, s3 = _rhs(ts + 0.5 * h, tmp, mL, gam, L, B, g, g_rod, c_m0, c_m1, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max, iv, isl)
             k3[0] = a0; k3[1] = a1; k3[2] = a2; k3[3] = a3
             for j in range(4):
                 tmp[j] = z[j] + h * k3[j]
-            a0, a1, a2, a3, _, s4 = _rhs(ts + h, tmp, mL, gam, L, B, g, g_rod, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max, iv, isl)
+            a0, a1, a2, a3, _, s4 = _rhs(ts + h, tmp, mL, gam, L, B, g, g_rod, c_m0, c_m1, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max, iv, isl)
             k4[0] = a0; k4[1] = a1; k4[2] = a2; k4[3] = a3
             if s1 + s2 + s3 + s4 != 0:
                 return ns, _FOLDED, ts, z, ts
@@ -584,7 +585,8 @@ def integrate(params: SystemParameters, z0, dt, n_steps, sample_every, phase, in
     tab = elastica.table()
     it = inertia_table(tab.values.shape[0])
     return _integrate(z0, 0.0, dt, n_steps, sample_every, params.tip_mass, params.rod_density,
-                      params.bending_stiffness, params.gravity, params.rod_weight * params.gravity, params.zeta,
+                      params.bending_stiffness, params.gravity, params.rod_weight * params.gravity,
+                      *params.damper_mass_coefficients, params.zeta,
                       params.rod_length, params.u_amp,
                       params.omega, phase, injection_length, max_step_phase, tab.values, tab.slopes, tab.d_alpha,
                       tab.alpha_max, it.values, it.slopes, out_t, out_z, out_ell)

@@ -13,6 +13,8 @@ from typing import Union
 __all__ = ["ParameterError", "require_positive", "SystemParameters", "PRESETS", "get_preset", "LUMPING_RULES", "RAYLEIGH_FACTOR"]
 
 LUMPING_RULES = ("paper", "none", "rayleigh", "elastica")
+#: What sets the mass m_c of the tip damper c = 2 zeta sqrt(3 m_c B / ell^3) (SystemParameters.damper_mass).
+DAMPER_MASSES = ("rule", "paper")
 
 #: Rayleigh's equivalent lateral mass of a cantilever's own distributed mass, for the static deflection
 #: shape under a tip load: (33/140) gamma ell (the classical first-mode lumping).
@@ -80,6 +82,11 @@ class SystemParameters:
         weight does from what its inertia does (an attribution knob, in both engines: the reduced model
         weighs m_L + w Delta m; 'elastica' weighs the rod w gamma g along its shape; the chain's rod bodies
         get MuJoCo's gravity compensation 1 - w).
+    damper_mass : {'rule', 'paper'}
+        The mass in the tip damper c = 2 zeta sqrt(3 m_c B / ell^3). 'rule' (default): the rule's own
+        lateral mass (m; m_L + (33/140) gamma ell for 'rayleigh' and 'elastica'). 'paper': the paper's lumped
+        m_L + gamma L whatever the rule, so that rules (and the chain, whose damper follows the same
+        field) that differ in inertia share one damping force law c(ell).
     """
 
     tip_mass: float               # m_L [kg]
@@ -94,6 +101,7 @@ class SystemParameters:
     rod_width: float = 25.33e-3   # strip width [m]
     rod_thickness: float = 2.04e-3  # strip thickness [m]
     rod_weight: float = 1.0       # w [-], fraction of the rod's weight applied
+    damper_mass: str = "rule"     # mass m_c in the tip damper: the rule's lateral mass or the paper's m_L + gamma L
 
     def __post_init__(self) -> None:
         _check("tip_mass", self.tip_mass, 0.0, 1e3, low_open=False)
@@ -107,6 +115,8 @@ class SystemParameters:
         _check("rod_width", self.rod_width, 0.0, 1.0)
         _check("rod_thickness", self.rod_thickness, 0.0, 1.0)
         _check("rod_weight", self.rod_weight, 0.0, 1.0, low_open=False)
+        if self.damper_mass not in DAMPER_MASSES:
+            raise ParameterError(f"damper_mass = {self.damper_mass!r} is not one of {DAMPER_MASSES}")
         if isinstance(self.lumping, str):
             if self.lumping not in LUMPING_RULES:
                 raise ParameterError(
@@ -164,6 +174,13 @@ class SystemParameters:
         return self.mass, 0.0
 
     @property
+    def damper_mass_coefficients(self) -> tuple:
+        """(m0, k) [kg, kg/m] with the tip damper's mass m_c(ell) = m0 + k ell (``damper_mass``)."""
+        if self.damper_mass == "paper":
+            return self.tip_mass + self.rod_mass, 0.0
+        return self.lateral_mass_coefficients
+
+    @property
     def rod_density(self) -> float:
         """gamma [kg/m], mass per unit length of the rod."""
         return self.rod_mass / self.rod_length
@@ -186,6 +203,8 @@ class SystemParameters:
         d = dataclasses.asdict(self)
         if self.rod_weight == 1.0:     # the physical rod: records (store fingerprints) stay as they were
             d.pop("rod_weight")
+        if self.damper_mass == "rule":
+            d.pop("damper_mass")
         d["mass"] = self.mass
         d["delta_mass"] = self.delta_mass
         return d

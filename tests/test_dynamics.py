@@ -250,3 +250,19 @@ def test_rod_weight_is_the_weight_of_the_tip_model():
     assert np.max(np.abs(a.ell - b.ell)) < 1e-12
     c = simulate(p, 2.0)
     assert np.max(np.abs(a.ell - c.ell)) > 1e-3     # the weight matters: not the same run as w = 1
+
+
+def test_damper_mass_paper_is_the_paper_damper_under_rayleigh():
+    """With damper_mass='paper' the 'rayleigh' rule keeps its inertia and takes the paper's damper
+    c(ell) = 2 zeta sqrt(3 m B / ell^3), m = m_L + gamma L, instead of m_lat(ell): over 2 s (ell within
+    0.44-0.5 m) it is the rule's damper with zeta scaled by sqrt(m / m_lat(0.45 m)) to a tenth of the
+    difference the damper makes."""
+    from reduced import get_preset as _preset
+    p = _preset("exp130", lumping="rayleigh")
+    a = simulate(p, 2.0)
+    b = simulate(p.replace(damper_mass="paper"), 2.0)
+    c = simulate(p.replace(zeta=p.zeta * math.sqrt(p.mass / p.lateral_mass(0.45))), 2.0)
+    # the paper damper is stronger than the rule's by sqrt(m / m_lat) ~ 1.17 at ell ~ 0.45-0.5 m: the runs part
+    assert np.max(np.abs(a.ell - b.ell)) > 1e-4
+    # and a rule's damper scaled by that ratio at ell = 0.45 m follows the paper damper closely over 2 s
+    assert np.max(np.abs(b.ell - c.ell)) < 0.1 * np.max(np.abs(a.ell - b.ell))

@@ -52,3 +52,17 @@ def test_rod_weight_weighs_tip_and_a_share_of_the_rod():
         assert q.mass * q.weight_gravity == pytest.approx((0.130 + 0.25 * dm) * 9.81, rel=1e-14)
         assert q.to_dict()["rod_weight"] == 0.25
         assert SystemParameters.from_dict(q.to_dict()) == q
+
+
+def test_damper_mass_paper_sizes_every_rule_s_damper_with_the_lumped_mass():
+    """damper_mass='paper': c = 2 zeta sqrt(3 (m_L + gamma L) B / ell^3) under every rule; 'rule' (default,
+    left out of records) keeps each rule's lateral mass."""
+    p = get_preset("exp130", lumping="rayleigh")
+    assert p.damper_mass_coefficients == p.lateral_mass_coefficients != (0.197, 0.0)
+    assert "damper_mass" not in p.to_dict()
+    for rule in ("paper", "rayleigh", "elastica", "none"):
+        q = p.replace(lumping=rule, damper_mass="paper")
+        assert q.damper_mass_coefficients == pytest.approx((0.197, 0.0))
+        assert SystemParameters.from_dict(q.to_dict()) == q
+    with pytest.raises(ParameterError, match="damper_mass"):
+        p.replace(damper_mass="lateral")

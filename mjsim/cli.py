@@ -503,6 +503,8 @@ def cmd_crosscheck(args) -> int:
         over["fine_band"] = None if args.fine_band.strip().lower() == "none" else _fine_band(args.fine_band)
     if args.no_real_rod:
         over["real_rod"] = False
+    if args.rule_damper != "paper":
+        over["rule_damper"] = args.rule_damper
     try:
         cfg = CrosscheckConfig.quick_config(**over) if args.quick else CrosscheckConfig(**over)
         cfg.mujoco()
@@ -878,6 +880,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="MuJoCo graded chain: the rod that passes the exit while ell [m] is in this band gets "
                         "segments of ds / 2 (default 0.28,0.75; quick none); 'none': uniform")
     x.add_argument("--no-real-rod", action="store_true", help="light rod only")
+    x.add_argument("--rule-damper", choices=("paper", "rule"), default="paper",
+                   help="the lumping rules' tip damper on the real rod: 'paper' (default) sizes it with "
+                        "m_L + gamma L, as the chain's; 'rule' with each rule's lateral mass (stores written "
+                        "before this option)")
     x.add_argument("--report-only", action="store_true",
                    help="run nothing: write the report from the tasks --out already holds (a study in progress)")
     _add_exec_args(x)

@@ -48,7 +48,7 @@ from reduced.engine import EngineState, MassContinuationStart, OrbitStart, Reduc
 from reduced.execution import Task, run_tasks
 from reduced.flare import Flare
 from reduced.io import write_json
-from reduced.parameters import ParameterError, SystemParameters, get_preset, require_positive
+from reduced.parameters import DAMPER_MASSES, ParameterError, SystemParameters, get_preset, require_positive
 
 from .builder import ModelSettings
 from .engine import MujocoEngine
@@ -125,6 +125,13 @@ class CrosscheckConfig:
         Run the real-rod section.
     lumpings : tuple of str
         Reduced-model rules compared with the real rod.
+    rule_damper : {'paper', 'rule'}
+        The tip damper of those rules (``SystemParameters.damper_mass``). 'paper' (default): every rule's
+        c = 2 zeta sqrt(3 m_c B / ell^3) has m_c = m_L + gamma L, the chain's damper (the chain runs the
+        real rod under 'paper'), so the rules differ from the chain and from each other only in inertia
+        and weight. 'rule': each rule's own lateral mass (m_L + 33/140 gamma ell for 'rayleigh' and
+        'elastica', m_L for 'none'): about 17 % less damping ratio than the chain's at ell = 0.65 m, which
+        alone moves their lower edges by 0.05-0.25 Hz (``benchmarks/bench_lower_edge_cause.txt``).
     audit_periods : int
         Periods of the chain's dissipation audit at each light-rod height frequency (0: none).
     detent_phases : int
@@ -172,6 +179,7 @@ class CrosscheckConfig:
     real_rod: bool = True
     real_edges: bool = True
     lumpings: tuple = ("paper", "rayleigh", "elastica", "none")
+    rule_damper: str = "paper"
     mass_step: float = 0.010
     mass_settle_seconds: float = 5.0
     mass_drift_tol: float = 0.05
@@ -197,6 +205,8 @@ class CrosscheckConfig:
                                  f" Hz < freq_up_stop = {self.freq_up_stop} Hz must hold")
         if not self.height_freqs:
             raise ParameterError("height_freqs must name at least one frequency [Hz]")
+        if self.rule_damper not in DAMPER_MASSES:
+            raise ParameterError(f"rule_damper = {self.rule_damper!r} must be one of {', '.join(DAMPER_MASSES)}")
         for f in tuple(self.height_freqs) + tuple(self.real_freqs) + tuple(self.ringdown_freqs):
             if not (math.isfinite(f) and 0.1 <= f <= 100):
                 raise ParameterError(f"frequency {f!r} Hz is outside [0.1, 100] Hz")
@@ -232,7 +242,7 @@ class CrosscheckConfig:
     def real_params(self, lumping="paper") -> SystemParameters:
         over = {k: v for k, v in (("tip_mass", self.real_tip_mass), ("rod_mass", self.real_rod_mass)) if v is not None}
         return get_preset(self.real_system, u_amp=self.u_amp, zeta=self.zeta, freq=self.protocol_freq,
-                          lumping=lumping, **over)
+                          lumping=lumping, damper_mass=self.rule_damper, **over)
 
     def model_settings(self, n_segments: Optional[int] = None) -> ModelSettings:
         """The chain's model settings (grid N, h, the graded band); ``n_segments`` overrides N."""
@@ -284,7 +294,14 @@ class CrosscheckConfig:
         if self.fine_band is None:
             d.pop("fine_band")
             d.pop("fine_factor")
+        # the tasks that hold the config run the chain, which the rules' damper does not touch; the rules'
+        # tasks carry it in their params (``record`` keeps it for the report)
+        d.pop("rule_damper")
         return d
+
+    def record(self) -> dict:
+        """The fields as the report's ``crosscheck.json`` states them: :meth:`to_dict` and the rules' damper."""
+        return {**self.to_dict(), "rule_damper": self.rule_damper}
 
 
 _FIELD_DEFAULTS = {f.name: f.default for f in dataclasses.fields(CrosscheckConfig)}
@@ -474,7 +491,7 @@ def run_crosscheck(cfg: CrosscheckConfig, out_dir, *, jobs: Optional[int] = None
     progress or interrupted), listing the ones still missing."""
     out = Path(out_dir)
     tasks, starts = light_tasks(cfg)
-    manifest = {"study": "crosscheck", "config": cfg.to_dict()}
+    manifest = {"study": "crosscheck", "config": cfg.record()}
     if report_only:
         from reduced.execution import read_store
         every = tasks + (sum(real_tasks(cfg), []) if cfg.real_rod else [])

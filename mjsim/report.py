@@ -78,7 +78,7 @@ def write_report(cfg, out: Path, outcomes: dict, starts: dict, missing=None) -> 
                         row[f"{rule}_rel_error"] = rr["ell_mean"] / mj["ell_mean"] - 1.0
                 row["best_fit_delta_mass"] = best_fit_delta_mass(cfg, f, mj["ell_mean"])
             real[_fkey(f)] = row
-    summary = {"config": cfg.to_dict(), "quick": cfg.quick, "light_rod": {"heights": light, "edges": edges_light,
+    summary = {"config": cfg.record(), "quick": cfg.quick, "light_rod": {"heights": light, "edges": edges_light,
                "error_budget": budget, "dissipation": audits, "damping_corrected_reduced_edges": corrected,
                "stability": stab, "exit_drag": exit_drag}, "real_rod": {"heights": real, "edges": real_edges,
                                                      "edge_shifts": edge_shifts(edges_light, real_edges),
@@ -390,6 +390,16 @@ def _markdown(cfg, s: dict) -> str:
         L.append("")
         if rr["edges"]:
             _edge_table(L, rr["edges"], "engine / rule")
+            rp = cfg.real_params()
+            shared = cfg.rule_damper == "paper"
+            L.append(f"Tip dampers, c = 2ζ·sqrt(3 m_c B / ℓ³): the chain's has m_c = m_L + γL = "
+                     f"{(rp.tip_mass + rp.rod_mass) * 1e3:g} g (it runs the real rod under `paper`); "
+                     + ("every rule's the same (`rule_damper = 'paper'`), so the rules differ from the chain only "
+                        "in inertia and weight." if shared else
+                        "each rule's has its own lateral mass (`rule_damper = 'rule'`: m_L + 33/140 γℓ under "
+                        "`rayleigh` and `elastica`, m_L under `none`), about 17 % less damping ratio than the "
+                        "chain's at ℓ = 0.65 m, which alone moves a rule's lower edge by 0.05-0.25 Hz "
+                        "(`benchmarks/bench_lower_edge_cause.txt`).") + "\n")
         if rr.get("edge_shifts"):
             rp = cfg.real_params()
             L.append(f"Edge shifts from the light rod ({cfg.light_tip_mass * 1e3:g} g at the tip + "

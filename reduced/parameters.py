@@ -86,7 +86,8 @@ class SystemParameters:
         The mass in the tip damper c = 2 zeta sqrt(3 m_c B / ell^3). 'rule' (default): the rule's own
         lateral mass (m; m_L + (33/140) gamma ell for 'rayleigh' and 'elastica'). 'paper': the paper's lumped
         m_L + gamma L whatever the rule, so that rules (and the chain, whose damper follows the same
-        field) that differ in inertia share one damping force law c(ell).
+        field) that differ in inertia share one damping force law c(ell). Under lumping='paper' the two
+        are the same damper, and records (``to_dict``) leave the field out.
     """
 
     tip_mass: float               # m_L [kg]
@@ -203,7 +204,7 @@ class SystemParameters:
         d = dataclasses.asdict(self)
         if self.rod_weight == 1.0:     # the physical rod: records (store fingerprints) stay as they were
             d.pop("rod_weight")
-        if self.damper_mass == "rule":
+        if self.damper_mass == "rule" or self.lumping == "paper":     # the rule's own damper: records unchanged
             d.pop("damper_mass")
         d["mass"] = self.mass
         d["delta_mass"] = self.delta_mass

@@ -261,3 +261,22 @@ def test_loss_lengths_take_the_longest_settled_step_going_down():
     outs = {k: TaskOutcome(k, "done", v, None, 1, 0.0) for k, v in outs.items()}
     d = loss_lengths(outs, "real-")
     assert set(d) == {"down"} and d["down"]["mujoco"]["values"] == [0.66, 0.65]
+
+
+def test_the_rules_share_the_chains_damper_unless_asked_and_the_chain_tasks_keep_their_fingerprints():
+    """rule_damper='paper' (default): every rule's real-rod task runs with the chain's tip damper
+    (m_c = m_L + gamma L); 'rule' gives each its lateral mass, as stores written before the option. The
+    chain's tasks hold the config but not the rules' damper, so their fingerprints do not move."""
+    from mjsim.crosscheck import real_tasks
+    shared, own = CrosscheckConfig(), CrosscheckConfig(rule_damper="rule")
+    for rule in ("rayleigh", "elastica", "none"):
+        assert shared.real_params(rule).damper_mass_coefficients == pytest.approx((0.197, 0.0))
+        assert own.real_params(rule).damper_mass_coefficients != pytest.approx((0.197, 0.0))
+    a = {t.key: t.fingerprint for t in sum(real_tasks(shared), [])}
+    b = {t.key: t.fingerprint for t in sum(real_tasks(own), [])}
+    moved = {k for k in a if a[k] != b[k]}
+    assert moved and all("-reduced-" in k and "-paper" not in k for k in moved)
+    assert not any("mujoco" in k for k in moved)
+    assert shared.record()["rule_damper"] == "paper" and "rule_damper" not in shared.to_dict()
+    with pytest.raises(Exception, match="rule_damper"):
+        CrosscheckConfig(rule_damper="lateral")

@@ -132,6 +132,8 @@ def cmd_lumping(args) -> int:
         over["ds_check"] = _tuples(args.ds_check, "--ds-check", 2, "m_L,gamma_L [kg]")
     if args.no_reduced_edges:
         over["reduced_edges"] = False
+    if args.rule_damper != "paper":
+        over["rule_damper"] = args.rule_damper
     try:
         cfg = LumpingConfig.tiny(**over) if args.tiny else LumpingConfig(**over)
     except ParameterError as e:
@@ -249,6 +251,9 @@ def add_parsers(sub) -> None:
                                            "measured, or 'none' (default 0.130,0.067,0.005)")
     lu.add_argument("--ds-check", help="configurations 'm_L,gamma_L;...' [kg] rerun at 2N, or 'none'")
     lu.add_argument("--no-reduced-edges", action="store_true", help="skip the reduced model's edges")
+    lu.add_argument("--rule-damper", choices=("paper", "rule"), default="paper",
+                    help="the rules' tip damper: 'paper' (default) m_L + gamma L, the chain's; 'rule' each rule's "
+                         "lateral mass (stores written before this option)")
     _add_common(lu, "results/lumping")
     lu.set_defaults(func=cmd_lumping)
 

@@ -242,7 +242,7 @@ class CrosscheckConfig:
     def real_params(self, lumping="paper") -> SystemParameters:
         over = {k: v for k, v in (("tip_mass", self.real_tip_mass), ("rod_mass", self.real_rod_mass)) if v is not None}
         return get_preset(self.real_system, u_amp=self.u_amp, zeta=self.zeta, freq=self.protocol_freq,
-                          lumping=lumping, damper_mass=self.rule_damper, **over)
+                          lumping=lumping, damper_mass="rule" if lumping == "paper" else self.rule_damper, **over)
 
     def model_settings(self, n_segments: Optional[int] = None) -> ModelSettings:
         """The chain's model settings (grid N, h, the graded band); ``n_segments`` overrides N."""
@@ -606,7 +606,8 @@ def best_fit_delta_mass(cfg: CrosscheckConfig, freq: float, ell_target: float, t
     ``freq`` (:func:`reduced.fit.best_fit_delta_mass` on [0, m_L + 2 gamma L], runs as long as the
     cross-check's height runs); None when the target lies outside what that range gives."""
     from reduced.fit import best_fit_delta_mass as fit
-    return fit(cfg.real_params().replace(freq=freq), ell_target, duration=cfg.height_seconds,
+    # the uniform-Delta-m tip model with its own damper (m_c = m_L + Delta m), as the lumping study fits it
+    return fit(cfg.real_params().replace(freq=freq, damper_mass="rule"), ell_target, duration=cfg.height_seconds,
                average_periods=cfg.average_periods, tol=tol)
 
 

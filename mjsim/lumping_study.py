@@ -21,7 +21,8 @@ frequencies inside each configuration's island, this study runs
 * the chain at 2N for the configurations in ``ds_check`` (the rows' convergence column).
 
 The chain's tip damper uses the ``paper`` lateral mass m_L + gamma L in its c(ell) (the parameters of
-every chain row carry ``lumping='paper'``), as in the cross-check.
+every chain row carry ``lumping='paper'``), as in the cross-check; the rules get the same damper unless
+``rule_damper='rule'``. The uniform-Delta-m fits keep the tip model's own damper, m_L + Delta m.
 
 Tasks go through :func:`reduced.execution.run_tasks` (resumable store, local processes or Dask);
 :func:`write_lumping_report` writes ``report.md``, ``lumping.json`` and the figures.
@@ -39,8 +40,8 @@ import numpy as np
 from reduced.engine import MassContinuationStart, OrbitStart, ReducedEngine
 from reduced.execution import Task, run_or_read
 from reduced.io import write_json, write_text_atomic
-from reduced.parameters import (LUMPING_RULES, RAYLEIGH_FACTOR, ParameterError, SystemParameters, get_preset,
-                               require_positive)
+from reduced.parameters import (DAMPER_MASSES, LUMPING_RULES, RAYLEIGH_FACTOR, ParameterError, SystemParameters,
+                               get_preset, require_positive)
 
 from .engine import MujocoEngine
 
@@ -65,6 +66,10 @@ class LumpingConfig:
         the chain's light-rod island at 5 mm is about 1.45-2.95 Hz).
     rules : tuple of str
         Reduced-model lumping rules compared with the chain.
+    rule_damper : {'paper', 'rule'}
+        The rules' tip damper (``SystemParameters.damper_mass``): 'paper' (default) the chain's,
+        m_c = m_L + gamma L, so the rules differ from the chain only in inertia and weight; 'rule' each
+        rule's own lateral mass (stores written before this option; see ``mjsim.crosscheck``).
     height_seconds, average_periods : float, int
         Length of every height run [s] and its averaging window [periods].
     n_segments, timestep : int, float
@@ -92,6 +97,7 @@ class LumpingConfig:
     u_amps: tuple = (0.005, 0.0035)
     freqs: tuple = ((2.0, 2.3, 2.6), (2.5, 2.8, 3.1))
     rules: tuple = ("none", "paper", "rayleigh", "elastica")
+    rule_damper: str = "paper"
     height_seconds: float = 30.0
     average_periods: int = 40
     n_segments: int = 80
@@ -115,6 +121,8 @@ class LumpingConfig:
     def __post_init__(self) -> None:
         require_positive(self, ("height_seconds", "timestep", "mass_step", "mass_settle_seconds", "mass_drift_tol",
                                 "light_rod_mass", "freq_step", "step_seconds", "hold_seconds"))
+        if self.rule_damper not in DAMPER_MASSES:
+            raise ParameterError(f"rule_damper = {self.rule_damper!r} must be one of {', '.join(DAMPER_MASSES)}")
         if not self.tip_masses or not self.rod_masses or not self.u_amps:
             raise ParameterError("tip_masses, rod_masses and u_amps must each name at least one value")
         for name in ("tip_masses", "rod_masses", "u_amps"):
@@ -157,7 +165,7 @@ class LumpingConfig:
     def params(self, tip_mass: float, rod_mass: float, u_amp: float, freq: float,
                lumping="paper") -> SystemParameters:
         return get_preset(self.system, tip_mass=tip_mass, rod_mass=rod_mass, u_amp=u_amp, freq=freq, zeta=self.zeta,
-                          lumping=lumping)
+                          lumping=lumping, damper_mass="rule" if lumping == "paper" else self.rule_damper)
 
     def mujoco(self, n_segments: Optional[int] = None) -> MujocoEngine:
         return MujocoEngine(n_segments=n_segments or self.n_segments, timestep=self.timestep)
@@ -500,7 +508,10 @@ def _markdown(cfg: LumpingConfig, s: dict) -> str:
          f"Chain: N = {cfg.n_segments}, h = {cfg.timestep:g} s, mass continuation in steps of at most "
          f"{cfg.mass_step * 1e3:g} g settled {cfg.mass_settle_seconds:g} s; heights over the last "
          f"{cfg.average_periods} periods of {cfg.height_seconds:g} s runs; zeta = {cfg.zeta}. Reduced model from its "
-         "settled orbit. Errors are reduced / chain - 1 in ell_mean.", ""]
+         "settled orbit. Errors are reduced / chain - 1 in ell_mean. Tip dampers c = 2 zeta sqrt(3 m_c B / ell^3): "
+         "the chain's m_c = m_L + gamma L; the rules' "
+         + ("the same (`rule_damper = 'paper'`)." if cfg.rule_damper == "paper" else
+            "each rule's own lateral mass (`rule_damper = 'rule'`), less than the chain's."), ""]
     st = s["rule_errors"]
     light = min(cfg.rod_masses)
     L += ["## Which rule", "",

@@ -53,13 +53,15 @@ def test_crosscheck_smoke(tmp_path, monkeypatch):
 
 def test_best_fit_delta_mass_reproduces_its_target():
     """Bisection recovers a known Delta m from the ell_mean it produces (tolerance: the bisection's 1e-6 m
-    on ell, times |d ell / d Delta m| ~ 0.3 m/kg here, is ~3e-6 kg)."""
+    on ell, times |d ell / d Delta m| ~ 0.3 m/kg here, is ~3e-6 kg). The fit is the uniform-Delta-m tip
+    model with its own damper (m_c = m_L + Delta m)."""
     cfg = CrosscheckConfig(**TINY)
-    target = height(ReducedEngine(), cfg.real_params(0.004), OrbitStart(), cfg.height_seconds,
+    tip_model = lambda dm: cfg.real_params(dm).replace(damper_mass="rule")
+    target = height(ReducedEngine(), tip_model(0.004), OrbitStart(), cfg.height_seconds,
                     cfg.average_periods)["row"]["ell_mean"]
     dm = best_fit_delta_mass(cfg, 2.5, target)
     assert dm == pytest.approx(0.004, abs=1e-5)
-    r = height(ReducedEngine(), cfg.real_params(dm), OrbitStart(), cfg.height_seconds, cfg.average_periods)["row"]
+    r = height(ReducedEngine(), tip_model(dm), OrbitStart(), cfg.height_seconds, cfg.average_periods)["row"]
     assert r["ell_mean"] == pytest.approx(target, abs=1e-6)
     assert best_fit_delta_mass(cfg, 2.5, 10.0) is None          # no Delta m >= 0 gives a 10 m rod
 

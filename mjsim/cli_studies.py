@@ -209,6 +209,8 @@ def cmd_critical_curves(args) -> int:
             over[name] = _none_or(text, lambda t: _floats(t, opt, lo=0.1 - 1e-12, hi=100.0))
     if args.orbit_rules is not None:
         over["orbit_rules"] = _none_or(args.orbit_rules, _names)
+    if args.rule_damper != "paper":
+        over["rule_damper"] = args.rule_damper
     for name in ("freq_start", "freq_stop", "freq_step"):
         v = getattr(args, name)
         if v is not None:
@@ -279,6 +281,9 @@ def add_parsers(sub) -> None:
                                     "from the first sustained start it finds; report.md, critical.json, figures.")
     cc.add_argument("--systems", help="presets (default exp130,exp303)")
     cc.add_argument("--rules", help=f"reduced lumping rules from {LUMPING_RULES} (default all)")
+    cc.add_argument("--rule-damper", choices=("paper", "rule"), default="paper",
+                    help="the rules' tip damper: 'paper' (default) m_L + gamma L, the chain's; 'rule' each rule's "
+                         "lateral mass (stores written before this option)")
     cc.add_argument("--freq-start", type=float, help="reduced grid start [Hz] (default 2.5)")
     cc.add_argument("--freq-stop", type=float, help="reduced grid stop [Hz] (default 17)")
     cc.add_argument("--freq-step", type=float, help="reduced grid step [Hz] (default 0.5)")

@@ -29,7 +29,7 @@ import numpy as np
 from reduced.engine import HoldStart, MassContinuationStart, OrbitStart, ReducedEngine, default_ell_hold
 from reduced.execution import Task, run_or_read
 from reduced.io import write_json, write_text_atomic
-from reduced.parameters import LUMPING_RULES, ParameterError, SystemParameters, get_preset, require_positive
+from reduced.parameters import DAMPER_MASSES, LUMPING_RULES, ParameterError, SystemParameters, get_preset, require_positive
 
 from .engine import MujocoEngine
 
@@ -46,6 +46,9 @@ class CriticalConfig:
         Presets of the rods (exp130, exp303: m_L = 130 / 303 g, gamma L = 67 g).
     rules : tuple of str
         Reduced-model lumping rules.
+    rule_damper : {'paper', 'rule'}
+        The rules' tip damper (``SystemParameters.damper_mass``): 'paper' (default) the chain's,
+        m_c = m_L + gamma L; 'rule' each rule's own lateral mass (stores written before this option).
     freq_start, freq_stop, freq_step : float
         The reduced model's frequency grid [Hz].
     mujoco_freqs : tuple of float
@@ -71,6 +74,7 @@ class CriticalConfig:
 
     systems: tuple = ("exp130", "exp303")
     rules: tuple = ("none", "paper", "rayleigh", "elastica")
+    rule_damper: str = "paper"
     freq_start: float = 2.5
     freq_stop: float = 17.0
     freq_step: float = 0.5
@@ -91,6 +95,8 @@ class CriticalConfig:
     zeta: float = 0.005
 
     def __post_init__(self) -> None:
+        if self.rule_damper not in DAMPER_MASSES:
+            raise ParameterError(f"rule_damper = {self.rule_damper!r} must be one of {', '.join(DAMPER_MASSES)}")
         require_positive(self, ("freq_start", "freq_stop", "freq_step", "u_start", "u_max", "u_step", "step_seconds",
                      "hold_seconds", "settle_seconds", "timestep", "mass_step", "mass_settle_seconds"))
         if self.freq_stop < self.freq_start:
@@ -127,7 +133,8 @@ class CriticalConfig:
 
     def params(self, system: str, lumping="paper", freq: float = 2.5, u_amp: Optional[float] = None):
         return get_preset(system, lumping=lumping, freq=freq, zeta=self.zeta,
-                          u_amp=self.u_start if u_amp is None else u_amp)
+                          u_amp=self.u_start if u_amp is None else u_amp,
+                          damper_mass="rule" if lumping == "paper" else self.rule_damper)
 
     def freqs(self) -> tuple:
         from reduced.sweep import frequency_grid
@@ -287,7 +294,10 @@ def _markdown(cfg: CriticalConfig, s: dict) -> str:
          f"{cfg.hold_seconds:g} s hold, from a sustained start at up to {cfg.u_max * 1e3:g} mm. Chain: N = "
          f"{cfg.n_segments}, h = {cfg.timestep:g} s, starts sought at {', '.join(f'{u * 1e3:g}' for u in cfg.u_starts)} mm "
          "(mass continuation, then hold-and-release"
-         + (f", then the reduced orbit under {', '.join(cfg.orbit_rules)}" if cfg.orbit_rules else "") + ").", ""]
+         + (f", then the reduced orbit under {', '.join(cfg.orbit_rules)}" if cfg.orbit_rules else "") + "). "
+         "Tip dampers c = 2 zeta sqrt(3 m_c B / ell^3): the chain's m_c = m_L + gamma L; the rules' "
+         + ("the same (`rule_damper = 'paper'`)." if cfg.rule_damper == "paper" else
+            "each rule's own lateral mass (`rule_damper = 'rule'`)."), ""]
     for sname in cfg.systems:
         L += [f"## {sname}", "", "Reduced model: frequencies with a sustained start, and u_cr there [mm]:", ""]
         for rule, pts in s["reduced"].get(sname, {}).items():

@@ -245,3 +245,16 @@ def test_lumping_edge_shifts_compare_each_engine_with_its_own_light_rod():
     md = _markdown(cfg, {"rows": [], "rule_errors": {}, "supported_rule": None, "supported_rule_bias_corrected": None,
                          "edges": edges, "edge_shifts": [up, down], "ds_check": [], "figures": []})
     assert "| 303 | 67 | 5 | up | -0.10 | -0.20 (-0.10) | +0.00 (+0.10) |" in md
+
+
+def test_the_studies_rules_share_the_chains_damper_and_the_chain_rows_keep_their_records():
+    """rule_damper='paper' (default): the lumping and critical studies' rules run with the chain's damper
+    m_c = m_L + gamma L; 'rule' gives each its lateral mass; the chain's 'paper' params keep their record."""
+    from mjsim.critical_study import CriticalConfig
+    from mjsim.lumping_study import LumpingConfig
+    lump = lambda cfg, rule: cfg.params(0.130, 0.067, 0.005, 2.5, rule)
+    crit = lambda cfg, rule: cfg.params("exp130", rule)
+    for Config, params in ((LumpingConfig, lump), (CriticalConfig, crit)):
+        assert params(Config(), "rayleigh").damper_mass_coefficients == pytest.approx((0.197, 0.0))
+        assert params(Config(rule_damper="rule"), "rayleigh").damper_mass_coefficients[1] > 0   # 33/140 gamma
+        assert "damper_mass" not in params(Config(), "paper").to_dict()

@@ -152,10 +152,10 @@ def chain_rows(cases, members: int, jobs: int, report_only: bool) -> list:
     lines = ["3. The chain (converged numerics; members 1e-9 m apart), protocol (ii) down",
              "| case | what it separates | members | lost at [Hz] (outcome) | loss length [m] |", "|---|---|---|---|---|"]
     cc = json.loads((HERE.parent / "docs" / "crosscheck_default" / "crosscheck.json").read_text())
-    edges, loss = cc["real_rod"]["edges"], cc["real_rod"]["loss_lengths"]
-    for label, key in (("cross-check, real rod (exp130, damper m_L + gamma L)", "real"),
-                       ("cross-check, light rod (m_L = 195 g)", "light")):
-        e, ell = edges[key]["down"]["mujoco"], loss[key]["down"]["mujoco"]
+    loss = cc["real_rod"]["loss_lengths"]
+    for label, key, rod in (("cross-check, real rod (exp130, damper m_L + gamma L)", "real", "real_rod"),
+                            ("cross-check, light rod (m_L = 195 g)", "light", "light_rod")):
+        e, ell = cc[rod]["edges"]["down"]["mujoco"], loss[key]["down"]["mujoco"]
         lines.append(f"| {label} | baseline | {e['n']} | {', '.join(f'{v:g}' for v in e['values'])} (median "
                      f"{e['median']:.3f}) | {', '.join(f'{v:.3f}' for v in ell['values'])} (median {ell['median']:.3f}) |")
     for case in cases:

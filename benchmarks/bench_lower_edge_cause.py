@@ -14,7 +14,8 @@ run's sustained steps (``mjsim.crosscheck.loss_lengths``).
    m_L + (33/140) gamma ell (``damper_mass='paper'`` gives them the chain's). Also the rod's weight off
    and a longer rod (L = 1.0 m of the same strip, gamma L = 83.75 g; the inner rod 0.2 m longer).
 3. The chain at the cross-check's converged numerics (5 mm where the rod passes the exit, h = 5e-5 s), from
-   mass-continuation states, members 1e-9 m apart:
+   mass-continuation states (from the light rod's reduced orbit; none is needed at 2 g), members 1e-9 m
+   apart, each case's store in benchmarks/results/:
 
    ============  ===================================================  ==============================
    case          system                                               what it separates
@@ -23,6 +24,9 @@ run's sustained steps (``mjsim.crosscheck.loss_lengths``).
                  with m_L + (33/140) gamma ell, as the rules' are      section 2's chain damper)
    long_rod      exp130 on L = 1.0 m (N = 100, band 0.28-0.9 m)        the inner rod's length
    weightless    exp130 with the rod's weight off (gravcomp = 1)        the rod's weight (not default)
+   light_130     a light rod (2 g) under a 130 g tip                    the weight law in the chain
+   heavy_tip_*   m_L = 303 g with gamma L = 2 g and 134 g, from 2.3 Hz  the lumping run's lower-edge shift
+                                                                        at the converged numerics
    ============  ===================================================  ==============================
 
    The chain's real and light rods as the cross-check ran them are read from
@@ -53,8 +57,14 @@ CASES = {
     "rule_damper": (EXP130.replace(lumping="rayleigh"), CONVERGED, "the damper's mass: m_L + 33/140 gamma ell"),
     "long_rod": (LONG, dict(n_segments=100, timestep=5e-5, fine_band=(0.28, 0.9)), "the inner rod 0.2 m longer"),
     "weightless": (EXP130.replace(rod_weight=0.0), CONVERGED, "the rod's weight off"),
+    "light_130": (get_preset("B", tip_mass=0.130, rod_mass=0.002, freq=2.5), CONVERGED,
+                  "the weight law: a light rod weighing 132 g (tip model: lost after 0.745 m)"),
+    "heavy_tip_light_rod": (get_preset("exp303", tip_mass=0.303, rod_mass=0.002, freq=2.3), CONVERGED,
+                            "m_L = 303 g, gamma L = 2 g, from 2.3 Hz (the lumping run's 1.10 Hz at N = 80)"),
+    "heavy_tip_heavy_rod": (get_preset("exp303", tip_mass=0.303, rod_mass=0.134, freq=2.3), CONVERGED,
+                            "m_L = 303 g, gamma L = 134 g, from 2.3 Hz (the lumping run's 1.50 Hz at N = 80)"),
 }
-DEFAULT_CASES = ("rule_damper", "long_rod")
+DEFAULT_CASES = ("rule_damper", "long_rod", "light_130", "heavy_tip_light_rod", "heavy_tip_heavy_rod")
 RULES = ("paper", "rayleigh", "elastica", "none")
 
 

@@ -8,7 +8,8 @@ run's sustained steps (``mjsim.crosscheck.loss_lengths``).
 
 1. The reduced tip model (the paper's equations with an explicit Delta m): the inertia m_L + Delta m, the
    weight (m_L + w Delta m) g (``rod_weight`` w) and zeta varied apart.
-2. The lumping rules on exp130, each with its own damper (as the cross-check ran them) and with the chain's
+2. The lumping rules on exp130 (and, 2b and 2c, the lumping and critical studies' configurations), each
+   with its own damper (as the committed runs ran them) and with the chain's
    damper: the cross-check's chain runs the real rod under the 'paper' rule, so its tip damper is
    c = 2 zeta sqrt(3 (m_L + gamma L) B / ell^3), while 'rayleigh' and 'elastica' size theirs with
    m_L + (33/140) gamma ell (``damper_mass='paper'`` gives them the chain's). Also the rod's weight off
@@ -139,6 +140,28 @@ def heavy_tip_rows() -> list:
     return lines
 
 
+def critical_rows() -> list:
+    """The critical study's reduced u_cr (protocol (i), its defaults) at 2.5 and 3 Hz with each damper."""
+    from mjsim.critical_study import CriticalConfig
+    from reduced.sweep import critical_curve
+    cfg = CriticalConfig()
+    lines = ["2c. The critical amplitude u_cr [mm] (protocol (i) as `sleeve critical-curves` runs it) with each damper; "
+             "the chain (docs/studies/critical_curves, N = 80 / 2N): exp303 1.9 / 1.9 mm at 2.5 Hz, 1.5 / 1.4 mm "
+             "at 3 Hz; exp130 3.4 / 2.5 mm at 2.5 Hz, none / 4.8 mm at 3 Hz",
+             "| system | rule | own damper: 2.5 Hz, 3 Hz | chain's damper: 2.5 Hz, 3 Hz |", "|---|---|---|---|"]
+    for system in ("exp303", "exp130"):
+        for rule in RULES:
+            cells = []
+            for damper in ("rule", "paper"):
+                p = get_preset(system, lumping=rule, damper_mass=damper, u_amp=cfg.u_start, freq=2.5)
+                c = critical_curve(p, [2.5, 3.0], u_start=cfg.u_start, u_max=cfg.u_max, progress=False,
+                                   **cfg.protocol_kw())
+                cells.append(", ".join(f"{u * 1e3:.1f}" for u in c.u_critical))
+            lines.append(f"| {system} | {rule} | {cells[0]} | {cells[1]} |")
+            print(lines[-1], flush=True)
+    return lines
+
+
 def engine(numerics: dict):
     from mjsim.builder import ModelSettings
     from mjsim.engine import MujocoEngine
@@ -190,7 +213,7 @@ def main(argv=None):
     cases = [c.strip() for c in a.cases.split(",") if c.strip()]
     lines = ["protocol (ii) from 2.5 Hz (60 s hold, 0.05 Hz per 15 s), u_amp = 5 mm unless stated; loss length = the "
              "longest sustained step mean going down", ""]
-    lines += tip_model_rows() + [""] + rule_rows() + [""] + heavy_tip_rows() + [""]
+    lines += tip_model_rows() + [""] + rule_rows() + [""] + heavy_tip_rows() + [""] + critical_rows() + [""]
     lines += chain_rows(cases, a.members, a.jobs, a.report_only)
     print("\n".join(lines))
     return lines

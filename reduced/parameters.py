@@ -10,7 +10,8 @@ import math
 from dataclasses import dataclass
 from typing import Union
 
-__all__ = ["ParameterError", "require_positive", "SystemParameters", "PRESETS", "get_preset", "LUMPING_RULES", "RAYLEIGH_FACTOR"]
+__all__ = ["ParameterError", "require_positive", "SystemParameters", "PRESETS", "get_preset", "LUMPING_RULES", "DAMPER_MASSES",
+           "RAYLEIGH_FACTOR"]
 
 LUMPING_RULES = ("paper", "none", "rayleigh", "elastica")
 #: What sets the mass m_c of the tip damper c = 2 zeta sqrt(3 m_c B / ell^3) (SystemParameters.damper_mass).

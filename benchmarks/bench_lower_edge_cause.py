@@ -109,10 +109,14 @@ def rule_rows() -> list:
         for damper in dampers:
             for rule in RULES:
                 q = p.replace(lumping=rule, damper_mass=damper)
-                f, out, ell = reduced_run(q, DOWN)
-                fu, outu, _ = reduced_run(q, UP) if label == "exp130" else (None, "not run", None)
                 m_c = "m_L + gamma L" if damper == "paper" or rule == "paper" else (
                     "m_L" if rule == "none" else "m_L + 33/140 gamma ell")
+                try:
+                    f, out, ell = reduced_run(q, DOWN)
+                except ParameterError:          # no orbit to start on at 2.5 Hz
+                    lines.append(f"| {label} | {rule} | {m_c} | no orbit at 2.5 Hz | | |")
+                    continue
+                fu, outu = reduced_run(q, UP)[:2] if label == "exp130" else ("-", "not run")
                 lines.append(f"| {label} | {rule} | {m_c} | {f} ({out}) | {ell:.4f} | {fu} ({outu}) |")
                 print(lines[-1], flush=True)
     return lines

@@ -146,6 +146,19 @@ def _add_ensemble_over(p: argparse.ArgumentParser) -> None:
                         "(mujoco: member j's hinges shifted j/K of the exit's cell)")
 
 
+def _add_rule_damper(p: argparse.ArgumentParser) -> None:
+    from reduced.parameters import DAMPER_MASSES
+    p.add_argument("--rule-damper", choices=DAMPER_MASSES, default="paper",
+                   help="the lumping rules' tip damper: 'paper' (default) sizes it with m_L + gamma L, as the "
+                        "chain's; 'rule' with each rule's lateral mass (stores written before this option)")
+
+
+def _rule_damper_over(args, over: dict) -> None:
+    """``over['rule_damper']`` where ``--rule-damper`` is not the default (configs' records stay as they were)."""
+    if args.rule_damper != "paper":
+        over["rule_damper"] = args.rule_damper
+
+
 def _fine_band(text):
     """(ell_lo, ell_hi) [m] from '--fine-band LO,HI', or None."""
     if text is None:
@@ -503,8 +516,7 @@ def cmd_crosscheck(args) -> int:
         over["fine_band"] = None if args.fine_band.strip().lower() == "none" else _fine_band(args.fine_band)
     if args.no_real_rod:
         over["real_rod"] = False
-    if args.rule_damper != "paper":
-        over["rule_damper"] = args.rule_damper
+    _rule_damper_over(args, over)
     try:
         cfg = CrosscheckConfig.quick_config(**over) if args.quick else CrosscheckConfig(**over)
         cfg.mujoco()
@@ -880,10 +892,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="MuJoCo graded chain: the rod that passes the exit while ell [m] is in this band gets "
                         "segments of ds / 2 (default 0.28,0.75; quick none); 'none': uniform")
     x.add_argument("--no-real-rod", action="store_true", help="light rod only")
-    x.add_argument("--rule-damper", choices=("paper", "rule"), default="paper",
-                   help="the lumping rules' tip damper on the real rod: 'paper' (default) sizes it with "
-                        "m_L + gamma L, as the chain's; 'rule' with each rule's lateral mass (stores written "
-                        "before this option)")
+    _add_rule_damper(x)
     x.add_argument("--report-only", action="store_true",
                    help="run nothing: write the report from the tasks --out already holds (a study in progress)")
     _add_exec_args(x)

@@ -12,7 +12,8 @@ import re
 
 from reduced.parameters import LUMPING_RULES, ParameterError
 
-from .cli import CLIError, _add_exec_args, _emit, _exec, _out_dir, _positive, _show
+from .cli import (CLIError, _add_exec_args, _add_rule_damper, _emit, _exec, _out_dir, _positive, _rule_damper_over,
+                  _show)
 
 __all__ = ["add_parsers", "cmd_lumping", "cmd_inertia", "cmd_critical_curves"]
 
@@ -132,8 +133,7 @@ def cmd_lumping(args) -> int:
         over["ds_check"] = _tuples(args.ds_check, "--ds-check", 2, "m_L,gamma_L [kg]")
     if args.no_reduced_edges:
         over["reduced_edges"] = False
-    if args.rule_damper != "paper":
-        over["rule_damper"] = args.rule_damper
+    _rule_damper_over(args, over)
     try:
         cfg = LumpingConfig.tiny(**over) if args.tiny else LumpingConfig(**over)
     except ParameterError as e:
@@ -209,8 +209,7 @@ def cmd_critical_curves(args) -> int:
             over[name] = _none_or(text, lambda t: _floats(t, opt, lo=0.1 - 1e-12, hi=100.0))
     if args.orbit_rules is not None:
         over["orbit_rules"] = _none_or(args.orbit_rules, _names)
-    if args.rule_damper != "paper":
-        over["rule_damper"] = args.rule_damper
+    _rule_damper_over(args, over)
     for name in ("freq_start", "freq_stop", "freq_step"):
         v = getattr(args, name)
         if v is not None:
@@ -253,9 +252,7 @@ def add_parsers(sub) -> None:
                                            "measured, or 'none' (default 0.130,0.067,0.005)")
     lu.add_argument("--ds-check", help="configurations 'm_L,gamma_L;...' [kg] rerun at 2N, or 'none'")
     lu.add_argument("--no-reduced-edges", action="store_true", help="skip the reduced model's edges")
-    lu.add_argument("--rule-damper", choices=("paper", "rule"), default="paper",
-                    help="the rules' tip damper: 'paper' (default) m_L + gamma L, the chain's; 'rule' each rule's "
-                         "lateral mass (stores written before this option)")
+    _add_rule_damper(lu)
     _add_common(lu, "results/lumping")
     lu.set_defaults(func=cmd_lumping)
 
@@ -281,9 +278,7 @@ def add_parsers(sub) -> None:
                                     "from the first sustained start it finds; report.md, critical.json, figures.")
     cc.add_argument("--systems", help="presets (default exp130,exp303)")
     cc.add_argument("--rules", help=f"reduced lumping rules from {LUMPING_RULES} (default all)")
-    cc.add_argument("--rule-damper", choices=("paper", "rule"), default="paper",
-                    help="the rules' tip damper: 'paper' (default) m_L + gamma L, the chain's; 'rule' each rule's "
-                         "lateral mass (stores written before this option)")
+    _add_rule_damper(cc)
     cc.add_argument("--freq-start", type=float, help="reduced grid start [Hz] (default 2.5)")
     cc.add_argument("--freq-stop", type=float, help="reduced grid stop [Hz] (default 17)")
     cc.add_argument("--freq-step", type=float, help="reduced grid step [Hz] (default 0.5)")

@@ -29,9 +29,11 @@ import numpy as np
 from reduced.engine import HoldStart, MassContinuationStart, OrbitStart, ReducedEngine, default_ell_hold
 from reduced.execution import Task, run_or_read
 from reduced.io import write_json, write_text_atomic
-from reduced.parameters import DAMPER_MASSES, LUMPING_RULES, ParameterError, SystemParameters, get_preset, require_positive
+from reduced.parameters import (LUMPING_RULES, ParameterError, SystemParameters, check_rule_damper, get_preset,
+                               require_positive, study_damper_mass)
 
 from .engine import MujocoEngine
+from .report import damper_note
 
 __all__ = ["CriticalConfig", "run_critical", "critical_tasks", "reduced_curve_task", "mujoco_point_task"]
 
@@ -95,8 +97,7 @@ class CriticalConfig:
     zeta: float = 0.005
 
     def __post_init__(self) -> None:
-        if self.rule_damper not in DAMPER_MASSES:
-            raise ParameterError(f"rule_damper = {self.rule_damper!r} must be one of {', '.join(DAMPER_MASSES)}")
+        check_rule_damper(self.rule_damper)
         require_positive(self, ("freq_start", "freq_stop", "freq_step", "u_start", "u_max", "u_step", "step_seconds",
                      "hold_seconds", "settle_seconds", "timestep", "mass_step", "mass_settle_seconds"))
         if self.freq_stop < self.freq_start:
@@ -134,7 +135,7 @@ class CriticalConfig:
     def params(self, system: str, lumping="paper", freq: float = 2.5, u_amp: Optional[float] = None):
         return get_preset(system, lumping=lumping, freq=freq, zeta=self.zeta,
                           u_amp=self.u_start if u_amp is None else u_amp,
-                          damper_mass="rule" if lumping == "paper" else self.rule_damper)
+                          damper_mass=study_damper_mass(lumping, self.rule_damper))
 
     def freqs(self) -> tuple:
         from reduced.sweep import frequency_grid
@@ -295,9 +296,7 @@ def _markdown(cfg: CriticalConfig, s: dict) -> str:
          f"{cfg.n_segments}, h = {cfg.timestep:g} s, starts sought at {', '.join(f'{u * 1e3:g}' for u in cfg.u_starts)} mm "
          "(mass continuation, then hold-and-release"
          + (f", then the reduced orbit under {', '.join(cfg.orbit_rules)}" if cfg.orbit_rules else "") + "). "
-         "Tip dampers c = 2 zeta sqrt(3 m_c B / ell^3): the chain's m_c = m_L + gamma L; the rules' "
-         + ("the same (`rule_damper = 'paper'`)." if cfg.rule_damper == "paper" else
-            "each rule's own lateral mass (`rule_damper = 'rule'`)."), ""]
+         + damper_note(cfg.rule_damper), ""]
     for sname in cfg.systems:
         L += [f"## {sname}", "", "Reduced model: frequencies with a sustained start, and u_cr there [mm]:", ""]
         for rule, pts in s["reduced"].get(sname, {}).items():

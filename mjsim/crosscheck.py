@@ -48,7 +48,8 @@ from reduced.engine import EngineState, MassContinuationStart, OrbitStart, Reduc
 from reduced.execution import Task, run_tasks
 from reduced.flare import Flare
 from reduced.io import write_json
-from reduced.parameters import DAMPER_MASSES, ParameterError, SystemParameters, get_preset, require_positive
+from reduced.parameters import (ParameterError, SystemParameters, check_rule_damper, get_preset, require_positive,
+                               study_damper_mass)
 
 from .builder import ModelSettings
 from .engine import MujocoEngine
@@ -205,8 +206,7 @@ class CrosscheckConfig:
                                  f" Hz < freq_up_stop = {self.freq_up_stop} Hz must hold")
         if not self.height_freqs:
             raise ParameterError("height_freqs must name at least one frequency [Hz]")
-        if self.rule_damper not in DAMPER_MASSES:
-            raise ParameterError(f"rule_damper = {self.rule_damper!r} must be one of {', '.join(DAMPER_MASSES)}")
+        check_rule_damper(self.rule_damper)
         for f in tuple(self.height_freqs) + tuple(self.real_freqs) + tuple(self.ringdown_freqs):
             if not (math.isfinite(f) and 0.1 <= f <= 100):
                 raise ParameterError(f"frequency {f!r} Hz is outside [0.1, 100] Hz")
@@ -242,7 +242,7 @@ class CrosscheckConfig:
     def real_params(self, lumping="paper") -> SystemParameters:
         over = {k: v for k, v in (("tip_mass", self.real_tip_mass), ("rod_mass", self.real_rod_mass)) if v is not None}
         return get_preset(self.real_system, u_amp=self.u_amp, zeta=self.zeta, freq=self.protocol_freq,
-                          lumping=lumping, damper_mass="rule" if lumping == "paper" else self.rule_damper, **over)
+                          lumping=lumping, damper_mass=study_damper_mass(lumping, self.rule_damper), **over)
 
     def model_settings(self, n_segments: Optional[int] = None) -> ModelSettings:
         """The chain's model settings (grid N, h, the graded band); ``n_segments`` overrides N."""

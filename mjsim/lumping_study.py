@@ -40,10 +40,11 @@ import numpy as np
 from reduced.engine import MassContinuationStart, OrbitStart, ReducedEngine
 from reduced.execution import Task, run_or_read
 from reduced.io import write_json, write_text_atomic
-from reduced.parameters import (DAMPER_MASSES, LUMPING_RULES, RAYLEIGH_FACTOR, ParameterError, SystemParameters,
-                               get_preset, require_positive)
+from reduced.parameters import (LUMPING_RULES, RAYLEIGH_FACTOR, ParameterError, SystemParameters, check_rule_damper,
+                               get_preset, require_positive, study_damper_mass)
 
 from .engine import MujocoEngine
+from .report import damper_note
 
 __all__ = ["LumpingConfig", "run_lumping", "lumping_tasks", "write_lumping_report", "mujoco_cell", "reduced_cell"]
 
@@ -121,8 +122,7 @@ class LumpingConfig:
     def __post_init__(self) -> None:
         require_positive(self, ("height_seconds", "timestep", "mass_step", "mass_settle_seconds", "mass_drift_tol",
                                 "light_rod_mass", "freq_step", "step_seconds", "hold_seconds"))
-        if self.rule_damper not in DAMPER_MASSES:
-            raise ParameterError(f"rule_damper = {self.rule_damper!r} must be one of {', '.join(DAMPER_MASSES)}")
+        check_rule_damper(self.rule_damper)
         if not self.tip_masses or not self.rod_masses or not self.u_amps:
             raise ParameterError("tip_masses, rod_masses and u_amps must each name at least one value")
         for name in ("tip_masses", "rod_masses", "u_amps"):
@@ -165,7 +165,7 @@ class LumpingConfig:
     def params(self, tip_mass: float, rod_mass: float, u_amp: float, freq: float,
                lumping="paper") -> SystemParameters:
         return get_preset(self.system, tip_mass=tip_mass, rod_mass=rod_mass, u_amp=u_amp, freq=freq, zeta=self.zeta,
-                          lumping=lumping, damper_mass="rule" if lumping == "paper" else self.rule_damper)
+                          lumping=lumping, damper_mass=study_damper_mass(lumping, self.rule_damper))
 
     def mujoco(self, n_segments: Optional[int] = None) -> MujocoEngine:
         return MujocoEngine(n_segments=n_segments or self.n_segments, timestep=self.timestep)
@@ -508,10 +508,7 @@ def _markdown(cfg: LumpingConfig, s: dict) -> str:
          f"Chain: N = {cfg.n_segments}, h = {cfg.timestep:g} s, mass continuation in steps of at most "
          f"{cfg.mass_step * 1e3:g} g settled {cfg.mass_settle_seconds:g} s; heights over the last "
          f"{cfg.average_periods} periods of {cfg.height_seconds:g} s runs; zeta = {cfg.zeta}. Reduced model from its "
-         "settled orbit. Errors are reduced / chain - 1 in ell_mean. Tip dampers c = 2 zeta sqrt(3 m_c B / ell^3): "
-         "the chain's m_c = m_L + gamma L; the rules' "
-         + ("the same (`rule_damper = 'paper'`)." if cfg.rule_damper == "paper" else
-            "each rule's own lateral mass (`rule_damper = 'rule'`), less than the chain's."), ""]
+         "settled orbit. Errors are reduced / chain - 1 in ell_mean. " + damper_note(cfg.rule_damper), ""]
     st = s["rule_errors"]
     light = min(cfg.rod_masses)
     L += ["## Which rule", "",

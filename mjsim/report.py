@@ -18,6 +18,16 @@ import numpy as np
 
 from reduced.io import write_text_atomic
 
+
+def damper_note(rule_damper: str) -> str:
+    """The reports' sentence on the tip dampers: the chain's (its rows run under 'paper') and the rules'."""
+    return ("Tip dampers, c = 2ζ·sqrt(3 m_c B / ℓ³): the chain's has m_c = m_L + γL (its rows run under `paper`); "
+            + ("every rule's the same (`rule_damper = 'paper'`), so the rules differ from the chain only in inertia "
+               "and weight." if rule_damper == "paper" else
+               "each rule's has its own lateral mass (`rule_damper = 'rule'`: m_L + 33/140 γℓ under `rayleigh` and "
+               "`elastica`, m_L under `none`), less damping than the chain's, which alone moves their lower edges "
+               "(`benchmarks/bench_lower_edge_cause.txt`)."))
+
 __all__ = ["write_report"]
 
 _COLORS = {"reduced": "tab:blue", "mujoco": "tab:red", "paper": "tab:blue", "rayleigh": "tab:green",
@@ -390,16 +400,7 @@ def _markdown(cfg, s: dict) -> str:
         L.append("")
         if rr["edges"]:
             _edge_table(L, rr["edges"], "engine / rule")
-            rp = cfg.real_params()
-            shared = cfg.rule_damper == "paper"
-            L.append(f"Tip dampers, c = 2ζ·sqrt(3 m_c B / ℓ³): the chain's has m_c = m_L + γL = "
-                     f"{(rp.tip_mass + rp.rod_mass) * 1e3:g} g (it runs the real rod under `paper`); "
-                     + ("every rule's the same (`rule_damper = 'paper'`), so the rules differ from the chain only "
-                        "in inertia and weight." if shared else
-                        "each rule's has its own lateral mass (`rule_damper = 'rule'`: m_L + 33/140 γℓ under "
-                        "`rayleigh` and `elastica`, m_L under `none`), about 17 % less damping ratio than the "
-                        "chain's at ℓ = 0.65 m, which alone moves a rule's lower edge by 0.05-0.25 Hz "
-                        "(`benchmarks/bench_lower_edge_cause.txt`).") + "\n")
+            L.append(damper_note(cfg.rule_damper) + "\n")
         if rr.get("edge_shifts"):
             rp = cfg.real_params()
             L.append(f"Edge shifts from the light rod ({cfg.light_tip_mass * 1e3:g} g at the tip + "

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from typing import Union
 
 __all__ = ["ParameterError", "require_positive", "SystemParameters", "PRESETS", "get_preset", "LUMPING_RULES", "DAMPER_MASSES",
-           "RAYLEIGH_FACTOR"]
+           "RAYLEIGH_FACTOR", "check_rule_damper", "study_damper_mass"]
 
 LUMPING_RULES = ("paper", "none", "rayleigh", "elastica")
 #: What sets the mass m_c of the tip damper c = 2 zeta sqrt(3 m_c B / ell^3) (SystemParameters.damper_mass).
@@ -226,6 +226,21 @@ PRESETS: dict[str, SystemParameters] = {
     "exp130": SystemParameters(tip_mass=0.130, rod_mass=0.067, zeta=0.005, freq=2.5),
     "exp303": SystemParameters(tip_mass=0.303, rod_mass=0.067, zeta=0.005, freq=2.5),
 }
+
+
+def check_rule_damper(rule_damper: str) -> str:
+    """``rule_damper`` if it names a damper mass (:data:`DAMPER_MASSES`), else a ParameterError naming it."""
+    if rule_damper not in DAMPER_MASSES:
+        raise ParameterError(f"rule_damper = {rule_damper!r} must be one of {', '.join(DAMPER_MASSES)}")
+    return rule_damper
+
+
+def study_damper_mass(lumping, rule_damper: str) -> str:
+    """The ``damper_mass`` a study gives the reduced rule ``lumping`` when its rules' damper is
+    ``rule_damper`` ('paper': the chain's m_L + gamma L; 'rule': each rule's lateral mass). Under 'paper'
+    lumping both are the same damper and the answer is 'rule', so the chain's parameters (which run under
+    'paper') keep their records, and a uniform-Delta-m fit made from them keeps the tip model's own damper."""
+    return "rule" if lumping == "paper" else check_rule_damper(rule_damper)
 
 
 def get_preset(name: str, **overrides) -> SystemParameters:

@@ -107,3 +107,24 @@ def test_critical_curve_does_not_report_a_start_lost_in_the_protocols_hold_as_u_
     curve = critical_curve(p, [31.0], u_max=0.005, **kw)
     assert calls == [0.005] and np.isnan(curve.u_critical[0]) and np.isnan(curve.u_starts[0])
     assert "in the protocol's hold" in curve.outcomes[0]
+
+
+def test_going_down_the_tip_model_is_lost_at_a_length_set_by_the_weight_not_the_inertia():
+    """Protocol (ii) down in the paper's tip model (m_L = 130 g, explicit Delta m, rod_weight w): at a 130 g
+    weight, inertias of 130 and 197 g are lost after the same longest step mean (measured 0.7479 / 0.7491 m,
+    while their edges part by 0.25 Hz); weighing 197 g shortens it to 0.661 m. Tolerances: 2 % where the
+    lengths agree (one 0.05 Hz step moves a step mean by about 2 % there), and half of the weight's
+    measured 12 %."""
+    from reduced.engine import OrbitStart
+
+    def loss(dm, w):
+        p = get_preset("exp130", freq=2.5, u_amp=0.005, lumping=dm, rod_weight=w)
+        r = frequency_protocol(p, 0.5, initial=OrbitStart(), progress=False)
+        return max(s["ell_mean"] for s in r.steps if s["outcome"] == "sustained"), r.critical_value
+
+    light, f_light = loss(0.0, 0.0)
+    heavy_inertia, f_heavy = loss(0.067, 0.0)
+    heavy_weight, _ = loss(0.067, 1.0)
+    assert f_heavy < f_light - 0.1                                   # the inertia moves the edge ...
+    assert heavy_inertia == pytest.approx(light, rel=0.02)           # ... not the length
+    assert heavy_weight < light * (1 - 0.06)                         # the weight moves the length

@@ -1,0 +1,153 @@
+"""The lower island edge: the orbit's fold, the damped harmonic balance that predicts it, and the protocol's lag.
+
+Going down in frequency the sustained orbit grows longer until it meets the damper's cap on the lateral
+amplification. In the damped linear theory (``reduced.asymptotics.damped_fold``) the mean configurational
+force (k ell + W)^2 Delta^2 / (4 B) can only balance the weight W while the amplification Delta / u_amp
+reaches ~1/(2 zeta_eff), so the branch ends in a fold at ell_fold ~ (3 u_amp / (4 zeta_eff))^(1/2) (B/W)^(1/4)
+(without the weight's geometric stiffness), whatever the inertia: the inertia only sets the fold's frequency.
+This benchmark sets beside each other, for the cases of ``bench_lower_edge_cause`` section 1 (the tip model
+with inertia, weight and zeta varied apart), the lumping rules and the cross-check's light rod:
+
+* the fold of the reduced model's periodic orbit (``reduced.floquet.orbit_fold``: Newton continuation down
+  from the 2.5 Hz orbit with halving steps, to 5e-4 Hz);
+* the damped harmonic balance's fold, with and without the geometric stiffness of the weight;
+* protocol (ii) at the paper's rate (0.05 Hz every 15 s after a 60 s hold at 2.5 Hz) and slower
+  (0.01 Hz every 15 s and every 60 s): lost at [Hz] and the loss length (longest sustained step mean);
+* the chain (the cross-check's converged numerics, members 1e-9 m apart): the light rod under the 0.01 Hz
+  per 15 s protocol from its reduced orbit at 1.5 Hz, to compare with its 0.05 Hz per 15 s lower edge in
+  ``docs/crosscheck_default`` (1.20 / 1.15 / 1.15 / 1.25 Hz).
+
+Run: ``python benchmarks/bench_lower_fold.py [--members K] [--jobs 1] [--report-only]``; output
+benchmarks/bench_lower_fold.txt (the chain's resumable store in benchmarks/results/).
+"""
+import argparse
+import json
+import math
+import statistics
+
+import numpy as np
+
+from bench_lower_edge_cause import CONVERGED, EXP130, HERE, engine, loss_length
+from reduced.engine import OrbitStart
+from reduced.parameters import ParameterError, get_preset
+
+LIGHT = get_preset("B", tip_mass=0.195, rod_mass=0.002, u_amp=0.005, zeta=0.005, freq=2.5)
+#: protocol (ii) rates: (label, freq_step [Hz], step_seconds [s])
+RATES = (("0.05 Hz / 15 s (paper)", 0.05, 15.0), ("0.01 Hz / 15 s", 0.01, 15.0), ("0.01 Hz / 60 s", 0.01, 60.0))
+SLOW_CHAIN = dict(freq_step=0.01, step_seconds=15.0, hold_seconds=60.0, freq_stop=0.8)
+CHAIN_START_FREQ = 1.5          # [Hz] the slow chain run starts on the reduced orbit here
+STORE = HERE / "results" / "bench_lower_fold_light_slow"
+
+def cases() -> list:
+    """(label, params at 2.5 Hz): section 1 of bench_lower_edge_cause at 5 mm, the rules, the light rod."""
+    out = [("light rod (195 g + 2 g)", LIGHT)]
+    for w, dm in ((0.0, 0.0), (0.0, 0.0335), (0.0, 0.067), (1.0, 0.0335), (1.0, 0.067), (1.0, 0.134)):
+        p = EXP130.replace(lumping=dm, rod_weight=w)
+        out.append((f"tip model, inertia {p.mass * 1e3:.1f} g, weight {(p.tip_mass + w * dm) * 1e3:.1f} g", p))
+    for z in (0.0025, 0.0075, 0.01):
+        out.append((f"tip model 130 g, zeta {z:g}", EXP130.replace(lumping=0.0, zeta=z)))
+    for u in (0.0035, 0.0065):
+        out.append((f"tip model 197 g, u_amp {u * 1e3:g} mm", EXP130.replace(lumping=0.067, u_amp=u)))
+    for rule in ("rayleigh", "elastica", "none"):
+        for damper in ("rule", "paper"):
+            out.append((f"exp130 {rule}, damper {'m_L + gamma L' if damper == 'paper' else 'rule'}",
+                        EXP130.replace(lumping=rule, damper_mass=damper)))
+    return out
+
+def reduced_rows() -> list:
+    from reduced.asymptotics import damped_fold_for
+    from reduced.floquet import orbit_fold
+    from reduced.sweep import frequency_protocol
+
+    lines = ["Reduced model. Fold: Newton continuation of the periodic orbit (its last orbit's mean ell); HB: the "
+             "damped harmonic balance with the weight's geometric stiffness (without it: the closed form, ell only)",
+             "| case | fold f [Hz] | fold ell [m] | HB f [Hz] | HB ell [m] | closed form ell [m] | "
+             + " | ".join(f"{lab}: lost at [Hz], loss length [m]" for lab, _, _ in RATES) + " |",
+             "|---|---|---|---|---|---|" + "---|" * len(RATES)]
+    table = []
+    for label, p in cases():
+        try:
+            fold = orbit_fold(p, 0.8)
+        except ParameterError as e:
+            lines.append(f"| {label} | {e} |")
+            continue
+        hb, hb0 = damped_fold_for(p), damped_fold_for(p, geometric=False)
+        cells = []
+        for _, step, seconds in RATES:
+            r = frequency_protocol(p, 0.8, initial=OrbitStart(), progress=False, freq_step=step,
+                                   step_seconds=seconds, hold_seconds=60.0)
+            cells.append(f"{r.critical_value}, {loss_length(r.steps):.4f}")
+        lines.append(f"| {label} | {fold.freq:.4f} | {fold.ell_mean:.4f} | {hb.freq:.4f} | {hb.ell:.4f} | "
+                     f"{hb0.ell:.4f} | " + " | ".join(cells) + " |")
+        table.append((label, p, fold, hb))
+        print(lines[-1], flush=True)
+    lines += ["", "HB against the fold: ell " + ", ".join(f"{hb.ell / f.ell_mean - 1:+.2%}" for _, _, f, hb in table),
+              "HB against the fold: f " + ", ".join(f"{hb.freq / f.freq - 1:+.2%}" for _, _, f, hb in table)]
+    lines += ["", "Exponents of the fold length (log-log slopes between the table's cases):"] + exponents(table)
+    return lines
+
+def exponents(table) -> list:
+    by = {label: (p, f, hb) for label, p, f, hb in table}
+
+    def slope(a, b, x):
+        (pa, fa, ha), (pb, fb, hb) = by[a], by[b]
+        xa, xb = x(pa), x(pb)
+        return (math.log(fb.ell_mean / fa.ell_mean) / math.log(xb / xa), math.log(hb.ell / ha.ell) / math.log(xb / xa))
+
+    rows = []
+    w = lambda p: p.tip_mass + p.rod_weight * p.delta_mass          # noqa: E731
+    for name, a, b, x, theory in (
+            ("weight (inertia = weight, 163.5 -> 264 g)", "tip model, inertia 163.5 g, weight 163.5 g",
+             "tip model, inertia 264.0 g, weight 264.0 g", w, -0.25),
+            ("inertia at a 130 g weight (130 -> 197 g)", "tip model, inertia 130.0 g, weight 130.0 g",
+             "tip model, inertia 197.0 g, weight 130.0 g", lambda p: p.mass, 0.0),
+            ("zeta (0.0025 -> 0.01)", "tip model 130 g, zeta 0.0025", "tip model 130 g, zeta 0.01",
+             lambda p: p.zeta, -0.5),
+            ("u_amp (3.5 -> 6.5 mm)", "tip model 197 g, u_amp 3.5 mm", "tip model 197 g, u_amp 6.5 mm",
+             lambda p: p.u_amp, 0.5)):
+        if a in by and b in by:
+            s_fold, s_hb = slope(a, b, x)
+            rows.append(f"- {name}: fold {s_fold:+.3f}, HB {s_hb:+.3f}, closed form {theory:+.2f}")
+    return rows
+
+def chain_rows(members: int, jobs: int, report_only: bool) -> list:
+    if not report_only:
+        from reduced.ensemble import protocol_ensemble
+        protocol_ensemble(engine(CONVERGED), LIGHT.replace(freq=CHAIN_START_FREQ), "frequency", OrbitStart(), members,
+                          STORE, jobs=jobs, progress=True, **SLOW_CHAIN)
+    cc = json.loads((HERE.parent / "docs" / "crosscheck_default" / "crosscheck.json").read_text())
+    e = cc["light_rod"]["edges"]["down"]["mujoco"]
+    loss = cc["real_rod"]["loss_lengths"]["light"]["down"]["mujoco"]
+    lines = ["", "The chain (converged numerics), light rod, protocol (ii) down",
+             "| protocol | members | lost at [Hz] (outcome) | loss length [m] |", "|---|---|---|---|",
+             f"| 0.05 Hz / 15 s from 2.5 Hz (docs/crosscheck_default) | {e['n']} | "
+             f"{', '.join(f'{v:g}' for v in e['values'])} (median {e['median']:.3f}) | "
+             f"{', '.join(f'{v:.3f}' for v in loss['values'])} |"]
+    recs = [json.loads(f.read_text()) for f in sorted((STORE / "tasks").glob("member-*.json"))] if STORE.exists() else []
+    done = [r for r in recs if r["status"] == "done"]
+    if done:
+        rows = [r["value"]["row"] for r in done]
+        crit = [r["freq_critical"] for r in rows if r["freq_critical"] is not None]
+        med = f" (median {statistics.median(crit):.3f})" if crit else ""
+        lines.append(f"| 0.01 Hz / 15 s from {CHAIN_START_FREQ} Hz | {len(done)} | "
+                     + ", ".join(f"{r['freq_critical']} ({r['outcome']})" for r in rows) + med + " | "
+                     + ", ".join(f"{loss_length(r['value']['steps']):.3f}" for r in done) + " |")
+    else:
+        lines.append(f"| 0.01 Hz / 15 s from {CHAIN_START_FREQ} Hz | 0 | not run | |")
+    return lines
+
+def main(argv=None):
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--members", type=int, default=2)
+    ap.add_argument("--jobs", type=int, default=1)
+    ap.add_argument("--report-only", action="store_true", help="run no chain: tabulate what the store holds")
+    a = ap.parse_args(argv)
+    chain = chain_rows(a.members, a.jobs, a.report_only)
+    lines = ["u_amp = 5 mm, zeta = 0.005 unless stated; loss length = the longest sustained step mean going down", ""]
+    lines += reduced_rows() + chain
+    print("\n".join(lines))
+    return lines
+
+if __name__ == "__main__":
+    out = main()
+    (HERE / "bench_lower_fold.txt").write_text("\n".join(out) + "\n")

@@ -25,8 +25,6 @@ import json
 import math
 import statistics
 
-import numpy as np
-
 from bench_lower_edge_cause import CONVERGED, EXP130, HERE, engine, loss_length
 from reduced.engine import OrbitStart
 from reduced.parameters import ParameterError, get_preset
@@ -39,52 +37,64 @@ CHAIN_START_FREQ = 1.5          # [Hz] the slow chain run starts on the reduced 
 STORE = HERE / "results" / "bench_lower_fold_light_slow"
 
 def cases() -> list:
-    """(label, params at 2.5 Hz): section 1 of bench_lower_edge_cause at 5 mm, the rules, the light rod."""
+    """(label, params at 2.5 Hz): the light rod; the tip model (exp130 with an explicit Delta m) at a 197 g
+    weight with the inertia, zeta and u_amp varied apart and with the weight varied (inertia = weight);
+    bench_lower_edge_cause's 130 g weight; the lumping rules with either damper."""
+    tip = lambda dm, w=1.0, **kw: EXP130.replace(lumping=dm, rod_weight=w, **kw)     # noqa: E731
     out = [("light rod (195 g + 2 g)", LIGHT)]
-    for w, dm in ((0.0, 0.0), (0.0, 0.0335), (0.0, 0.067), (1.0, 0.0335), (1.0, 0.067), (1.0, 0.134)):
-        p = EXP130.replace(lumping=dm, rod_weight=w)
-        out.append((f"tip model, inertia {p.mass * 1e3:.1f} g, weight {(p.tip_mass + w * dm) * 1e3:.1f} g", p))
-    for z in (0.0025, 0.0075, 0.01):
-        out.append((f"tip model 130 g, zeta {z:g}", EXP130.replace(lumping=0.0, zeta=z)))
-    for u in (0.0035, 0.0065):
-        out.append((f"tip model 197 g, u_amp {u * 1e3:g} mm", EXP130.replace(lumping=0.067, u_amp=u)))
+    for dm, w in ((0.067, 1.0), (0.134, 0.5), (0.2, 0.335)):
+        out.append((f"inertia {(0.13 + dm) * 1e3:.0f} g, weight {(0.13 + w * dm) * 1e3:.0f} g", tip(dm, w)))
+    for dm in (0.0335, 0.134):
+        out.append((f"inertia {(0.13 + dm) * 1e3:.1f} g, weight {(0.13 + dm) * 1e3:.1f} g", tip(dm)))
+    for z in (0.0075, 0.01):
+        out.append((f"197 g, zeta {z:g}", tip(0.067, zeta=z)))
+    for u in (0.0025, 0.0035):
+        out.append((f"197 g, u_amp {u * 1e3:g} mm", tip(0.067, u_amp=u)))
+    for dm in (0.0, 0.067):
+        out.append((f"inertia {(0.13 + dm) * 1e3:.0f} g, weight 130 g", tip(dm, 0.0)))
     for rule in ("rayleigh", "elastica", "none"):
         for damper in ("rule", "paper"):
             out.append((f"exp130 {rule}, damper {'m_L + gamma L' if damper == 'paper' else 'rule'}",
                         EXP130.replace(lumping=rule, damper_mass=damper)))
     return out
 
+
 def reduced_rows() -> list:
     from reduced.asymptotics import damped_fold_for
     from reduced.floquet import orbit_fold
     from reduced.sweep import frequency_protocol
 
-    lines = ["Reduced model. Fold: Newton continuation of the periodic orbit (its last orbit's mean ell); HB: the "
-             "damped harmonic balance with the weight's geometric stiffness (without it: the closed form, ell only)",
-             "| case | fold f [Hz] | fold ell [m] | HB f [Hz] | HB ell [m] | closed form ell [m] | "
+    lines = ["Reduced model. End of the orbit's branch: Newton continuation down from 2.5 Hz (the last orbit's f, "
+             "mean and largest ell; 'rod end' where that orbit reaches within 2 mm of L = 0.8 m). HB: the damped "
+             "harmonic balance's fold with the weight's geometric stiffness (without it: the closed form, ell only)",
+             "| case | end | f [Hz] | ell mean / max [m] | HB f [Hz] | HB ell [m] | closed form ell [m] | "
              + " | ".join(f"{lab}: lost at [Hz], loss length [m]" for lab, _, _ in RATES) + " |",
-             "|---|---|---|---|---|---|" + "---|" * len(RATES)]
+             "|---|---|---|---|---|---|---|" + "---|" * len(RATES)]
     table = []
     for label, p in cases():
         try:
-            fold = orbit_fold(p, 0.8)
+            fold = orbit_fold(p, 0.3)
         except ParameterError as e:
             lines.append(f"| {label} | {e} |")
             continue
         hb, hb0 = damped_fold_for(p), damped_fold_for(p, geometric=False)
         cells = []
         for _, step, seconds in RATES:
-            r = frequency_protocol(p, 0.8, initial=OrbitStart(), progress=False, freq_step=step,
+            r = frequency_protocol(p, 0.3, initial=OrbitStart(), progress=False, freq_step=step,
                                    step_seconds=seconds, hold_seconds=60.0)
-            cells.append(f"{r.critical_value}, {loss_length(r.steps):.4f}")
-        lines.append(f"| {label} | {fold.freq:.4f} | {fold.ell_mean:.4f} | {hb.freq:.4f} | {hb.ell:.4f} | "
-                     f"{hb0.ell:.4f} | " + " | ".join(cells) + " |")
+            cells.append(f"{r.critical_value} ({r.outcome}), {loss_length(r.steps):.4f}")
+        lines.append(f"| {label} | {fold.end} | {fold.freq:.4f} | {fold.ell_mean:.4f} / {fold.ell_max:.4f} | "
+                     f"{hb.freq:.4f} | {hb.ell:.4f} | {hb0.ell:.4f} | " + " | ".join(cells) + " |")
         table.append((label, p, fold, hb))
         print(lines[-1], flush=True)
-    lines += ["", "HB against the fold: ell " + ", ".join(f"{hb.ell / f.ell_mean - 1:+.2%}" for _, _, f, hb in table),
-              "HB against the fold: f " + ", ".join(f"{hb.freq / f.freq - 1:+.2%}" for _, _, f, hb in table)]
-    lines += ["", "Exponents of the fold length (log-log slopes between the table's cases):"] + exponents(table)
+    folds = [(lab, f, hb) for lab, _, f, hb in table if f.end == "fold"]
+    dl = [hb.ell / f.ell_mean - 1 for _, f, hb in folds]
+    df = [hb.freq / f.freq - 1 for _, f, hb in folds]
+    lines += ["", f"HB against the {len(folds)} folds inside the rod: ell {min(dl):+.2%} to {max(dl):+.2%}, "
+              f"f {min(df):+.2%} to {max(df):+.2%}",
+              "", "Exponents of the fold length (log-log slopes between the table's cases):"] + exponents(table)
     return lines
+
 
 def exponents(table) -> list:
     by = {label: (p, f, hb) for label, p, f, hb in table}
@@ -92,23 +102,24 @@ def exponents(table) -> list:
     def slope(a, b, x):
         (pa, fa, ha), (pb, fb, hb) = by[a], by[b]
         xa, xb = x(pa), x(pb)
-        return (math.log(fb.ell_mean / fa.ell_mean) / math.log(xb / xa), math.log(hb.ell / ha.ell) / math.log(xb / xa))
+        return (math.log(fb.ell_mean / fa.ell_mean) / math.log(xb / xa), math.log(hb.ell / ha.ell) / math.log(xb / xa),
+                fa.end == fb.end == "fold")
 
     rows = []
     w = lambda p: p.tip_mass + p.rod_weight * p.delta_mass          # noqa: E731
     for name, a, b, x, theory in (
-            ("weight (inertia = weight, 163.5 -> 264 g)", "tip model, inertia 163.5 g, weight 163.5 g",
-             "tip model, inertia 264.0 g, weight 264.0 g", w, -0.25),
-            ("inertia at a 130 g weight (130 -> 197 g)", "tip model, inertia 130.0 g, weight 130.0 g",
-             "tip model, inertia 197.0 g, weight 130.0 g", lambda p: p.mass, 0.0),
-            ("zeta (0.0025 -> 0.01)", "tip model 130 g, zeta 0.0025", "tip model 130 g, zeta 0.01",
-             lambda p: p.zeta, -0.5),
-            ("u_amp (3.5 -> 6.5 mm)", "tip model 197 g, u_amp 3.5 mm", "tip model 197 g, u_amp 6.5 mm",
-             lambda p: p.u_amp, 0.5)):
+            ("weight (inertia = weight, 163.5 -> 264 g)", "inertia 163.5 g, weight 163.5 g",
+             "inertia 264.0 g, weight 264.0 g", w, -0.25),
+            ("inertia at a 197 g weight (197 -> 330 g)", "inertia 197 g, weight 197 g", "inertia 330 g, weight 197 g",
+             lambda p: p.mass, 0.0),
+            ("zeta (0.005 -> 0.01)", "inertia 197 g, weight 197 g", "197 g, zeta 0.01", lambda p: p.zeta, -0.5),
+            ("u_amp (2.5 -> 5 mm)", "197 g, u_amp 2.5 mm", "inertia 197 g, weight 197 g", lambda p: p.u_amp, 0.5)):
         if a in by and b in by:
-            s_fold, s_hb = slope(a, b, x)
-            rows.append(f"- {name}: fold {s_fold:+.3f}, HB {s_hb:+.3f}, closed form {theory:+.2f}")
+            s_fold, s_hb, both = slope(a, b, x)
+            rows.append(f"- {name}: orbit {s_fold:+.3f}, HB {s_hb:+.3f}, closed form {theory:+.2f}"
+                        + ("" if both else " (not both folds)"))
     return rows
+
 
 def chain_rows(members: int, jobs: int, report_only: bool) -> list:
     if not report_only:

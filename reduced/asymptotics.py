@@ -10,14 +10,36 @@ Small rotations, zeta = 0, regime |eps_ell| ~ eps_theta^2 (Eqs. twin2, univcur_n
 rho^+ (in phase, ell_m^+ < ell_c) solves rho^3 + 3 sigma rho - 2 = 0; rho^- (counter-phase, the stable
 branch, ell_m^- > ell_c) is the largest positive root of rho^3 - 3 sigma rho - 2 = 0. The printed closed
 form (Eq. ellm) for rho^- needs complex arithmetic once sigma > 1, so roots are taken in real form here.
+
+With damping the counter-phase branch ends going down in frequency (:func:`damped_fold`). In the damped
+linear theory the tip's lateral deflection Delta relative to the sleeve answers the drive as a base-excited
+oscillator with the lateral mass m_lat, the stiffness k(ell) of a cantilever under the weight W and the
+tip damper c = 2 zeta sqrt(3 m_c B / ell^3) on the absolute velocity,
+
+    Delta = u_amp sqrt((m_lat w^2)^2 + (c w)^2) / sqrt((k - m_lat w^2)^2 + (c w)^2),
+    k = W mu / (tan(mu ell) - mu ell),  mu = sqrt(W / B)        (-> 3 B / ell^3 as W -> 0),
+
+and the exit moment (k ell + W) Delta gives the mean configurational force
+F(ell, w) = (k ell + W)^2 Delta^2 / (4 B), which must equal W. F peaks near resonance at
+~ 9 B u_amp^2 / (16 zeta_eff^2 ell^4) (zeta_eff = zeta sqrt(m_c / m_lat)), so below the frequency where
+max_ell F = W no orbit exists: a fold at
+
+    ell_fold ~ (3 u_amp / (4 zeta_eff))^(1/2) (B / W)^(1/4),   w_fold^2 ~ 3 B / (m_lat ell_fold^3)
+
+without the geometric stiffness and to O(zeta^2). The fold's length depends on the weight, zeta_eff and
+u_amp, not on the inertia, which sets only its frequency.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
+from typing import Optional
+
+import numpy as np
 
 __all__ = ["Asymptotics", "asymptotics", "rho_plus", "rho_minus", "rho_closed_form", "clamped_resonance_length",
-           "appendix_regimes"]
+           "appendix_regimes", "DampedFold", "damped_fold", "damped_fold_for", "mean_configurational_force",
+           "compressed_cantilever_stiffness"]
 
 _CBRT2 = 2.0 ** (1.0 / 3.0)
 
@@ -126,3 +148,121 @@ def appendix_regimes(mass: float, bending_stiffness: float, freq: float, u_amp: 
             "u_amp": 0.5 * (9.0 / (5.0 * omega ** 4)) ** (1.0 / 3.0) * (B / m) ** (1.0 / 6.0) * math.sqrt(g),
         },
     }
+
+
+def compressed_cantilever_stiffness(ell: float, bending_stiffness: float, compression: float) -> float:
+    """Lateral tip stiffness [N/m] of a clamped-free rod of length ``ell`` [m] and bending stiffness B [N m^2]
+    under a dead compressive tip load P [N] (linear theory): P mu / (tan(mu ell) - mu ell), mu = sqrt(P/B);
+    3 B / ell^3 at P = 0. Zero or negative past the Euler load pi^2 B / (4 ell^2)."""
+    if compression <= 0.0:
+        return 3.0 * bending_stiffness / ell ** 3
+    mu = math.sqrt(compression / bending_stiffness)
+    a = mu * ell
+    if a >= 0.5 * math.pi:
+        return 0.0
+    if a < 1e-3:            # series: 3B/ell^3 - (6/5) P/ell, exact to O(a^4)
+        return 3.0 * bending_stiffness / ell ** 3 - 1.2 * compression / ell
+    return compression * mu / (math.tan(a) - a)
+
+
+def mean_configurational_force(ell: float, omega: float, *, bending_stiffness: float, u_amp: float, zeta: float,
+                               weight: float, lateral_mass: tuple, damper_mass: tuple,
+                               geometric: bool = True) -> float:
+    """Mean configurational force [N] of the damped linear theory at external length ``ell`` [m] and drive
+    omega [rad/s]: (k ell + W)^2 Delta^2 / (4 B) (module docstring). ``lateral_mass`` and ``damper_mass``
+    are (m0 [kg], m1 [kg/m]) with m(ell) = m0 + m1 ell; ``geometric=False`` drops the weight's geometric
+    stiffness and its moment (k = 3 B / ell^3, moment k ell Delta)."""
+    B = bending_stiffness
+    m = lateral_mass[0] + lateral_mass[1] * ell
+    m_c = damper_mass[0] + damper_mass[1] * ell
+    P = weight if geometric else 0.0
+    k = compressed_cantilever_stiffness(ell, B, P)
+    c = 2.0 * zeta * math.sqrt(3.0 * m_c * B / ell ** 3)
+    delta = u_amp * math.hypot(m * omega ** 2, c * omega) / math.hypot(k - m * omega ** 2, c * omega)
+    return (k * ell + P) ** 2 * delta ** 2 / (4.0 * B)
+
+
+@dataclass(frozen=True)
+class DampedFold:
+    """The fold that ends the damped counter-phase branch going down in frequency (:func:`damped_fold`).
+
+    Attributes
+    ----------
+    freq : float
+        f_fold [Hz]: below it the mean configurational force cannot balance the weight at any length.
+    ell : float
+        ell_fold [m]: the length at which it fails (where F(ell, w_fold) peaks).
+    ell_closed_form : float
+        (3 u_amp / (4 zeta_eff))^(1/2) (B/W)^(1/4) [m] with zeta_eff at ``ell`` (no geometric stiffness).
+    zeta_eff : float
+        zeta sqrt(m_c / m_lat) at ``ell`` [-]: the damper's ratio to the lateral oscillator's critical damping.
+    geometric : bool
+        Whether the weight's geometric stiffness and moment were included.
+    """
+
+    freq: float
+    ell: float
+    ell_closed_form: float
+    zeta_eff: float
+    geometric: bool
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def damped_fold(bending_stiffness: float, u_amp: float, zeta: float, weight: float, lateral_mass: tuple,
+                damper_mass: Optional[tuple] = None, *, geometric: bool = True,
+                ell_bounds: tuple = (0.02, 5.0)) -> DampedFold:
+    """The damped harmonic balance's fold (module docstring) for B [N m^2], u_amp [m], zeta [-], the weight
+    W [N] and the lateral and damper masses (m0 [kg], m1 [kg/m]; the damper's defaults to the lateral).
+
+    Solves max over ell in ``ell_bounds`` of F(ell, w) = W for w by bisection on the peak (F's peak grows
+    with w on the branch's side of the resonance). Raises ValueError for non-positive inputs or when the
+    fold lies outside the bounds."""
+    from scipy.optimize import brentq, minimize_scalar
+
+    for name, v in (("bending_stiffness", bending_stiffness), ("u_amp", u_amp), ("zeta", zeta), ("weight", weight)):
+        if not (math.isfinite(v) and v > 0):
+            raise ValueError(f"{name} = {v!r} must be a finite number > 0")
+    damper_mass = lateral_mass if damper_mass is None else damper_mass
+    kw = dict(bending_stiffness=bending_stiffness, u_amp=u_amp, zeta=zeta, weight=weight,
+              lateral_mass=lateral_mass, damper_mass=damper_mass, geometric=geometric)
+    lo, hi = ell_bounds
+
+    def peak(omega: float) -> tuple:
+        # F has one resonant peak near ell_c(omega); bracket it on a log grid first, then refine
+        grid = np.geomspace(lo, hi, 400)
+        vals = [mean_configurational_force(e, omega, **kw) for e in grid]
+        i = int(np.argmax(vals))
+        a, b = grid[max(i - 1, 0)], grid[min(i + 1, len(grid) - 1)]
+        r = minimize_scalar(lambda e: -mean_configurational_force(e, omega, **kw), bounds=(a, b), method="bounded",
+                            options={"xatol": 1e-10})
+        return -r.fun, float(r.x)
+
+    # the resonance of the longest and the shortest admissible rod bound the fold's frequency
+    m_hi = lateral_mass[0] + lateral_mass[1] * hi
+    m_lo = lateral_mass[0] + lateral_mass[1] * lo
+    w_lo = 0.5 * math.sqrt(3.0 * bending_stiffness / (m_hi * hi ** 3))
+    w_hi = 2.0 * math.sqrt(3.0 * bending_stiffness / (m_lo * lo ** 3))
+    g = lambda omega: peak(omega)[0] - weight       # noqa: E731
+    if g(w_lo) >= 0.0 or g(w_hi) <= 0.0:
+        raise ValueError(f"the fold lies outside ell_bounds = {ell_bounds!r} m")
+    omega = brentq(g, w_lo, w_hi, xtol=1e-12, rtol=1e-12)
+    ell = peak(omega)[1]
+    if not (1.001 * lo < ell < 0.999 * hi):
+        raise ValueError(f"the fold lies outside ell_bounds = {ell_bounds!r} m (F peaks at their edge, {ell:.4g} m)")
+    m_lat = lateral_mass[0] + lateral_mass[1] * ell
+    m_c = damper_mass[0] + damper_mass[1] * ell
+    zeta_eff = zeta * math.sqrt(m_c / m_lat)
+    closed = math.sqrt(3.0 * u_amp / (4.0 * zeta_eff)) * (bending_stiffness / weight) ** 0.25
+    return DampedFold(freq=omega / (2.0 * math.pi), ell=ell, ell_closed_form=closed, zeta_eff=zeta_eff,
+                      geometric=geometric)
+
+
+def damped_fold_for(params, *, geometric: bool = True) -> DampedFold:
+    """:func:`damped_fold` for a :class:`~reduced.parameters.SystemParameters`: its lateral and damper masses
+    (for 'elastica' the small-rotation limit of its mass matrix, the Rayleigh mass), weight m g_w, B, zeta
+    and u_amp. The frequency in ``params`` is not used."""
+    return damped_fold(params.bending_stiffness, params.u_amp, params.zeta, params.mass * params.weight_gravity,
+                       params.lateral_mass_coefficients, params.damper_mass_coefficients, geometric=geometric,
+                       ell_bounds=(0.02, 5.0))

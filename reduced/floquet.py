@@ -33,7 +33,7 @@ from .analysis import poincare
 from .engine import Engine, EngineState, OrbitStart, orbit_tip_state
 from .parameters import ParameterError, SystemParameters
 
-__all__ = ["FloquetResult", "periodic_orbit", "perturbed_orbit_state", "floquet_scan", "neimark_sacker", "neimark_sacker_status", "DampedRotation",
+__all__ = ["FloquetResult", "OrbitFold", "orbit_fold", "periodic_orbit", "perturbed_orbit_state", "floquet_scan", "neimark_sacker", "neimark_sacker_status", "DampedRotation",
            "StrobeModes", "fit_strobe_modes", "Ringdown", "ringdown"]
 
 #: RK4 steps per period of the period map (the protocol runs use 100; 200 moves the multipliers by < 1e-5).
@@ -177,6 +177,95 @@ def floquet_scan(params: SystemParameters, freqs: Sequence[float], *, settle_per
         out.append(r)
         z = r.state
     return out
+
+
+@dataclass(frozen=True)
+class OrbitFold:
+    """Where the reduced model's periodic orbit ends along a frequency continuation (:func:`orbit_fold`).
+
+    Attributes
+    ----------
+    freq : float
+        The last frequency [Hz] with a periodic orbit; the branch ends within ``resolution`` beyond it.
+    resolution : float
+        The continuation step [Hz] at which no orbit was found any more.
+    ell_mean, ell_max : float
+        That orbit's mean and largest external length over one period [m].
+    end : str
+        'fold' where the branch ends inside the rod (going down: the damper's fold), 'rod end' where the last
+        orbit comes within ``ROD_END_MARGIN`` of the rod's length L (the next one would eject the rod).
+    orbit : FloquetResult
+        That orbit and its multipliers (at a fold a real multiplier approaches +1).
+    path : tuple
+        (freq [Hz], ell_mean [m]) of every orbit on the way.
+    """
+
+    freq: float
+    resolution: float
+    ell_mean: float
+    ell_max: float
+    end: str
+    orbit: FloquetResult
+    path: tuple
+
+
+#: An orbit whose largest ell comes within this of the rod's length L [m] ends the branch at the rod's end.
+ROD_END_MARGIN = 2e-3
+
+
+def _orbit_ell(params: SystemParameters, state: np.ndarray, steps_per_period: int) -> tuple:
+    """(mean, max) of ell over one period of the orbit through ``state`` [m]."""
+    from .dynamics import TipInitialState, simulate
+
+    res = simulate(params, params.period, TipInitialState(*state, phase=0.0), steps_per_period=steps_per_period,
+                   samples_per_period=steps_per_period)
+    return float(np.mean(res.ell)), float(np.max(res.ell))
+
+
+def orbit_fold(params: SystemParameters, freq_stop: float, *, step: float = 0.04, resolution: float = 5e-4,
+               settle_periods: int = 300, steps_per_period: int = FLOQUET_STEPS_PER_PERIOD) -> OrbitFold:
+    """Follow the periodic orbit from ``params.freq`` toward ``freq_stop`` [Hz] by Newton (each orbit the
+    next one's guess), halving the step whenever Newton finds no orbit, until the step is below
+    ``resolution`` [Hz] (a step grows back by 1.5 after each orbit found): the end of the branch (going down, the damper's fold,
+    :func:`reduced.asymptotics.damped_fold`). The first orbit is settled for ``settle_periods`` from the
+    counter-phase start. Raises ParameterError when there is no orbit at ``params.freq`` or the branch
+    reaches ``freq_stop`` (no end found)."""
+    from .dynamics import counterphase_initial_state
+
+    for name, v in (("step", step), ("resolution", resolution)):
+        if not (math.isfinite(v) and v > 0):
+            raise ParameterError(f"{name} = {v!r} Hz must be a finite number > 0")
+    if not (math.isfinite(freq_stop) and freq_stop > 0 and freq_stop != params.freq):
+        raise ParameterError(f"freq_stop = {freq_stop!r} Hz must be > 0 and differ from freq = {params.freq} Hz")
+    first = floquet_scan(params, [params.freq], settle_periods=settle_periods, steps_per_period=steps_per_period,
+                         guess=counterphase_initial_state(params).as_array())
+    if not first:
+        raise ParameterError(f"freq = {params.freq} Hz: no periodic orbit to start the continuation from")
+    last = first[0]
+    max_step = step
+    sign = 1.0 if freq_stop > params.freq else -1.0
+    ells = [_orbit_ell(params, last.state, steps_per_period)]
+    path = [(last.freq, ells[-1][0])]
+    while step >= resolution:
+        f = round(last.freq + sign * step, 9)
+        if sign * (f - freq_stop) > 0:
+            raise ParameterError(f"the orbit continues to freq_stop = {freq_stop} Hz: no end of the branch found")
+        try:
+            nxt = periodic_orbit(params.replace(freq=f), last.state, steps_per_period=steps_per_period)
+        except ParameterError:
+            step *= 0.5
+            continue
+        if float(np.hypot(*(nxt.state[:2] - last.state[:2]))) > 0.05:     # jumped to another branch
+            step *= 0.5
+            continue
+        last = nxt
+        ells.append(_orbit_ell(params.replace(freq=f), last.state, steps_per_period))
+        path.append((f, ells[-1][0]))
+        step = min(1.5 * step, max_step)
+    ell_mean, ell_max = ells[-1]
+    end = "rod end" if params.rod_length - ell_max < ROD_END_MARGIN else "fold"
+    return OrbitFold(freq=last.freq, resolution=step, ell_mean=ell_mean, ell_max=ell_max, end=end, orbit=last,
+                     path=tuple(path))
 
 
 def neimark_sacker(results: Sequence[FloquetResult]) -> Optional[float]:

@@ -2,7 +2,8 @@ import math
 
 import pytest
 
-from reduced.asymptotics import appendix_regimes, asymptotics, rho_closed_form, rho_minus, rho_plus
+from reduced.asymptotics import (appendix_regimes, asymptotics, compressed_cantilever_stiffness, damped_fold,
+                                 mean_configurational_force, rho_closed_form, rho_minus, rho_plus)
 
 
 def test_paper_example_ratio():
@@ -74,3 +75,59 @@ def test_appendix_regimes_match_their_dimensionless_forms():
 def test_bad_input():
     with pytest.raises(ValueError, match="bending_stiffness"):
         asymptotics(0.2, -1.0, 5.0, 0.005)
+
+
+# --- the damped fold (the lower end of the counter-phase branch) ---------------------------------------------
+
+B_EXP = 1.4363                                   # exp130's B [N m^2]
+
+
+def test_the_compressed_cantilever_stiffness_has_its_limits():
+    """3B/ell^3 without load, the Rayleigh-Ritz 3B/ell^3 - (6/5) P/ell to O(P^2), zero at the Euler load."""
+    assert compressed_cantilever_stiffness(0.6, B_EXP, 0.0) == pytest.approx(3 * B_EXP / 0.6 ** 3, rel=1e-12)
+    P = 1e-3
+    assert compressed_cantilever_stiffness(0.6, B_EXP, P) == pytest.approx(3 * B_EXP / 0.6 ** 3 - 1.2 * P / 0.6,
+                                                                             rel=1e-7)
+    euler = math.pi ** 2 * B_EXP / (4 * 0.6 ** 2)
+    assert compressed_cantilever_stiffness(0.6, B_EXP, 0.999 * euler) < 1e-2 * 3 * B_EXP / 0.6 ** 3
+    assert compressed_cantilever_stiffness(0.6, B_EXP, 1.001 * euler) == 0.0
+
+
+def test_without_the_geometric_stiffness_the_fold_is_the_closed_form():
+    """Peak amplification 1/(2 zeta) at resonance: ell_fold = (3u/(4 zeta))^(1/2) (B/W)^(1/4) and
+    w^2 = 3B/(m ell^3), to O(zeta^2) (1e-4 at zeta = 0.005; tolerance 1e-3)."""
+    for m, u, zeta in ((0.197, 0.005, 0.005), (0.3, 0.0035, 0.01)):
+        W = m * 9.81
+        f = damped_fold(B_EXP, u, zeta, W, (m, 0.0), geometric=False)
+        closed = math.sqrt(3 * u / (4 * zeta)) * (B_EXP / W) ** 0.25
+        assert f.ell_closed_form == pytest.approx(closed, rel=1e-12)
+        assert f.ell == pytest.approx(closed, rel=1e-3)
+        assert 2 * math.pi * f.freq == pytest.approx(math.sqrt(3 * B_EXP / (m * f.ell ** 3)), rel=1e-3)
+        # at the fold the mean configurational force peaks at the weight
+        om = 2 * math.pi * f.freq
+        kw = dict(bending_stiffness=B_EXP, u_amp=u, zeta=zeta, weight=W, lateral_mass=(m, 0.0),
+                  damper_mass=(m, 0.0), geometric=False)
+        assert mean_configurational_force(f.ell, om, **kw) == pytest.approx(W, rel=1e-8)
+        assert mean_configurational_force(1.02 * f.ell, om, **kw) < W > mean_configurational_force(0.98 * f.ell, om, **kw)
+
+
+def test_the_fold_length_depends_on_the_weight_and_zeta_eff_not_on_the_inertia():
+    """With m_c proportional to m_lat the inertia only rescales the frequency (w^2 m stays): ell_fold is the
+    same to the solver's tolerance, f_fold scales as m^(-1/2). A heavier damper mass shortens it through
+    zeta_eff = zeta sqrt(m_c/m_lat), as a larger zeta does."""
+    W = 0.13 * 9.81
+    a, b = (damped_fold(B_EXP, 0.005, 0.005, W, (m, 0.0)) for m in (0.13, 0.197))
+    assert b.ell == pytest.approx(a.ell, rel=1e-7)
+    assert b.freq == pytest.approx(a.freq * math.sqrt(0.13 / 0.197), rel=1e-7)
+    heavy_damper = damped_fold(B_EXP, 0.005, 0.005, W, (0.13, 0.0), (0.197, 0.0))
+    same_zeta = damped_fold(B_EXP, 0.005, 0.005 * math.sqrt(0.197 / 0.13), W, (0.13, 0.0))
+    assert heavy_damper.zeta_eff == pytest.approx(same_zeta.zeta_eff, rel=1e-12)
+    assert heavy_damper.ell == pytest.approx(same_zeta.ell, rel=1e-6) and heavy_damper.ell < a.ell
+    assert damped_fold(B_EXP, 0.005, 0.005, 2 * W, (0.13, 0.0)).ell < a.ell
+
+
+def test_bad_fold_input_is_refused():
+    with pytest.raises(ValueError, match="zeta"):
+        damped_fold(B_EXP, 0.005, 0.0, 1.0, (0.2, 0.0))
+    with pytest.raises(ValueError, match="ell_bounds"):
+        damped_fold(B_EXP, 0.005, 0.005, 1.9, (0.2, 0.0), ell_bounds=(0.02, 0.3))

@@ -8,9 +8,11 @@ import pytest
 from reduced.analysis import classify
 from reduced.dynamics import TipInitialState, simulate
 from reduced.engine import OrbitStart, ReducedEngine, orbit_tip_state
+from reduced.asymptotics import damped_fold_for
 from reduced.floquet import (DampedRotation, fit_strobe_modes, floquet_scan, neimark_sacker, neimark_sacker_status,
-                             periodic_orbit, ringdown)
+                             orbit_fold, periodic_orbit, ringdown)
 from reduced.parameters import ParameterError, get_preset
+from reduced.sweep import frequency_protocol
 
 LIGHT = get_preset("exp130").replace(tip_mass=0.195, rod_mass=0.002)
 
@@ -138,3 +140,41 @@ def test_the_scan_status_says_why_a_scan_has_no_crossing():
     assert neimark_sacker_status([R(2.0, 0.98), R(2.5, 0.99)], grid) == (None, "none to 2.50 (scan ended)")
     assert neimark_sacker_status([R(2.0, 1.01)], grid) == (None, "<= 2.00 (past it at the scan's start)")
     assert neimark_sacker_status([], grid) == (None, "no orbit at 2.00 Hz")
+
+
+def test_going_down_the_orbit_ends_in_the_dampers_fold_which_the_harmonic_balance_predicts():
+    """The branch ends where the damped harmonic balance says (reduced.asymptotics.damped_fold): the last
+    orbit's mean ell within 0.5 % of it (measured 0.09 %: a linear theory with the weight's geometric
+    stiffness, where ell swings by +-2.8 % along the orbit), f within 5 % (measured -3.2 %: the linear
+    stiffness). It is a fold, not a failing solver: from that orbit's state the rod stays up 2 mHz above it
+    and is lost 2 mHz below. Protocol (ii) at the paper's rate loses the rod >= 0.05 Hz above the fold (the
+    slow mode lags the steps); 0.01 Hz per 60 s loses it within 0.02 Hz of it."""
+    p = LIGHT.replace(freq=1.5)
+    end = orbit_fold(p, 0.5)
+    assert end.end == "fold" and end.resolution < 5e-4 and 1.05 < end.freq < 1.07
+    hb = damped_fold_for(p)
+    assert end.ell_mean == pytest.approx(hb.ell, rel=5e-3)
+    assert end.freq == pytest.approx(hb.freq, rel=0.05)
+    assert end.path[0][0] == 1.5 and all(a[1] < b[1] for a, b in zip(end.path, end.path[1:]))
+    for df, outcome in ((+0.002, "sustained"), (-0.002, "injected")):
+        q = p.replace(freq=end.freq + df)
+        assert simulate(q, 300.0, TipInitialState(*end.orbit.state, phase=0.0)).outcome == outcome
+    paper_rate = frequency_protocol(p, 0.8, initial=OrbitStart(), freq_step=0.05, step_seconds=15.0, hold_seconds=60.0)
+    slow = frequency_protocol(p, 0.8, initial=OrbitStart(), freq_step=0.01, step_seconds=60.0, hold_seconds=60.0)
+    assert paper_rate.critical_value - end.freq > 0.05
+    assert abs(slow.critical_value - end.freq) < 0.02
+
+
+def test_a_branch_that_reaches_the_rods_end_is_not_called_a_fold():
+    """A 130 g tip without rod mass climbs to L = 0.8 m before its damper's fold (damped_fold: 0.817 m)."""
+    p = LIGHT.replace(tip_mass=0.13, freq=1.5)
+    end = orbit_fold(p, 0.5)
+    assert end.end == "rod end" and p.rod_length - end.ell_max < 2e-3
+    assert damped_fold_for(p).ell > p.rod_length
+
+
+def test_bad_fold_continuation_input_is_refused():
+    with pytest.raises(ParameterError, match="freq_stop"):
+        orbit_fold(LIGHT.replace(freq=1.5), 1.5)
+    with pytest.raises(ParameterError, match="step"):
+        orbit_fold(LIGHT.replace(freq=1.5), 1.0, step=0.0)

@@ -601,6 +601,36 @@ def stability(cfg: CrosscheckConfig, outcomes: dict) -> dict:
             "modulation_modulus_reduced": {_fkey(r.freq): r.modulation()[0] for r in scan}, "ringdowns": rows}
 
 
+def branch_ends(cfg: CrosscheckConfig) -> dict:
+    """{'light': {'reduced': row}, 'real': {'reduced-<rule>': row}}: where the reduced model's periodic orbit
+    ends going down from ``protocol_freq`` (:func:`reduced.floquet.orbit_fold`: its last frequency, 'fold'
+    or 'rod end', the last orbit's mean and largest ell) and the damped harmonic balance's fold
+    (:func:`reduced.asymptotics.damped_fold_for`). The protocol's lower edge lies above the branch's end
+    by the slow mode's lag (``benchmarks/bench_lower_fold.txt``); the end is the protocol-free threshold.
+    A row holds ``error`` where no orbit could be followed."""
+    from reduced.asymptotics import damped_fold_for
+    from reduced.floquet import orbit_fold
+
+    systems = [("light", "reduced", cfg.light_params())]
+    if cfg.real_rod:
+        systems += [("real", f"reduced-{rule}", cfg.real_params(rule)) for rule in cfg.lumpings]
+    out: dict = {}
+    for rod, who, p in systems:
+        row: dict = {}
+        try:
+            e = orbit_fold(p, cfg.freq_down_stop)
+            row.update(freq=e.freq, resolution=e.resolution, end=e.end, ell_mean=e.ell_mean, ell_max=e.ell_max)
+        except ParameterError as err:
+            row["error"] = str(err)
+        try:
+            hb = damped_fold_for(p)
+            row.update(hb_freq=hb.freq, hb_ell=hb.ell)
+        except ValueError as err:
+            row["hb_error"] = str(err)
+        out.setdefault(rod, {})[who] = row
+    return out
+
+
 def best_fit_delta_mass(cfg: CrosscheckConfig, freq: float, ell_target: float, tol: float = 1e-6):
     """The uniform Delta m [kg] with which the reduced model's ell_mean matches ``ell_target`` [m] at
     ``freq`` (:func:`reduced.fit.best_fit_delta_mass` on [0, m_L + 2 gamma L], runs as long as the

@@ -49,7 +49,7 @@ def write_report(cfg, out: Path, outcomes: dict, starts: dict, missing=None) -> 
     """Write figures and ``report.md`` in ``out``; return the summary that goes to ``crosscheck.json``.
     ``missing``: keys of tasks not yet finished (listed in the report)."""
     from .crosscheck import (_edges, _fkey, best_fit_delta_mass, damping_corrected_edges, edge_shifts, error_budget,
-                             exit_drag_edges, loss_lengths, stability)
+                             exit_drag_edges, loss_lengths, stability, branch_ends)
 
     out = Path(out)
     light = {}
@@ -94,7 +94,9 @@ def write_report(cfg, out: Path, outcomes: dict, starts: dict, missing=None) -> 
                                                      "edge_shifts": edge_shifts(edges_light, real_edges),
                                                      "loss_lengths": {"light": loss_lengths(outcomes, "light-"),
                                                                       "real": loss_lengths(outcomes, "real-")},
-                                                     "mass_continuation": cont}}
+                                                     "mass_continuation": cont},
+               # the orbit's branch end costs ~10 s per system: left out of --quick's budget
+               "branch_ends": None if cfg.quick else branch_ends(cfg)}
     if missing:
         summary["missing_tasks"] = list(missing)
     figs = _figures(cfg, out, outcomes, light, real, edges_light, real_edges, exit_drag)
@@ -434,6 +436,7 @@ def _markdown(cfg, s: dict) -> str:
                         L.append(f"| {direction} | {rod} | {who} | {d['n']} | {_fmt(d['median'], '.3f')} | "
                                  f"{_fmt(d['min'], '.3f')}–{_fmt(d['max'], '.3f')} |")
             L.append("")
+    _branch_end_section(L, s)
     missing = s.get("missing_tasks")
     if missing:
         L.append(f"## Not yet run\n\nThis report was written from a partial store (`--report-only`): {len(missing)} "
@@ -444,3 +447,37 @@ def _markdown(cfg, s: dict) -> str:
         L.append(f"![{f}]({f})")
     L.append("")
     return "\n".join(L) + "\n"
+
+
+def _branch_end_section(L: list, s: dict) -> None:
+    """Where the reduced orbit ends going down, beside each engine's protocol-(ii) lower edge."""
+    ends = s.get("branch_ends")
+    if not ends:
+        return
+    L.append("## Where the reduced orbit ends going down (the lower edge without the protocol)\n")
+    L.append("Going down the sustained orbit lengthens until the tip damper caps the lateral amplification that "
+             "the weight needs: the branch ends in a fold (`reduced.floquet.orbit_fold`, Newton continuation from "
+             "the protocol's start) that the damped harmonic balance predicts (`reduced.asymptotics.damped_fold`, "
+             "HB: ell_fold ~ (3 ū / (4 ζ_eff))^½ (B/W)^¼ reduced by the weight's geometric stiffness; its length "
+             "depends on the weight and ζ_eff, not on the inertia). A branch that reaches the rod's end L first "
+             "ends there ('rod end'). Protocol (ii) loses the rod above the branch's end because the slow "
+             "modulation mode lags each step; a protocol five times slower comes within 0.03 Hz of it "
+             "(`benchmarks/bench_lower_fold.txt`). So the protocol's lower edge is partly a property of the "
+             "protocol and of the slow mode's damping, which the engines do not share.\n")
+    edges = {"light": s["light_rod"].get("edges", {}).get("down", {}),
+             "real": s["real_rod"].get("edges", {}).get("down", {})}
+    L.append("| rod | rule | branch end [Hz] | end | ℓ mean / max there [m] | HB fold [Hz], ℓ [m] | "
+             "protocol (ii) lost at [Hz] | above the end [Hz] | chain's protocol (ii) median [Hz] |")
+    L.append("|---|---|---|---|---|---|---|---|---|")
+    for rod, rows in ends.items():
+        chain = edges[rod].get("mujoco") or {}
+        for who, r in rows.items():
+            proto = (edges[rod].get(who) or {}).get("median")
+            if "error" in r:
+                L.append(f"| {rod} | {who} | – | {r['error']} | | | {_fmt(proto, '.2f')} | | |")
+                continue
+            hb = f"{r['hb_freq']:.3f}, {r['hb_ell']:.3f}" if "hb_freq" in r else "–"
+            above = "–" if proto is None else f"{proto - r['freq']:+.2f}"
+            L.append(f"| {rod} | {who} | {r['freq']:.3f} | {r['end']} | {r['ell_mean']:.3f} / {r['ell_max']:.3f} | "
+                     f"{hb} | {_fmt(proto, '.2f')} | {above} | {_fmt(chain.get('median'), '.3f')} |")
+    L.append("")

@@ -282,3 +282,25 @@ def test_the_rules_share_the_chains_damper_unless_asked_and_the_chain_tasks_keep
     assert shared.record()["rule_damper"] == "paper" and "rule_damper" not in shared.to_dict()
     with pytest.raises(Exception, match="rule_damper"):
         CrosscheckConfig(rule_damper="lateral")
+
+
+def test_branch_ends_locate_the_reduced_orbits_fold_beside_the_protocols_lower_edge():
+    """The report's protocol-free lower edge: the light rod's orbit folds at 1.062 Hz where the damped
+    harmonic balance puts it (0.5 %: see tests/test_floquet.py); the 'none' rule's 130 g tip with the
+    chain's damper folds inside the rod too, higher (bench_lower_fold: 1.2965 Hz); the report states how far
+    above the end each protocol edge lies."""
+    from mjsim.crosscheck import branch_ends
+    from mjsim.report import _branch_end_section
+
+    ends = branch_ends(CrosscheckConfig(lumpings=("none",)))
+    light, none = ends["light"]["reduced"], ends["real"]["reduced-none"]
+    assert light["end"] == "fold" and 1.05 < light["freq"] < 1.07
+    assert light["ell_mean"] == pytest.approx(light["hb_ell"], rel=5e-3)
+    assert none["end"] == "fold" and 1.25 < none["freq"] < 1.35
+    lines = []
+    _branch_end_section(lines, {"branch_ends": ends, "real_rod": {"edges": {}},
+                                "light_rod": {"edges": {"down": {"reduced": {"median": 1.15},
+                                                                 "mujoco": {"median": 1.175}}}}})
+    text = "\n".join(lines)
+    assert "| light | reduced | 1.062 | fold |" in text and "| 1.15 | +0.09 | 1.175 |" in text
+    assert "| real | reduced-none | 1.29" in text or "| real | reduced-none | 1.30" in text

@@ -87,12 +87,15 @@ def reduced_rows() -> list:
                      f"{hb.freq:.4f} | {hb.ell:.4f} | {hb0.ell:.4f} | " + " | ".join(cells) + " |")
         table.append((label, p, fold, hb))
         print(lines[-1], flush=True)
-    folds = [(lab, f, hb) for lab, _, f, hb in table if f.end == "fold"]
-    dl = [hb.ell / f.ell_mean - 1 for _, f, hb in folds]
-    df = [hb.freq / f.freq - 1 for _, f, hb in folds]
-    lines += ["", f"HB against the {len(folds)} folds inside the rod: ell {min(dl):+.2%} to {max(dl):+.2%}, "
-              f"f {min(df):+.2%} to {max(df):+.2%}",
-              "", "Exponents of the fold length (log-log slopes between the table's cases):"] + exponents(table)
+    lines.append("")
+    for what, keep in (("the tip model, paper, rayleigh and none", lambda lab: "elastica" not in lab),
+                       ("elastica (HB takes its small-rotation lateral mass)", lambda lab: "elastica" in lab)):
+        folds = [(f, hb) for lab, _, f, hb in table if f.end == "fold" and keep(lab)]
+        dl = [hb.ell / f.ell_mean - 1 for f, hb in folds]
+        df = [hb.freq / f.freq - 1 for f, hb in folds]
+        lines.append(f"HB against the {len(folds)} folds inside the rod of {what}: ell {min(dl):+.2%} to "
+                     f"{max(dl):+.2%}, f {min(df):+.2%} to {max(df):+.2%}")
+    lines += ["", "Exponents of the fold length (log-log slopes between the table's cases):"] + exponents(table)
     return lines
 
 

@@ -40,7 +40,9 @@ def probe(backend: str, timeout: float = 120.0) -> Optional[str]:
         return f"no context within {timeout:.0f} s"
     if r.returncode == 0:
         return None
-    lines = [ln.strip() for ln in r.stderr.strip().splitlines() if ln.strip()]
+    # the failure's own last line, not a destructor's complaint that Python prints after it
+    err = r.stderr.split("Exception ignored in")[0]
+    lines = [ln.strip() for ln in err.strip().splitlines() if ln.strip()]
     return lines[-1] if lines else f"exit status {r.returncode}"
 
 

@@ -329,3 +329,18 @@ def test_help_describes_every_flag_with_units(command):
     text = p.format_help()
     for flag in ("--ghost", "--no-trace", "--no-hud", "--quality", "--gl", "--camera"):
         assert flag in text
+
+
+def test_a_failed_probe_names_the_failure_not_the_destructors_complaint(monkeypatch):
+    """mujoco's GLContext prints a second traceback from __del__ after a failed creation; the probe's
+    reason is the first one's last line (here: the missing OSMesa library)."""
+    import subprocess as sp
+
+    from mjsim import gl
+
+    stderr = ("Traceback (most recent call last):\n  File \"x\", line 1\n"
+              "OpenGL.error.NullFunctionError: Attempt to call an undefined function OSMesaCreateContextExt\n"
+              "Exception ignored in: <function GLContext.__del__ at 0x1>\nTraceback (most recent call last):\n"
+              "AttributeError: 'GLContext' object has no attribute '_context'\n")
+    monkeypatch.setattr(gl.subprocess, "run", lambda *a, **k: sp.CompletedProcess(a, 1, "", stderr))
+    assert gl.probe("osmesa").startswith("OpenGL.error.NullFunctionError: Attempt to call an undefined function")

@@ -14,11 +14,12 @@ with inertia, weight and zeta varied apart), the lumping rules and the cross-che
 * protocol (ii) at the paper's rate (0.05 Hz every 15 s after a 60 s hold at 2.5 Hz) and slower
   (0.01 Hz every 15 s and every 60 s): lost at [Hz] and the loss length (longest sustained step mean);
 * the chain (the cross-check's converged numerics, members 1e-9 m apart): the light rod under the 0.01 Hz
-  per 15 s protocol from its reduced orbit at 1.5 Hz, to compare with its 0.05 Hz per 15 s lower edge in
-  ``docs/crosscheck_default`` (1.20 / 1.15 / 1.15 / 1.25 Hz).
+  per 15 s protocol from its reduced orbit at 1.5 Hz, and the real rod (exp130) under 0.02 Hz per 15 s from
+  a mass-continuation state at 2.0 Hz, beside their 0.05 Hz per 15 s lower edges in
+  ``docs/crosscheck_default`` (light 1.20 / 1.15 / 1.15 / 1.25 Hz, real 1.40 / 1.45 / 1.60 / 1.70 Hz).
 
-Run: ``python benchmarks/bench_lower_fold.py [--members K] [--jobs 1] [--report-only]``; output
-benchmarks/bench_lower_fold.txt (the chain's resumable store in benchmarks/results/).
+Run: ``python benchmarks/bench_lower_fold.py [--cases light_slow,real_slow] [--members K] [--jobs 1]
+[--report-only]``; output benchmarks/bench_lower_fold.txt (the chain's resumable stores in benchmarks/results/).
 """
 import argparse
 import json
@@ -26,15 +27,26 @@ import math
 import statistics
 
 from bench_lower_edge_cause import CONVERGED, EXP130, HERE, engine, loss_length
-from reduced.engine import OrbitStart
+from reduced.engine import MassContinuationStart, OrbitStart
 from reduced.parameters import ParameterError, get_preset
 
 LIGHT = get_preset("B", tip_mass=0.195, rod_mass=0.002, u_amp=0.005, zeta=0.005, freq=2.5)
 #: protocol (ii) rates: (label, freq_step [Hz], step_seconds [s])
-RATES = (("0.05 Hz / 15 s (paper)", 0.05, 15.0), ("0.01 Hz / 15 s", 0.01, 15.0), ("0.01 Hz / 60 s", 0.01, 60.0))
-SLOW_CHAIN = dict(freq_step=0.01, step_seconds=15.0, hold_seconds=60.0, freq_stop=0.8)
-CHAIN_START_FREQ = 1.5          # [Hz] the slow chain run starts on the reduced orbit here
-STORE = HERE / "results" / "bench_lower_fold_light_slow"
+RATES = (("0.05 Hz / 15 s (paper)", 0.05, 15.0), ("0.02 Hz / 15 s", 0.02, 15.0), ("0.01 Hz / 15 s", 0.01, 15.0),
+         ("0.01 Hz / 60 s", 0.01, 60.0))
+#: chain case -> (params at the start frequency, start, protocol, rod): the light rod from its reduced orbit
+#: at 1.5 Hz, five times slower than the paper; the real rod (the chain's 'paper' params, damper
+#: m_L + gamma L) from a mass-continuation state at 2.0 Hz, 2.5 times slower
+CHAIN_CASES = {
+    "light_slow": (LIGHT.replace(freq=1.5), OrbitStart(), dict(freq_step=0.01, step_seconds=15.0), "light"),
+    "real_slow": (EXP130.replace(freq=2.0), MassContinuationStart(), dict(freq_step=0.02, step_seconds=15.0),
+                  "real (exp130)"),
+}
+
+
+def store(case: str):
+    return HERE / "results" / f"bench_lower_fold_{case}"
+
 
 def cases() -> list:
     """(label, params at 2.5 Hz): the light rod; the tip model (exp130 with an explicit Delta m) at a 197 g
@@ -124,43 +136,55 @@ def exponents(table) -> list:
     return rows
 
 
-def chain_rows(members: int, jobs: int, report_only: bool) -> list:
-    if not report_only:
-        from reduced.ensemble import protocol_ensemble
-        protocol_ensemble(engine(CONVERGED), LIGHT.replace(freq=CHAIN_START_FREQ), "frequency", OrbitStart(), members,
-                          STORE, jobs=jobs, progress=True, **SLOW_CHAIN)
-    cc = json.loads((HERE.parent / "docs" / "crosscheck_default" / "crosscheck.json").read_text())
-    e = cc["light_rod"]["edges"]["down"]["mujoco"]
-    loss = cc["real_rod"]["loss_lengths"]["light"]["down"]["mujoco"]
-    lines = ["", "The chain (converged numerics), light rod, protocol (ii) down",
-             "| protocol | members | lost at [Hz] (outcome) | loss length [m] |", "|---|---|---|---|",
-             f"| 0.05 Hz / 15 s from 2.5 Hz (docs/crosscheck_default) | {e['n']} | "
-             f"{', '.join(f'{v:g}' for v in e['values'])} (median {e['median']:.3f}) | "
-             f"{', '.join(f'{v:.3f}' for v in loss['values'])} |"]
-    recs = [json.loads(f.read_text()) for f in sorted((STORE / "tasks").glob("member-*.json"))] if STORE.exists() else []
+def _chain_cell(store) -> str:
+    recs = [json.loads(f.read_text()) for f in sorted((store / "tasks").glob("member-*.json"))] if store.exists() else []
     done = [r for r in recs if r["status"] == "done"]
-    if done:
-        rows = [r["value"]["row"] for r in done]
-        crit = [r["freq_critical"] for r in rows if r["freq_critical"] is not None]
-        med = f" (median {statistics.median(crit):.3f})" if crit else ""
-        lines.append(f"| 0.01 Hz / 15 s from {CHAIN_START_FREQ} Hz | {len(done)} | "
-                     + ", ".join(f"{r['freq_critical']} ({r['outcome']})" for r in rows) + med + " | "
-                     + ", ".join(f"{loss_length(r['value']['steps']):.3f}" for r in done) + " |")
-    else:
-        lines.append(f"| 0.01 Hz / 15 s from {CHAIN_START_FREQ} Hz | 0 | not run | |")
+    if not done:
+        return "0 | not run | |"
+    rows = [r["value"]["row"] for r in done]
+    crit = [r["freq_critical"] for r in rows if r["freq_critical"] is not None]
+    med = f" (median {statistics.median(crit):.3f})" if crit else ""
+    return (f"{len(done)} | " + ", ".join(f"{r['freq_critical']} ({r['outcome']})" for r in rows) + med + " | "
+            + ", ".join(f"{loss_length(r['value']['steps']):.3f}" for r in done))
+
+
+def chain_rows(cases, members: int, jobs: int, report_only: bool) -> list:
+    from reduced.ensemble import protocol_ensemble
+
+    for case in cases:
+        p, start, proto, _ = CHAIN_CASES[case]
+        if not report_only:
+            protocol_ensemble(engine(CONVERGED), p, "frequency", start, members, store(case), jobs=jobs,
+                              progress=True, freq_stop=0.8, hold_seconds=60.0, **proto)
+    cc = json.loads((HERE.parent / "docs" / "crosscheck_default" / "crosscheck.json").read_text())
+    lines = ["", "The chain (converged numerics), protocol (ii) down",
+             "| rod | protocol | members | lost at [Hz] (outcome) | loss length [m] |", "|---|---|---|---|---|"]
+    for rod, key in (("light", "light_rod"), ("real (exp130)", "real_rod")):
+        e = cc[key]["edges"]["down"]["mujoco"]
+        loss = cc["real_rod"]["loss_lengths"][key.split("_")[0]]["down"]["mujoco"]
+        lines.append(f"| {rod} | 0.05 Hz / 15 s from 2.5 Hz (docs/crosscheck_default) | {e['n']} | "
+                     f"{', '.join(f'{v:g}' for v in e['values'])} (median {e['median']:.3f}) | "
+                     f"{', '.join(f'{v:.3f}' for v in loss['values'])} |")
+    for case, (p, start, proto, rod) in CHAIN_CASES.items():
+        lines.append(f"| {rod} | {proto['freq_step']:g} Hz / {proto['step_seconds']:g} s from {p.freq:g} Hz "
+                     f"({start.name}) | {_chain_cell(store(case))} |")
     return lines
+
 
 def main(argv=None):
     ap = argparse.ArgumentParser()
+    ap.add_argument("--cases", default=",".join(CHAIN_CASES), help=f"chain cases, of {sorted(CHAIN_CASES)}")
     ap.add_argument("--members", type=int, default=2)
     ap.add_argument("--jobs", type=int, default=1)
-    ap.add_argument("--report-only", action="store_true", help="run no chain: tabulate what the store holds")
+    ap.add_argument("--report-only", action="store_true", help="run no chain: tabulate what the stores hold")
     a = ap.parse_args(argv)
-    chain = chain_rows(a.members, a.jobs, a.report_only)
+    cases = [c.strip() for c in a.cases.split(",") if c.strip()]
+    chain = chain_rows(cases, a.members, a.jobs, a.report_only)
     lines = ["u_amp = 5 mm, zeta = 0.005 unless stated; loss length = the longest sustained step mean going down", ""]
     lines += reduced_rows() + chain
     print("\n".join(lines))
     return lines
+
 
 if __name__ == "__main__":
     out = main()

@@ -50,6 +50,7 @@ def chain_cell(case: str, direction: str) -> str:
 
 
 def rule_cells(case: str) -> list:
+    from reduced.floquet import orbit_fold
     p = CASES[case][0]
     out = []
     for rule in RULES:
@@ -57,7 +58,8 @@ def rule_cells(case: str) -> list:
         for damper in ("paper", "rule"):
             q = p.replace(lumping=rule, damper_mass=damper, u_amp=0.005)
             (fd, _, ell), (fu, _, _) = reduced_run(q, DOWN), reduced_run(q, UP)
-            cells.append(f"{fd} / {fu} ({ell:.3f} m)")
+            end = orbit_fold(q, 0.3)
+            cells.append(f"{fd} / {fu} ({ell:.3f} m); branch end {end.freq:.3f} Hz ({end.end}, {end.ell_mean:.3f} m)")
         out.append(f"| {case} | {rule} | {cells[0]} | {cells[1]} |")
         print(out[-1], flush=True)
     return out
@@ -79,9 +81,11 @@ def main(argv=None):
                     run_chain(case, direction, k, a.jobs)
     lines = ["m_L = 303 g, u_amp = 5 mm, protocol (ii) from 2.3 Hz (60 s hold, 0.05 Hz per 15 s); the chain at the "
              "converged numerics (5 mm at the exit, h = 5e-5 s), members 1e-9 m apart",
-             "", "Chain: lost at [Hz] (outcome)", "| case | down | up |", "|---|---|---|"]
+             "", "Chain: lost at [Hz] (outcome); at gamma L = 2 g bench_lower_edge_cause.txt has one earlier member at "
+             "these numerics (down 1.10 Hz)", "| case | down | up |", "|---|---|---|"]
     lines += [f"| {case} | {chain_cell(case, 'down')} | {chain_cell(case, 'up')} |" for case in HEAVY]
-    lines += ["", "Reduced model, from each rule's own orbit at 2.3 Hz: down / up [Hz] (loss length going down)",
+    lines += ["", "Reduced model, from each rule's own orbit at 2.3 Hz: down / up [Hz] (loss length going down); the "
+              "orbit's branch end going down (reduced.floquet.orbit_fold: fold or rod end, its mean ell)",
               "| case | rule | chain's damper (m_L + gamma L) | rule's own damper |", "|---|---|---|---|"]
     for case in HEAVY:
         lines += rule_cells(case)

@@ -12,10 +12,10 @@ output benchmarks/bench_heavy_tip_edges.txt (resumable stores in benchmarks/resu
 in its own store, so two processes (one case each, ``--jobs 1``) keep both cores busy.
 """
 import argparse
-import json
 import statistics
 
-from bench_lower_edge_cause import CASES, DOWN, HERE, PROTOCOL, RULES, UP, engine, loss_length, reduced_run
+from bench_lower_edge_cause import (CASES, DOWN, HERE, PROTOCOL, RULES, UP, engine, loss_length, member_records,
+                                    reduced_run)
 from reduced.engine import MassContinuationStart
 
 HEAVY = ("heavy_tip_light_rod", "heavy_tip_heavy_rod")
@@ -34,7 +34,7 @@ def run_chain(case: str, direction: str, members: int, jobs: int) -> None:
 
 
 def chain_cell(case: str, direction: str) -> str:
-    recs = [json.loads(f.read_text()) for f in sorted((store(case, direction) / "tasks").glob("member-*.json"))]
+    recs = member_records(store(case, direction))
     done = [r for r in recs if r["status"] == "done"]
     if not done:
         return "not run"

@@ -69,6 +69,12 @@ DEFAULT_CASES = ("rule_damper", "long_rod", "light_130", "heavy_tip_light_rod", 
 RULES = ("paper", "rayleigh", "elastica", "none")
 
 
+def member_records(out_dir) -> list:
+    """The member records (task JSON) in a protocol ensemble's store, in member order ([] where none)."""
+    tasks = Path(out_dir) / "tasks"
+    return [json.loads(f.read_text()) for f in sorted(tasks.glob("member-*.json"))] if tasks.exists() else []
+
+
 def loss_length(steps) -> float:
     ells = [s["ell_mean"] for s in steps if s["outcome"] == "sustained" and s.get("ell_mean")]
     return max(ells) if ells else float("nan")
@@ -201,8 +207,7 @@ def chain_rows(cases, members: int, jobs: int, report_only: bool) -> list:
         if not report_only:
             protocol_ensemble(engine(numerics), p, "frequency", MassContinuationStart(), members, out_dir, jobs=jobs,
                               progress=True, freq_stop=DOWN, **PROTOCOL)
-        recs = [json.loads(f.read_text()) for f in sorted((out_dir / "tasks").glob("member-*.json"))]
-        lines.append(_chain_row(case, what, recs))
+        lines.append(_chain_row(case, what, member_records(out_dir)))
         print(lines[-1], flush=True)
     return lines
 

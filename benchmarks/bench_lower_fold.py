@@ -26,7 +26,7 @@ import json
 import math
 import statistics
 
-from bench_lower_edge_cause import CONVERGED, EXP130, HERE, engine, loss_length
+from bench_lower_edge_cause import CONVERGED, EXP130, HERE, engine, loss_length, member_records
 from reduced.engine import MassContinuationStart, OrbitStart
 from reduced.parameters import ParameterError, get_preset
 
@@ -137,8 +137,7 @@ def exponents(table) -> list:
 
 
 def _chain_cell(store) -> str:
-    recs = [json.loads(f.read_text()) for f in sorted((store / "tasks").glob("member-*.json"))] if store.exists() else []
-    done = [r for r in recs if r["status"] == "done"]
+    done = [r for r in member_records(store) if r["status"] == "done"]
     if not done:
         return "0 | not run | |"
     rows = [r["value"]["row"] for r in done]

@@ -48,8 +48,8 @@ def _rows(outcomes: dict, prefix: str) -> list:
 def write_report(cfg, out: Path, outcomes: dict, starts: dict, missing=None) -> dict:
     """Write figures and ``report.md`` in ``out``; return the summary that goes to ``crosscheck.json``.
     ``missing``: keys of tasks not yet finished (listed in the report)."""
-    from .crosscheck import (_edges, _fkey, best_fit_delta_mass, damping_corrected_edges, edge_shifts, error_budget,
-                             exit_drag_edges, loss_lengths, stability, branch_ends)
+    from .crosscheck import (_edges, _fkey, best_fit_delta_mass, branch_ends, damping_corrected_edges, edge_shifts, error_budget,
+                             exit_drag_edges, loss_lengths, stability)
 
     out = Path(out)
     light = {}
@@ -461,7 +461,7 @@ def _branch_end_section(L: list, s: dict) -> None:
              "HB: ell_fold ~ (3 ū / (4 ζ_eff))^½ (B/W)^¼ reduced by the weight's geometric stiffness; its length "
              "depends on the weight and ζ_eff, not on the inertia). A branch that reaches the rod's end L first "
              "ends there ('rod end'). Protocol (ii) loses the rod above the branch's end because the slow "
-             "modulation mode lags each step; a protocol five times slower comes within 0.03 Hz of it "
+             "modulation mode lags each step; a slower protocol comes closer to it "
              "(`benchmarks/bench_lower_fold.txt`). So the protocol's lower edge is partly a property of the "
              "protocol and of the slow mode's damping, which the engines do not share.\n")
     edges = {"light": s["light_rod"].get("edges", {}).get("down", {}),

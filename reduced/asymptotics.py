@@ -264,5 +264,4 @@ def damped_fold_for(params, *, geometric: bool = True) -> DampedFold:
     (for 'elastica' the small-rotation limit of its mass matrix, the Rayleigh mass), weight m g_w, B, zeta
     and u_amp. The frequency in ``params`` is not used."""
     return damped_fold(params.bending_stiffness, params.u_amp, params.zeta, params.mass * params.weight_gravity,
-                       params.lateral_mass_coefficients, params.damper_mass_coefficients, geometric=geometric,
-                       ell_bounds=(0.02, 5.0))
+                       params.lateral_mass_coefficients, params.damper_mass_coefficients, geometric=geometric)

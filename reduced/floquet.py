@@ -188,7 +188,8 @@ class OrbitFold:
     freq : float
         The last frequency [Hz] with a periodic orbit; the branch ends within ``resolution`` beyond it.
     resolution : float
-        The continuation step [Hz] at which no orbit was found any more.
+        The step [Hz] below which the continuation stopped: the last step tried found no orbit at twice it,
+        so the branch ends within 2 ``resolution`` beyond ``freq``.
     ell_mean, ell_max : float
         That orbit's mean and largest external length over one period [m].
     end : str
@@ -225,9 +226,9 @@ def _orbit_ell(params: SystemParameters, state: np.ndarray, steps_per_period: in
 def orbit_fold(params: SystemParameters, freq_stop: float, *, step: float = 0.04, resolution: float = 5e-4,
                settle_periods: int = 300, steps_per_period: int = FLOQUET_STEPS_PER_PERIOD) -> OrbitFold:
     """Follow the periodic orbit from ``params.freq`` toward ``freq_stop`` [Hz] by Newton (each orbit the
-    next one's guess), halving the step whenever Newton finds no orbit, until the step is below
-    ``resolution`` [Hz] (a step grows back by 1.5 after each orbit found): the end of the branch (going down, the damper's fold,
-    :func:`reduced.asymptotics.damped_fold`). The first orbit is settled for ``settle_periods`` from the
+    next one's guess), halving the step whenever Newton finds no orbit and growing it back by 1.5 after each
+    orbit found, until the step is below ``resolution`` [Hz]: the end of the branch (going down, the damper's
+    fold, :func:`reduced.asymptotics.damped_fold`). The first orbit is settled for ``settle_periods`` from the
     counter-phase start. Raises ParameterError when there is no orbit at ``params.freq`` or the branch
     reaches ``freq_stop`` (no end found)."""
     from .dynamics import counterphase_initial_state
@@ -244,8 +245,8 @@ def orbit_fold(params: SystemParameters, freq_stop: float, *, step: float = 0.04
     last = first[0]
     max_step = step
     sign = 1.0 if freq_stop > params.freq else -1.0
-    ells = [_orbit_ell(params, last.state, steps_per_period)]
-    path = [(last.freq, ells[-1][0])]
+    ell_mean, ell_max = _orbit_ell(params, last.state, steps_per_period)
+    path = [(last.freq, ell_mean)]
     while step >= resolution:
         f = round(last.freq + sign * step, 9)
         if sign * (f - freq_stop) > 0:
@@ -259,10 +260,9 @@ def orbit_fold(params: SystemParameters, freq_stop: float, *, step: float = 0.04
             step *= 0.5
             continue
         last = nxt
-        ells.append(_orbit_ell(params.replace(freq=f), last.state, steps_per_period))
-        path.append((f, ells[-1][0]))
+        ell_mean, ell_max = _orbit_ell(params.replace(freq=f), last.state, steps_per_period)
+        path.append((f, ell_mean))
         step = min(1.5 * step, max_step)
-    ell_mean, ell_max = ells[-1]
     end = "rod end" if params.rod_length - ell_max < ROD_END_MARGIN else "fold"
     return OrbitFold(freq=last.freq, resolution=step, ell_mean=ell_mean, ell_max=ell_max, end=end, orbit=last,
                      path=tuple(path))

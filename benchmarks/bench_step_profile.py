@@ -12,8 +12,10 @@ For each case, from the same state (a short run from the reduced orbit), in one 
 * MuJoCo's own timers per step (``mjData.timer``), and the share of the flare's ellipsoid collisions,
   measured by timing ``mj_collision`` with and without the flare geoms (for the accounting only: a run
   without them is another guide);
-* the solver options MuJoCo offers (its automatic or the sparse Jacobian, tolerance, CG, PGS) against
-  the default (Newton, tolerance 1e-10, dense), with how far the tip moves from the default's after 1 s.
+* the solver and collider options MuJoCo offers (its automatic or the sparse Jacobian, tolerance, CG,
+  PGS; the convex collider's iteration cap and tolerance, which the flare's ellipsoids use; the
+  midphase) against the default (Newton, tolerance 1e-10, dense; MuJoCo's collider defaults), with how
+  far the tip moves from the default's after 1 s, beside how far a rounding-level perturbation moves it.
 
 Timing: ``time.process_time`` (CPU seconds of this process), rounds interleaved, medians and ratios
 within this run (the machines are shared; absolute numbers differ by 2x between days).
@@ -138,7 +140,7 @@ def main(quick=False):
                      f"| {tm['VELOCITY'] + tm['ACTUATION'] + tm['ADVANCE']:.1f} |")
     # solver options against the default, for the first and the last case
     for label, m, d, *_ in (profiles[:1] + profiles[-1:]) if len(profiles) > 1 else profiles:
-        lines += ["", f"solver options, {label}: bare mj_step from the same state, 1 s (medians of {rounds} rounds)",
+        lines += ["", f"solver and collider options, {label}: bare mj_step from the same state, 1 s (medians of {rounds} interleaved rounds; vs default: median of the rounds' ratios)",
                   "", "| option | CPU s / sim s | vs default | solver iterations at the end | max tip displacement "
                   "from the default's after 1 s [m] |", "|---|---|---|---|---|"]
         tip = m.body("tip_mass").id
@@ -148,21 +150,34 @@ def main(quick=False):
                 ("sparse Jacobian", lambda mm: setattr(mm.opt, "jacobian", mujoco.mjtJacobian.mjJAC_SPARSE)),
                 ("tolerance 1e-8", lambda mm: setattr(mm.opt, "tolerance", 1e-8)),
                 ("CG solver", lambda mm: setattr(mm.opt, "solver", mujoco.mjtSolver.mjSOL_CG)),
-                ("PGS solver", lambda mm: setattr(mm.opt, "solver", mujoco.mjtSolver.mjSOL_PGS))]
-        ref_rate, ref_tip = None, None
+                ("PGS solver", lambda mm: setattr(mm.opt, "solver", mujoco.mjtSolver.mjSOL_PGS)),
+                ("convex collider capped at 15 iterations (default 35)",
+                 lambda mm: setattr(mm.opt, "ccd_iterations", 15)),
+                ("convex collider capped at 10 iterations",
+                 lambda mm: setattr(mm.opt, "ccd_iterations", 10)),
+                ("convex collider tolerance 1e-4 m (default 1e-6 m)",
+                 lambda mm: setattr(mm.opt, "ccd_tolerance", 1e-4)),
+                ("convex collider tolerance 1e-8 m", lambda mm: setattr(mm.opt, "ccd_tolerance", 1e-8)),
+                ("midphase off", lambda mm: setattr(mm.opt, "disableflags",
+                                                    mm.opt.disableflags | mujoco.mjtDisableBit.mjDSBL_MIDPHASE))]
+        d_pert = copy.copy(d)
+        d_pert.qpos[-1] += 1e-9   # a rounding-level perturbation: how far the default run itself is defined
+        opts.append(("default from a state 1e-9 rad off at the last hinge", lambda mm: None))
+        models = []
         for name, f in opts:
             mm = copy.copy(m)
             f(mm)
-            rates, d_end = [], None
-            for _ in range(rounds):
-                r, d_end = bare_rate(mm, d, 1.0)
-                rates.append(r)
-            rate = float(np.median(rates))
-            tip_pos = d_end.xpos[tip].copy()
-            if ref_rate is None:
-                ref_rate, ref_tip = rate, tip_pos
-            lines.append(f"| {name} | {rate:.3f} | {ref_rate / rate:.2f}x | {int(d_end.solver_niter[0])} "
-                         f"| {np.abs(tip_pos - ref_tip).max():.1e} |")
+            models.append((mm, d_pert if name.startswith("default from") else d))
+        rates, ends = [[] for _ in opts], [None] * len(opts)
+        for _ in range(rounds):   # interleaved: every option once per round
+            for i, (mm, d0) in enumerate(models):
+                r, ends[i] = bare_rate(mm, d0, 1.0)
+                rates[i].append(r)
+        ratios = [np.median(np.array(rates[0]) / np.array(x)) for x in rates]
+        ref_tip = ends[0].xpos[tip].copy()
+        for (name, _), x, ratio, d_end in zip(opts, rates, ratios, ends):
+            lines.append(f"| {name} | {float(np.median(x)):.3f} | {ratio:.2f}x | {int(d_end.solver_niter[0])} "
+                         f"| {np.abs(d_end.xpos[tip] - ref_tip).max():.1e} |")
             print(lines[-1], flush=True)
     print("\n".join(lines), flush=True)
     return lines

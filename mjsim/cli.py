@@ -582,6 +582,85 @@ def cmd_bifurcation(args) -> int:
     return 0
 
 
+def cmd_fold(args) -> int:
+    """Where the reduced model's sustained branch ends, and where a protocol loses the rod against that end."""
+    import csv
+
+    from reduced import plots
+    from reduced.asymptotics import damped_fold_for
+    from reduced.engine import OrbitStart
+    from reduced.floquet import orbit_fold
+    from reduced.passage import fold_normal_form
+    from reduced.sweep import frequency_grid, frequency_protocol
+
+    p = _params(args)
+    for name in ("freq_stop", "freq_step", "step_seconds", "resolution"):
+        _positive("--" + name.replace("_", "-"), getattr(args, name))
+    if not (math.isfinite(args.hold_seconds) and args.hold_seconds >= 0):
+        raise CLIError(f"--hold-seconds = {args.hold_seconds!r} s must be >= 0")
+    out = _out_dir(args)
+    down = args.freq_stop < p.freq
+    fold = orbit_fold(p, args.freq_stop, resolution=args.resolution)
+    hb = None
+    if down:
+        try:
+            hb = damped_fold_for(p)
+        except ParameterError:
+            hb = None
+    nf = fold_normal_form(p, args.freq_stop, fold=fold) if fold.end == "fold" else None
+    proto = frequency_protocol(p, args.freq_stop, freq_step=args.freq_step, step_seconds=args.step_seconds,
+                               hold_seconds=args.hold_seconds, initial=OrbitStart(), progress=_show(args))
+    rate = args.freq_step / args.step_seconds
+    loss_ells = [s["ell_mean"] for s in proto.steps if s["outcome"] == "sustained"]
+    summary = {
+        "params": p.to_dict(),
+        "branch_end": {"freq": fold.freq, "resolution": fold.resolution, "ell_mean": fold.ell_mean,
+                       "ell_max": fold.ell_max, "end": fold.end, "multiplier_moduli": fold.orbit.moduli.tolist()},
+        "harmonic_balance": None if hb is None else {"freq": hb.freq, "ell": hb.ell,
+                                                     "ell_closed_form": hb.ell_closed_form, "zeta_eff": hb.zeta_eff},
+        "normal_form": None if nf is None else {
+            "freq_fold": nf.freq_fold, "strength": nf.strength, "gamma": nf.gamma, "fit_residual": nf.fit_residual,
+            "freqs": nf.freqs.tolist(), "stiffness": nf.stiffness.tolist()},
+        "protocol": {"freq_start": p.freq, "freq_step": args.freq_step, "step_seconds": args.step_seconds,
+                     "hold_seconds": args.hold_seconds, "rate": rate, "lost_at": proto.critical_value,
+                     "outcome": proto.outcome, "loss_length": max(loss_ells) if loss_ells else None,
+                     "normal_form_staircase_escape": None if nf is None else nf.staircase_escape(
+                         frequency_grid(p.freq, args.freq_stop, args.freq_step), args.step_seconds),
+                     "normal_form_ramp_escape": None if nf is None else nf.ramp_escape(rate, p.freq)},
+    }
+    units = "freq [Hz], ell [m], strength A [1/(s^4 Hz)], gamma [1/s], rate [Hz/s], seconds [s]"
+    summary["units"] = units
+    pr = summary["protocol"]
+    lines = [f"branch from {p.freq:g} Hz toward {args.freq_stop:g} Hz ends at {fold.freq:.5f} Hz ({fold.end}, "
+             f"within {2 * fold.resolution:.1e} Hz): mean ell {fold.ell_mean:.4f} m, largest {fold.ell_max:.4f} m"]
+    if hb is not None:
+        lines.append(f"harmonic balance (damped_fold): fold at {hb.freq:.5f} Hz, ell {hb.ell:.4f} m "
+                     f"(zeta_eff {hb.zeta_eff:.5f})")
+    if nf is not None:
+        lines.append(f"normal form x'' + gamma x' = A (f - f_fold) - x^2: f_fold {nf.freq_fold:.5f} Hz, "
+                     f"A = {nf.strength:.4g} 1/(s^4 Hz), gamma = {nf.gamma:.4g} 1/s (k^2 straight within "
+                     f"{nf.fit_residual * 100:.1f} %)")
+    lost = "not lost" if pr["lost_at"] is None else f"lost at {pr['lost_at']:g} Hz ({pr['outcome']})"
+    lines.append(f"protocol (ii), {args.freq_step:g} Hz per {args.step_seconds:g} s from the orbit: {lost}"
+                 + (f" after {pr['loss_length']:.4f} m" if pr["loss_length"] is not None else ""))
+    if nf is not None:
+        esc, ramp = pr["normal_form_staircase_escape"], pr["normal_form_ramp_escape"]
+        lines.append("normal form: this staircase escapes " + ("never" if esc is None else f"in the step at {esc:g} Hz")
+                     + ("" if ramp is None else f"; a ramp of the same rate ({rate:.3g} Hz/s) at {ramp:.4f} Hz"))
+        lines.append("(a protocol loses the rod beyond the branch end by its rate and before it by its steps: "
+                     "see reduced.passage)")
+    if out is not None:
+        write_json(out / "summary.json", summary)
+        with open(out / "branch.csv", "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(["freq", "ell_mean"])
+            w.writerows(fold.path)
+        plots.fold_plot(fold, out / "fold.png", normal_form=nf, harmonic_balance=hb, protocol_loss=pr["lost_at"])
+        lines.append(f"wrote {out}/ (summary.json, branch.csv, fold.png)")
+    _emit(args, summary, lines)
+    return 0
+
+
 #: The cameras ``sleeve video`` and ``sleeve strobe`` offer ('auto' frames the recorded motion).
 RENDER_CAMERAS = ("auto", "front", "exit_closeup")
 
@@ -914,6 +993,26 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--out", default="results/bifurcation_B")
     b.add_argument("--json", action="store_true")
     b.set_defaults(func=cmd_bifurcation)
+
+    fo = sub.add_parser("fold", help="where the sustained branch ends (Newton continuation, harmonic balance, normal "
+                                     "form) and where protocol (ii) loses the rod against it (reduced model)",
+                        description="Follow the reduced model's periodic orbit from --freq toward --freq-stop until "
+                                    "the branch ends (a fold, or the rod's end), set the damped harmonic balance's "
+                                    "fold and the fold's normal form beside it, and run protocol (ii) from the orbit "
+                                    "to see where it loses the rod: beyond the fold by its rate, before it by its "
+                                    "steps.")
+    _add_system_args(fo)
+    fo.add_argument("--freq-stop", type=float, default=0.8, help="direction and limit of the continuation [Hz] "
+                                                                  "(default 0.8: going down)")
+    fo.add_argument("--freq-step", type=float, default=0.05, help="the protocol's step [Hz] (default 0.05)")
+    fo.add_argument("--step-seconds", type=float, default=15.0, help="the protocol's step duration [s] (default 15)")
+    fo.add_argument("--hold-seconds", type=float, default=60.0, help="the protocol's hold at --freq [s] (default 60)")
+    fo.add_argument("--resolution", type=float, default=2e-4,
+                    help="smallest continuation step [Hz]; the branch ends within twice it (default 2e-4)")
+    fo.add_argument("--out", default="results/fold", help="directory for summary.json, branch.csv, fold.png "
+                                                          "(default results/fold)")
+    fo.add_argument("--json", action="store_true")
+    fo.set_defaults(func=cmd_fold)
 
     v = sub.add_parser("video", help="off-screen video of a MuJoCo run: traced tip, heads-up data, reduced ghost",
                        description="Simulate a MuJoCo run and render it headless (EGL, else OSMesa) to MP4 or GIF. "

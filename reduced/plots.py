@@ -159,3 +159,37 @@ def critical_curve_plot(curve, path):
     ax.set_title("grey: no sustained start found", fontsize=8)
     ax.legend(fontsize=8)
     return _save(fig, path)
+
+
+def fold_plot(fold, path, *, normal_form=None, harmonic_balance=None, protocol_loss=None):
+    """The orbit branch's end (:func:`reduced.floquet.orbit_fold`): its mean ell against f with the last orbit, the
+    harmonic balance's fold and a protocol's loss marked; beside it, where a :class:`reduced.passage.FoldNormalForm`
+    is given, the slow pair's k^2 against f and the straight line that defines the normal form."""
+    ncols = 2 if normal_form is not None else 1
+    fig, axes = plt.subplots(1, ncols, figsize=(5.0 * ncols, 4.0), squeeze=False, layout="constrained")
+    ax = axes[0, 0]
+    f, ell = np.array(fold.path).T
+    ax.plot(f, ell, "k.-", lw=1, ms=3, label="periodic orbit (Newton continuation)")
+    ax.plot([fold.freq], [fold.ell_mean], "o", color="C3", label=f"branch end ({fold.end}) {fold.freq:.4f} Hz")
+    if harmonic_balance is not None:
+        ax.plot([harmonic_balance.freq], [harmonic_balance.ell], "s", mfc="none", color="C0",
+                label=f"harmonic balance {harmonic_balance.freq:.4f} Hz")
+    if protocol_loss is not None:
+        ax.axvline(protocol_loss, color="C2", ls="--", lw=1, label=f"protocol loses the rod {protocol_loss:g} Hz")
+    ax.set_xlabel(r"$\bar f$ [Hz]")
+    ax.set_ylabel(r"mean $\ell$ over a period [m]")
+    ax.legend(fontsize=7)
+    if normal_form is not None:
+        ax = axes[0, 1]
+        nf = normal_form
+        k2 = nf.stiffness ** 2
+        ax.plot(nf.freqs, k2, "ko", ms=4, label=r"slow pair: $k = \lambda_1\lambda_2$")
+        grid = np.linspace(min(nf.freq_fold, nf.freqs.min()), nf.freqs.max(), 50)
+        ax.plot(grid, 4 * nf.strength * np.abs(grid - nf.freq_fold), "C3-", lw=1,
+                label=rf"$4A|\bar f - \bar f_{{fold}}|$, A = {nf.strength:.3g}")
+        ax.set_xlabel(r"$\bar f$ [Hz]")
+        ax.set_ylabel(r"$k^2$ [s$^{-4}$]")
+        ax.set_title(rf"$x'' + \gamma x' = A(\bar f - \bar f_{{fold}}) - x^2$, $\gamma$ = {nf.gamma:.3g}/s",
+                     fontsize=9)
+        ax.legend(fontsize=7)
+    return _save(fig, path)

@@ -154,3 +154,36 @@ def test_resume_reads_a_finished_ensemble_back(capsys, tmp_path):
     assert main(argv + ["--resume", str(tmp_path / "none")]) == 2
     assert main("run --system B --duration 1 --resume".split() + [str(tmp_path / "ens")]) == 2
     assert "--resume" in capsys.readouterr().err
+
+
+def test_fold_contract(capsys, tmp_path):
+    """`sleeve fold`: the branch end, its harmonic balance and normal form, the protocol against them, and the
+    files; the numbers are those of the library calls (the light rod's fold at 1.062 Hz, lost at 1.15 Hz)."""
+    d = _json(capsys, (f"fold --tip-mass 0.195 --rod-mass 0.002 --freq 1.5 --out {tmp_path} --json").split())
+    end, nf, pr = d["branch_end"], d["normal_form"], d["protocol"]
+    assert end["end"] == "fold" and end["freq"] == pytest.approx(1.0619, abs=1e-3)
+    assert abs(nf["freq_fold"] - end["freq"]) < 2 * end["resolution"]
+    assert d["harmonic_balance"]["ell"] == pytest.approx(end["ell_mean"], rel=0.01)
+    assert (pr["lost_at"], pr["outcome"]) == (1.15, "injected") and pr["rate"] == pytest.approx(0.05 / 15)
+    assert pr["normal_form_ramp_escape"] < end["freq"] < pr["lost_at"]
+    assert d["params"]["tip_mass"] == 0.195
+    import csv
+    rows = list(csv.DictReader(open(tmp_path / "branch.csv")))
+    assert float(rows[0]["freq"]) == 1.5 and float(rows[-1]["freq"]) == pytest.approx(end["freq"])
+    assert (tmp_path / "fold.png").stat().st_size > 10_000
+    assert json.loads((tmp_path / "summary.json").read_text())["branch_end"] == end
+
+
+@pytest.mark.parametrize("argv, needle", [("--freq-stop -1", "--freq-stop"), ("--step-seconds 0", "--step-seconds"),
+                                          ("--hold-seconds -5", "--hold-seconds"),
+                                          ("--freq-stop 1.5", "freq_stop")])
+def test_fold_refuses_bad_input_with_exit_2(capsys, tmp_path, argv, needle):
+    rc = main(f"fold --freq 1.5 --out {tmp_path} {argv}".split())
+    err = capsys.readouterr().err
+    assert rc == 2 and needle in err and "Traceback" not in err
+
+
+def test_fold_refuses_an_unwritable_out(capsys, tmp_path):
+    (tmp_path / "f").write_text("")
+    rc = main(f"fold --out {tmp_path / 'f'}".split())
+    assert rc == 2 and "--out" in capsys.readouterr().err

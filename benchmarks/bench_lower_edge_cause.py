@@ -44,7 +44,7 @@ from pathlib import Path
 from reduced.engine import MassContinuationStart, OrbitStart
 from reduced.ensemble import protocol_ensemble
 from reduced.parameters import ParameterError, get_preset
-from reduced.sweep import frequency_protocol
+from reduced.sweep import frequency_protocol, loss_length as sweep_loss_length
 
 HERE = Path(__file__).resolve().parent
 PROTOCOL = dict(freq_step=0.05, step_seconds=15.0, hold_seconds=60.0)
@@ -76,8 +76,9 @@ def member_records(out_dir) -> list:
 
 
 def loss_length(steps) -> float:
-    ells = [s["ell_mean"] for s in steps if s["outcome"] == "sustained" and s.get("ell_mean")]
-    return max(ells) if ells else float("nan")
+    """reduced.sweep.loss_length, nan where no step was sustained (for the tables' formats)."""
+    ell = sweep_loss_length(steps)
+    return float("nan") if ell is None else ell
 
 
 def reduced_run(p, stop: float):

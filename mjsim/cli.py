@@ -591,7 +591,7 @@ def cmd_fold(args) -> int:
     from reduced.engine import OrbitStart
     from reduced.floquet import orbit_fold
     from reduced.passage import fold_normal_form
-    from reduced.sweep import frequency_grid, frequency_protocol
+    from reduced.sweep import frequency_grid, frequency_protocol, loss_length
 
     p = _params(args)
     for name in ("freq_stop", "freq_step", "step_seconds", "resolution"):
@@ -611,7 +611,6 @@ def cmd_fold(args) -> int:
     proto = frequency_protocol(p, args.freq_stop, freq_step=args.freq_step, step_seconds=args.step_seconds,
                                hold_seconds=args.hold_seconds, initial=OrbitStart(), progress=_show(args))
     rate = args.freq_step / args.step_seconds
-    loss_ells = [s["ell_mean"] for s in proto.steps if s["outcome"] == "sustained"]
     summary = {
         "params": p.to_dict(),
         "branch_end": {"freq": fold.freq, "resolution": fold.resolution, "ell_mean": fold.ell_mean,
@@ -623,7 +622,7 @@ def cmd_fold(args) -> int:
             "freqs": nf.freqs.tolist(), "stiffness": nf.stiffness.tolist()},
         "protocol": {"freq_start": p.freq, "freq_step": args.freq_step, "step_seconds": args.step_seconds,
                      "hold_seconds": args.hold_seconds, "rate": rate, "lost_at": proto.critical_value,
-                     "outcome": proto.outcome, "loss_length": max(loss_ells) if loss_ells else None,
+                     "outcome": proto.outcome, "loss_length": loss_length(proto.steps),
                      "normal_form_staircase_escape": None if nf is None else nf.staircase_escape(
                          frequency_grid(p.freq, args.freq_stop, args.freq_step), args.step_seconds),
                      "normal_form_ramp_escape": None if nf is None else nf.ramp_escape(rate, p.freq)},

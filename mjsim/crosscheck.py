@@ -50,6 +50,7 @@ from reduced.flare import Flare
 from reduced.io import write_json
 from reduced.parameters import (ParameterError, SystemParameters, check_rule_damper, get_preset, require_positive,
                                study_damper_mass)
+from reduced.sweep import loss_length
 
 from .builder import ModelSettings
 from .engine import MujocoEngine
@@ -550,9 +551,9 @@ def loss_lengths(outcomes: dict, prefix: str) -> dict:
     rather than a frequency, this is what the engines share or not."""
     out: dict = {}
     for direction, who, value in _protocol_runs(outcomes, prefix):
-        ells = [st["ell_mean"] for st in value["steps"] if st["outcome"] == "sustained" and st.get("ell_mean")]
-        if direction == "down" and ells and value["row"].get("freq_critical") is not None:
-            out.setdefault(direction, {}).setdefault(who, []).append(max(ells))
+        ell = loss_length(value["steps"])
+        if direction == "down" and ell is not None and value["row"].get("freq_critical") is not None:
+            out.setdefault(direction, {}).setdefault(who, []).append(ell)
     return {d: {w: _dist(v) for w, v in ws.items()} for d, ws in out.items()}
 
 

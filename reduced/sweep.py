@@ -32,7 +32,7 @@ from .dynamics import TipInitialState
 from .engine import Engine, EngineState, HoldStart, ReducedEngine, Start, default_ell_hold
 from .parameters import ParameterError, SystemParameters
 
-__all__ = ["SweepPoint", "SweepResult", "sweep", "frequency_grid", "ProtocolResult", "amplitude_protocol",
+__all__ = ["SweepPoint", "SweepResult", "sweep", "frequency_grid", "loss_length", "ProtocolResult", "amplitude_protocol",
            "frequency_protocol", "critical_curve", "CriticalCurve", "find_sustained_start"]
 
 
@@ -224,6 +224,14 @@ def sweep(params: SystemParameters, freqs: Sequence[float], *, settle_periods: i
 # ---------------------------------------------------------------------------------------------------
 # protocols
 # ---------------------------------------------------------------------------------------------------
+
+def loss_length(steps) -> Optional[float]:
+    """The longest step mean of ell over a protocol's sustained steps [m] (``ProtocolResult.steps``, or the
+    same dicts read back from a store); None if no step was sustained. Going down in frequency ell grows as f
+    falls and a collapse only lowers a step's mean, so this is the last settled length before the loss."""
+    ells = [s["ell_mean"] for s in steps if s["outcome"] == "sustained" and s.get("ell_mean")]
+    return max(ells) if ells else None
+
 
 @dataclass
 class ProtocolResult:

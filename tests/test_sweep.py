@@ -128,3 +128,11 @@ def test_going_down_the_tip_model_is_lost_at_a_length_set_by_the_weight_not_the_
     assert f_heavy < f_light - 0.1                                   # the inertia moves the edge ...
     assert heavy_inertia == pytest.approx(light, rel=0.02)           # ... not the length
     assert heavy_weight < light * (1 - 0.06)                         # the weight moves the length
+
+
+def test_the_loss_length_is_the_longest_sustained_step_mean():
+    from reduced.sweep import loss_length
+    steps = [{"outcome": "sustained", "ell_mean": 0.60}, {"outcome": "sustained", "ell_mean": 0.70},
+             {"outcome": "sustained", "ell_mean": 0.65}, {"outcome": "injected", "ell_mean": 0.90}]
+    assert loss_length(steps) == 0.70
+    assert loss_length(steps[-1:]) is None and loss_length([]) is None

@@ -1,4 +1,6 @@
-"""The lower island edge: the orbit's fold, the damped harmonic balance that predicts it, and the protocol's lag.
+"""The lower island edge: the orbit's fold, the damped harmonic balance that predicts it, and the protocol beside it.
+
+Why a protocol loses the rod above or below the fold (its step size against its rate) is ``bench_passage``'s.
 
 Going down in frequency the sustained orbit grows longer until it meets the damper's cap on the lateral
 amplification. In the damped linear theory (``reduced.asymptotics.damped_fold``) the mean configurational

@@ -607,7 +607,8 @@ def branch_ends(cfg: CrosscheckConfig) -> dict:
     ends going down from ``protocol_freq`` (:func:`reduced.floquet.orbit_fold`: its last frequency, 'fold'
     or 'rod end', the last orbit's mean and largest ell) and the damped harmonic balance's fold
     (:func:`reduced.asymptotics.damped_fold_for`). The protocol's lower edge lies above the branch's end
-    by the slow mode's lag (``benchmarks/bench_lower_fold.txt``); the end is the protocol-free threshold.
+    where its steps are larger than the orbits' basins survive (:mod:`reduced.passage`); the end is the
+    protocol-free threshold.
     A row holds ``error`` where no orbit could be followed."""
     from reduced.asymptotics import damped_fold_for
     from reduced.floquet import orbit_fold

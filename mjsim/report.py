@@ -460,10 +460,11 @@ def _branch_end_section(L: list, s: dict) -> None:
              "the protocol's start) that the damped harmonic balance predicts (`reduced.asymptotics.damped_fold`, "
              "HB: ell_fold ~ (3 ū / (4 ζ_eff))^½ (B/W)^¼ reduced by the weight's geometric stiffness; its length "
              "depends on the weight and ζ_eff, not on the inertia). A branch that reaches the rod's end L first "
-             "ends there ('rod end'). Protocol (ii) loses the rod above the branch's end because the slow "
-             "modulation mode lags each step; a slower protocol comes closer to it "
-             "(`benchmarks/bench_lower_fold.txt`). So the protocol's lower edge is partly a property of the "
-             "protocol and of the slow mode's damping, which the engines do not share.\n")
+             "ends there ('rod end'). Protocol (ii) loses the rod above the branch's end because a 0.05 Hz step "
+             "from an orbit near the fold is larger than the step that orbit's basin survives; a ramp of the "
+             "same rate loses it below the end (`reduced.passage`, `benchmarks/bench_passage.txt`). So the "
+             "protocol's lower edge is partly a property of the protocol: of its step size, and of how the "
+             "slow mode carries unsettled steps over, which the engines damp differently.\n")
     edges = {"light": s["light_rod"].get("edges", {}).get("down", {}),
              "real": s["real_rod"].get("edges", {}).get("down", {})}
     L.append("| rod | rule | branch end [Hz] | end | ℓ mean / max there [m] | HB fold [Hz], ℓ [m] | "

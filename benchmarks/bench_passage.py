@@ -2,13 +2,14 @@
 
 The reduced model's orbit branch ends in a fold (``reduced.floquet.orbit_fold``); protocol (ii) at the paper's
 rate loses the rod above it. ``reduced.passage`` models the passage as a damped saddle-node,
-x'' + gamma x' = A (f - f_fold) - x^2, with A and gamma measured from the slow pair of Floquet multipliers next to
+x'' + c x' = A (f - f_fold) - x^2, with A and c measured from the slow pair of Floquet multipliers next to
 the fold. For the light rod and the real rod under ``rayleigh`` (the chain's damper), from the reduced orbit:
 
 1. the fold and its normal form;
 2. protocols at three rates r = freq_step / step_seconds (the paper's 0.05 Hz per 15 s, 5 and 20 times slower),
-   each as steps of 0.05, 0.01 and 0.002 Hz and as one-period steps (a ramp): the reduced model's loss against
-   the normal form's escape under the same staircase;
+   each as steps of 0.05, 0.01 and 0.002 Hz and as one-period steps (a ramp): where the reduced model's ell
+   leaves the orbit and where the rod is lost, against the normal form's blow-up under the same staircase
+   (c T: the slow pair's damping over the ramp's time scale T = (A r)^(-1/5));
 3. single steps from settled orbits: the smallest step that loses the rod, the reduced model against the normal
    form, and what those thresholds predict for a staircase whose steps settle (0.05 Hz per 300 s).
 
@@ -60,23 +61,31 @@ def run_chain(case: str, members: int, jobs: int) -> None:
 
 def chain_rows(fold: float) -> list:
     lines = ["", f"## The chain against the reduced model, light rod (reduced fold {fold:.4f} Hz)", "",
-             "| case | protocol | reduced: lost at [Hz] (loss length [m]) | chain: lost at [Hz] (loss length [m]) |",
-             "|---|---|---|---|"]
+             "| case | protocol | reduced: ell 1 cm below its longest at [Hz], lost at [Hz] (loss length [m]) "
+             "| chain: the same, per member |", "|---|---|---|---|"]
     for case, (p, proto) in CHAIN_CASES.items():
         r = frequency_protocol(p, STOP, hold_seconds=HOLD, initial=OrbitStart(), progress=False, **proto)
         done = [m for m in member_records(store(case)) if m["status"] == "done"]
         chain = "not run"
         if done:
-            rows = [m["value"]["row"] for m in done]
-            chain = ", ".join(f"{row['freq_critical']} ({row['outcome']}, {loss_length(m['value']['steps']):.3f})"
-                              for row, m in zip(rows, done))
-            crit = [row["freq_critical"] for row in rows if row["freq_critical"] is not None]
+            chain = ", ".join(f"{leaves(m['value']['steps']):g}, {m['value']['row']['freq_critical']} "
+                              f"({m['value']['row']['outcome']}, {loss_length(m['value']['steps']):.3f})" for m in done)
+            crit = [m["value"]["row"]["freq_critical"] for m in done if m["value"]["row"]["freq_critical"] is not None]
             if len(crit) > 1:
-                chain += f"; median {statistics.median(crit):.3f}"
+                chain += f"; median lost at {statistics.median(crit):.3f}"
         lines.append(f"| {case} | {proto['freq_step']:g} Hz per {proto['step_seconds']:g} s from {p.freq:g} Hz "
-                     f"| {r.critical_value:.4f} ({r.outcome}, {loss_length(r.steps):.3f}) | {chain} |")
+                     f"| {leaves(r.steps):g}, {r.critical_value:.4f} ({r.outcome}, {loss_length(r.steps):.3f}) "
+                     f"| {chain} |")
         print(lines[-1], flush=True)
     return lines
+
+
+def leaves(steps, drop: float = 0.01) -> float:
+    """The first step frequency [Hz], after the longest step mean of ell, whose mean is ``drop`` [m] below it:
+    where ell leaves the orbit's length on its way to the loss."""
+    means = [s["ell_mean"] for s in steps]
+    top = int(np.argmax(means))
+    return next((s["value"] for s in steps[top:] if s["ell_mean"] < means[top] - drop), steps[-1]["value"])
 
 
 def protocol_rows(p, nf) -> list:
@@ -93,12 +102,13 @@ def protocol_rows(p, nf) -> list:
                     continue
             r = frequency_protocol(p, STOP, freq_step=step, step_seconds=seconds, hold_seconds=HOLD,
                                    initial=OrbitStart(), progress=False)
-            grid = [v for v in frequency_grid(p.freq, STOP, step) if v < nf.freq_fold + 0.25]
-            esc = nf.staircase_escape(grid, seconds)
+            esc = nf.staircase_escape(frequency_grid(p.freq, STOP, step), seconds)
             per = r.steps[-1]["periods"]
-            rows.append(f"| {rate:.2e} | {step:.5f} Hz per {seconds:.2f} s ({per} period{'s' if per > 1 else ''}) "
-                        f"| {r.critical_value:.4f} ({r.outcome}) | {r.critical_value - nf.fold.freq:+.4f} "
-                        f"| {loss_length(r.steps):.4f} | {'none' if esc is None else f'{esc:.4f}'} "
+            rows.append(f"| {rate:.2e} | {nf.damping_rate * nf.time_scale(rate):.2f} "
+                        f"| {step:.5f} Hz per {seconds:.2f} s ({per} period{'s' if per > 1 else ''}) "
+                        f"| {leaves(r.steps):.4f} | {r.critical_value:.4f} ({r.outcome}) "
+                        f"| {r.critical_value - nf.fold.freq:+.4f} | {loss_length(r.steps):.4f} "
+                        f"| {'none' if esc is None else f'{esc:.4f}'} "
                         f"| {'' if esc is None else f'{esc - nf.fold.freq:+.4f}'} |")
             print(rows[-1], flush=True)
     return rows
@@ -150,11 +160,12 @@ def main(argv=None):
         nf = fold_normal_form(p, STOP)
         lines += ["", f"## {label}, from {p.freq} Hz", "",
                   f"fold (orbit_fold): last orbit {nf.fold.freq:.5f} Hz (mean ell {nf.fold.ell_mean:.4f} m); normal "
-                  f"form x'' + gamma x' = A (f - f_fold) - x^2: f_fold {nf.freq_fold:.5f} Hz, A = {nf.strength:.4f} "
-                  f"1/(s^4 Hz), gamma = {nf.gamma:.5f} 1/s; k^2 straight within {nf.fit_residual * 100:.1f} % over "
+                  f"form x'' + c x' = A (f - f_fold) - x^2: f_fold {nf.freq_fold:.5f} Hz, A = {nf.unfolding:.4f} "
+                  f"1/(s^4 Hz), c = {nf.damping_rate:.5f} 1/s; k^2 straight within {nf.fit_residual * 100:.1f} % over "
                   f"{nf.freqs.min():.4f}-{nf.freqs.max():.4f} Hz",
-                  "", "| rate [Hz/s] | steps | reduced: lost at [Hz] | vs fold | loss length [m] "
-                  "| normal form: escapes in the step at [Hz] | vs fold |", "|---|---|---|---|---|---|---|"]
+                  "", "| rate r [Hz/s] | c T | steps | reduced: ell 1 cm below its longest at [Hz] "
+                  "| reduced: lost at [Hz] | vs fold | loss length [m] | normal form: blows up in the step at [Hz] "
+                  "| vs fold |", "|---|---|---|---|---|---|---|---|---|"]
         print("\n".join(lines[-5:]), flush=True)
         lines += protocol_rows(p, nf)
         lines += ["", "Single steps down from the settled orbit at f (lost within 150 s):", "",

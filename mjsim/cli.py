@@ -596,17 +596,18 @@ def cmd_fold(args) -> int:
     p = _params(args)
     for name in ("freq_stop", "freq_step", "step_seconds", "resolution"):
         _positive("--" + name.replace("_", "-"), getattr(args, name))
+    if args.freq_stop >= p.freq:
+        raise CLIError(f"--freq-stop = {args.freq_stop!r} Hz must lie below --freq = {p.freq!r} Hz: the command "
+                       "follows the branch down to its fold (going up it ends in a Neimark-Sacker bifurcation, "
+                       "which `sleeve protocol` and the cross-check report)")
     if not (math.isfinite(args.hold_seconds) and args.hold_seconds >= 0):
         raise CLIError(f"--hold-seconds = {args.hold_seconds!r} s must be >= 0")
     out = _out_dir(args)
-    down = args.freq_stop < p.freq
     fold = orbit_fold(p, args.freq_stop, resolution=args.resolution)
-    hb = None
-    if down:
-        try:
-            hb = damped_fold_for(p)
-        except ParameterError:
-            hb = None
+    try:
+        hb = damped_fold_for(p)
+    except ParameterError:
+        hb = None
     nf = fold_normal_form(p, args.freq_stop, fold=fold) if fold.end == "fold" else None
     proto = frequency_protocol(p, args.freq_stop, freq_step=args.freq_step, step_seconds=args.step_seconds,
                                hold_seconds=args.hold_seconds, initial=OrbitStart(), progress=_show(args))
@@ -618,8 +619,8 @@ def cmd_fold(args) -> int:
         "harmonic_balance": None if hb is None else {"freq": hb.freq, "ell": hb.ell,
                                                      "ell_closed_form": hb.ell_closed_form, "zeta_eff": hb.zeta_eff},
         "normal_form": None if nf is None else {
-            "freq_fold": nf.freq_fold, "strength": nf.strength, "gamma": nf.gamma, "fit_residual": nf.fit_residual,
-            "freqs": nf.freqs.tolist(), "stiffness": nf.stiffness.tolist()},
+            "freq_fold": nf.freq_fold, "unfolding": nf.unfolding, "damping_rate": nf.damping_rate,
+            "fit_residual": nf.fit_residual, "freqs": nf.freqs.tolist(), "slow_stiffness": nf.slow_stiffness.tolist()},
         "protocol": {"freq_start": p.freq, "freq_step": args.freq_step, "step_seconds": args.step_seconds,
                      "hold_seconds": args.hold_seconds, "rate": rate, "lost_at": proto.critical_value,
                      "outcome": proto.outcome, "loss_length": loss_length(proto.steps),
@@ -627,7 +628,8 @@ def cmd_fold(args) -> int:
                          frequency_grid(p.freq, args.freq_stop, args.freq_step), args.step_seconds),
                      "normal_form_ramp_escape": None if nf is None else nf.ramp_escape(rate, p.freq)},
     }
-    units = "freq [Hz], ell [m], strength A [1/(s^4 Hz)], gamma [1/s], rate [Hz/s], seconds [s]"
+    units = ("freq [Hz], ell [m], unfolding A [1/(s^4 Hz)], damping_rate c [1/s], slow_stiffness k [1/s^2], "
+             "rate [Hz/s], seconds [s]")
     summary["units"] = units
     pr = summary["protocol"]
     lines = [f"branch from {p.freq:g} Hz toward {args.freq_stop:g} Hz ends at {fold.freq:.5f} Hz ({fold.end}, "
@@ -636,18 +638,19 @@ def cmd_fold(args) -> int:
         lines.append(f"harmonic balance (damped_fold): fold at {hb.freq:.5f} Hz, ell {hb.ell:.4f} m "
                      f"(zeta_eff {hb.zeta_eff:.5f})")
     if nf is not None:
-        lines.append(f"normal form x'' + gamma x' = A (f - f_fold) - x^2: f_fold {nf.freq_fold:.5f} Hz, "
-                     f"A = {nf.strength:.4g} 1/(s^4 Hz), gamma = {nf.gamma:.4g} 1/s (k^2 straight within "
+        lines.append(f"normal form x'' + c x' = A (f - f_fold) - x^2: f_fold {nf.freq_fold:.5f} Hz, "
+                     f"A = {nf.unfolding:.4g} 1/(s^4 Hz), c = {nf.damping_rate:.4g} 1/s (k^2 straight within "
                      f"{nf.fit_residual * 100:.1f} %)")
     lost = "not lost" if pr["lost_at"] is None else f"lost at {pr['lost_at']:g} Hz ({pr['outcome']})"
     lines.append(f"protocol (ii), {args.freq_step:g} Hz per {args.step_seconds:g} s from the orbit: {lost}"
                  + (f" after {pr['loss_length']:.4f} m" if pr["loss_length"] is not None else ""))
     if nf is not None:
         esc, ramp = pr["normal_form_staircase_escape"], pr["normal_form_ramp_escape"]
-        lines.append("normal form: this staircase escapes " + ("never" if esc is None else f"in the step at {esc:g} Hz")
+        lines.append("normal form: this staircase blows up " + ("never" if esc is None else f"in the step at {esc:g} Hz")
                      + ("" if ramp is None else f"; a ramp of the same rate ({rate:.3g} Hz/s) at {ramp:.4f} Hz"))
-        lines.append("(a protocol loses the rod beyond the branch end by its rate and before it by its steps: "
-                     "see reduced.passage)")
+        if pr["lost_at"] is not None and pr["lost_at"] > fold.freq:
+            lines.append("the protocol loses the rod before the branch ends: a step larger than the orbit's basin "
+                         "survives (reduced.passage.step_threshold)")
     if out is not None:
         write_json(out / "summary.json", summary)
         with open(out / "branch.csv", "w", newline="") as fh:
@@ -1001,8 +1004,8 @@ def build_parser() -> argparse.ArgumentParser:
                                     "to see where it loses the rod: beyond the fold by its rate, before it by its "
                                     "steps.")
     _add_system_args(fo)
-    fo.add_argument("--freq-stop", type=float, default=0.8, help="direction and limit of the continuation [Hz] "
-                                                                  "(default 0.8: going down)")
+    fo.add_argument("--freq-stop", type=float, default=0.8, help="lower limit of the continuation [Hz], below "
+                                                                  "--freq (default 0.8)")
     fo.add_argument("--freq-step", type=float, default=0.05, help="the protocol's step [Hz] (default 0.05)")
     fo.add_argument("--step-seconds", type=float, default=15.0, help="the protocol's step duration [s] (default 15)")
     fo.add_argument("--hold-seconds", type=float, default=60.0, help="the protocol's hold at --freq [s] (default 60)")

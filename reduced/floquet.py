@@ -33,7 +33,7 @@ from .analysis import poincare
 from .engine import Engine, EngineState, OrbitStart, orbit_tip_state
 from .parameters import ParameterError, SystemParameters
 
-__all__ = ["FloquetResult", "OrbitFold", "orbit_fold", "periodic_orbit", "perturbed_orbit_state", "floquet_scan", "neimark_sacker", "neimark_sacker_status", "DampedRotation",
+__all__ = ["FloquetResult", "OrbitFold", "orbit_fold", "next_orbit", "periodic_orbit", "perturbed_orbit_state", "floquet_scan", "neimark_sacker", "neimark_sacker_status", "DampedRotation",
            "StrobeModes", "fit_strobe_modes", "Ringdown", "ringdown"]
 
 #: RK4 steps per period of the period map (the protocol runs use 100; 200 moves the multipliers by < 1e-5).
@@ -212,6 +212,20 @@ class OrbitFold:
 
 #: An orbit whose largest ell comes within this of the rod's length L [m] ends the branch at the rod's end.
 ROD_END_MARGIN = 2e-3
+#: A Newton step of a continuation that moves the tip's phase-0 position by more than this [m] has jumped to
+#: another orbit.
+ORBIT_JUMP = 0.05
+
+
+def next_orbit(params: SystemParameters, orbit: FloquetResult, freq: float, *,
+               steps_per_period: int = FLOQUET_STEPS_PER_PERIOD) -> Optional[FloquetResult]:
+    """One continuation step: the orbit of ``params`` at ``freq`` [Hz] by Newton from ``orbit``, or None where
+    Newton finds none or lands more than ``ORBIT_JUMP`` away (another orbit)."""
+    try:
+        nxt = periodic_orbit(params.replace(freq=freq), orbit.state, steps_per_period=steps_per_period)
+    except ParameterError:
+        return None
+    return None if float(np.hypot(*(nxt.state[:2] - orbit.state[:2]))) > ORBIT_JUMP else nxt
 
 
 def _orbit_ell(params: SystemParameters, state: np.ndarray, steps_per_period: int) -> tuple:
@@ -236,6 +250,8 @@ def orbit_fold(params: SystemParameters, freq_stop: float, *, step: float = 0.04
     for name, v in (("step", step), ("resolution", resolution)):
         if not (math.isfinite(v) and v > 0):
             raise ParameterError(f"{name} = {v!r} Hz must be a finite number > 0")
+    if resolution >= step:
+        raise ParameterError(f"resolution = {resolution!r} Hz must be below the first step, {step!r} Hz")
     if not (math.isfinite(freq_stop) and freq_stop > 0 and freq_stop != params.freq):
         raise ParameterError(f"freq_stop = {freq_stop!r} Hz must be > 0 and differ from freq = {params.freq} Hz")
     first = floquet_scan(params, [params.freq], settle_periods=settle_periods, steps_per_period=steps_per_period,
@@ -251,12 +267,8 @@ def orbit_fold(params: SystemParameters, freq_stop: float, *, step: float = 0.04
         f = round(last.freq + sign * step, 9)
         if sign * (f - freq_stop) > 0:
             raise ParameterError(f"the orbit continues to freq_stop = {freq_stop} Hz: no end of the branch found")
-        try:
-            nxt = periodic_orbit(params.replace(freq=f), last.state, steps_per_period=steps_per_period)
-        except ParameterError:
-            step *= 0.5
-            continue
-        if float(np.hypot(*(nxt.state[:2] - last.state[:2]))) > 0.05:     # jumped to another branch
+        nxt = next_orbit(params, last, f, steps_per_period=steps_per_period)
+        if nxt is None:
             step *= 0.5
             continue
         last = nxt

@@ -182,14 +182,14 @@ def fold_plot(fold, path, *, normal_form=None, harmonic_balance=None, protocol_l
     if normal_form is not None:
         ax = axes[0, 1]
         nf = normal_form
-        k2 = nf.stiffness ** 2
+        k2 = nf.slow_stiffness ** 2
         ax.plot(nf.freqs, k2, "ko", ms=4, label=r"slow pair: $k = \lambda_1\lambda_2$")
-        grid = np.linspace(min(nf.freq_fold, nf.freqs.min()), nf.freqs.max(), 50)
-        ax.plot(grid, 4 * nf.strength * np.abs(grid - nf.freq_fold), "C3-", lw=1,
-                label=rf"$4A|\bar f - \bar f_{{fold}}|$, A = {nf.strength:.3g}")
+        grid = np.linspace(min(nf.freq_fold, nf.freqs.min()), max(nf.freq_fold, nf.freqs.max()), 50)
+        ax.plot(grid, 4 * nf.unfolding * np.abs(grid - nf.freq_fold), "C3-", lw=1,
+                label=rf"$4A|\bar f - \bar f_{{fold}}|$, A = {nf.unfolding:.3g}")
         ax.set_xlabel(r"$\bar f$ [Hz]")
         ax.set_ylabel(r"$k^2$ [s$^{-4}$]")
-        ax.set_title(rf"$x'' + \gamma x' = A(\bar f - \bar f_{{fold}}) - x^2$, $\gamma$ = {nf.gamma:.3g}/s",
+        ax.set_title(rf"$x'' + c x' = A(\bar f - \bar f_{{fold}}) - x^2$, c = {nf.damping_rate:.3g}/s",
                      fontsize=9)
         ax.legend(fontsize=7)
     return _save(fig, path)

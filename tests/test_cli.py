@@ -176,7 +176,8 @@ def test_fold_contract(capsys, tmp_path):
 
 @pytest.mark.parametrize("argv, needle", [("--freq-stop -1", "--freq-stop"), ("--step-seconds 0", "--step-seconds"),
                                           ("--hold-seconds -5", "--hold-seconds"),
-                                          ("--freq-stop 1.5", "freq_stop")])
+                                          ("--freq-stop 1.5", "--freq-stop"), ("--freq-stop 4.5", "--freq-stop"),
+                                          ("--resolution 0.05", "resolution")])
 def test_fold_refuses_bad_input_with_exit_2(capsys, tmp_path, argv, needle):
     rc = main(f"fold --freq 1.5 --out {tmp_path} {argv}".split())
     err = capsys.readouterr().err

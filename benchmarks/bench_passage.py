@@ -15,9 +15,11 @@ the fold. For the light rod and the real rod under ``rayleigh`` (the chain's dam
 
 4. the chain (the cross-check's converged numerics, members 1e-9 m apart) under two of these protocols, the light
    rod from its reduced orbit at 1.5 Hz, at the paper's rate: in fine steps (0.01 Hz per 3 s), where the reduced
-   model loses the rod below the fold, and in the paper's steps (0.05 Hz per 15 s), where it loses it above.
+   model loses the rod below the fold, and in the paper's steps (0.05 Hz per 15 s), where it loses it above;
+   the real rod (exp130) in fine steps from a mass-continuation state at 2.0 Hz, against `rayleigh` with the
+   chain's damper.
 
-Run: ``python benchmarks/bench_passage.py [--chain light_fine,light_paper] [--members 1] [--jobs 1]``; output
+Run: ``python benchmarks/bench_passage.py [--chain light_fine,light_paper,real_fine] [--members 1] [--jobs 1]``; output
 benchmarks/bench_passage.txt (the reduced part about 3 min; a chain member 15-40 min, in a resumable store in
 benchmarks/results/; without ``--chain`` the chain's table shows what the stores hold).
 """
@@ -27,7 +29,7 @@ import statistics
 import numpy as np
 
 from bench_lower_edge_cause import CONVERGED, HERE, EXP130, engine, loss_length, member_records
-from reduced.engine import OrbitStart
+from reduced.engine import MassContinuationStart, OrbitStart
 from reduced.parameters import get_preset
 from reduced.passage import continue_orbit, fold_normal_form, step_threshold
 from reduced.sweep import frequency_grid, frequency_protocol
@@ -44,8 +46,13 @@ THRESHOLD_OFFSETS = (0.01, 0.02, 0.04, 0.08, 0.14, 0.19, 0.24)
 SETTLED = (0.05, 300.0)      # a staircase whose steps settle: 0.987^(300 f) < 0.02
 LIGHT = SYSTEMS[0][1]
 #: chain case -> (params at the start frequency, protocol)
-CHAIN_CASES = {"light_fine": (LIGHT, dict(freq_step=0.01, step_seconds=3.0)),
-               "light_paper": (LIGHT, dict(freq_step=0.05, step_seconds=15.0))}
+FINE, PAPER = dict(freq_step=0.01, step_seconds=3.0), dict(freq_step=0.05, step_seconds=15.0)
+#: chain case -> (the chain's params at its start, its start, protocol, the reduced model's params at its start):
+#: the light rod from its reduced orbit (both engines); the real rod from a mass-continuation state at 2.0 Hz,
+#: the reduced model under `rayleigh` with the chain's damper from its orbit at 2.5 Hz (the same grid)
+CHAIN_CASES = {"light_fine": (LIGHT, OrbitStart(), FINE, LIGHT),
+               "light_paper": (LIGHT, OrbitStart(), PAPER, LIGHT),
+               "real_fine": (EXP130.replace(freq=2.0), MassContinuationStart(), FINE, SYSTEMS[1][1])}
 
 
 def store(case: str):
@@ -54,17 +61,18 @@ def store(case: str):
 
 def run_chain(case: str, members: int, jobs: int) -> None:
     from reduced.ensemble import protocol_ensemble
-    p, proto = CHAIN_CASES[case]
-    protocol_ensemble(engine(CONVERGED), p, "frequency", OrbitStart(), members, store(case), jobs=jobs,
+    p, start, proto, _ = CHAIN_CASES[case]
+    protocol_ensemble(engine(CONVERGED), p, "frequency", start, members, store(case), jobs=jobs,
                       progress=True, freq_stop=STOP, hold_seconds=HOLD, **proto)
 
 
 def chain_rows(fold: float) -> list:
-    lines = ["", f"## The chain against the reduced model, light rod (reduced fold {fold:.4f} Hz)", "",
+    lines = ["", f"## The chain against the reduced model (reduced folds: light rod {fold[0]:.4f} Hz, exp130 "
+             f"rayleigh {fold[1]:.4f} Hz)", "",
              "| case | protocol | reduced: ell 1 cm below its longest at [Hz], lost at [Hz] (loss length [m]) "
              "| chain: the same, per member |", "|---|---|---|---|"]
-    for case, (p, proto) in CHAIN_CASES.items():
-        r = frequency_protocol(p, STOP, hold_seconds=HOLD, initial=OrbitStart(), progress=False, **proto)
+    for case, (p, start, proto, q) in CHAIN_CASES.items():
+        r = frequency_protocol(q, STOP, hold_seconds=HOLD, initial=OrbitStart(), progress=False, **proto)
         done = [m for m in member_records(store(case)) if m["status"] == "done"]
         chain = "not run"
         if done:
@@ -74,6 +82,7 @@ def chain_rows(fold: float) -> list:
             if len(crit) > 1:
                 chain += f"; median lost at {statistics.median(crit):.3f}"
         lines.append(f"| {case} | {proto['freq_step']:g} Hz per {proto['step_seconds']:g} s from {p.freq:g} Hz "
+                     f"({start.name}; reduced from {q.freq:g} Hz) "
                      f"| {leaves(r.steps):g}, {r.critical_value:.4f} ({r.outcome}, {loss_length(r.steps):.3f}) "
                      f"| {chain} |")
         print(lines[-1], flush=True)
@@ -154,6 +163,7 @@ def main(argv=None):
             ap.error(f"--chain {c!r}: choose from {tuple(CHAIN_CASES)}")
     for c in run:
         run_chain(c, a.members, a.jobs)
+    folds = []
     lines = [f"Reduced model, u_amp = 5 mm, from the orbit at the start frequency ({HOLD:.0f} s hold), going down; "
              f"rates against the paper's {PAPER_RATE:.2e} Hz/s (0.05 Hz per 15 s)"]
     for label, p in SYSTEMS:
@@ -172,9 +182,8 @@ def main(argv=None):
                   "| f [Hz] | above the fold [Hz] | reduced: smallest step that loses the rod [Hz] "
                   "| normal form [Hz] | reduced / normal form |", "|---|---|---|---|---|"]
         lines += threshold_rows(p, nf)
-        if p is LIGHT:
-            light_fold = nf.fold.freq
-    lines += chain_rows(light_fold)
+        folds.append(nf.fold.freq)
+    lines += chain_rows(folds)
     print("\n".join(lines), flush=True)
     return lines
 

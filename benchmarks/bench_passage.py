@@ -24,6 +24,7 @@ benchmarks/bench_passage.txt (the reduced part about 3 min; a chain member 15-40
 benchmarks/results/; without ``--chain`` the chain's table shows what the stores hold).
 """
 import argparse
+import functools
 import statistics
 
 import numpy as np
@@ -72,7 +73,7 @@ def chain_rows(fold: float) -> list:
              "| case | protocol | reduced: ell 1 cm below its longest at [Hz], lost at [Hz] (loss length [m]) "
              "| chain: the same, per member |", "|---|---|---|---|"]
     for case, (p, start, proto, q) in CHAIN_CASES.items():
-        r = frequency_protocol(q, STOP, hold_seconds=HOLD, initial=OrbitStart(), progress=False, **proto)
+        r = _protocol(q, proto["freq_step"], proto["step_seconds"])
         done = [m for m in member_records(store(case)) if m["status"] == "done"]
         chain = "not run"
         if done:
@@ -87,6 +88,18 @@ def chain_rows(fold: float) -> list:
                      f"| {chain} |")
         print(lines[-1], flush=True)
     return lines
+
+
+@functools.lru_cache(maxsize=None)
+def reduced_protocol(p, freq_step: float, step_seconds: float):
+    """The reduced model's protocol (ii) from its orbit at p.freq down to STOP, once per staircase (the ramp
+    table, the settled staircase and the chain's table share runs)."""
+    return frequency_protocol(p, STOP, freq_step=freq_step, step_seconds=step_seconds, hold_seconds=HOLD,
+                              initial=OrbitStart(), progress=False)
+
+
+def _protocol(p, freq_step: float, step_seconds: float):
+    return reduced_protocol(p, round(freq_step, 12), round(step_seconds, 9))
 
 
 def leaves(steps, drop: float = 0.01) -> float:
@@ -109,8 +122,7 @@ def protocol_rows(p, nf) -> list:
                 seconds = step / rate
                 if seconds * nf.freq_fold < 1.5:
                     continue
-            r = frequency_protocol(p, STOP, freq_step=step, step_seconds=seconds, hold_seconds=HOLD,
-                                   initial=OrbitStart(), progress=False)
+            r = _protocol(p, step, seconds)
             esc = nf.staircase_escape(frequency_grid(p.freq, STOP, step), seconds)
             per = r.steps[-1]["periods"]
             rows.append(f"| {rate:.2e} | {nf.damping_rate * nf.time_scale(rate):.2f} "
@@ -123,7 +135,7 @@ def protocol_rows(p, nf) -> list:
     return rows
 
 
-def threshold_rows(p, nf) -> tuple:
+def threshold_rows(p, nf) -> list:
     targets = [round(nf.fold.freq + o, 4) for o in THRESHOLD_OFFSETS if nf.fold.freq + o < p.freq]
     rows, thr, orbit = [], {}, nf.fold.orbit
     for f in targets:
@@ -142,8 +154,7 @@ def threshold_rows(p, nf) -> tuple:
         if v <= fs[-1] and step > np.interp(v, fs, th):
             predicted = round(v - step, 6)
             break
-    r = frequency_protocol(p, STOP, freq_step=step, step_seconds=seconds, hold_seconds=HOLD, initial=OrbitStart(),
-                           progress=False)
+    r = _protocol(p, step, seconds)
     rows.append("")
     rows.append(f"settled staircase ({step} Hz per {seconds:.0f} s): the thresholds predict the loss at "
                 f"{predicted} Hz; the reduced model loses the rod at {r.critical_value} Hz ({r.outcome})")

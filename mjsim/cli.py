@@ -627,10 +627,9 @@ def cmd_fold(args) -> int:
                      "normal_form_staircase_escape": None if nf is None else nf.staircase_escape(
                          frequency_grid(p.freq, args.freq_stop, args.freq_step), args.step_seconds),
                      "normal_form_ramp_escape": None if nf is None else nf.ramp_escape(rate, p.freq)},
+        "units": ("freq [Hz], ell [m], unfolding A [1/(s^4 Hz)], damping_rate c [1/s], slow_stiffness k [1/s^2], "
+                  "rate [Hz/s], seconds [s]"),
     }
-    units = ("freq [Hz], ell [m], unfolding A [1/(s^4 Hz)], damping_rate c [1/s], slow_stiffness k [1/s^2], "
-             "rate [Hz/s], seconds [s]")
-    summary["units"] = units
     pr = summary["protocol"]
     lines = [f"branch from {p.freq:g} Hz toward {args.freq_stop:g} Hz ends at {fold.freq:.5f} Hz ({fold.end}, "
              f"within {2 * fold.resolution:.1e} Hz): mean ell {fold.ell_mean:.4f} m, largest {fold.ell_max:.4f} m"]

@@ -31,7 +31,7 @@ import numpy as np
 
 from .analysis import poincare
 from .engine import Engine, EngineState, OrbitStart, orbit_tip_state
-from .parameters import ParameterError, SystemParameters
+from .parameters import ParameterError, SystemParameters, check_positive
 
 __all__ = ["FloquetResult", "OrbitFold", "orbit_fold", "next_orbit", "periodic_orbit", "perturbed_orbit_state", "floquet_scan", "neimark_sacker", "neimark_sacker_status", "DampedRotation",
            "StrobeModes", "fit_strobe_modes", "Ringdown", "ringdown"]
@@ -247,9 +247,8 @@ def orbit_fold(params: SystemParameters, freq_stop: float, *, step: float = 0.04
     reaches ``freq_stop`` (no end found)."""
     from .dynamics import counterphase_initial_state
 
-    for name, v in (("step", step), ("resolution", resolution)):
-        if not (math.isfinite(v) and v > 0):
-            raise ParameterError(f"{name} = {v!r} Hz must be a finite number > 0")
+    check_positive("step", step, "Hz")
+    check_positive("resolution", resolution, "Hz")
     if resolution >= step:
         raise ParameterError(f"resolution = {resolution!r} Hz must be below the first step, {step!r} Hz")
     if not (math.isfinite(freq_stop) and freq_stop > 0 and freq_stop != params.freq):

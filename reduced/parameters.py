@@ -33,13 +33,17 @@ def _check(name: str, value: float, low: float, high: float = math.inf, *, low_o
         raise ParameterError(f"{name} = {value!r} is outside the allowed range {bracket}{low}, {high}]")
 
 
+def check_positive(name: str, value, unit: str = "") -> None:
+    """ParameterError naming ``name`` (and its ``unit``) unless ``value`` is a finite number > 0."""
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+        raise ParameterError(f"{name} = {value!r}{' ' + unit if unit else ''} must be a finite number > 0")
+
+
 def require_positive(obj, names) -> None:
     """ParameterError naming the first field of ``names`` whose value on ``obj`` is not a finite number > 0
     (the study configurations' durations, steps and amplitudes)."""
     for name in names:
-        v = getattr(obj, name)
-        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-            raise ParameterError(f"{name} = {v!r} must be > 0")
+        check_positive(name, getattr(obj, name))
 
 
 @dataclass(frozen=True)

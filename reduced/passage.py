@@ -30,7 +30,7 @@ from typing import Callable, Optional, Sequence
 import numpy as np
 
 from .floquet import FloquetResult, OrbitFold, next_orbit, orbit_fold
-from .parameters import ParameterError, SystemParameters
+from .parameters import ParameterError, SystemParameters, check_positive
 
 __all__ = ["FoldNormalForm", "continue_orbit", "fold_normal_form", "slow_pair", "step_threshold"]
 
@@ -63,11 +63,6 @@ def _bisect(lost: Callable[[float], bool], hi: float, tol: float) -> float:
         else:
             lo = mid
     return hi
-
-
-def _check(name: str, value: float, unit: str) -> None:
-    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-        raise ParameterError(f"{name} = {value!r} {unit} must be a finite number > 0")
 
 
 @dataclass(frozen=True)
@@ -111,7 +106,7 @@ class FoldNormalForm:
 
     def time_scale(self, rate: float) -> float:
         """T = (A r)^(-1/5) [s] of a ramp of ``rate`` [Hz/s]."""
-        _check("rate", rate, "Hz/s")
+        check_positive("rate", rate, "Hz/s")
         return (self.unfolding * rate) ** -0.2
 
     def escape(self, freq_of_time: Callable[[float], float], t_end: float, *, freq_start: Optional[float] = None,
@@ -123,7 +118,7 @@ class FoldNormalForm:
         sees only its own frequencies."""
         from scipy.integrate import solve_ivp
 
-        _check("t_end", t_end, "s")
+        check_positive("t_end", t_end, "s")
         if not (math.isfinite(blow_up) and blow_up > 1.0):
             raise ParameterError(f"blow_up = {blow_up!r} must be a finite number > 1")
         f0 = freq_of_time(0.0) if freq_start is None else freq_start
@@ -161,8 +156,8 @@ class FoldNormalForm:
     def step_threshold(self, freq: float, *, seconds: float = 150.0, tol: float = 1e-5) -> float:
         """The smallest single step [Hz] from rest on the orbit at ``freq`` after which the normal form blows up
         within ``seconds`` (the counterpart of :func:`step_threshold`), to ``tol`` [Hz]."""
-        _check("seconds", seconds, "s")
-        _check("tol", tol, "Hz")
+        check_positive("seconds", seconds, "s")
+        check_positive("tol", tol, "Hz")
         span = self._delta(freq)
         if span <= 0:
             raise ParameterError(f"freq = {freq} Hz lies at or beyond the fold ({self.freq_fold:.5f} Hz)")
@@ -176,7 +171,7 @@ class FoldNormalForm:
         """The step frequency [Hz] of a staircase (``freqs``, ``step_seconds`` each, from rest on the first
         one's orbit) during which the normal form blows up; None if it never does."""
         vals = [float(v) for v in freqs]
-        _check("step_seconds", step_seconds, "s")
+        check_positive("step_seconds", step_seconds, "s")
         if not vals:
             raise ParameterError("freqs must hold at least one frequency")
 
@@ -193,8 +188,8 @@ def continue_orbit(params: SystemParameters, orbit: FloquetResult, freq: float, 
     ``orbit.freq``): steps of at most ``max_step`` [Hz], halved where :func:`reduced.floquet.next_orbit` finds
     none, which near a fold is where the orbit moves fastest. Raises ParameterError when the step falls below
     1e-5 Hz."""
-    _check("freq", freq, "Hz")
-    _check("max_step", max_step, "Hz")
+    check_positive("freq", freq, "Hz")
+    check_positive("max_step", max_step, "Hz")
     cur, step = orbit, min(0.002, max_step)
     sign = 1.0 if freq > orbit.freq else -1.0
     while sign * (freq - cur.freq) > 1e-9:
@@ -260,9 +255,9 @@ def step_threshold(params: SystemParameters, state, freq_stop: float, *, seconds
     z = np.asarray(getattr(state, "state", state), float)
     if z.shape != (4,) or not np.isfinite(z).all():
         raise ParameterError(f"state = {state!r} must be a finite tip state (x, y, vx, vy)")
-    _check("seconds", seconds, "s")
-    _check("tol", tol, "Hz")
-    _check("freq_stop", freq_stop, "Hz")
+    check_positive("seconds", seconds, "s")
+    check_positive("tol", tol, "Hz")
+    check_positive("freq_stop", freq_stop, "Hz")
     if freq_stop == params.freq:
         raise ParameterError(f"freq_stop = {freq_stop!r} Hz must differ from freq = {params.freq} Hz")
     span = abs(freq_stop - params.freq)

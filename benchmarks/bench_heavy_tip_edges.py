@@ -3,7 +3,8 @@
 The lumping study's edge run (``docs/studies/lumping_edges``: m_L = 303 g, protocol (ii) from 2.3 Hz) ran the
 chain at N = 80, h = 1e-4 s with one member per rod mass. ``bench_lower_edge_cause`` reran its lower edge at
 the cross-check's converged numerics (5 mm where the rod passes the exit, h = 5e-5 s) with one member each:
-1.10 Hz at gamma L = 2 g and 1.30 Hz at 134 g. This benchmark runs K members 1e-9 m apart per case and
+1.10 Hz at gamma L = 2 g and 1.30 Hz at 134 g. This benchmark runs K members 1e-9 m apart per case (gamma L = 2,
+67 and 134 g; 67 g is the lumping grid's own chain edge row, 1.40 / 3.20 Hz at N = 80) and
 direction, the chain from mass-continuation states (none is needed at 2 g), and sets them beside the
 reduced model's rules, each with the chain's damper (m_L + gamma L) and with its own.
 
@@ -18,7 +19,7 @@ from bench_lower_edge_cause import (CASES, DOWN, HERE, PROTOCOL, RULES, UP, engi
                                     reduced_run)
 from reduced.engine import MassContinuationStart
 
-HEAVY = ("heavy_tip_light_rod", "heavy_tip_heavy_rod")
+HEAVY = ("heavy_tip_light_rod", "heavy_tip_real_rod", "heavy_tip_heavy_rod")
 DIRECTIONS = {"down": DOWN, "up": UP}
 
 

@@ -62,6 +62,9 @@ CASES = {
                   "the weight law: a light rod weighing 132 g (tip model: lost after 0.745 m)"),
     "heavy_tip_light_rod": (get_preset("exp303", tip_mass=0.303, rod_mass=0.002, freq=2.3), CONVERGED,
                             "m_L = 303 g, gamma L = 2 g, from 2.3 Hz (the lumping run's 1.10 Hz at N = 80)"),
+    "heavy_tip_real_rod": (get_preset("exp303", tip_mass=0.303, rod_mass=0.067, freq=2.3), CONVERGED,
+                           "m_L = 303 g, gamma L = 67 g (exp303), from 2.3 Hz (the lumping run's 1.40 / 3.20 Hz "
+                           "at N = 80)"),
     "heavy_tip_heavy_rod": (get_preset("exp303", tip_mass=0.303, rod_mass=0.134, freq=2.3), CONVERGED,
                             "m_L = 303 g, gamma L = 134 g, from 2.3 Hz (the lumping run's 1.50 Hz at N = 80)"),
 }

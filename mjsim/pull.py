@@ -1,0 +1,224 @@
+r"""The exit's axial drag, measured by pulling the bent rod through the guide at a constant speed.
+
+The chain's exit force fitted along a sustained orbit (:func:`reduced.detent.fit_exit_force`) holds a part
+proportional to the sliding rate, -(d_0 + d_2 theta_L^2) d ell/dt, and that drag moves the reduced model's
+upper island edge most of the way to the chain's (README, "the exit's axial drag"). Fitted on a quasi-periodic
+trajectory it scatters by 20-50 % between starts 1 nm apart. This module measures the sliding drag alone,
+without the orbit: gravity and the drive off, a dead transverse load P on the tip, the rod's axial position
+prescribed through the equality ``rod_hold`` at a constant speed v out of the guide and then in through the
+same window of external lengths. The guide's axial contact force averaged over the window (whole cells, so
+the cell detent averages out) is F_out while ell grows and F_in while it shrinks; the static part is the
+same both ways (P sin theta_L, exact for any frictionless guide: ``mjsim.validation``), so
+
+    drag = (F_in - F_out) / (2 v)        [N s/m]
+
+is the axial force per unit sliding rate that the guide adds; what is even in v cancels. The static force is
+taken out sample by sample (F - P_eff sin theta_L, P_eff the tip load less the tip mass's lateral inertia), so
+that a tip still ringing from the start does not enter.
+
+The same pulls give an energy check of the measurement: with material damping in the hinges
+(``ModelSettings.hinge_damping`` c, each hinge's damper c k_j) the power the hinges dissipate,
+sum_j c k_j q_j'^2, is part of what the pull works against, so drag >= P_hinge / v^2, with equality
+where the contacts dissipate nothing.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Optional
+
+import mujoco
+import numpy as np
+
+from reduced.parameters import ParameterError, SystemParameters, check_positive
+from .builder import ModelSettings, build_model
+from .root import root_for
+from .simulation import Simulation
+
+__all__ = ["PullThrough", "exit_pull_through", "exit_ds_at"]
+
+#: Lateral damping ratio of the tip while the bent rod settles before a pull (switched off for the pull).
+SETTLE_ZETA = 0.5
+#: Rod length pulled before the measured window, so that the speed is steady there [m per m/s of speed].
+PRE_ROLL_TIME = 0.15
+#: Time over which the prescribed speed rises from 0 to v as a raised cosine [s]: about one period of the tip's
+#: lateral mode (2.5 Hz at ell = 0.44 m), so that the start hardly rings it.
+RAMP_TIME = 0.4
+
+
+@dataclass(frozen=True)
+class PullThrough:
+    """One pull-through measurement (SI units).
+
+    Attributes
+    ----------
+    ell : float
+        Centre of the measured window of external lengths [m].
+    window : float
+        Width of the window [m] (``cells`` whole cells of the exit's ds).
+    tip_force : float
+        Dead transverse tip load P [N].
+    speed : float
+        Sliding speed |d ell/dt| [m/s].
+    ds : float
+        The chain's segment length where the rod passes the exit [m].
+    force_out, force_in : float
+        Mean axial guide force on the rod over the window while ell grows / shrinks [N].
+    drag : float
+        The drag [N s/m]: the difference of the two directions' mean residual F - P_eff sin theta_L, over
+        2 speed (P_eff = P less the tip mass's lateral inertia, so that a ringing tip, whose load changes
+        the static force, does not enter).
+    drag_raw : float
+        (force_in - force_out) / (2 speed) [N s/m]: the same without the static force taken out.
+    theta_tip : float
+        Mean tip rotation theta_L over the window (both directions) [rad].
+    force_exact : float
+        Mean P_eff sin theta_L over the window (both directions) [N].
+    hinge_drag : float
+        Mean power the hinges' dampers dissipate over the window, over speed^2 [N s/m] (0 without hinge
+        damping).
+    speed_error : float
+        Largest relative deviation of the measured d ell/dt from the prescribed speed in the window [-].
+    """
+
+    ell: float
+    window: float
+    tip_force: float
+    speed: float
+    ds: float
+    force_out: float
+    force_in: float
+    drag: float
+    drag_raw: float
+    theta_tip: float
+    force_exact: float
+    hinge_drag: float
+    speed_error: float
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def exit_ds_at(params: SystemParameters, settings: ModelSettings, ell: float) -> float:
+    """The chain's segment length at the arc length that sits at the exit when the external length is ``ell`` [m]."""
+    from .builder import segment_lengths
+    seg = np.asarray(segment_lengths(params.rod_length, settings.n_segments, settings.fine_band,
+                                     settings.fine_factor))
+    edges = np.concatenate(([0.0], np.cumsum(seg)))
+    s = params.rod_length - ell
+    k = int(np.clip(np.searchsorted(edges, s, side="right") - 1, 0, len(seg) - 1))
+    return float(seg[k])
+
+
+def _pull(params: SystemParameters, settings: ModelSettings, ell_lo: float, ell_hi: float, tip_force: float,
+          velocity: float, settle_time: float, sample_every: int) -> dict:
+    """One pull through [ell_lo, ell_hi] at the signed ``velocity`` [m/s]; samples inside the window."""
+    pre = PRE_ROLL_TIME * abs(velocity) + 0.5 * RAMP_TIME * abs(velocity)
+    ell_start = ell_lo - pre if velocity > 0 else ell_hi + pre
+    # the rigid root stays below the exit over the whole pull
+    reach = abs(ell_hi - ell_lo) + 2.0 * pre + 0.05
+    st = root_for(settings.replace(root_inner_length=max(settings.root_inner_length or 0.0, reach)), params, ell_start)
+    built = build_model(params, st, ell=ell_start, hold=True)
+    sim = Simulation(built, damper=False, drive=False)
+    m, d, b = sim.m, sim.d, sim.built
+    eq = b.hold_equality
+    d.eq_active[eq] = 1
+    m.eq_data[eq, 0] = 0.0
+    h = m.opt.timestep
+    # settle the bent rod under P with a lateral tip damper (removed for the pull)
+    k_lat = 3.0 * params.bending_stiffness / ell_start ** 3
+    c_lat = 2.0 * SETTLE_ZETA * math.sqrt(k_lat * params.tip_mass)
+    n_settle = int(round(settle_time / h))
+    for _ in range(n_settle):
+        sim.tip_force = np.array([tip_force - c_lat * sim.observe_tip()["vx_tip"], 0.0, 0.0])
+        if not sim.step(1):
+            raise RuntimeError(f"the settling rod failed: {sim.failure}")
+    sim.tip_force = np.array([tip_force, 0.0, 0.0])
+    hinge_c = m.dof_damping[b.hinge_dof].copy()
+    t0 = d.time
+    rows = []
+    n = 0
+    last = None
+    t_end = (abs(ell_hi - ell_lo) + 2.0 * pre) / abs(velocity) + RAMP_TIME
+    while d.time - t0 < t_end:
+        t = d.time + h - t0
+        # prescribed axial position: the speed rises as a raised cosine over RAMP_TIME, then stays constant
+        q = velocity * (0.5 * t - RAMP_TIME / (2 * math.pi) * math.sin(math.pi * t / RAMP_TIME) if t < RAMP_TIME
+                        else t - 0.5 * RAMP_TIME)
+        m.eq_data[eq, 0] = q
+        if not sim.step(1):
+            raise RuntimeError(f"the pulled rod failed at ell = {sim.ell:.4f} m: {sim.failure}")
+        n += 1
+        if n % sample_every:
+            continue
+        ell = sim.ell
+        mujoco.mj_forward(m, d)
+        o = sim.observe()
+        # the tip's lateral load on the rod: P less the tip mass's inertia (the rod is quasi-static)
+        vx, tx = o["vx_tip"], d.time
+        p_eff = tip_force - (params.tip_mass * (vx - last[0]) / (tx - last[1]) if last is not None else 0.0)
+        last = (vx, tx)
+        if not (ell_lo <= ell <= ell_hi):
+            continue
+        qd = d.qvel[b.hinge_dof]
+        rows.append((ell, o["axial_contact_force"], o["theta_tip"], p_eff * math.sin(o["theta_tip"]),
+                     float(np.sum(hinge_c * qd * qd)), float(d.qvel[b.slide_dof])))
+    if len(rows) < 20:
+        raise RuntimeError(f"only {len(rows)} samples fell in the window [{ell_lo}, {ell_hi}] m")
+    a = np.array(rows)
+    order = np.argsort(a[:, 0])
+    a = a[order]
+    grid = np.linspace(ell_lo, ell_hi, 4 * len(a) + 1)
+    # spatial means over the window (the samples are uniform in time, hence in ell at a steady speed)
+    mean = lambda col: float(np.trapezoid(np.interp(grid, a[:, 0], a[:, col]), grid) / (ell_hi - ell_lo))
+    return {"force": mean(1), "theta": mean(2), "exact": mean(3), "residual": mean(1) - mean(3), "hinge_power": mean(4),
+            "speed_error": float(np.max(np.abs(a[:, 5] / velocity - 1.0)))}
+
+
+def exit_pull_through(params: SystemParameters, settings: ModelSettings, ell: float, tip_force: float,
+                      speed: float, *, cells: int = 4, settle_time: float = 1.5,
+                      sample_every: int = 4) -> PullThrough:
+    """Pull the bent rod out of and back into the guide through ``cells`` cells around ``ell`` (module doc).
+
+    Parameters
+    ----------
+    params : SystemParameters
+        The rod (its gravity, drive and tip damper are switched off here).
+    settings : ModelSettings
+        The chain's numerics and guide, as in a run.
+    ell : float
+        Centre of the window of external lengths [m], in [0.2, L - 0.15].
+    tip_force : float
+        Dead transverse tip load P [N], in (0, 50].
+    speed : float
+        Sliding speed [m/s], in (0, 1].
+    cells : int
+        Width of the window in cells of the exit's ds (at least 1).
+    settle_time : float
+        Time the bent rod settles at each start before it is pulled [s].
+    sample_every : int
+        Steps between samples.
+    """
+    check_positive("tip_force", tip_force, "N")
+    check_positive("speed", speed, "m/s")
+    check_positive("settle_time", settle_time, "s")
+    if not tip_force <= 50.0:
+        raise ParameterError(f"tip_force = {tip_force!r} N must lie in (0, 50] N")
+    if not speed <= 1.0:
+        raise ParameterError(f"speed = {speed!r} m/s must lie in (0, 1] m/s")
+    if not (isinstance(cells, int) and cells >= 1):
+        raise ParameterError(f"cells = {cells!r} must be an integer >= 1")
+    if not (math.isfinite(ell) and 0.2 <= ell <= params.rod_length - 0.15):
+        raise ParameterError(f"ell = {ell!r} m must lie in [0.2, {params.rod_length - 0.15:.3f}] m (L - 0.15 m)")
+    p = params.replace(gravity=0.0, u_amp=0.0, zeta=0.0)
+    ds = exit_ds_at(p, settings, ell)
+    lo, hi = ell - 0.5 * cells * ds, ell + 0.5 * cells * ds
+    out = _pull(p, settings, lo, hi, tip_force, +speed, settle_time, sample_every)
+    back = _pull(p, settings, lo, hi, tip_force, -speed, settle_time, sample_every)
+    return PullThrough(ell=ell, window=hi - lo, tip_force=tip_force, speed=speed, ds=ds,
+                       force_out=out["force"], force_in=back["force"],
+                       drag=(back["residual"] - out["residual"]) / (2.0 * speed),
+                       drag_raw=(back["force"] - out["force"]) / (2.0 * speed),
+                       theta_tip=0.5 * (out["theta"] + back["theta"]), force_exact=0.5 * (out["exact"] + back["exact"]),
+                       hinge_drag=0.5 * (out["hinge_power"] + back["hinge_power"]) / speed ** 2,
+                       speed_error=max(out["speed_error"], back["speed_error"]))

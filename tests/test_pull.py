@@ -1,0 +1,56 @@
+"""The exit's sliding drag by pull-through (mjsim.pull): the static force, the energy identity, bad input."""
+import pytest
+
+from mjsim.builder import ModelSettings
+from mjsim.pull import exit_pull_through, exit_ds_at
+from reduced.parameters import ParameterError, get_preset
+
+LIGHT = get_preset("B", tip_mass=0.195, rod_mass=0.002)
+COARSE = ModelSettings(n_segments=80, timestep=1e-4)
+KW = dict(cells=2, settle_time=0.5)
+
+
+@pytest.fixture(scope="module")
+def pulls():
+    """The coarse chain pulled at 0.1 m/s under P = 4 N, without and with hinge damping c = 2e-4 s."""
+    r0 = exit_pull_through(LIGHT, COARSE, 0.44, 4.0, 0.1, **KW)
+    rc = exit_pull_through(LIGHT, COARSE.replace(hinge_damping=2e-4), 0.44, 4.0, 0.1, **KW)
+    return r0, rc
+
+
+def test_pull_keeps_the_static_force(pulls):
+    # the mean of the two directions is the static force P sin theta_L of any frictionless guide; 1 %: the cell
+    # average of the 10 mm chain's detent is within 0.2 % of it statically, and drag * v is ~1 % of it here
+    r0, _ = pulls
+    assert r0.ds == pytest.approx(0.01)
+    assert 0.5 * (r0.force_out + r0.force_in) == pytest.approx(r0.force_exact, rel=0.01)
+    assert r0.force_in > r0.force_out          # the guide resists sliding both ways
+    assert r0.hinge_drag == 0.0
+    assert r0.speed_error < 0.05               # the equality follows the prescribed speed
+
+
+def test_hinge_damping_adds_the_power_it_dissipates(pulls):
+    # energy: the pull's extra work per unit length is what the hinge dampers dissipate, sum c k q'^2 / v^2;
+    # 20 %: the contacts' own dissipation changes a little with the damped rod (added / hinge drag measured 0.88
+    # here, 0.93-0.97 over 8 cells in benchmarks/bench_pull_through.txt)
+    r0, rc = pulls
+    assert rc.hinge_drag > 0.02
+    assert rc.drag - r0.drag == pytest.approx(rc.hinge_drag, rel=0.2)
+
+
+def test_exit_ds_follows_the_band():
+    st = ModelSettings(n_segments=80, fine_band=(0.28, 0.75), fine_factor=2)
+    assert exit_ds_at(LIGHT, st, 0.44) == pytest.approx(0.005)
+    assert exit_ds_at(LIGHT, COARSE, 0.44) == pytest.approx(0.01)
+
+
+@pytest.mark.parametrize("kw, name", [
+    (dict(tip_force=-1.0), "tip_force"), (dict(tip_force=80.0), "tip_force"), (dict(speed=0.0), "speed"),
+    (dict(speed=3.0), "speed"), (dict(ell=0.7), "ell"), (dict(cells=0), "cells"), (dict(settle_time=0.0), "settle_time"),
+])
+def test_bad_input_names_the_parameter(kw, name):
+    args = dict(ell=0.44, tip_force=4.0, speed=0.05)
+    args.update(kw)
+    ell, P, v = args.pop("ell"), args.pop("tip_force"), args.pop("speed")
+    with pytest.raises(ParameterError, match=name):
+        exit_pull_through(LIGHT, COARSE, ell, P, v, **args)

@@ -47,6 +47,10 @@ CASES = {
     "graded2_h5e-5": (0.005, {"fine_band": BAND, "timestep": 5e-5}, "bench_edge_conv_graded2_h5e-5"),
     "graded2_h5e-5_tc1e-4": (0.005, {"fine_band": BAND, "timestep": 5e-5, "guide_solref": (1e-4, 1.0)},
                              "bench_edge_conv_graded2_h5e-5_tc1e-4"),
+    # the stiffest contact MuJoCo allows at h = 2.5e-5 s (time constant 2 h), where the pulled sliding drag is
+    # 0.067 N s/m at theta_L = 0.14 rad against 0.178 at the default contact (bench_pull_through.txt)
+    "graded2_h2.5e-5_tc5e-5": (0.005, {"fine_band": BAND, "timestep": 2.5e-5, "guide_solref": (5e-5, 1.0)},
+                               "bench_edge_conv_graded2_h2.5e-5_tc5e-5"),
 }
 
 

@@ -516,13 +516,20 @@ def cmd_crosscheck(args) -> int:
         over["fine_band"] = None if args.fine_band.strip().lower() == "none" else _fine_band(args.fine_band)
     if args.no_real_rod:
         over["real_rod"] = False
+    if args.pull_ells is not None:
+        text = args.pull_ells.strip().lower()
+        try:
+            over["pull_ells"] = () if text == "none" else tuple(float(x) for x in text.split(","))
+        except ValueError:
+            raise CLIError(f"--pull-ells = {args.pull_ells!r} must be lengths in m separated by commas, or 'none'")
     _rule_damper_over(args, over)
     try:
         cfg = CrosscheckConfig.quick_config(**over) if args.quick else CrosscheckConfig(**over)
         cfg.mujoco()
     except ParameterError as e:
         raise CLIError(str(e).replace("n_segments", "--n-segments").replace("timestep", "--timestep")
-                       .replace("fine_band", "--fine-band").replace("ensemble", "--ensemble"))
+                       .replace("fine_band", "--fine-band").replace("ensemble", "--ensemble")
+                       .replace("pull_ells", "--pull-ells"))
     summary = run_crosscheck(cfg, out, progress=_show(args), report_only=args.report_only, **ex)
     lr = summary["light_rod"]
     lines = []
@@ -972,6 +979,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="MuJoCo graded chain: the rod that passes the exit while ell [m] is in this band gets "
                         "segments of ds / 2 (default 0.28,0.75; quick none); 'none': uniform")
     x.add_argument("--no-real-rod", action="store_true", help="light rod only")
+    x.add_argument("--pull-ells", metavar="ELL[,ELL...]|none",
+                   help="external lengths [m] at which the chain's sliding drag is measured by pulling the bent rod "
+                        "through the guide (default 0.44,0.65; quick 0.44); 'none': no pulls")
     _add_rule_damper(x)
     x.add_argument("--report-only", action="store_true",
                    help="run nothing: write the report from the tasks --out already holds (a study in progress)")

@@ -78,6 +78,9 @@ CONVERGED_TIMESTEP = 5e-5
 #: shortest sustained ell near its upper edge to above its longest near the lower edge.
 CONVERGED_FINE_BAND = (0.28, 0.75)
 
+#: External length [m] at which ``CrosscheckConfig.pull_loads`` are given (the 2.5 Hz orbit's mean ell).
+PULL_REFERENCE_ELL = 0.44
+
 #: Seconds the exit-force fit leaves out at the start of its run (the start's transient) [s].
 EXIT_FIT_SKIP = 2.0
 #: Samples per period of the exit-force runs: the fit differentiates the tip velocity (~100 or more needed).
@@ -149,6 +152,19 @@ class CrosscheckConfig:
         0: none.
     exit_fit_seconds : float
         Length of that run [s] (the fit leaves out its first 2 s).
+    pull_ells : tuple of float
+        External lengths [m] at which the chain's sliding drag is measured by pulling the bent light rod
+        through the guide (:func:`mjsim.pull.exit_pull_through`); empty: none.
+    pull_loads : tuple of float
+        Dead tip loads P [N] of those pulls at ell = PULL_REFERENCE_ELL, scaled as (PULL_REFERENCE_ELL / ell)^2
+        at the other lengths (the elastica's theta_L depends on P ell^2 / B only, so every length sees the
+        same tip rotations); at least two, for the fit d_0 + d_2 theta_L^2.
+    pull_speed : float
+        Sliding speed of the pulls [m/s].
+    pull_cells : int
+        Width of each pull's window in cells of the exit's ds.
+    pull_settle_seconds : float
+        Time the bent rod settles under its load before each pull [s].
     quick : bool
         Marks a quick (not converged) run in the report.
     """
@@ -191,6 +207,11 @@ class CrosscheckConfig:
     ringdown_seconds: float = 80.0
     exit_fit_freq: float = 2.25
     exit_fit_seconds: float = 30.0
+    pull_ells: tuple = (0.44, 0.65)
+    pull_loads: tuple = (2.0, 4.0, 7.0)
+    pull_speed: float = 0.05
+    pull_cells: int = 8
+    pull_settle_seconds: float = 1.5
     quick: bool = False
 
     def __post_init__(self) -> None:
@@ -217,6 +238,18 @@ class CrosscheckConfig:
                                        and self.exit_fit_seconds - EXIT_FIT_SKIP >= 4.0 / self.exit_fit_freq):
             raise ParameterError(f"exit_fit_seconds = {self.exit_fit_seconds!r} s must exceed the fit's skipped "
                                  f"{EXIT_FIT_SKIP} s by at least 4 periods at {self.exit_fit_freq} Hz")
+        if self.pull_ells:
+            L = self.light_params().rod_length
+            if not all(math.isfinite(e) and 0.2 <= e <= L - 0.15 for e in self.pull_ells):
+                raise ParameterError(f"pull_ells = {self.pull_ells!r} m must lie in [0.2, {L - 0.15:.3f}] m")
+            if not (len(self.pull_loads) >= 2 and all(math.isfinite(P) and 0.0 < P <= 20.0 for P in self.pull_loads)):
+                raise ParameterError(f"pull_loads = {self.pull_loads!r} N must name at least two loads in (0, 20] N")
+            if not (math.isfinite(self.pull_speed) and 0.0 < self.pull_speed <= 1.0):
+                raise ParameterError(f"pull_speed = {self.pull_speed!r} m/s must lie in (0, 1] m/s")
+            if not (isinstance(self.pull_cells, int) and 1 <= self.pull_cells <= 64):
+                raise ParameterError(f"pull_cells = {self.pull_cells!r} must be an integer in [1, 64]")
+            if not (math.isfinite(self.pull_settle_seconds) and 0.0 < self.pull_settle_seconds <= 60.0):
+                raise ParameterError(f"pull_settle_seconds = {self.pull_settle_seconds!r} s must lie in (0, 60] s")
         self.model_settings()          # the chain's numerics (N, h, band) checked where they are set
         for f in self.ringdown_freqs:
             if not self.ringdown_seconds * f >= 92:
@@ -232,7 +265,8 @@ class CrosscheckConfig:
                     height_freqs=(2.0, 2.5, 3.0), real_freqs=(2.5,), height_seconds=8.0, average_periods=16,
                     freq_step=0.1, step_seconds=4.0, hold_seconds=8.0, ensemble=2, reduced_ensemble=1,
                     budget_ds=False, real_edges=False, lumpings=("paper", "rayleigh", "elastica", "none"),
-                    mass_settle_seconds=4.0, detent_phases=4, audit_periods=0, ringdown_freqs=(), quick=True)
+                    mass_settle_seconds=4.0, detent_phases=4, audit_periods=0, ringdown_freqs=(), pull_ells=(0.44,),
+                    pull_cells=2, quick=True)
         base.update(over)
         return cls(**base)
 
@@ -276,6 +310,10 @@ class CrosscheckConfig:
         g = self.mujoco().model_settings().guide
         return Flare(g.flare_radius, g.flare_height) if g.flare_radius > 0 and g.exit_shape == "ellipsoid" else None
 
+    def pull_load(self, ell: float, load: float) -> float:
+        """The pull's tip load at ``ell`` for the load ``load`` given at PULL_REFERENCE_ELL [N]."""
+        return round(load * (PULL_REFERENCE_ELL / ell) ** 2, 6)
+
     def protocol_kw(self, direction: str) -> dict:
         stop = self.freq_up_stop if direction == "up" else self.freq_down_stop
         return dict(freq_stop=stop, freq_step=self.freq_step, step_seconds=self.step_seconds,
@@ -298,14 +336,20 @@ class CrosscheckConfig:
         # the tasks that hold the config run the chain, which the rules' damper does not touch; the rules'
         # tasks carry it in their params (``record`` keeps it for the report)
         d.pop("rule_damper")
+        # nor the pulls, whose tasks carry their own arguments
+        for name in PULL_FIELDS:
+            d.pop(name)
         return d
 
     def record(self) -> dict:
-        """The fields as the report's ``crosscheck.json`` states them: :meth:`to_dict` and the rules' damper."""
-        return {**self.to_dict(), "rule_damper": self.rule_damper}
+        """The fields as the report's ``crosscheck.json`` states them: :meth:`to_dict`, the rules' damper and the
+        pulls."""
+        return {**self.to_dict(), "rule_damper": self.rule_damper, **{n: getattr(self, n) for n in PULL_FIELDS}}
 
 
 _FIELD_DEFAULTS = {f.name: f.default for f in dataclasses.fields(CrosscheckConfig)}
+#: the pull-through's fields (left out of the record that task fingerprints hold)
+PULL_FIELDS = ("pull_ells", "pull_loads", "pull_speed", "pull_cells", "pull_settle_seconds")
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -370,6 +414,30 @@ def continuation_task(params: SystemParameters, engine: MujocoEngine, start: Mas
 # the study
 # ---------------------------------------------------------------------------------------------------
 
+def pull_task(params: SystemParameters, settings: ModelSettings, ell: float, tip_force: float, speed: float,
+              cells: int, settle_time: float) -> dict:
+    """The chain's sliding drag at ``ell`` under the tip load ``tip_force`` (:func:`mjsim.pull.exit_pull_through`)."""
+    from .pull import exit_pull_through
+    return exit_pull_through(params, settings, ell, tip_force, speed, cells=cells, settle_time=settle_time).to_dict()
+
+
+def pulled_drags(cfg: CrosscheckConfig, outcomes: dict) -> dict:
+    """{ell: {'drag': d_0, 'drag_theta2': d_2, 'points': [(theta_L, drag), ...]}} from the stored pulls: the
+    chain's sliding drag fitted as d_0 + d_2 theta_L^2 over the loads at each length (two loads or more)."""
+    out = {}
+    for ell in cfg.pull_ells:
+        pts = []
+        for load in cfg.pull_loads:
+            o = outcomes.get(f"light-pull-mujoco-{ell:.3f}-{cfg.pull_load(ell, load):g}")
+            if o is not None and o.status == "done":
+                pts.append((o.value["theta_tip"], o.value["drag"]))
+        if len(pts) >= 2:
+            th, dr = np.array(pts).T
+            d2, d0 = np.polyfit(th ** 2, dr, 1)
+            out[ell] = {"drag": float(d0), "drag_theta2": float(d2), "points": [list(map(float, q)) for q in pts]}
+    return out
+
+
 def _fkey(f: float) -> str:
     return f"{f:.2f}"
 
@@ -417,6 +485,12 @@ def light_tasks(cfg: CrosscheckConfig) -> tuple[list, dict]:
             tasks.append(Task(f"light-exit-{eng.name}-{_fkey(f)}", "reduced.tasks:exit_force",
                               dict(engine=eng, params=p.replace(freq=f), duration=cfg.exit_fit_seconds, ds=ds,
                                    flare=fl, skip=EXIT_FIT_SKIP, label="light")))
+    for ell in cfg.pull_ells:
+        for load in cfg.pull_loads:
+            P = cfg.pull_load(ell, load)
+            tasks.append(Task(f"light-pull-mujoco-{ell:.3f}-{P:g}", "mjsim.crosscheck:pull_task",
+                              dict(params=p, settings=cfg.model_settings(), ell=ell, tip_force=P, speed=cfg.pull_speed,
+                                   cells=cfg.pull_cells, settle_time=cfg.pull_settle_seconds)))
     for direction in ("up", "down"):
         for eng, k_max, over in ((red, cfg.reduced_ensemble, "start"), (mj, cfg.ensemble, cfg.ensemble_over)):
             for k, (e, s) in enumerate(members(eng, OrbitStart(), k_max, over, PERTURBATION)):
@@ -669,33 +743,40 @@ def exit_drag_edges(cfg: CrosscheckConfig, outcomes: dict) -> Optional[dict]:
     with the flare and that exit runs protocol (ii) up and down from the same orbit as the cross-check's
     reduced members, and its modulation pair is followed up from ``exit_fit_freq`` (Neimark-Sacker point).
     Models: the flare alone (the reference), the chain's fitted drag alone, its fitted drag with the fitted
-    cell ripple (the reduced model's own fit, the null control, is reported but adds no rows). Nothing is fitted to an edge. None where no fit is stored.
+    cell ripple (the reduced model's own fit, the null control, is reported but adds no rows), and the sliding
+    drag measured by pulling the bent rod through the chain's guide at each of ``pull_ells``
+    (:func:`pulled_drags`; no orbit in it). Nothing is fitted to an edge. None where neither a fit nor pulls
+    are stored.
 
     Returns
     -------
-    dict with ``fits`` ({engine: the fit's scalars}) and ``rows`` (one per model: source engine, model,
-    drag [N s/m], drag_theta2 [N s/(m rad^2)], up/down f_cr [Hz] and outcomes, Neimark-Sacker [Hz]).
+    dict with ``fits`` ({engine: the fit's scalars}), ``pulls`` (:func:`pulled_drags`, keys as strings) and
+    ``rows`` (one per model: source engine, model, drag [N s/m], drag_theta2 [N s/(m rad^2)], up/down f_cr [Hz]
+    and outcomes, Neimark-Sacker [Hz]).
     """
     from reduced.detent import ExitForceFit
     from reduced.floquet import floquet_scan, neimark_sacker_status
     from reduced.sweep import frequency_grid, frequency_protocol
 
-    if not cfg.exit_fit_freq:
-        return None
     fits = {}
-    for eng in ("reduced", "mujoco"):
+    for eng in ("reduced", "mujoco") if cfg.exit_fit_freq else ():
         o = outcomes.get(f"light-exit-{eng}-{_fkey(cfg.exit_fit_freq)}")
         if o is not None and o.status == "done" and o.value and o.value.get("fit"):
             fits[eng] = ExitForceFit.from_dict(o.value["fit"])
-    if not fits:
+    pulls = pulled_drags(cfg, outcomes)
+    if not fits and not pulls:
         return None
     fl, p = cfg.flare(), cfg.light_params()
-    grid = frequency_grid(min(cfg.exit_fit_freq, cfg.protocol_freq), cfg.freq_up_stop, max(cfg.freq_step, 0.05))
+    grid = frequency_grid(min(cfg.exit_fit_freq or cfg.protocol_freq, cfg.protocol_freq, 2.0), cfg.freq_up_stop,
+                          max(cfg.freq_step, 0.05))
     models = [("reduced", "flare alone", None)]
     if "mujoco" in fits:            # the reduced model's own fit, the null control, is reported but adds no rows
         det = fits["mujoco"].detent()
         models += [("mujoco", "flare + fitted drag", dataclasses.replace(det, scale=0.0)),
                    ("mujoco", "flare + fitted drag and ripple", det)]
+    for ell, pd in pulls.items():
+        models.append(("mujoco", f"flare + pulled drag (ell = {ell:g} m)",
+                       Detent(scale=0.0, drag=max(pd["drag"], 0.0), drag_theta2=pd["drag_theta2"])))
     rows = []
     for source, model, det in models:
         row = {"source": source, "model": model, "drag": 0.0 if det is None else det.drag,
@@ -712,6 +793,7 @@ def exit_drag_edges(cfg: CrosscheckConfig, outcomes: dict) -> Optional[dict]:
             row.update(neimark_sacker=None, scan=f"Newton failed ({e})")
         rows.append(row)
     return {"fit_freq": cfg.exit_fit_freq, "fit_seconds": cfg.exit_fit_seconds, "rows": rows,
+            "pulls": {f"{ell:g}": pd for ell, pd in pulls.items()}, "pull_speed": cfg.pull_speed,
             "fits": {eng: {k: v for k, v in f.to_dict().items() if isinstance(v, (int, float))} | {
                 "amplitude": list(f.amplitude)} for eng, f in fits.items()}}
 

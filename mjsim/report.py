@@ -5,7 +5,8 @@ Figures (PNG, SI units on the axes):
 * ``heights.png``: ell_mean with ell_min/ell_max bars against bar f for every engine and lumping rule, with
   the asymptotic ell_m^+- and ell_c; light rod and real rod;
 * ``edges.png``: the island's edges under protocol (ii), each member a dot, the median a bar; the reduced
-  model with the exit fitted on the chain (:func:`mjsim.crosscheck.exit_drag_edges`) as diamonds;
+  model with the exit measured on the chain (:func:`mjsim.crosscheck.exit_drag_edges`: fitted on its orbit as
+  diamonds, pulled through its guide as squares);
 * ``ell_t.png``: ell(t) of both engines from the same start at ``protocol_freq``;
 * ``eshelby.png``: the chain's measured axial contact force against M^2/(2B) from its own exit moment.
 """
@@ -164,8 +165,10 @@ def _figures(cfg, out, outcomes, light, real, edges_light, real_edges, exit_drag
             if name == "light" and exit_drag:
                 for r in exit_drag["rows"]:
                     if r["source"] == "mujoco" and r.get(direction) is not None:
-                        ax.plot([r[direction]], [y], "D", color="tab:olive", ms=6)
-                        labels.append(f"light {direction}: reduced, {r['model']} (chain's fit)")
+                        pulled = "pulled" in r["model"]
+                        ax.plot([r[direction]], [y], "s" if pulled else "D", color="tab:purple" if pulled else "tab:olive",
+                                ms=6)
+                        labels.append(f"light {direction}: reduced, {r['model']} (measured on the chain)")
                         y += 1
     ax.set_yticks(range(len(labels))); ax.set_yticklabels(labels, fontsize=7)
     ax.set_xlabel("f_cr: frequency in force at injection [Hz]")
@@ -215,25 +218,39 @@ def _edge_table(L: list, edges: dict, who_title: str) -> None:
 
 
 def _exit_drag_section(L: list, xd, edges: dict) -> None:
-    """The reduced model with the exit measured on each engine's own trajectory, beside the chain's edges."""
+    """The reduced model with the exit measured on the chain (fitted on its orbit, and pulled through its
+    guide), beside the chain's edges."""
     if not xd:
         return
-    L.append("### What the chain's exit adds: the reduced model with the exit force fitted on the chain\n")
-    L.append(f"The axial force each engine's tip feels beyond the reduced model's (with the flare) is fitted on "
-             f"{xd['fit_seconds']:g} s of its own run at {xd['fit_freq']:g} Hz from the ringdown's start "
-             "(`reduced.detent.fit_exit_force`): a smooth part, a cell ripple and a drag −(d₀ + d₂θ_L²)ℓ'. "
-             "The reduced model with the flare and that fitted exit then runs the same protocols; nothing in it "
-             "is fitted to an edge. The fit on the reduced model's own run is the null control: its drag should "
-             "be ~0. One fit is one sample of a quasi-periodic trajectory: on the 5 mm chain, fits from starts 1 nm "
-             "apart scatter by 20-50 % in d₀, well beyond the quoted standard error "
-             "(`benchmarks/bench_exit_drag_freq.txt`).\n")
-    L.append("| fitted on | drag d₀ [N s/m] | d₂ [N s/(m rad²)] | ripple / M²/(2B), upper quartile | residual rms [N] |")
-    L.append("|---|---|---|---|---|")
-    for eng, f in xd["fits"].items():
-        L.append(f"| {eng} | {f['drag']:.4f} ± {f['drag_error']:.4f} | {f['drag_theta2']:+.3f} ± "
-                 f"{f['drag_theta2_error']:.3f} | {f['amplitude'][-1]:.4f} | {f['residual_rms']:.4f} |")
-    L.append("")
-    L.append("| reduced model | exit fitted on | down f_cr [Hz] | up f_cr [Hz] | Neimark-Sacker [Hz] |")
+    L.append("### What the chain's exit adds: the reduced model with the exit measured on the chain\n")
+    if xd["fits"]:
+        L.append(f"The axial force each engine's tip feels beyond the reduced model's (with the flare) is fitted on "
+                 f"{xd['fit_seconds']:g} s of its own run at {xd['fit_freq']:g} Hz from the ringdown's start "
+                 "(`reduced.detent.fit_exit_force`): a smooth part, a cell ripple and a drag −(d₀ + d₂θ_L²)ℓ'. "
+                 "The reduced model with the flare and that fitted exit then runs the same protocols; nothing in it "
+                 "is fitted to an edge. The fit on the reduced model's own run is the null control: its drag should "
+                 "be ~0. One fit is one sample of a quasi-periodic trajectory: on the 5 mm chain, fits from starts 1 nm "
+                 "apart scatter by 20-50 % in d₀, well beyond the quoted standard error "
+                 "(`benchmarks/bench_exit_drag_freq.txt`).\n")
+        L.append("| fitted on | drag d₀ [N s/m] | d₂ [N s/(m rad²)] | ripple / M²/(2B), upper quartile | residual rms [N] |")
+        L.append("|---|---|---|---|---|")
+        for eng, f in xd["fits"].items():
+            L.append(f"| {eng} | {f['drag']:.4f} ± {f['drag_error']:.4f} | {f['drag_theta2']:+.3f} ± "
+                     f"{f['drag_theta2_error']:.3f} | {f['amplitude'][-1]:.4f} | {f['residual_rms']:.4f} |")
+        L.append("")
+    if xd.get("pulls"):
+        L.append(f"The chain's sliding drag measured without an orbit (`mjsim.pull`): the bent light rod, drive and "
+                 f"gravity off, under a dead tip load, is pulled out of the guide and back in at "
+                 f"{xd['pull_speed']:g} m/s through whole cells; the difference of the guide's axial force between "
+                 "the two directions (the static force P sin θ_L taken out sample by sample) over twice the speed "
+                 "is the drag, fitted as d₀ + d₂θ_L² over the loads at each length.\n")
+        L.append("| ℓ [m] | (θ_L [rad], drag [N s/m]) | d₀ [N s/m] | d₂ [N s/(m rad²)] |")
+        L.append("|---|---|---|---|")
+        for ell, pd in xd["pulls"].items():
+            pts = ", ".join(f"({t:.3f}, {d:.4f})" for t, d in pd["points"])
+            L.append(f"| {ell} | {pts} | {pd['drag']:.4f} | {pd['drag_theta2']:+.4f} |")
+        L.append("")
+    L.append("| reduced model | exit measured on | down f_cr [Hz] | up f_cr [Hz] | Neimark-Sacker [Hz] |")
     L.append("|---|---|---|---|---|")
     for r in xd["rows"]:
         src = "–" if r["model"] == "flare alone" else r["source"]
@@ -243,11 +260,15 @@ def _exit_drag_section(L: list, xd, edges: dict) -> None:
     L.append("")
     for direction in ("down", "up"):
         dm = edges.get(direction, {}).get("mujoco")
-        drag = [r for r in xd["rows"] if r["source"] == "mujoco" and r["model"] == "flare + fitted drag"]
-        if dm and dm["median"] is not None and drag and drag[0][direction] is not None:
-            v = drag[0][direction]
-            L.append(f"* {direction}: the reduced model with the flare and the chain's fitted drag loses the rod at "
-                     f"{v:.2f} Hz against the chain's median {dm['median']:.2f} Hz ({v - dm['median']:+.2f} Hz, "
+        if not (dm and dm["median"] is not None):
+            continue
+        for r in xd["rows"]:
+            if r["source"] != "mujoco" or "ripple" in r["model"] or r[direction] is None:
+                continue
+            v = r[direction]
+            L.append(f"* {direction}: the reduced model with the {r['model'].replace('flare + ', 'flare and the ')} "
+                     f"loses the rod at {v:.2f} Hz ({r[direction + '_outcome']}) against the chain's median "
+                     f"{dm['median']:.2f} Hz ({v - dm['median']:+.2f} Hz, "
                      f"{'within' if abs(v - dm['median']) <= 0.1 + 1e-9 else 'outside'} 0.1 Hz).")
     L.append("")
 

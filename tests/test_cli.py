@@ -79,6 +79,8 @@ def test_overrides_reach_the_parameters(capsys):
     ("run --engine mujoco --hinge-shift 1 --duration 1", "--hinge-shift"),
     ("crosscheck --fine-band 0.7,0.3 --out /tmp/sleeve_x", "--fine-band"),
     ("crosscheck --fine-band wide --out /tmp/sleeve_x", "--fine-band"),
+    ("crosscheck --pull-ells 0.1 --out /tmp/sleeve_x", "--pull-ells"),
+    ("crosscheck --pull-ells 0.4,x --out /tmp/sleeve_x", "--pull-ells"),
     ("crosscheck --rule-damper lateral --out /tmp/sleeve_x", "--rule-damper"),
     ("protocol frequency --freq-stop 3 --ensemble 2 --ensemble-over hinge-phase --out /tmp/sleeve_x", "--engine mujoco"),
     ("run --engine mujoco --hinge-shift 0.5 --ensemble 2 --ensemble-over hinge-phase --out /tmp/sleeve_x",

@@ -15,7 +15,8 @@ TINY = dict(height_freqs=(2.5,), real_freqs=(2.5,), height_seconds=0.8, average_
             step_seconds=0.4, freq_step=0.5, freq_up_stop=3.6, freq_down_stop=1.4, ensemble=1, reduced_ensemble=1,
             budget_ds=False, real_rod=True, real_edges=False, real_tip_mass=0.191, real_rod_mass=0.006,
             mass_step=0.004, mass_settle_seconds=0.8, lumpings=("paper", "rayleigh"), ringdown_freqs=(),
-            exit_fit_seconds=4.0, quick=True)
+            exit_fit_seconds=4.0, pull_ells=(0.44,), pull_loads=(2.0, 4.0), pull_cells=1,
+            pull_settle_seconds=0.3, quick=True)
 
 
 def test_crosscheck_smoke(tmp_path, monkeypatch):
@@ -40,8 +41,12 @@ def test_crosscheck_smoke(tmp_path, monkeypatch):
     xd = s["light_rod"]["exit_drag"]
     assert set(xd["fits"]) == {"reduced", "mujoco"}
     assert abs(xd["fits"]["reduced"]["drag"]) < 1e-3      # the null control: the reduced model's own exit
-    assert [r["model"] for r in xd["rows"]] == ["flare alone", "flare + fitted drag", "flare + fitted drag and ripple"]
-    assert "fitted on the chain" in (out / "report.md").read_text()
+    assert [r["model"] for r in xd["rows"]] == ["flare alone", "flare + fitted drag", "flare + fitted drag and ripple",
+                                                "flare + pulled drag (ell = 0.44 m)"]
+    pd = xd["pulls"]["0.44"]
+    assert len(pd["points"]) == 2 and all(d > 0 for _, d in pd["points"])   # the guide resists sliding
+    assert "measured on the chain" in (out / "report.md").read_text()
+    assert "pulled out of the guide" in (out / "report.md").read_text()
     cont = s["real_rod"]["mass_continuation"]["real-continuation-mujoco-k0"]
     assert cont["ok"] is True and cont["steps"] == 2      # 2 g -> 6 g in one 4 g step, after the light start
     real = s["real_rod"]["heights"]["2.50"]

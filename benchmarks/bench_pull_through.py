@@ -20,7 +20,8 @@ passes the exit, h = 5e-5 s) and on the coarse default (N = 80, h = 1e-4 s):
    constant, damping ratio) sets the contact's stiffness k ~ 1 / (tc dr)^2 and damping b ~ 1 / tc, and h.
 
 Run: ``python benchmarks/bench_pull_through.py`` (sections 1-4; output benchmarks/bench_pull_through.txt) and
-``python benchmarks/bench_pull_through.py --contacts`` (section 5; benchmarks/bench_pull_through_contacts.txt).
+``python benchmarks/bench_pull_through.py --contacts`` (section 5; benchmarks/bench_pull_through_contacts.txt),
+then ``--predict`` (the reduced model with each contact's law; benchmarks/bench_pull_through_predictions.txt).
 """
 import sys
 import time
@@ -169,8 +170,33 @@ def contacts() -> list:
     return lines
 
 
+def predictions() -> list:
+    """Section 6 (``--predict``): the reduced model with the flare and each contact's law from
+    bench_pull_through_contacts.txt (its d_0, d_2 columns): Neimark-Sacker point and protocol (ii) edges."""
+    lines = ["the reduced model (light rod, flare) with each contact's pulled drag law from "
+             "bench_pull_through_contacts.txt; protocol (ii) from the 2.5 Hz orbit (60 s hold, 0.05 Hz per 15 s)",
+             "| contact | d_0 [N s/m] | d_2 [N s/(m rad^2)] | Neimark-Sacker [Hz] | up f_cr [Hz] | down f_cr [Hz] |",
+             "|---|---|---|---|---|---|"]
+    for line in (HERE / "bench_pull_through_contacts.txt").read_text().splitlines():
+        cells = [c.strip() for c in line.split("|")]
+        if len(cells) < 7 or cells[1] not in CONTACTS:
+            continue
+        d0, d2 = float(cells[4]), float(cells[5])
+        det = Detent(scale=0.0, drag=max(d0, 0.0), drag_theta2=d2)
+        try:
+            ns = ns_point(det)
+        except ParameterError as e:
+            ns = f"Newton failed ({e})"
+        up, down = edges(det)
+        lines.append(f"| {cells[1]} | {d0:.4f} | {d2:+.4f} | {ns} | {up} | {down} |")
+        print(lines[-1], flush=True)
+    return lines
+
+
 if __name__ == "__main__":
-    if "--contacts" in sys.argv[1:]:
+    if "--predict" in sys.argv[1:]:
+        (HERE / "bench_pull_through_predictions.txt").write_text("\n".join(predictions()) + "\n")
+    elif "--contacts" in sys.argv[1:]:
         (HERE / "bench_pull_through_contacts.txt").write_text("\n".join(contacts()) + "\n")
     else:
         out = main()

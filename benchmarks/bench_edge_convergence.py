@@ -51,6 +51,10 @@ CASES = {
     # 0.067 N s/m at theta_L = 0.14 rad against 0.178 at the default contact (bench_pull_through.txt)
     "graded2_h2.5e-5_tc5e-5": (0.005, {"fine_band": BAND, "timestep": 2.5e-5, "guide_solref": (5e-5, 1.0)},
                                "bench_edge_conv_graded2_h2.5e-5_tc5e-5"),
+    # the default time constant with damping ratio 0.5: 4x the contact stiffness at the same damping, which
+    # halves the pulled sliding drag (bench_pull_through_contacts.txt) away from MuJoCo's 2 h floor
+    "graded2_h5e-5_dr0.5": (0.005, {"fine_band": BAND, "timestep": 5e-5, "guide_solref": (2e-4, 0.5)},
+                            "bench_edge_conv_graded2_h5e-5_dr0.5"),
 }
 
 

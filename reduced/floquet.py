@@ -283,7 +283,7 @@ def neimark_sacker(results: Sequence[FloquetResult]) -> Optional[float]:
     """The frequency [Hz] at which the modulation pair's modulus first crosses 1 along ``results`` (in
     their order), linearly interpolated; None if it stays inside the unit circle."""
     prev = None
-    for r in results:
+    for r in _until_split(results):
         mod = r.modulation()[0]
         if mod >= 1.0:
             if prev is None:
@@ -299,10 +299,30 @@ def neimark_sacker_status(results: Sequence[FloquetResult], freqs: Sequence[floa
     (no orbit at its first frequency, past the crossing there already, or the scan ended before one)."""
     if not results:
         return None, f"no orbit at {float(freqs[0]):.2f} Hz"
-    if results[0].modulation()[0] >= 1.0:
-        return None, f"<= {results[0].freq:.2f} (past it at the scan's start)"
-    ns = neimark_sacker(results)
-    return (ns, "crossed") if ns is not None else (None, f"none to {results[-1].freq:.2f} (scan ended)")
+    whole = _until_split(results)
+    split = results[len(whole)] if len(whole) < len(results) else None
+    if split is not None:
+        real = max(abs(m) for m in split.multipliers if m.imag == 0.0)
+        where = f"the modulation pair is real at {split.freq:.2f} Hz (largest real multiplier {real:.3f})"
+    if not whole:
+        return None, where
+    if whole[0].modulation()[0] >= 1.0:
+        return None, f"<= {whole[0].freq:.2f} (past it at the scan's start)"
+    ns = neimark_sacker(whole)
+    if ns is not None:
+        return ns, "crossed"
+    return None, f"none to {whole[-1].freq:.2f} " + (f"({where})" if split is not None else "(scan ended)")
+
+
+def _until_split(results: Sequence[FloquetResult]) -> list:
+    """The leading results whose multipliers form two complex pairs (a pair that turns real, past a fold or a
+    divergence, ends a Neimark-Sacker scan)."""
+    out = []
+    for r in results:
+        if sum(1 for m in r.multipliers if m.imag > 0.0) != 2:
+            break
+        out.append(r)
+    return out
 
 
 @dataclass(frozen=True)

@@ -127,12 +127,17 @@ def test_a_ringdown_runs_on_the_chain_and_finds_the_same_modulation_mode():
 
 
 def test_the_scan_status_says_why_a_scan_has_no_crossing():
-    """Stand-ins with a modulation modulus: a crossing is interpolated; otherwise the status names the case."""
+    """Stand-ins with a modulation modulus: a crossing is interpolated; otherwise the status names the case,
+    including a modulation pair that has turned into two real multipliers (a divergence: not a crossing)."""
     class R:
-        def __init__(self, freq, mod):
+        def __init__(self, freq, mod, split=False):
             self.freq, self._mod = freq, mod
+            self.multipliers = (np.array([2.33, 0.82 + 0.52j, 0.82 - 0.52j, 0.39]) if split else
+                                np.array([mod * np.exp(0.6j), mod * np.exp(-0.6j), 0.9 * np.exp(2j), 0.9 * np.exp(-2j)]))
 
         def modulation(self):
+            if len([m for m in self.multipliers if m.imag > 0]) != 2:
+                raise ValueError("split")
             return self._mod, 0.1
 
     grid = (2.0, 2.5, 3.0)
@@ -140,6 +145,11 @@ def test_the_scan_status_says_why_a_scan_has_no_crossing():
     assert neimark_sacker_status([R(2.0, 0.98), R(2.5, 0.99)], grid) == (None, "none to 2.50 (scan ended)")
     assert neimark_sacker_status([R(2.0, 1.01)], grid) == (None, "<= 2.00 (past it at the scan's start)")
     assert neimark_sacker_status([], grid) == (None, "no orbit at 2.00 Hz")
+    real = "the modulation pair is real at 2.50 Hz (largest real multiplier 2.330)"
+    assert neimark_sacker_status([R(2.0, 0.98), R(2.5, 0, split=True), R(3.0, 1.2)], grid) == (
+        None, f"none to 2.00 ({real})")
+    assert neimark_sacker_status([R(2.5, 0, split=True)], grid) == (None, real)
+    assert neimark_sacker([R(2.0, 0.98), R(2.5, 0, split=True), R(3.0, 1.2)]) is None
 
 
 def test_going_down_the_orbit_ends_in_the_dampers_fold_which_the_harmonic_balance_predicts():

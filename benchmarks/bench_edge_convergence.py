@@ -55,6 +55,12 @@ CASES = {
     # halves the pulled sliding drag (bench_pull_through_contacts.txt) away from MuJoCo's 2 h floor
     "graded2_h5e-5_dr0.5": (0.005, {"fine_band": BAND, "timestep": 5e-5, "guide_solref": (2e-4, 0.5)},
                             "bench_edge_conv_graded2_h5e-5_dr0.5"),
+    # what the contact and the integrator leave alone: the flare's radius (0.6 m by default) and the rod's own
+    # mass (2 g; the reduced model's rod is massless)
+    "graded2_h5e-5_flare1.2": (0.005, {"fine_band": BAND, "timestep": 5e-5, "guide_flare_radius": 1.2},
+                               "bench_edge_conv_graded2_h5e-5_flare1.2"),
+    "graded2_h5e-5_rod0.5g": (0.005, {"fine_band": BAND, "timestep": 5e-5, "rod_mass": 0.0005},
+                              "bench_edge_conv_graded2_h5e-5_rod0.5g"),
 }
 
 
@@ -62,16 +68,23 @@ def engine(case: str):
     from mjsim.builder import GuideSettings, ModelSettings
     from mjsim.engine import MujocoEngine
     kw = dict(CASES[case][1])
-    solref = kw.pop("guide_solref", None)
-    if solref is not None:
-        kw["guide"] = GuideSettings(solref=solref)
+    kw.pop("rod_mass", None)
+    guide = {k: kw.pop(g) for g, k in (("guide_solref", "solref"), ("guide_flare_radius", "flare_radius")) if g in kw}
+    if guide:
+        kw["guide"] = GuideSettings(**guide)
     return MujocoEngine(settings=ModelSettings(n_segments=80, **kw))
+
+
+def params_for(case: str):
+    """The light rod, with the case's rod mass where it sets one (the tip mass unchanged)."""
+    m = CASES[case][1].get("rod_mass")
+    return LIGHT if m is None else LIGHT.replace(rod_mass=m)
 
 
 def tasks_for(case: str, members: int) -> list:
     eng = engine(case)
     return [Task(f"up-k{k}", "reduced.tasks:protocol",
-                 dict(engine=eng, params=LIGHT, kind="frequency", start=OrbitStart(tip_offset=k * 1e-9),
+                 dict(engine=eng, params=params_for(case), kind="frequency", start=OrbitStart(tip_offset=k * 1e-9),
                       label="light up graded", **PROTOCOL))
             for k in range(members)]
 

@@ -27,11 +27,8 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
 from mjsim.builder import GuideSettings, ModelSettings
-from mjsim.pull import exit_pull_through
-from reduced.detent import Detent
+from mjsim.pull import DragLaw, exit_pull_through
 from reduced.parameters import ParameterError
 
 from bench_edge_convergence import LIGHT
@@ -75,6 +72,17 @@ def pull(name, load=LOADS[1], speed=SPEED, cells=CELLS, hinge_damping=0.0, ell=E
     return r, time.perf_counter() - t
 
 
+def reduced_cells(law: DragLaw) -> str:
+    """'Neimark-Sacker | up f_cr | down f_cr' of the reduced model with the flare and ``law`` (None: the flare alone)."""
+    det = None if law is None else law.detent()
+    try:
+        ns = ns_point(det)
+    except ParameterError as e:
+        ns = f"Newton failed ({e})"
+    up, down = edges(det)
+    return f"{ns} | {up} | {down}"
+
+
 def row(label, r, wall):
     return (f"| {label} | {r.ell:g} | {r.tip_force:g} | {r.theta_tip:.3f} | {r.speed:g} | {r.window * 1e3:.0f} | "
             f"{r.force_exact:.4f} | {r.force_out:.4f} | {r.force_in:.4f} | {r.drag:.4f} | {r.drag_raw:.4f} | "
@@ -86,13 +94,14 @@ def main() -> list:
             "F_in [N] | drag [N s/m] | raw drag [N s/m] | hinge P/v^2 [N s/m] | speed error | wall [s] |",
             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     lines = [f"light rod (195 g + 2 g), gravity and drive off, window of {CELLS} cells around ell = {ELL} m; "
-             "drag = (F_in - F_out) / (2 v)", ""] + [f"{k}: {v[0]}" for k, v in CHAINS.items()] + [""]
+             "drag: the two directions' difference of F - P_eff sin theta_L over 2 v; raw drag: (F_in - F_out) / (2 v)",
+             ""] + [f"{k}: {v[0]}" for k, v in CHAINS.items()] + [""]
     lines += ["1. Speed and window (P = 4 N)"] + head
     for name in ("tc2e-4", "tc1e-4"):
         for v in SPEEDS:
             lines.append(row(name, *pull(name, speed=v)))
             print(lines[-1], flush=True)
-        lines.append(row(name + ", 8 cells", *pull(name, cells=2 * CELLS)))
+        lines.append(row(f"{name}, {2 * CELLS} cells", *pull(name, cells=2 * CELLS)))
         print(lines[-1], flush=True)
     lines += ["", f"2. Load (v = 0.05 m/s) at ell = {ELL} and {ELL_LONG} m: d_0 + d_2 theta_L^2 fitted over the three "
               "loads"] + head
@@ -105,11 +114,10 @@ def main() -> list:
                 rs.append(r)
                 lines.append(row(name, r, w))
                 print(lines[-1], flush=True)
-            th2 = np.array([r.theta_tip ** 2 for r in rs])
-            d2, d0 = np.polyfit(th2, np.array([r.drag for r in rs]), 1)
-            fits[(name, ell)] = (float(d0), float(d2))
+            fits[(name, ell)] = DragLaw.fit([(r.theta_tip, r.drag) for r in rs])
     lines += ["", "| chain | ell [m] | d_0 [N s/m] | d_2 [N s/(m rad^2)] | from the orbit |", "|---|---|---|---|---|"]
-    lines += [f"| {n} | {ell:g} | {d0:.4f} | {d2:+.4f} | {ORBIT[n]} |" for (n, ell), (d0, d2) in fits.items()]
+    lines += [f"| {n} | {ell:g} | {law.drag:.4f} | {law.drag_theta2:+.4f} | {ORBIT[n]} |"
+              for (n, ell), law in fits.items()]
     lines += ["", f"3. Energy check: hinge damping c = {HINGE_DAMPING:g} s (P = 4 N, v = 0.05 m/s): the drag it adds "
               "against the power its dampers dissipate over v^2"] + head
     for name in ("tc2e-4", "coarse"):
@@ -122,18 +130,12 @@ def main() -> list:
     lines += ["", "4. The reduced model with the flare and the measured drag (no ripple): protocol (ii) from the 2.5 Hz "
               "orbit", "| drag from | d_0 [N s/m] | d_2 [N s/(m rad^2)] | Neimark-Sacker [Hz] | up f_cr [Hz] | "
               "down f_cr [Hz] | the chain's |", "|---|---|---|---|---|---|---|"]
-    up, down = edges(None)
-    lines.append(f"| none (flare alone) | 0 | 0 | {ns_point(None)} | {up} | {down} | |")
-    for (name, ell), (d0, d2) in fits.items():
-        for label, det in ((f"{name}, at ell = {ell:g} m: d_0 + d_2 theta^2",
-                            Detent(scale=0.0, drag=max(d0, 0.0), drag_theta2=d2)),):
-            try:
-                ns = ns_point(det)
-            except ParameterError as e:
-                ns = f"Newton failed ({e})"
-            up, down = edges(det)
-            lines.append(f"| {label} | {det.drag:.4f} | {det.drag_theta2:+.4f} | {ns} | {up} | {down} | {ORBIT[name]} |")
-            print(lines[-1], flush=True)
+    lines.append(f"| none (flare alone) | 0 | 0 | {reduced_cells(None)} | |")
+    for (name, ell), law in fits.items():
+        det = law.detent()
+        lines.append(f"| {name}, at ell = {ell:g} m: d_0 + d_2 theta^2 | {det.drag:.4f} | {det.drag_theta2:+.4f} | "
+                     f"{reduced_cells(law)} | {ORBIT[name]} |")
+        print(lines[-1], flush=True)
     print("\n".join(lines))
     return lines
 
@@ -162,9 +164,9 @@ def contacts() -> list:
     for name, (_, st) in CONTACTS.items():
         t = time.perf_counter()
         rs = [exit_pull_through(LIGHT, st, ELL, P, SPEED, cells=CELLS) for P in LOADS]
-        d2, d0 = np.polyfit([r.theta_tip ** 2 for r in rs], [r.drag for r in rs], 1)
+        law = DragLaw.fit([(r.theta_tip, r.drag) for r in rs])
         lines.append(f"| {name} | {' / '.join(f'{r.drag:.4f}' for r in rs)} | "
-                     f"{' / '.join(f'{r.theta_tip:.3f}' for r in rs)} | {d0:.4f} | {d2:+.4f} | "
+                     f"{' / '.join(f'{r.theta_tip:.3f}' for r in rs)} | {law.drag:.4f} | {law.drag_theta2:+.4f} | "
                      f"{time.perf_counter() - t:.0f} |")
         print(lines[-1], flush=True)
     return lines
@@ -182,13 +184,7 @@ def predictions() -> list:
         if len(cells) < 7 or cells[1] not in CONTACTS:
             continue
         d0, d2 = float(cells[4]), float(cells[5])
-        det = Detent(scale=0.0, drag=max(d0, 0.0), drag_theta2=d2)
-        try:
-            ns = ns_point(det)
-        except ParameterError as e:
-            ns = f"Newton failed ({e})"
-        up, down = edges(det)
-        lines.append(f"| {cells[1]} | {d0:.4f} | {d2:+.4f} | {ns} | {up} | {down} |")
+        lines.append(f"| {cells[1]} | {d0:.4f} | {d2:+.4f} | {reduced_cells(DragLaw(d0, d2))} |")
         print(lines[-1], flush=True)
     return lines
 

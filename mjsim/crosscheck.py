@@ -78,6 +78,10 @@ CONVERGED_TIMESTEP = 5e-5
 #: shortest sustained ell near its upper edge to above its longest near the lower edge.
 CONVERGED_FINE_BAND = (0.28, 0.75)
 
+#: Lowest frequency [Hz] of the Neimark-Sacker scans of the reduced model with a measured exit: below the chain's
+#: own crossing (2.25-2.5 Hz at the converged numerics), where the pulled drag puts the model's (2.3-2.9 Hz).
+NS_SCAN_START = 2.0
+
 #: External length [m] at which ``CrosscheckConfig.pull_loads`` are given (the 2.5 Hz orbit's mean ell).
 PULL_REFERENCE_ELL = 0.44
 
@@ -423,7 +427,9 @@ def pull_task(params: SystemParameters, settings: ModelSettings, ell: float, tip
 
 def pulled_drags(cfg: CrosscheckConfig, outcomes: dict) -> dict:
     """{ell: {'drag': d_0, 'drag_theta2': d_2, 'points': [(theta_L, drag), ...]}} from the stored pulls: the
-    chain's sliding drag fitted as d_0 + d_2 theta_L^2 over the loads at each length (two loads or more)."""
+    chain's sliding drag fitted as d_0 + d_2 theta_L^2 over the loads at each length (two loads or more;
+    :class:`mjsim.pull.DragLaw`)."""
+    from .pull import DragLaw
     out = {}
     for ell in cfg.pull_ells:
         pts = []
@@ -432,9 +438,8 @@ def pulled_drags(cfg: CrosscheckConfig, outcomes: dict) -> dict:
             if o is not None and o.status == "done":
                 pts.append((o.value["theta_tip"], o.value["drag"]))
         if len(pts) >= 2:
-            th, dr = np.array(pts).T
-            d2, d0 = np.polyfit(th ** 2, dr, 1)
-            out[ell] = {"drag": float(d0), "drag_theta2": float(d2), "points": [list(map(float, q)) for q in pts]}
+            law = DragLaw.fit(pts)
+            out[ell] = {"drag": law.drag, "drag_theta2": law.drag_theta2, "points": [list(map(float, q)) for q in pts]}
     return out
 
 
@@ -756,6 +761,7 @@ def exit_drag_edges(cfg: CrosscheckConfig, outcomes: dict) -> Optional[dict]:
     """
     from reduced.detent import ExitForceFit
     from reduced.floquet import floquet_scan, neimark_sacker_status
+    from .pull import DragLaw
     from reduced.sweep import frequency_grid, frequency_protocol
 
     fits = {}
@@ -767,8 +773,8 @@ def exit_drag_edges(cfg: CrosscheckConfig, outcomes: dict) -> Optional[dict]:
     if not fits and not pulls:
         return None
     fl, p = cfg.flare(), cfg.light_params()
-    grid = frequency_grid(min(cfg.exit_fit_freq or cfg.protocol_freq, cfg.protocol_freq, 2.0), cfg.freq_up_stop,
-                          max(cfg.freq_step, 0.05))
+    grid = frequency_grid(min(cfg.exit_fit_freq or cfg.protocol_freq, cfg.protocol_freq, NS_SCAN_START),
+                          cfg.freq_up_stop, max(cfg.freq_step, 0.05))
     models = [("reduced", "flare alone", None)]
     if "mujoco" in fits:            # the reduced model's own fit, the null control, is reported but adds no rows
         det = fits["mujoco"].detent()
@@ -776,7 +782,7 @@ def exit_drag_edges(cfg: CrosscheckConfig, outcomes: dict) -> Optional[dict]:
                    ("mujoco", "flare + fitted drag and ripple", det)]
     for ell, pd in pulls.items():
         models.append(("mujoco", f"flare + pulled drag (ell = {ell:g} m)",
-                       Detent(scale=0.0, drag=max(pd["drag"], 0.0), drag_theta2=pd["drag_theta2"])))
+                       DragLaw(pd["drag"], pd["drag_theta2"]).detent()))
     rows = []
     for source, model, det in models:
         row = {"source": source, "model": model, "drag": 0.0 if det is None else det.drag,

@@ -30,12 +30,13 @@ from typing import Optional
 import mujoco
 import numpy as np
 
+from reduced.detent import Detent
 from reduced.parameters import ParameterError, SystemParameters, check_positive
-from .builder import ModelSettings, build_model
+from .builder import ModelSettings, build_model, segment_lengths
 from .root import root_for
 from .simulation import Simulation
 
-__all__ = ["PullThrough", "exit_pull_through", "exit_ds_at"]
+__all__ = ["PullThrough", "DragLaw", "exit_pull_through", "exit_ds_at"]
 
 #: Lateral damping ratio of the tip while the bent rod settles before a pull (switched off for the pull).
 SETTLE_ZETA = 0.5
@@ -99,9 +100,36 @@ class PullThrough:
         return asdict(self)
 
 
+@dataclass(frozen=True)
+class DragLaw:
+    """The sliding drag d_0 + d_2 theta_L^2 at one length, fitted over pulls at several tip loads.
+
+    Attributes
+    ----------
+    drag : float
+        d_0 [N s/m].
+    drag_theta2 : float
+        d_2 [N s/(m rad^2)].
+    """
+
+    drag: float
+    drag_theta2: float
+
+    @classmethod
+    def fit(cls, points) -> "DragLaw":
+        """Least squares in theta_L^2 over ``points``, (theta_L [rad], drag [N s/m]) pairs (at least two)."""
+        th, dr = np.asarray(points, float).T
+        d2, d0 = np.polyfit(th ** 2, dr, 1)
+        return cls(float(d0), float(d2))
+
+    def detent(self) -> Detent:
+        """The law as the reduced model's exit: a drag without a cell ripple, d_0 clamped at 0 (as
+        :meth:`reduced.detent.ExitForceFit.detent` clamps a fitted one)."""
+        return Detent(scale=0.0, drag=max(self.drag, 0.0), drag_theta2=self.drag_theta2)
+
+
 def exit_ds_at(params: SystemParameters, settings: ModelSettings, ell: float) -> float:
     """The chain's segment length at the arc length that sits at the exit when the external length is ``ell`` [m]."""
-    from .builder import segment_lengths
     seg = np.asarray(segment_lengths(params.rod_length, settings.n_segments, settings.fine_band,
                                      settings.fine_factor))
     edges = np.concatenate(([0.0], np.cumsum(seg)))
@@ -140,6 +168,9 @@ def _pull(params: SystemParameters, settings: ModelSettings, ell_lo: float, ell_
     n = 0
     last = None
     t_end = (abs(ell_hi - ell_lo) + 2.0 * pre) / abs(velocity) + RAMP_TIME
+    # samples are taken from one sample interval before the window (the first one only starts the tip
+    # acceleration's difference quotient)
+    reach = 1.5 * abs(velocity) * sample_every * h
     while d.time - t0 < t_end:
         t = d.time + h - t0
         # prescribed axial position: the speed rises as a raised cosine over RAMP_TIME, then stays constant
@@ -152,13 +183,17 @@ def _pull(params: SystemParameters, settings: ModelSettings, ell_lo: float, ell_
         if n % sample_every:
             continue
         ell = sim.ell
+        if not (ell_lo - reach <= ell <= ell_hi + reach):
+            last = None
+            continue
         mujoco.mj_forward(m, d)
         o = sim.observe()
         # the tip's lateral load on the rod: P less the tip mass's inertia (the rod is quasi-static)
         vx, tx = o["vx_tip"], d.time
         p_eff = tip_force - (params.tip_mass * (vx - last[0]) / (tx - last[1]) if last is not None else 0.0)
+        first = last is None
         last = (vx, tx)
-        if not (ell_lo <= ell <= ell_hi):
+        if first or not (ell_lo <= ell <= ell_hi):
             continue
         qd = d.qvel[b.hinge_dof]
         rows.append((ell, o["axial_contact_force"], o["theta_tip"], p_eff * math.sin(o["theta_tip"]),

@@ -79,7 +79,7 @@ class FloquetResult:
     def _pairs(self) -> list:
         """(modulus, rotation) of each complex pair (its member with arg > 0), slowest rotation first."""
         upper = [m for m in self.multipliers if m.imag > 0.0]
-        if len(upper) != 2:
+        if not _two_complex_pairs(self.multipliers):
             raise ValueError(f"expected two complex pairs of multipliers at {self.freq} Hz: {self.multipliers}")
         return sorted(((float(abs(m)), float(np.angle(m) / (2.0 * math.pi))) for m in upper), key=lambda p: p[1])
 
@@ -314,12 +314,17 @@ def neimark_sacker_status(results: Sequence[FloquetResult], freqs: Sequence[floa
     return None, f"none to {whole[-1].freq:.2f} " + (f"({where})" if split is not None else "(scan ended)")
 
 
+def _two_complex_pairs(multipliers) -> bool:
+    """Whether the four multipliers form two complex pairs (the modulation and the axial pair)."""
+    return sum(1 for m in multipliers if m.imag > 0.0) == 2
+
+
 def _until_split(results: Sequence[FloquetResult]) -> list:
     """The leading results whose multipliers form two complex pairs (a pair that turns real, past a fold or a
     divergence, ends a Neimark-Sacker scan)."""
     out = []
     for r in results:
-        if sum(1 for m in r.multipliers if m.imag > 0.0) != 2:
+        if not _two_complex_pairs(r.multipliers):
             break
         out.append(r)
     return out

@@ -31,11 +31,11 @@ def test_pull_keeps_the_static_force(pulls):
 
 def test_hinge_damping_adds_the_power_it_dissipates(pulls):
     # energy: the pull's extra work per unit length is what the hinge dampers dissipate, sum c k q'^2 / v^2;
-    # 20 %: the contacts' own dissipation changes a little with the damped rod (added / hinge drag measured 0.88
-    # here, 0.93-0.97 over 8 cells in benchmarks/bench_pull_through.txt)
+    # 15 %: the contacts' own dissipation changes a little with the damped rod (added / hinge drag measured 0.88
+    # here over 2 cells, 0.93-0.97 over 8 cells in benchmarks/bench_pull_through.txt)
     r0, rc = pulls
     assert rc.hinge_drag > 0.02
-    assert rc.drag - r0.drag == pytest.approx(rc.hinge_drag, rel=0.2)
+    assert rc.drag - r0.drag == pytest.approx(rc.hinge_drag, rel=0.15)
 
 
 def test_exit_ds_follows_the_band():

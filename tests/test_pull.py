@@ -54,3 +54,11 @@ def test_bad_input_names_the_parameter(kw, name):
     ell, P, v = args.pop("ell"), args.pop("tip_force"), args.pop("speed")
     with pytest.raises(ParameterError, match=name):
         exit_pull_through(LIGHT, COARSE, ell, P, v, **args)
+
+
+def test_drag_law_recovers_a_known_law_and_clamps_its_exit():
+    from mjsim.pull import DragLaw
+    law = DragLaw.fit([(th, 0.18 - 0.7 * th * th) for th in (0.14, 0.27, 0.44)])
+    assert (law.drag, law.drag_theta2) == (pytest.approx(0.18, abs=1e-12), pytest.approx(-0.7, abs=1e-12))
+    det = DragLaw(-0.01, 0.2).detent()
+    assert (det.scale, det.drag, det.drag_theta2) == (0.0, 0.0, 0.2)   # no ripple; a negative d_0 feeds no energy

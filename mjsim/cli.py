@@ -443,8 +443,13 @@ def cmd_protocol(args) -> int:
     summary = {**res.summary(), "numerics": engine.describe()}
     if out:
         write_json(out / "protocol.json", {**res.to_dict(), "numerics": engine.describe()})
-    _emit(args, summary, [f"protocol ({res.kind}, {engine.name}): {res.outcome} at {crit_name} = "
-                          f"{res.critical_value} {unit} after {res.t_end:.1f} s"])
+    if res.outcome == "diverged":
+        line = (f"protocol ({res.kind}, {engine.name}): diverged (a numerical failure, no {crit_name}) at "
+                f"{res.end_value} {unit} after {res.t_end:.1f} s: {res.message}")
+    else:
+        line = (f"protocol ({res.kind}, {engine.name}): {res.outcome} at {crit_name} = "
+                f"{res.critical_value} {unit} after {res.t_end:.1f} s")
+    _emit(args, summary, [line])
     return 0
 
 
@@ -456,8 +461,11 @@ def _protocol_ensemble(args, engine, p, start, out, **kw) -> int:
                           **_exec(args), **kw)
     crit = "freq_critical" if args.kind == "frequency" else "u_amp_critical"
     d = s[crit]
+    failed = f"; {len(s['diverged_at'])} diverged (numerical failure, not counted) at {s['diverged_at']}" \
+        if s["diverged_at"] else ""
     _emit(args, s, [f"protocol ({args.kind}, {engine.name}), {k} members: {crit} median {d['median']}, range "
-                    f"{d['min']}-{d['max']} (values {d['values']})", f"wrote {out}/ (ensemble.json, results.csv)"])
+                    f"{d['min']}-{d['max']} (values {d['values']}){failed}",
+                    f"wrote {out}/ (ensemble.json, results.csv)"])
     return 0
 
 

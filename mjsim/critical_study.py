@@ -31,6 +31,7 @@ from reduced.execution import Task, run_or_read
 from reduced.io import write_json, write_text_atomic
 from reduced.parameters import (LUMPING_RULES, ParameterError, SystemParameters, check_rule_damper, get_preset,
                                require_positive, study_damper_mass)
+from reduced.sweep import critical_of
 
 from .engine import MujocoEngine
 from .report import damper_note
@@ -254,7 +255,8 @@ def run_critical(cfg: CriticalConfig, out_dir, *, jobs: Optional[int] = None, sc
 def _point(value: dict) -> dict:
     """What the summary keeps of one chain point task's result."""
     r = value["row"]
-    return {"u_amp_critical": r.get("u_amp_critical"), "outcome": r.get("outcome"),
+    # a run that diverged (a numerical failure) has no u_cr; its outcome column says so
+    return {"u_amp_critical": critical_of(r), "outcome": r.get("outcome"),
             "u_amp_start": r.get("u_amp_start"), "start": r.get("start"), "tried": value.get("tried", [])}
 
 

@@ -50,7 +50,7 @@ from reduced.flare import Flare
 from reduced.io import write_json
 from reduced.parameters import (ParameterError, SystemParameters, check_rule_damper, get_preset, require_positive,
                                study_damper_mass)
-from reduced.sweep import loss_length
+from reduced.sweep import critical_of, end_of, loss_length
 
 from .builder import ModelSettings
 from .engine import MujocoEngine
@@ -662,9 +662,15 @@ def _edges(outcomes: dict, prefix: str) -> dict:
     """{direction: {engine/rule: distribution of f_cr}} from protocol tasks whose keys start with prefix."""
     out: dict = {}
     for direction, who, value in _protocol_runs(outcomes, prefix):
-        out.setdefault(direction, {}).setdefault(who, []).append(value["row"]["freq_critical"])
-    # a member still sustained at the protocol's last frequency has no f_cr (censored: the edge lies beyond)
-    return {d: {w: {**_dist(v), "censored": sum(x is None for x in v)} for w, v in ws.items()} for d, ws in out.items()}
+        out.setdefault(direction, {}).setdefault(who, []).append(value["row"])
+
+    def dist(rows: list) -> dict:
+        # only a lost rod has an f_cr; a member still sustained at the protocol's last frequency is censored
+        # (the edge lies beyond), one that diverged (a numerical failure) is counted apart with where it failed
+        return {**_dist([critical_of(r) for r in rows]),
+                "censored": sum(r.get("outcome") == "sustained" for r in rows),
+                "diverged": [end_of(r) for r in rows if r.get("outcome") == "diverged"]}
+    return {d: {w: dist(v) for w, v in ws.items()} for d, ws in out.items()}
 
 
 def stability(cfg: CrosscheckConfig, outcomes: dict) -> dict:

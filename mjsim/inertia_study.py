@@ -39,6 +39,7 @@ from reduced.engine import MassContinuationStart, OrbitStart, ReducedEngine
 from reduced.execution import Task, run_or_read
 from reduced.io import write_json, write_text_atomic
 from reduced.parameters import ParameterError, SystemParameters, get_preset, require_positive
+from reduced.sweep import critical_of, end_of
 
 from .builder import ModelSettings
 from .engine import MujocoEngine
@@ -254,6 +255,17 @@ def inertia_tasks(cfg: InertiaConfig) -> list:
     return tasks
 
 
+def _edge_cell(row: dict):
+    """A protocol row as the edge table shows it: f_cr [Hz] where the rod was lost, '> f' where it was still
+    sustained at the protocol's end, 'diverged at f' where a numerical failure ended the run."""
+    f = critical_of(row)
+    if f is not None:
+        return f
+    if row.get("outcome") == "diverged":
+        return f"diverged at {end_of(row)}"
+    return f"> {row.get('last_sustained_value')}"
+
+
 def run_inertia(cfg: InertiaConfig, out_dir, *, jobs: Optional[int] = None, scheduler: Optional[str] = None,
                 progress: bool = False, report_only: bool = False) -> dict:
     """Run (or resume) the study into ``out_dir``; write its report; return ``inertia.json``'s content."""
@@ -306,11 +318,11 @@ def analyse(cfg: InertiaConfig, outcomes: dict) -> dict:
         for direction in ("up", "down"):
             e = _val(outcomes, f"edge-{direction}-mujoco-{v.key}")
             if e:
-                edges.setdefault(v.key, {})[direction] = e["row"].get("freq_critical")
+                edges.setdefault(v.key, {})[direction] = _edge_cell(e["row"])
     for direction in ("up", "down"):
         e = _val(outcomes, f"edge-{direction}-reduced")
         if e:
-            edges.setdefault("reduced", {})[direction] = e["row"].get("freq_critical")
+            edges.setdefault("reduced", {})[direction] = _edge_cell(e["row"])
     return {"rows": rows, "static": static, "edges": edges}
 
 

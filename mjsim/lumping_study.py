@@ -42,6 +42,7 @@ from reduced.execution import Task, run_or_read
 from reduced.io import write_json, write_text_atomic
 from reduced.parameters import (LUMPING_RULES, RAYLEIGH_FACTOR, ParameterError, SystemParameters, check_rule_damper,
                                get_preset, require_positive, study_damper_mass)
+from reduced.sweep import critical_of, end_of
 
 from .engine import MujocoEngine
 from .report import damper_note
@@ -425,7 +426,8 @@ def analyse(cfg: LumpingConfig, outcomes: dict) -> dict:
             for who in ["mujoco"] + [f"reduced-{x}" for x in cfg.rules]:
                 v = _row(outcomes, f"edge-{direction}-{who}-{ck}")
                 if v is not None:
-                    e.setdefault(direction, {})[who] = {"freq_critical": v["row"].get("freq_critical"),
+                    e.setdefault(direction, {})[who] = {"freq_critical": critical_of(v["row"]),
+                                                        "end_value": end_of(v["row"]),
                                                         "outcome": v["row"].get("outcome"),
                                                         "last_sustained": v["row"].get("last_sustained_value"),
                                                         "t_end": v["row"].get("t_end")}
@@ -579,7 +581,10 @@ def _markdown(cfg: LumpingConfig, s: dict) -> str:
                     if d is None:
                         cells.append("–")
                     elif d["freq_critical"] is None:
-                        cells.append(">" if d["outcome"] == "sustained" else str(d["outcome"]))
+                        if d["outcome"] == "diverged" and d.get("end_value") is not None:
+                            cells.append(f"diverged at {d['end_value']:.2f}")
+                        else:
+                            cells.append(">" if d["outcome"] == "sustained" else str(d["outcome"]))
                     elif d.get("last_sustained") is None and d.get("t_end") is not None:
                         # lost before the first step: in the protocol's hold at the start frequency
                         cells.append(f"{d['outcome']} in the hold ({d['t_end']:.0f} s)")

@@ -211,9 +211,17 @@ def _edge_table(L: list, edges: dict, who_title: str) -> None:
     L.append("|---|---|---|---|---|---|")
     for direction in ("down", "up"):
         for who, d in sorted(edges.get(direction, {}).items()):
-            cens = f" (+{d['censored']} sustained to the limit)" if d.get("censored") else ""
-            L.append(f"| {direction} | {who} | {d['n']}{cens} | {_fmt(d['median'], '.2f')} | {_fmt(d['min'], '.2f')}–"
-                     f"{_fmt(d['max'], '.2f')} | {', '.join(_fmt(v, '.2f', 'beyond the limit') for v in d['values'])} |")
+            extra = []
+            if d.get("censored"):
+                extra.append(f"+{d['censored']} sustained to the limit")
+            failed = d.get("diverged") or []
+            if failed:
+                extra.append(f"+{len(failed)} diverged, not counted")
+            note = f" ({'; '.join(extra)})" if extra else ""
+            values = [_fmt(v, '.2f') for v in d["values"] if v is not None]
+            values += [f"diverged at {_fmt(v, '.2f')}" for v in failed]
+            L.append(f"| {direction} | {who} | {d['n']}{note} | {_fmt(d['median'], '.2f')} | {_fmt(d['min'], '.2f')}–"
+                     f"{_fmt(d['max'], '.2f')} | {', '.join(values) or '–'} |")
     L.append("")
 
 

@@ -29,6 +29,7 @@ from .engine import CounterphaseStart, Engine, MassContinuationStart, OrbitStart
 from .execution import Task, run_tasks
 from .io import write_json
 from .parameters import ParameterError, SystemParameters
+from .sweep import critical_of, end_of
 
 __all__ = ["perturbed", "members", "run_ensemble", "protocol_ensemble", "survival", "DEFAULT_PERTURBATION",
            "ENSEMBLE_KINDS"]
@@ -132,8 +133,11 @@ def protocol_ensemble(engine: Engine, params: SystemParameters, kind: str, start
     done = [r for r in rows if r is not None]
     t_end = max((r["t_end"] for r in done), default=0.0)
     t, frac = survival([r["t_end"] if r["outcome"] != "sustained" else None for r in done], t_end)
+    # a member that diverged (a numerical failure) has no critical value: it is counted in "diverged_at"
     summary = {"engine": engine.name, "kind": kind, "members": k, "over": over, "perturbation": perturbation,
-               crit: _dist([r[crit] for r in done]), "outcomes": [None if r is None else r["outcome"] for r in rows],
+               crit: _dist([critical_of(r) for r in done]),
+               "diverged_at": [end_of(r) for r in done if r["outcome"] == "diverged"],
+               "outcomes": [None if r is None else r["outcome"] for r in rows],
                "t_end": _dist([r["t_end"] for r in done]), "failed_tasks": len(run.failed),
                "execution": run.summary(), "params": params.to_dict()}
     _plot_survival(Path(out_dir) / "survival.png", t, frac, f"{engine.name}, protocol ({kind}): members still up")

@@ -32,7 +32,7 @@ from .dynamics import TipInitialState
 from .engine import Engine, EngineState, HoldStart, ReducedEngine, Start, default_ell_hold
 from .parameters import ParameterError, SystemParameters
 
-__all__ = ["SweepPoint", "SweepResult", "sweep", "frequency_grid", "loss_length", "ProtocolResult", "amplitude_protocol",
+__all__ = ["SweepPoint", "SweepResult", "sweep", "frequency_grid", "loss_length", "LOSS_OUTCOMES", "critical_of", "end_of", "ProtocolResult", "amplitude_protocol",
            "frequency_protocol", "critical_curve", "CriticalCurve", "find_sustained_start"]
 
 
@@ -233,18 +233,44 @@ def loss_length(steps) -> Optional[float]:
     return max(ells) if ells else None
 
 
+#: Outcomes that lose the rod. 'diverged' ends a run too, but by a numerical failure (a MuJoCo guard, a
+#: folded reduced rod beyond its table): it says nothing about where the rod would have been lost.
+LOSS_OUTCOMES = ("injected", "ejected")
+
+
+def critical_of(row: dict) -> Optional[float]:
+    """The critical value of a protocol row (``freq_critical`` or ``u_amp_critical``, from
+    :meth:`ProtocolResult.summary` or :func:`reduced.tasks.protocol`, also as read back from an older store
+    that recorded the value in force at a divergence): the value if the run lost the rod, else None."""
+    if row.get("outcome") not in LOSS_OUTCOMES:
+        return None
+    return row.get("freq_critical", row.get("u_amp_critical"))
+
+
+def end_of(row: dict) -> Optional[float]:
+    """The value in force when a protocol row's run ended (a loss or a divergence); None if it was sustained
+    to the protocol's last step."""
+    if row.get("outcome") == "sustained":
+        return None
+    v = row.get("end_value")
+    return v if v is not None else row.get("freq_critical", row.get("u_amp_critical"))
+
+
 @dataclass
 class ProtocolResult:
     """Outcome of one experimental protocol run."""
 
     kind: str                      # 'amplitude' or 'frequency'
-    critical_value: Optional[float]  # u_amp,cr [m] or f_cr [Hz]: the value in force when injection happened
+    critical_value: Optional[float]  # u_amp,cr [m] or f_cr [Hz]: the value in force when the rod was lost
+    #                                  (outcome in LOSS_OUTCOMES); None if sustained to the end or diverged
     outcome: str                   # outcome that ended it ('injected', 'ejected', 'diverged' or 'sustained' at the limit)
     t_end: float                   # [s]
     steps: list                    # per step: dict(value, ell_mean, ell_min, ell_max, outcome, periods, t_start)
     params: SystemParameters
     engine: str = "reduced"
     start: Optional[dict] = None   # the start's description (name, origin)
+    end_value: Optional[float] = None  # the value in force when the run ended (a loss or a divergence)
+    message: str = ""              # the last run's reason for its outcome (why a divergence happened)
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -260,6 +286,7 @@ class ProtocolResult:
         """The keys every command prints (``freq_critical`` or ``u_amp_critical``)."""
         crit = "u_amp_critical" if self.kind == "amplitude" else "freq_critical"
         return {"kind": self.kind, crit: self.critical_value, "outcome": self.outcome, "t_end": self.t_end,
+                "end_value": self.end_value, "message": self.message,
                 "n_steps": len(self.steps), "engine": self.engine, "start": self.start,
                 "last_sustained_value": self.last_sustained_value, "params": self.params.to_dict()}
 
@@ -298,9 +325,12 @@ def _run_steps(engine, params, values, setter, hold_seconds, step_seconds, initi
         # protocol time; engines keep their own clocks (MuJoCo re-bases it when the frequency changes)
         t = t + ran
         if res.outcome != "sustained":
-            return ProtocolResult(kind, float(v), res.outcome, float(t), steps, params, engine.name, start_info)
+            lost = float(v) if res.outcome in LOSS_OUTCOMES else None
+            return ProtocolResult(kind, lost, res.outcome, float(t), steps, params, engine.name, start_info,
+                                  end_value=float(v), message=res.message)
         state = res.final_state
-    return ProtocolResult(kind, None, "sustained", float(t), steps, params, engine.name, start_info)
+    return ProtocolResult(kind, None, "sustained", float(t), steps, params, engine.name, start_info,
+                          message="sustained to the protocol's last step")
 
 
 def amplitude_protocol(params: SystemParameters, u_start: Optional[float] = None, *, u_step: float = 1e-4,

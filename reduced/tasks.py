@@ -78,7 +78,8 @@ def protocol(engine: Engine, params: SystemParameters, kind: str, start: Optiona
 
     Returns
     -------
-    dict with ``row`` (engine, label, kind, critical value, outcome, t_end, last sustained value) and
+    dict with ``row`` (engine, label, kind, critical value (None unless the rod was lost: a divergence is
+    no edge), outcome, t_end, the value in force at the end, the end's message, last sustained value) and
     ``steps`` (per step: value, outcome, ell_mean/min/max).
     """
     if kind == "frequency":
@@ -89,7 +90,8 @@ def protocol(engine: Engine, params: SystemParameters, kind: str, start: Optiona
         crit = "u_amp_critical"
     s = res.summary()
     row = {"engine": engine.name, "label": label, "kind": kind, crit: res.critical_value, "outcome": res.outcome,
-           "t_end": res.t_end, "last_sustained_value": s["last_sustained_value"], "n_steps": len(res.steps)}
+           "t_end": res.t_end, "end_value": res.end_value, "message": res.message,
+           "last_sustained_value": s["last_sustained_value"], "n_steps": len(res.steps)}
     return {"row": row, "steps": res.steps, "start": _scalars(res.start or {})}
 
 

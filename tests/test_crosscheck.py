@@ -163,7 +163,7 @@ def test_hinge_phase_members_of_the_light_rods_protocols():
     assert [t.key for t in up] == [f"light-up-mujoco-s{j}" for j in range(4)]
     assert [t.kwargs["engine"].model_settings().hinge_shift for t in up] == [0.0, 0.25, 0.5, 0.75]
     assert all(t.kwargs["start"] == OrbitStart() for t in up)
-    outs = {t.key: TaskOutcome(t.key, "done", {"steps": [], "row": {"freq_critical": 3.0 + 0.05 * j}}, None, 1, 0.0)
+    outs = {t.key: TaskOutcome(t.key, "done", {"steps": [], "row": {"freq_critical": 3.0 + 0.05 * j, "outcome": "injected"}}, None, 1, 0.0)
             for j, t in enumerate(up)}
     e = _edges(outs, "light-")["up"]
     assert list(e) == ["mujoco"] and e["mujoco"]["n"] == 4 and e["mujoco"]["min"] == 3.0

@@ -258,3 +258,13 @@ def test_the_studies_rules_share_the_chains_damper_and_the_chain_rows_keep_their
         assert params(Config(), "rayleigh").damper_mass_coefficients == pytest.approx((0.197, 0.0))
         assert params(Config(rule_damper="rule"), "rayleigh").damper_mass_coefficients[1] > 0   # 33/140 gamma
         assert "damper_mass" not in params(Config(), "paper").to_dict()
+
+
+def test_the_inertia_edges_tell_a_loss_from_a_divergence_and_a_censored_run():
+    """An edge cell is f_cr only where the rod was lost; a run that a MuJoCo guard ended says where."""
+    from mjsim.inertia_study import _edge_cell
+
+    assert _edge_cell({"outcome": "injected", "freq_critical": 3.05, "end_value": 3.05}) == 3.05
+    assert _edge_cell({"outcome": "diverged", "freq_critical": None, "end_value": 2.9}) == "diverged at 2.9"
+    assert _edge_cell({"outcome": "diverged", "freq_critical": 2.9}) == "diverged at 2.9"      # an older row
+    assert _edge_cell({"outcome": "sustained", "freq_critical": None, "last_sustained_value": 4.5}) == "> 4.5"

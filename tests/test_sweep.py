@@ -136,3 +136,57 @@ def test_the_loss_length_is_the_longest_sustained_step_mean():
              {"outcome": "sustained", "ell_mean": 0.65}, {"outcome": "injected", "ell_mean": 0.90}]
     assert loss_length(steps) == 0.70
     assert loss_length(steps[-1:]) is None and loss_length([]) is None
+
+
+class _FailingEngine:
+    """The reduced engine, except that its ``fail_at``-th run ends 'diverged' (as a MuJoCo guard would)."""
+
+    def __init__(self, fail_at: int):
+        from reduced.engine import ReducedEngine
+        self._engine, self.fail_at, self.calls = ReducedEngine(), fail_at, 0
+
+    def __getattr__(self, name):
+        return getattr(self._engine, name)
+
+    def run(self, params, duration, start=None, **kw):
+        import dataclasses
+        res = self._engine.run(params, duration, start, **kw)
+        self.calls += 1
+        if self.calls == self.fail_at:
+            res = dataclasses.replace(res, outcome="diverged", message="diverged: a test guard tripped")
+        return res
+
+
+def test_a_diverged_protocol_has_no_critical_value():
+    """A run ended by a numerical failure loses no rod: no f_cr, but where and why it failed; the
+    consumers that tabulate edges (crosscheck, ensembles) count it apart, also from rows stored before
+    the distinction (whose freq_critical holds the value in force at the divergence)."""
+    from types import SimpleNamespace
+
+    from mjsim.crosscheck import _edges
+    from reduced.engine import OrbitStart
+    from reduced.sweep import critical_of, end_of
+    from reduced.tasks import protocol
+
+    p = get_preset("B").replace(freq=2.5)
+    kw = dict(freq_stop=2.7, freq_step=0.05, step_seconds=2.0, hold_seconds=4.0)
+    r = frequency_protocol(p, engine=_FailingEngine(3), initial=OrbitStart(), progress=False, **kw)
+    assert (r.outcome, r.critical_value, r.end_value) == ("diverged", None, 2.6)
+    assert r.message == "diverged: a test guard tripped"
+    assert r.summary()["freq_critical"] is None and r.summary()["end_value"] == 2.6
+    row = protocol(_FailingEngine(2), p, "frequency", OrbitStart(), **kw)["row"]
+    assert (critical_of(row), end_of(row), row["message"]) == (None, 2.55, "diverged: a test guard tripped")
+    lost = {"outcome": "injected", "freq_critical": 3.05, "end_value": 3.05}
+    assert critical_of(lost) == end_of(lost) == 3.05
+    assert end_of({"outcome": "sustained", "freq_critical": None}) is None
+    old = {"outcome": "diverged", "freq_critical": 2.9}          # a row stored before end_value existed
+    assert (critical_of(old), end_of(old)) == (None, 2.9)
+    done = lambda row: SimpleNamespace(status="done", value={"row": row, "steps": []})
+    e = _edges({"up-mujoco-k0": done(old), "up-mujoco-k1": done({"outcome": "injected", "freq_critical": 3.05}),
+                "up-mujoco-k2": done({"outcome": "sustained", "freq_critical": None})}, "")["up"]["mujoco"]
+    assert (e["n"], e["median"], e["censored"], e["diverged"]) == (1, 3.05, 1, [2.9])
+    from mjsim.report import _edge_table
+    table = []
+    _edge_table(table, {"up": {"mujoco": e}}, "engine")
+    assert "| up | mujoco | 1 (+1 sustained to the limit; +1 diverged, not counted) | 3.05 |" in "\n".join(table)
+    assert "3.05, diverged at 2.90 |" in "\n".join(table)

@@ -16,6 +16,11 @@ graded2_h5e-5           5 mm          5e-5        2e-4 s
 graded2_h5e-5_tc1e-4    5 mm          5e-5        1e-4 s
 ======================  ============  ==========  ===========================
 
+and the cases of ``CASES`` below that change one thing more at ds = 5 mm, h = 5e-5 s: the contact (time
+constant 5e-5 s at h = 2.5e-5 s, damping ratio 0.5), the flare's radius, the rod's own mass, the strip's
+thickness, the collision geometry (capsules) and the protocol's start frequency. A member that diverged (a
+MuJoCo guard tripped) lost no rod: it is listed as "diverged at f" and not counted.
+
 Beside each case, the reduced model with the chain's cell detent at that ds (``reduced.detent``, the
 measured static detent of the 10, 5 or 2.5 mm cell; 8 hinge phases, ``benchmarks/bench_detent.txt``) and
 the paper's model (3.65 Hz from this start). The stores of the first two cases are those of
@@ -31,6 +36,7 @@ from pathlib import Path
 from reduced import get_preset
 from reduced.engine import OrbitStart
 from reduced.execution import Task, run_or_read
+from reduced.sweep import critical_of, end_of
 
 LIGHT = get_preset("exp130").replace(tip_mass=0.195, rod_mass=0.002, freq=2.5)
 PROTOCOL = dict(freq_stop=4.0, freq_step=0.05, step_seconds=15.0, hold_seconds=60.0)
@@ -61,14 +67,31 @@ CASES = {
                                "bench_edge_conv_graded2_h5e-5_flare1.2"),
     "graded2_h5e-5_rod0.5g": (0.005, {"fine_band": BAND, "timestep": 5e-5, "rod_mass": 0.0005},
                               "bench_edge_conv_graded2_h5e-5_rod0.5g"),
+    # the contact geometry, which the reduced model has none of: the strip's thickness H (2.04 mm; the node
+    # spheres' diameter and the channel's width, B and the mass unchanged) halved, and the rod colliding as
+    # its segment capsules instead of node spheres (both keep the static exit force within 0.2 % of
+    # P sin theta_L at 0.44 m, 4 N)
+    "graded2_h5e-5_thick1": (0.005, {"fine_band": BAND, "timestep": 5e-5, "rod_thickness": 1.02e-3},
+                             "bench_edge_conv_graded2_h5e-5_thick1"),
+    "graded2_h5e-5_capsules": (0.005, {"fine_band": BAND, "timestep": 5e-5, "collision": "capsules"},
+                               "bench_edge_conv_graded2_h5e-5_capsules"),
+    # the start's history: the protocol from the reduced orbit at 2.0 Hz instead of 2.5 Hz, so that the chain
+    # reaches 2.5 Hz after 10 steps on its own orbit rather than 60 s after the reduced model's (the band
+    # reaches up to 0.56 m: the 2.0 Hz orbit spans 0.49-0.52 m)
+    "graded2_h5e-5_from2.0": (0.005, {"fine_band": (0.32, 0.56), "timestep": 5e-5, "start_freq": 2.0},
+                              "bench_edge_conv_graded2_h5e-5_from2.0"),
 }
+
+#: case keywords that change the physical parameters rather than the model settings -> the parameter
+PARAM_KEYS = {"rod_mass": "rod_mass", "rod_thickness": "rod_thickness", "start_freq": "freq"}
 
 
 def engine(case: str):
     from mjsim.builder import GuideSettings, ModelSettings
     from mjsim.engine import MujocoEngine
     kw = dict(CASES[case][1])
-    kw.pop("rod_mass", None)
+    for k in PARAM_KEYS:
+        kw.pop(k, None)
     guide = {k: kw.pop(g) for g, k in (("guide_solref", "solref"), ("guide_flare_radius", "flare_radius")) if g in kw}
     if guide:
         kw["guide"] = GuideSettings(**guide)
@@ -76,9 +99,10 @@ def engine(case: str):
 
 
 def params_for(case: str):
-    """The light rod, with the case's rod mass where it sets one (the tip mass unchanged)."""
-    m = CASES[case][1].get("rod_mass")
-    return LIGHT if m is None else LIGHT.replace(rod_mass=m)
+    """The light rod, with the case's rod mass, strip thickness or protocol start frequency where it sets one
+    (the tip mass unchanged)."""
+    changes = {name: CASES[case][1][k] for k, name in PARAM_KEYS.items() if k in CASES[case][1]}
+    return LIGHT.replace(**changes) if changes else LIGHT
 
 
 def tasks_for(case: str, members: int) -> list:
@@ -111,7 +135,7 @@ def main(argv=None):
     from bench_detent import detent_up_edges
     lines = ["light rod, protocol (ii) up from the 2.5 Hz orbit (60 s hold, 0.05 Hz per 15 s), u_amp = 5 mm, "
              "oscillator drive, N = 80 grid; members start k nm apart in x_tip",
-             "| case | ds at exit | h [s] | solref time constant [s] | members | injected at [Hz] | median | "
+             "| case | ds at exit | h [s] | solref time constant [s] | members lost | lost at [Hz] | median | "
              "reduced + detent at that ds: median (min-max) [Hz] |",
              "|---|---|---|---|---|---|---|---|"]
     detent_cache = {}
@@ -122,17 +146,19 @@ def main(argv=None):
         tasks = tasks_for(case, a.members)
         outs = run_or_read(tasks, store, report_only=a.report_only, jobs=a.jobs, progress=True,
                            desc=f"up edge, {case}").outcomes
-        crit = [outs[t.key].value["row"]["freq_critical"] for t in tasks
-                if t.key in outs and outs[t.key].status == "done"]
-        crit = [c for c in crit if c is not None]
+        rows = [outs[t.key].value["row"] for t in tasks if t.key in outs and outs[t.key].status == "done"]
+        # a member that diverged (a MuJoCo guard tripped) lost nothing: it is listed apart, not counted
+        crit = [c for c in map(critical_of, rows) if c is not None]
+        failed = [end_of(r) for r in rows if r["outcome"] == "diverged"]
         if ds not in detent_cache:
             detent_cache[ds] = detent_up_edges(ds)
         det = detent_cache[ds]
         h = kw.get("timestep", 1e-4)
         tc = kw.get("guide_solref", (2e-4, 1.0))[0]
         med = f"{statistics.median(crit):.3f}" if crit else "-"
+        values = [f"{c:.2f}" for c in crit] + [f"diverged at {c:.2f}" for c in failed]
         lines.append(f"| {case} | {ds * 1e3:g} mm | {h:g} | {tc:g} | {len(crit)} | "
-                     f"{', '.join(f'{c:.2f}' for c in crit) or '-'} | {med} | "
+                     f"{', '.join(values) or '-'} | {med} | "
                      f"{statistics.median(det):.3f} ({min(det):.2f}-{max(det):.2f}) |")
         print(lines[-1], flush=True)
     # the cases not run here keep their rows from the previous output (in the table's case order)

@@ -42,7 +42,7 @@ import numpy as np
 
 from .parameters import ParameterError
 
-__all__ = ["Detent", "ExitForceFit", "fit_exit_force", "broadband", "CHAIN_DETENT_THETA", "CHAIN_DETENT_PP_DS10", "CHAIN_DETENT_PP_DS5", "CHAIN_DETENT_PP_DS2_5",
+__all__ = ["Detent", "ExitForceFit", "fit_exit_force", "broadband", "RESIDUAL_BANDS", "CHAIN_DETENT_THETA", "CHAIN_DETENT_PP_DS10", "CHAIN_DETENT_PP_DS5", "CHAIN_DETENT_PP_DS2_5",
            "CHAIN_DETENT_TABLES", "N_TABLE"]
 
 #: Tip rotations theta_L [rad] of the static detent measurements (tip loads 1.8, 5, 8.5, 12 N, ell = 0.4 m).
@@ -59,6 +59,10 @@ CHAIN_DETENT_PP_DS2_5 = (1.662, 0.0949, 0.0371, 0.0214)
 CHAIN_DETENT_TABLES = ((0.01, CHAIN_DETENT_PP_DS10), (0.005, CHAIN_DETENT_PP_DS5), (0.0025, CHAIN_DETENT_PP_DS2_5))
 #: Cell-phase bins of :attr:`ExitForceFit.profile`.
 PROFILE_BINS = 24
+#: Frequency bands [Hz] in which :func:`fit_exit_force` reports what it leaves: the lowest four hold the
+#: drive and the orbit's Floquet sidebands (what can excite its slow modes), the top two contact and hinge
+#: vibration (None: up to the sampling's Nyquist frequency).
+RESIDUAL_BANDS = ((0.2, 1.5), (1.5, 4.0), (4.0, 10.0), (10.0, 25.0), (25.0, 100.0), (100.0, None))
 #: Table points the compiled kernel takes.
 N_TABLE = 4
 
@@ -207,6 +211,10 @@ class ExitForceFit:
     residual_rms, force_rms : float
         Rms of what the fit leaves, and of the fitted force itself [N].
     samples : int
+    residual_bands : tuple of (float, float, float)
+        What the fit leaves, by frequency: (f_lo [Hz], f_hi [Hz], rms [N]) for each of
+        :data:`RESIDUAL_BANDS` (Hann-windowed periodogram; the bands' squares sum to the residual's variance
+        less what lies below 0.2 Hz).
     profile : tuple of float
         What the fit leaves after its smooth part and drag, relative to M^2/(2B), averaged in PROFILE_BINS
         bins of the cell phase 2 pi ell/ds over the upper half of |theta_L| (where the ripple carries force):
@@ -228,6 +236,7 @@ class ExitForceFit:
     force_rms: float
     samples: int
     profile: tuple = ()
+    residual_bands: tuple = ()
 
     def detent(self, psi: Optional[float] = None, scale: float = 1.0) -> "Detent":
         """The fitted exit as a :class:`Detent`: the ripple table at the quartiles' mean rotations, one psi
@@ -237,13 +246,47 @@ class ExitForceFit:
                       theta_table=tuple(self.theta_bands), pp_table=tuple(2.0 * a for a in self.amplitude),
                       drag=max(self.drag, 0.0), drag_theta2=self.drag_theta2)
 
+    def residual_tones(self, below: float = 25.0, n_tones: int = 64, seed: int = 0) -> tuple:
+        """What the fit leaves below ``below`` [Hz] as prescribed axial tones (:func:`broadband`, the
+        ``tones`` of a :class:`Detent`): per band of :attr:`residual_bands` below ``below``, ``n_tones`` equal tones with its
+        rms and phases from ``seed``. A force along the run that the fit's terms do not explain, fed back as
+        a force of time alone; it carries the band's power, not its phases or its dependence on the state."""
+        if not self.residual_bands:
+            raise ParameterError("this fit has no residual_bands (a fit stored before they were recorded)")
+        out = ()
+        for j, (lo, hi, rms) in enumerate(self.residual_bands):
+            if hi <= below and rms > 0.0:
+                out += broadband(rms, lo, hi, n_tones, seed * len(self.residual_bands) + j)
+        return out
+
     def to_dict(self) -> dict:
-        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.__dict__.items()}
+        d = {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.__dict__.items()}
+        d["residual_bands"] = [list(b) for b in self.residual_bands]
+        return d
 
     @classmethod
     def from_dict(cls, d: dict) -> "ExitForceFit":
         """The inverse of :meth:`to_dict` (e.g. a fit read back from a task store)."""
-        return cls(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in d.items()})
+        out = {k: (tuple(v) if isinstance(v, list) else v) for k, v in d.items()}
+        out["residual_bands"] = tuple(tuple(b) for b in d.get("residual_bands", ()))
+        return cls(**out)
+
+
+def _band_rms(signal: np.ndarray, dt: float) -> tuple:
+    """(f_lo, f_hi, rms) of ``signal`` (sampled every ``dt`` s) in each of :data:`RESIDUAL_BANDS`, from its
+    Hann-windowed periodogram scaled so that the bands' squares sum to the variance."""
+    x = np.asarray(signal, float) - np.mean(signal)
+    spec = np.abs(np.fft.rfft(x * np.hanning(x.size))) ** 2
+    freq = np.fft.rfftfreq(x.size, dt)
+    spec[0] = 0.0
+    total = spec.sum()
+    var = float(x.var())
+    out = []
+    for lo, hi in RESIDUAL_BANDS:
+        sel = (freq >= lo) & ((freq < hi) if hi is not None else (freq <= 0.5 / dt))
+        hi = 0.5 / dt if hi is None else hi
+        out.append((float(lo), float(hi), math.sqrt(var * spec[sel].sum() / total) if total > 0 else 0.0))
+    return tuple(out)
 
 
 def fit_exit_force(result, params, ds: float, *, flare=None, skip: float = 2.0) -> ExitForceFit:
@@ -346,7 +389,7 @@ def fit_exit_force(result, params, ds: float, *, flare=None, skip: float = 2.0) 
     rel = keep_ripple[upper] / fe[upper]
     profile = tuple(float(rel[bins == k].mean()) if np.any(bins == k) else math.nan for k in range(PROFILE_BINS))
     centres = np.maximum.accumulate(np.maximum(centres, 1e-3)) + 1e-6 * np.arange(4)
-    return ExitForceFit(
+    return ExitForceFit(residual_bands=_band_rms(left, float(np.median(np.diff(t)))),
         ds=float(ds), theta_bands=tuple(float(v) for v in centres), amplitude=tuple(amp),
         amplitude_error=tuple(amp_err), phase=tuple(phase), psi=float(math.atan2(-sum_c, -sum_s)),
         drag=float(-coef[ns]), drag_error=float(err[ns]), drag_theta2=float(-coef[ns + 1]),

@@ -157,3 +157,27 @@ def test_the_measured_exit_drag_destabilises_the_modulation_pair_and_lowers_the_
 
     plain, dragged = edge(None), edge(Detent(scale=0.0, **CHAIN_DRAG))
     assert plain >= 3.6 and plain - dragged > 0.5 * (3.65 - 3.1)
+
+
+def test_the_fit_reports_what_it_leaves_by_frequency_and_feeds_it_back_as_tones():
+    """A prescribed axial force of 0.02 N rms in 4-10 Hz (64 tones, reduced.detent.broadband) is no term of
+    the fit, so it is what the fit leaves: the 4-10 Hz band's rms recovers it (measured 0.0201 N; 10 %
+    leaves room for what the fit's terms absorb of the response). The other bands stay under 0.15 of it
+    (measured 0.0025 N in 1.5-4 Hz: the window's leakage of the tones at the band's 4 Hz edge, 1.6 % of the
+    power), and residual_tones turns the bands below 25 Hz back into tones with the same rms."""
+    from reduced.detent import RESIDUAL_BANDS, ExitForceFit, broadband
+
+    tones = broadband(0.02, 4.0, 10.0, 64, seed=3)
+    f = fit_exit_force(_run(Detent(ds=0.005, scale=0.0, tones=tones)), LIGHT, 0.005)
+    rms = {(lo, hi): r for lo, hi, r in f.residual_bands}
+    assert [b[:2] for b in f.residual_bands][:-1] == [b for b in RESIDUAL_BANDS][:-1]
+    assert rms[(4.0, 10.0)] == pytest.approx(0.02, rel=0.1)
+    assert max(r for band, r in rms.items() if band != (4.0, 10.0)) < 0.003
+    fed = f.residual_tones(below=25.0, seed=1)
+    assert len(fed) == 4 * 64 and max(freq for _, freq, _ in fed) <= 25.0
+    band = [a for a, _, _ in fed[2 * 64:3 * 64]]                    # the third band's tones, 4-10 Hz
+    assert math.sqrt(sum(a * a for a in band) / 2.0) == pytest.approx(rms[(4.0, 10.0)], rel=1e-12)
+    assert ExitForceFit.from_dict(f.to_dict()) == f
+    old = {k: v for k, v in f.to_dict().items() if k != "residual_bands"}       # a fit stored before the bands
+    with pytest.raises(ParameterError, match="residual_bands"):
+        ExitForceFit.from_dict(old).residual_tones()

@@ -1,4 +1,4 @@
-"""Two channels of the chain's exit into the reduced model: the sliding drag and the cell ripple, per contact.
+"""The chain's exit in the reduced model, channel by channel: the sliding drag, the cell ripple and what is left.
 
 ``bench_torus_modes.txt`` finds the chain's torus in both of the reduced model's Floquet pairs, in
 proportions that depend on the contact: at the default contact (time constant 2e-4 s, h = 5e-5 s) mostly
@@ -6,11 +6,16 @@ the modulation pair, at the stiffest contact h = 2.5e-5 s allows (5e-5 s) mostly
 drag (``bench_pull_through_contacts.txt``) predicts the chain's upper edge at the default contact and misses it
 at the stiffest one. This benchmark measures the other channel, the cell ripple, on the chain's own orbit
 at each contact (:func:`reduced.detent.fit_exit_force`: 30 s at 2.5 Hz from the ringdown's start, 400 samples
-per period, 5 mm cells, against the reduced model with the flare) and runs the reduced model with the flare
-and (i) the pulled drag alone, (ii) the fitted ripple alone, (iii) both, over 8 ripple phases psi = 2 pi k / 8
-(the hinge phase, which a sweep walks through): protocol (ii) up from the 2.5 Hz orbit (60 s hold, 0.05 Hz
-per 15 s), and the strobe's modulation and axial bands at 2.5 Hz at the fitted psi (``bench_torus_modes``'s
-measure). Only the drag law and the ripple come from the chain; nothing is fitted to an edge.
+per period, 5 mm cells, against the reduced model with the flare), and what that fit leaves below 25 Hz (its
+``residual_bands``, fed back as prescribed tones of the same rms per band: a force of time alone, with the band's
+power but not its phases), and runs the reduced model with the flare and (i) the pulled drag alone, (ii) the
+fitted ripple alone, (iii) both, (iv) the drag and the residual, (v) all three. Members k = 0-7 take the ripple
+phase psi = 2 pi k / 8 (the hinge phase, which a sweep walks through; k = 0 the fitted psi) and the tones'
+seed k: protocol (ii) up from the 2.5 Hz orbit (60 s hold, 0.05 Hz per 15 s), and the strobe's modulation and
+axial bands at 2.5 Hz (``bench_torus_modes``'s measure, median of members 0-2). Only the drag law, the ripple
+and the residual's spectrum come from the chain; nothing is fitted to an edge. The residual is measured along
+the chain's own trajectory, so (iv)-(v) test whether the reduced model forced by what it fails to explain
+reproduces the chain's torus and edge, not where that force comes from.
 
 Run: ``python benchmarks/bench_exit_channels.py [--jobs 2]``; output benchmarks/bench_exit_channels.txt (the
 chain's two fits in the resumable store benchmarks/results/bench_exit_channels).
@@ -63,12 +68,24 @@ def tasks() -> list:
             for name, (label, solref, h, _, _) in CONTACTS.items()]
 
 
-def variants(fit: ExitForceFit, law: DragLaw, psi: float) -> dict:
-    """The reduced model's three extensions at ripple phase psi: drag, ripple, both."""
+#: What the fit leaves below this frequency [Hz] is fed back as a prescribed force (the orbit's slow modes
+#: and the drive's harmonics lie below it; above it is contact and hinge vibration, bench_exit_noise.txt).
+RESIDUAL_BELOW = 25.0
+
+
+def variants(fit: ExitForceFit, law: DragLaw, k: int) -> dict:
+    """The reduced model's extensions for member k: ripple phase psi = 2 pi k / PHASES (k = 0: the fitted
+    psi) and the residual's tones from seed k."""
+    psi = fit.psi if k == 0 else 2.0 * math.pi * k / PHASES
     ripple = fit.detent(psi=psi)
+    drag = dict(drag=law.drag, drag_theta2=law.drag_theta2)
+    tones = fit.residual_tones(below=RESIDUAL_BELOW, seed=k)
     return {"pulled drag": law.detent(),
             "fitted ripple": dataclasses.replace(ripple, drag=0.0, drag_theta2=0.0),
-            "pulled drag + fitted ripple": dataclasses.replace(ripple, drag=law.drag, drag_theta2=law.drag_theta2)}
+            "pulled drag + fitted ripple": dataclasses.replace(ripple, **drag),
+            f"pulled drag + residual < {RESIDUAL_BELOW:g} Hz": dataclasses.replace(law.detent(), tones=tones),
+            f"pulled drag + fitted ripple + residual < {RESIDUAL_BELOW:g} Hz": dataclasses.replace(ripple, **drag,
+                                                                                               tones=tones)}
 
 
 def up_edge(detent) -> str:
@@ -79,14 +96,22 @@ def up_edge(detent) -> str:
     return critical_of(row), f"{end_of(row)} ({r.outcome})" if r.outcome != "sustained" else "> stop"
 
 
-def torus(detent) -> str:
+TORUS_MEMBERS = 3
+
+
+def torus(detents: list) -> str:
+    """'modulation / axial' band rms [mm] at FIT_FREQ, the median over the members given."""
     p = LIGHT.replace(freq=FIT_FREQ)
-    res = ReducedEngine(flare=Flare(), detent=detent).run(p, SECONDS, OrbitStart())
-    if res.outcome != "sustained":
-        return f"{res.outcome}"
-    _, strobe = poincare(res.t, res.ell, FIT_FREQ, math.fmod(res.t[0] * FIT_FREQ, 1.0))
-    b = bands(strobe)
-    return f"{b['modulation'][0] * 1e3:.2f} / {b['axial'][0] * 1e3:.2f}"
+    mod, ax = [], []
+    for det in detents:
+        res = ReducedEngine(flare=Flare(), detent=det).run(p, SECONDS, OrbitStart())
+        if res.outcome != "sustained":
+            return f"{res.outcome}"
+        _, strobe = poincare(res.t, res.ell, FIT_FREQ, math.fmod(res.t[0] * FIT_FREQ, 1.0))
+        b = bands(strobe)
+        mod.append(b["modulation"][0] * 1e3)
+        ax.append(b["axial"][0] * 1e3)
+    return f"{statistics.median(mod):.2f} / {statistics.median(ax):.2f}"
 
 
 def main(argv=None) -> list:
@@ -99,9 +124,10 @@ def main(argv=None) -> list:
                        progress=True, desc="exit fits").outcomes
     lines = [f"light rod, u_amp = 5 mm; exit force fitted on the chain at {FIT_FREQ:g} Hz over {FIT_SECONDS:g} s "
              f"(5 mm cells, against the reduced model with the flare); the reduced model with the flare and the "
-             f"contact's pulled drag and/or the fitted ripple, {PHASES} ripple phases; protocol (ii) up from the "
-             "2.5 Hz orbit (60 s hold, 0.05 Hz per 15 s); torus = the strobe's modulation / axial band rms [mm] over "
-             f"{SECONDS:g} s at {FIT_FREQ:g} Hz at the fitted phase", ""]
+             f"contact's pulled drag, the fitted ripple and/or what the fit leaves below {RESIDUAL_BELOW:g} Hz (as "
+             f"tones of its band rms); {PHASES} members (ripple phase 2 pi k / {PHASES}, k = 0 the fitted one; tones' "
+             "seed k); protocol (ii) up from the 2.5 Hz orbit (60 s hold, 0.05 Hz per 15 s); torus = the strobe's "
+             f"modulation / axial band rms [mm] over {SECONDS:g} s at {FIT_FREQ:g} Hz", ""]
     for t, (name, (label, _, _, law_name, chain_says)) in zip(ts, CONTACTS.items()):
         o = outs.get(t.key)
         if o is None or o.status != "done" or not o.value["fit"]:
@@ -110,25 +136,23 @@ def main(argv=None) -> list:
         fit = ExitForceFit.from_dict(o.value["fit"])
         law = DragLaw(*LAWS[law_name])
         amp = ", ".join(f"{a * 100:.2f} %" for a in fit.amplitude)
+        low = ", ".join(f"{lo:g}-{hi:g} Hz {r * 1e3:.1f}" for lo, hi, r in fit.residual_bands)
         lines += [f"## {name}: {label}",
                   f"fit: ripple amplitude / M^2/(2B) by |theta_L| quartile ({', '.join(f'{x:.2f}' for x in fit.theta_bands)} "
                   f"rad): {amp}; psi {fit.psi:+.2f} rad; fitted drag {fit.drag:.4f} {fit.drag_theta2:+.3f} theta^2 N s/m "
                   f"(pulled: {law.drag:.4f} {law.drag_theta2:+.3f} theta^2); residual rms {fit.residual_rms:.4f} N",
+                  f"what the fit leaves, by band [mN rms]: {low}",
                   chain_says,
-                  "| reduced + flare + | up f_cr over the phases: median (min-max) [Hz] | values | torus at the fitted psi [mm] |",
+                  "| reduced + flare + | up f_cr over the members: median (min-max) [Hz] | values | "
+                  f"torus at {FIT_FREQ:g} Hz, median of {TORUS_MEMBERS} members [mm] |",
                   "|---|---|---|---|"]
-        rows = {}
-        for k in range(PHASES):
-            psi = 2.0 * math.pi * k / PHASES
-            for v, det in variants(fit, law, psi).items():
-                if v == "pulled drag" and k > 0:
-                    continue             # no phase in a drag
-                rows.setdefault(v, []).append(up_edge(det))
-        for v, res in rows.items():
+        members = [variants(fit, law, k) for k in range(PHASES)]
+        for v in members[0]:
+            dets = [members[0][v]] if v == "pulled drag" else [m[v] for m in members]   # no phase in a drag
+            res = [up_edge(d) for d in dets]
             crit = [c for c, _ in res if c is not None]
             med = f"{statistics.median(crit):.3f} ({min(crit):.2f}-{max(crit):.2f})" if crit else "-"
-            lines.append(f"| {v} | {med} | {', '.join(s for _, s in res)} | "
-                         f"{torus(variants(fit, law, fit.psi)[v])} |")
+            lines.append(f"| {v} | {med} | {', '.join(s for _, s in res)} | {torus(dets[:TORUS_MEMBERS])} |")
             print(lines[-1], flush=True)
         lines.append("")
     return lines

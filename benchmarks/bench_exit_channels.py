@@ -41,15 +41,19 @@ from bench_edge_widths import LAWS
 from bench_torus_modes import SECONDS, bands
 
 HERE = Path(__file__).resolve().parent
+#: the pulled laws (d_0 [N s/m], d_2 [N s/(m rad^2)]) of bench_pull_through_contacts.txt, by contact
+PULLED = {**LAWS, "tc1e-4": (0.1399, -0.5955)}
 FIT_FREQ = 2.5
 FIT_SECONDS = 30.0
 DS = LIGHT.rod_length / 160      # the 5 mm cell of the band
 PHASES = 8
-#: contact -> (label, guide solref, timestep [s], pulled law name in LAWS, the chain's upper edges and torus)
+#: contact -> (label, guide solref, timestep [s], pulled law name in PULLED, the chain's upper edges and torus)
 CONTACTS = {
     "tc2e-4": ("contact time constant 2e-4 s, h 5e-5 s (the cross-check's numerics)", (2e-4, 1.0), 5e-5, "tc2e-4",
                "chain: up 3.00-3.10 Hz (median 3.075, docs/crosscheck_default; 3.025 in bench_edge_convergence); "
                "torus at 2.5 Hz: modulation 1.58 mm, axial 1.85 mm (bench_torus_modes.txt)"),
+    "tc1e-4": ("contact time constant 1e-4 s, h 5e-5 s", (1e-4, 1.0), 5e-5, "tc1e-4",
+               "chain: up 3.05 / 3.15 Hz (median 3.10, bench_edge_convergence.txt)"),
     "tc5e-5": ("contact time constant 5e-5 s, h 2.5e-5 s (the stiffest contact)", (5e-5, 1.0), 2.5e-5, "tc5e-5 h2.5e-5",
                "chain: up 2.90 / 3.05 Hz and more members in bench_edge_convergence.txt; "
                "torus at 2.5 Hz: modulation 6.39 mm, axial 9.13 mm (bench_torus_modes.txt)"),
@@ -134,7 +138,7 @@ def main(argv=None) -> list:
             lines.append(f"{name}: no fit ({'not run' if o is None else o.status})")
             continue
         fit = ExitForceFit.from_dict(o.value["fit"])
-        law = DragLaw(*LAWS[law_name])
+        law = DragLaw(*PULLED[law_name])
         amp = ", ".join(f"{a * 100:.2f} %" for a in fit.amplitude)
         low = ", ".join(f"{lo:g}-{hi:g} Hz {r * 1e3:.1f}" for lo, hi, r in fit.residual_bands)
         lines += [f"## {name}: {label}",

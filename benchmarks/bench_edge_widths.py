@@ -19,12 +19,12 @@ from reduced.flare import Flare
 from reduced.sweep import end_of, frequency_protocol
 
 from bench_edge_convergence import CASES, LIGHT, PROTOCOL, tasks_for
-from mjsim.pull import DragLaw
+from bench_pull_through import pulled_laws
 
 HERE = Path(__file__).resolve().parent
 AT = (2.5, 2.75, 3.0)
-#: pulled drag laws (d_0 [N s/m], d_2 [N s/(m rad^2)]) of bench_pull_through_contacts.txt
-LAWS = {"tc2e-4": (0.1797, -0.7086), "tc5e-5 h2.5e-5": (0.0663, -0.2630)}
+#: the contacts whose pulled drag law (bench_pull_through_contacts.txt) the reduced model runs with
+LAW_CONTACTS = ("tc2e-4", "tc5e-5 h2.5e-5")
 
 
 def describe(steps: list, row: dict) -> str:
@@ -32,23 +32,26 @@ def describe(steps: list, row: dict) -> str:
     by = {round(s["value"], 3): s for s in steps}
     w = [f"{1e3 * (by[f]['ell_max'] - by[f]['ell_min']):.0f}" if f in by and by[f]["outcome"] == "sustained"
          else "-" for f in AT]
-    last = [s for s in steps if s["outcome"] == "sustained"][-1]
+    held = [s for s in steps if s["outcome"] == "sustained"]
     end = row["outcome"] if row["outcome"] == "sustained" else f"{row['outcome']} at {end_of(row):.2f}"
+    if not held:
+        return " | ".join(w) + f" | lost in the hold | {end} |"
+    last = held[-1]
     return (" | ".join(w) + f" | {last['value']:.2f}: {1e3 * (last['ell_max'] - last['ell_min']):.0f} mm, "
             f"ell_min {last['ell_min']:.3f} m | {end} |")
 
 
 def reduced_rows() -> list:
     engines = {"reduced (paper's model)": ReducedEngine(), "reduced + flare": ReducedEngine(flare=Flare())}
-    for name, (d0, d2) in LAWS.items():
-        engines[f"reduced + flare + pulled drag ({name})"] = ReducedEngine(flare=Flare(), detent=DragLaw(d0, d2).detent())
+    laws = pulled_laws()
+    for name in LAW_CONTACTS:
+        engines[f"reduced + flare + pulled drag ({name})"] = ReducedEngine(flare=Flare(), detent=laws[name].detent())
     out = []
     for name, eng in engines.items():
         r = frequency_protocol(LIGHT, PROTOCOL["freq_stop"], freq_step=PROTOCOL["freq_step"],
                                step_seconds=PROTOCOL["step_seconds"], hold_seconds=PROTOCOL["hold_seconds"],
                                initial=OrbitStart(), progress=False, engine=eng)
-        row = {"outcome": r.outcome, "freq_critical": r.critical_value, "end_value": r.end_value}
-        out.append(f"| {name} | | " + describe(r.steps, row))
+        out.append(f"| {name} | | " + describe(r.steps, r.summary()))
         print(out[-1], flush=True)
     return out
 

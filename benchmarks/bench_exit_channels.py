@@ -34,20 +34,18 @@ from reduced.detent import ExitForceFit
 from reduced.engine import OrbitStart, ReducedEngine
 from reduced.execution import Task, run_or_read
 from reduced.flare import Flare
-from reduced.sweep import critical_of, end_of, frequency_protocol
+from reduced.sweep import frequency_protocol
 
 from bench_edge_convergence import BAND, LIGHT, PROTOCOL
-from bench_edge_widths import LAWS
+from bench_pull_through import pulled_laws
 from bench_torus_modes import SECONDS, bands
 
 HERE = Path(__file__).resolve().parent
-#: the pulled laws (d_0 [N s/m], d_2 [N s/(m rad^2)]) of bench_pull_through_contacts.txt, by contact
-PULLED = {**LAWS, "tc1e-4": (0.1399, -0.5955)}
 FIT_FREQ = 2.5
 FIT_SECONDS = 30.0
 DS = LIGHT.rod_length / 160      # the 5 mm cell of the band
 PHASES = 8
-#: contact -> (label, guide solref, timestep [s], pulled law name in PULLED, the chain's upper edges and torus)
+#: contact -> (label, guide solref, timestep [s], pulled law's contact in bench_pull_through_contacts.txt, the chain's upper edges and torus)
 CONTACTS = {
     "tc2e-4": ("contact time constant 2e-4 s, h 5e-5 s (the cross-check's numerics)", (2e-4, 1.0), 5e-5, "tc2e-4",
                "chain: up 3.00-3.10 Hz (median 3.075, docs/crosscheck_default; 3.025 in bench_edge_convergence); "
@@ -96,8 +94,7 @@ def up_edge(detent) -> str:
     r = frequency_protocol(LIGHT, PROTOCOL["freq_stop"], freq_step=PROTOCOL["freq_step"],
                            step_seconds=PROTOCOL["step_seconds"], hold_seconds=PROTOCOL["hold_seconds"],
                            initial=OrbitStart(), progress=False, engine=ReducedEngine(flare=Flare(), detent=detent))
-    row = {"outcome": r.outcome, "freq_critical": r.critical_value, "end_value": r.end_value}
-    return critical_of(row), f"{end_of(row)} ({r.outcome})" if r.outcome != "sustained" else "> stop"
+    return r.critical_value, f"{r.end_value} ({r.outcome})" if r.outcome != "sustained" else "> stop"
 
 
 TORUS_MEMBERS = 3
@@ -124,6 +121,7 @@ def main(argv=None) -> list:
     ap.add_argument("--report-only", action="store_true")
     a = ap.parse_args(argv)
     ts = tasks()
+    laws = pulled_laws()
     outs = run_or_read(ts, HERE / "results" / "bench_exit_channels", report_only=a.report_only, jobs=a.jobs,
                        progress=True, desc="exit fits").outcomes
     lines = [f"light rod, u_amp = 5 mm; exit force fitted on the chain at {FIT_FREQ:g} Hz over {FIT_SECONDS:g} s "
@@ -138,7 +136,7 @@ def main(argv=None) -> list:
             lines.append(f"{name}: no fit ({'not run' if o is None else o.status})")
             continue
         fit = ExitForceFit.from_dict(o.value["fit"])
-        law = DragLaw(*PULLED[law_name])
+        law = laws[law_name]
         amp = ", ".join(f"{a * 100:.2f} %" for a in fit.amplitude)
         low = ", ".join(f"{lo:g}-{hi:g} Hz {r * 1e3:.1f}" for lo, hi, r in fit.residual_bands)
         lines += [f"## {name}: {label}",

@@ -172,19 +172,25 @@ def contacts() -> list:
     return lines
 
 
+def pulled_laws() -> dict:
+    """{contact: DragLaw} as measured in bench_pull_through_contacts.txt (its d_0, d_2 columns), in its order."""
+    out = {}
+    for line in (HERE / "bench_pull_through_contacts.txt").read_text().splitlines():
+        cells = [c.strip() for c in line.split("|")]
+        if len(cells) >= 7 and cells[1] in CONTACTS:
+            out[cells[1]] = DragLaw(float(cells[4]), float(cells[5]))
+    return out
+
+
 def predictions() -> list:
     """Section 6 (``--predict``): the reduced model with the flare and each contact's law from
-    bench_pull_through_contacts.txt (its d_0, d_2 columns): Neimark-Sacker point and protocol (ii) edges."""
+    bench_pull_through_contacts.txt: Neimark-Sacker point and protocol (ii) edges."""
     lines = ["the reduced model (light rod, flare) with each contact's pulled drag law from "
              "bench_pull_through_contacts.txt; protocol (ii) from the 2.5 Hz orbit (60 s hold, 0.05 Hz per 15 s)",
              "| contact | d_0 [N s/m] | d_2 [N s/(m rad^2)] | Neimark-Sacker [Hz] | up f_cr [Hz] | down f_cr [Hz] |",
              "|---|---|---|---|---|---|"]
-    for line in (HERE / "bench_pull_through_contacts.txt").read_text().splitlines():
-        cells = [c.strip() for c in line.split("|")]
-        if len(cells) < 7 or cells[1] not in CONTACTS:
-            continue
-        d0, d2 = float(cells[4]), float(cells[5])
-        lines.append(f"| {cells[1]} | {d0:.4f} | {d2:+.4f} | {reduced_cells(DragLaw(d0, d2))} |")
+    for name, law in pulled_laws().items():
+        lines.append(f"| {name} | {law.drag:.4f} | {law.drag_theta2:+.4f} | {reduced_cells(law)} |")
         print(lines[-1], flush=True)
     return lines
 

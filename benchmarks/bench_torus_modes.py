@@ -23,13 +23,12 @@ import numpy as np
 
 from mjsim.builder import GuideSettings, ModelSettings
 from mjsim.engine import MujocoEngine
-from mjsim.pull import DragLaw
 from reduced.analysis import poincare
 from reduced.engine import OrbitStart, ReducedEngine
 from reduced.flare import Flare
 
 from bench_edge_convergence import BAND, LIGHT
-from bench_edge_widths import LAWS
+from bench_pull_through import pulled_laws
 
 HERE = Path(__file__).resolve().parent
 SECONDS = 60.0
@@ -38,16 +37,15 @@ BANDS = {"modulation": (0.08, 0.30), "axial": (0.30, 0.5001)}
 
 
 def engines() -> dict:
-    d0, d2 = LAWS["tc2e-4"]
-    s0, s2 = LAWS["tc5e-5 h2.5e-5"]
+    laws = pulled_laws()
     return {
         "chain, tc 2e-4 s, h 5e-5 s": MujocoEngine(settings=ModelSettings(n_segments=80, fine_band=BAND, timestep=5e-5)),
         "chain, tc 5e-5 s, h 2.5e-5 s": MujocoEngine(settings=ModelSettings(
             n_segments=80, fine_band=BAND, timestep=2.5e-5, guide=GuideSettings(solref=(5e-5, 1.0)))),
         "reduced (paper's model)": ReducedEngine(),
         "reduced + flare": ReducedEngine(flare=Flare()),
-        "reduced + flare + pulled drag (tc 2e-4 s)": ReducedEngine(flare=Flare(), detent=DragLaw(d0, d2).detent()),
-        "reduced + flare + pulled drag (tc 5e-5 s)": ReducedEngine(flare=Flare(), detent=DragLaw(s0, s2).detent()),
+        "reduced + flare + pulled drag (tc 2e-4 s)": ReducedEngine(flare=Flare(), detent=laws["tc2e-4"].detent()),
+        "reduced + flare + pulled drag (tc 5e-5 s)": ReducedEngine(flare=Flare(), detent=laws["tc5e-5 h2.5e-5"].detent()),
     }
 
 

@@ -32,8 +32,9 @@ from .dynamics import TipInitialState
 from .engine import Engine, EngineState, HoldStart, ReducedEngine, Start, default_ell_hold
 from .parameters import ParameterError, SystemParameters
 
-__all__ = ["SweepPoint", "SweepResult", "sweep", "frequency_grid", "loss_length", "LOSS_OUTCOMES", "critical_of", "end_of", "ProtocolResult", "amplitude_protocol",
-           "frequency_protocol", "critical_curve", "CriticalCurve", "find_sustained_start"]
+__all__ = ["SweepPoint", "SweepResult", "sweep", "frequency_grid", "loss_length", "LOSS_OUTCOMES", "critical_of",
+           "end_of", "ProtocolResult", "amplitude_protocol", "frequency_protocol", "critical_curve", "CriticalCurve",
+           "find_sustained_start"]
 
 
 #: The last step of the amplitude protocol (u_amp = 0, no drive) lasts at least this long [s]: with
@@ -238,13 +239,16 @@ def loss_length(steps) -> Optional[float]:
 LOSS_OUTCOMES = ("injected", "ejected")
 
 
+def _recorded(row: dict) -> Optional[float]:
+    """The critical-value field of a frequency or amplitude protocol row, whatever its outcome."""
+    return row.get("freq_critical", row.get("u_amp_critical"))
+
+
 def critical_of(row: dict) -> Optional[float]:
     """The critical value of a protocol row (``freq_critical`` or ``u_amp_critical``, from
     :meth:`ProtocolResult.summary` or :func:`reduced.tasks.protocol`, also as read back from an older store
     that recorded the value in force at a divergence): the value if the run lost the rod, else None."""
-    if row.get("outcome") not in LOSS_OUTCOMES:
-        return None
-    return row.get("freq_critical", row.get("u_amp_critical"))
+    return _recorded(row) if row.get("outcome") in LOSS_OUTCOMES else None
 
 
 def end_of(row: dict) -> Optional[float]:
@@ -253,7 +257,7 @@ def end_of(row: dict) -> Optional[float]:
     if row.get("outcome") == "sustained":
         return None
     v = row.get("end_value")
-    return v if v is not None else row.get("freq_critical", row.get("u_amp_critical"))
+    return v if v is not None else _recorded(row)
 
 
 @dataclass

@@ -42,7 +42,7 @@ import numpy as np
 
 from .parameters import ParameterError
 
-__all__ = ["Detent", "ExitForceFit", "fit_exit_force", "broadband", "RESIDUAL_BANDS", "CHAIN_DETENT_THETA", "CHAIN_DETENT_PP_DS10", "CHAIN_DETENT_PP_DS5", "CHAIN_DETENT_PP_DS2_5",
+__all__ = ["Detent", "ExitForceFit", "ExitForceSeries", "fit_exit_force", "exit_force_series", "broadband", "RESIDUAL_BANDS", "CHAIN_DETENT_THETA", "CHAIN_DETENT_PP_DS10", "CHAIN_DETENT_PP_DS5", "CHAIN_DETENT_PP_DS2_5",
            "CHAIN_DETENT_TABLES", "N_TABLE"]
 
 #: Tip rotations theta_L [rad] of the static detent measurements (tip loads 1.8, 5, 8.5, 12 N, ell = 0.4 m).
@@ -289,6 +289,27 @@ def _band_rms(signal: np.ndarray, dt: float) -> tuple:
     return tuple(out)
 
 
+@dataclass(frozen=True)
+class ExitForceSeries:
+    """The samples behind one :func:`fit_exit_force`: the engine's tip along its run, with the residual of
+    the reduced model's axial tip equation before and after the fit. Arrays of equal length, one per sample
+    kept (after ``skip``)."""
+    t: np.ndarray                  # [s]
+    ell: np.ndarray                # configurational family's external length of the tip (with the flare) [m]
+    ell_dot: np.ndarray            # rate of the sharp exit's ell (the drag's rate) [m/s]
+    theta_tip: np.ndarray          # tip rotation theta_L [rad]
+    configurational_force: np.ndarray   # M^2/(2B) at the sharp exit [N]
+    residual: np.ndarray           # R = m (y'' + g) + c y' - F_y [N]
+    left: np.ndarray               # R minus the fitted smooth part, drag and ripple [N]
+    freq: float                    # drive frequency f [Hz]
+    ds: float                      # cell length [m]
+
+    @property
+    def dt(self) -> float:
+        """Median sample spacing [s]."""
+        return float(np.median(np.diff(self.t)))
+
+
 def fit_exit_force(result, params, ds: float, *, flare=None, skip: float = 2.0) -> ExitForceFit:
     """Fit the axial force an engine's tip feels beyond the reduced model's, along ``result``.
 
@@ -319,6 +340,16 @@ def fit_exit_force(result, params, ds: float, *, flare=None, skip: float = 2.0) 
     skip : float
         Seconds at the start left out (the start's transient) [s].
     """
+    return _fit(result, params, ds, flare, skip)[0]
+
+
+def exit_force_series(result, params, ds: float, *, flare=None, skip: float = 2.0) -> ExitForceSeries:
+    """The residual series of :func:`fit_exit_force` (same arguments), sample by sample, for analyses of
+    what the fit leaves."""
+    return _fit(result, params, ds, flare, skip)[1]
+
+
+def _fit(result, params, ds, flare, skip) -> tuple:
     from . import dynamics as dyn
     from .flare import OFF as FLARE_OFF
 
@@ -389,10 +420,12 @@ def fit_exit_force(result, params, ds: float, *, flare=None, skip: float = 2.0) 
     rel = keep_ripple[upper] / fe[upper]
     profile = tuple(float(rel[bins == k].mean()) if np.any(bins == k) else math.nan for k in range(PROFILE_BINS))
     centres = np.maximum.accumulate(np.maximum(centres, 1e-3)) + 1e-6 * np.arange(4)
+    series = ExitForceSeries(t=t, ell=ell_k, ell_dot=ell_dot, theta_tip=theta, configurational_force=fe,
+                             residual=resid, left=left, freq=float(params.freq), ds=float(ds))
     return ExitForceFit(residual_bands=_band_rms(left, float(np.median(np.diff(t)))),
         ds=float(ds), theta_bands=tuple(float(v) for v in centres), amplitude=tuple(amp),
         amplitude_error=tuple(amp_err), phase=tuple(phase), psi=float(math.atan2(-sum_c, -sum_s)),
         drag=float(-coef[ns]), drag_error=float(err[ns]), drag_theta2=float(-coef[ns + 1]),
         drag_theta2_error=float(err[ns + 1]),
         smooth_rms=float(np.std(np.column_stack(smooth) @ coef[:ns])), residual_rms=float(left.std()),
-        force_rms=float(np.sqrt(np.mean(resid ** 2))), samples=int(n), profile=profile)
+        force_rms=float(np.sqrt(np.mean(resid ** 2))), samples=int(n), profile=profile), series

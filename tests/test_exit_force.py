@@ -164,11 +164,18 @@ def test_the_fit_reports_what_it_leaves_by_frequency_and_feeds_it_back_as_tones(
     the fit, so it is what the fit leaves: the 4-10 Hz band's rms recovers it (measured 0.0201 N; 10 %
     leaves room for what the fit's terms absorb of the response). The other bands stay under 0.15 of it
     (measured 0.0025 N in 1.5-4 Hz: the window's leakage of the tones at the band's 4 Hz edge, 1.6 % of the
-    power), and residual_tones turns the bands below 25 Hz back into tones with the same rms."""
-    from reduced.detent import RESIDUAL_BANDS, ExitForceFit, broadband
+    power), and residual_tones turns the bands below 25 Hz back into tones with the same rms. The series
+    behind the fit (exit_force_series) is the prescribed force sample by sample: correlation 0.9935 measured,
+    0.98 required (the response the fit's terms absorb is what keeps it from 1)."""
+    from reduced.detent import RESIDUAL_BANDS, ExitForceFit, broadband, exit_force_series
 
     tones = broadband(0.02, 4.0, 10.0, 64, seed=3)
-    f = fit_exit_force(_run(Detent(ds=0.005, scale=0.0, tones=tones)), LIGHT, 0.005)
+    run = _run(Detent(ds=0.005, scale=0.0, tones=tones))
+    f = fit_exit_force(run, LIGHT, 0.005)
+    s = exit_force_series(run, LIGHT, 0.005)
+    prescribed = sum(a * np.sin(2 * np.pi * freq * s.t + ph) for a, freq, ph in tones)
+    assert s.left.size == f.samples and np.std(s.left) == pytest.approx(f.residual_rms, rel=1e-12)
+    assert np.corrcoef(prescribed, s.left)[0, 1] > 0.98
     rms = {(lo, hi): r for lo, hi, r in f.residual_bands}
     assert [b[:2] for b in f.residual_bands][:-1] == [b for b in RESIDUAL_BANDS][:-1]
     assert rms[(4.0, 10.0)] == pytest.approx(0.02, rel=0.1)

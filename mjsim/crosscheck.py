@@ -22,8 +22,12 @@ model rerun with zeta + zeta_num, zeta_num = pi f h measured by free decay in
 The light rod's edges get an account of their own (:func:`exit_drag_edges`): the axial force the chain's tip
 feels beyond the reduced model's is fitted on the chain's own trajectory (:func:`reduced.detent.fit_exit_force`,
 a run from the ringdown's start at ``exit_fit_freq``), and the reduced model with the flare and that fitted exit
-(its drag alone, and drag with cell ripple) runs the same protocols. Nothing in it is fitted to an edge. The
-same fit on the reduced model's own trajectory (with the flare) is its null control.
+(its drag alone, and drag with cell ripple) runs the same protocols, as does the reduced model with the sliding
+drag measured by pulling the rod through the guide, and with every channel at once (pulled drag, fitted ripple
+and what the fit leaves below 25 Hz, over ripple phases and tone seeds). Nothing in it is fitted to an edge. The
+same fit on the reduced model's own trajectory (with the flare) is its null control. :func:`orbit_widths` follows
+how wide each protocol run's orbit grows, step by step, before the loss (``benchmarks/bench_edge_widths.txt``:
+both engines lose the rod once it swings 110-220 mm, the chain at a lower frequency).
 
 Everything is a set of tasks for :func:`reduced.execution.run_tasks` (local processes, or Dask), stored
 in the output directory and resumable. :func:`write_report` turns the store into ``crosscheck.json``,
@@ -57,7 +61,7 @@ from .engine import MujocoEngine
 from .report import write_report
 
 __all__ = ["CrosscheckConfig", "run_crosscheck", "common_start", "write_report", "error_budget",
-           "best_fit_delta_mass", "PERTURBATION"]
+           "best_fit_delta_mass", "orbit_widths", "step_widths", "width_summary", "PERTURBATION"]
 
 #: Tip offset between ensemble members [m]: rounding level for a 0.4 m rod (a few ulp of its coordinates
 #: times 1e6); enough to decorrelate the chain's quasi-periodic motion within seconds, far too small to
@@ -789,25 +793,98 @@ def exit_drag_edges(cfg: CrosscheckConfig, outcomes: dict) -> Optional[dict]:
     for ell, pd in pulls.items():
         models.append(("mujoco", f"flare + pulled drag (ell = {ell:g} m)",
                        DragLaw(pd["drag"], pd["drag_theta2"]).detent()))
+
+    def run(red, direction):
+        kw = cfg.protocol_kw(direction)
+        return frequency_protocol(p, kw.pop("freq_stop"), engine=red, initial=OrbitStart(), progress=False, **kw)
+
     rows = []
     for source, model, det in models:
         row = {"source": source, "model": model, "drag": 0.0 if det is None else det.drag,
-               "drag_theta2": 0.0 if det is None else det.drag_theta2}
+               "drag_theta2": 0.0 if det is None else det.drag_theta2, "widths": {}}
         red = ReducedEngine(flare=fl, detent=det)
         for direction in ("up", "down"):
-            kw = cfg.protocol_kw(direction)
-            r = frequency_protocol(p, kw.pop("freq_stop"), engine=red, initial=OrbitStart(), progress=False, **kw)
+            r = run(red, direction)
             row[direction], row[f"{direction}_outcome"] = r.critical_value, r.outcome
+            row["widths"][direction] = [step_widths(r.steps, r.summary())]
         try:
             scan = floquet_scan(p, grid, flare=fl, detent=det)
             row["neimark_sacker"], row["scan"] = neimark_sacker_status(scan, grid)
         except ParameterError as e:
             row.update(neimark_sacker=None, scan=f"Newton failed ({e})")
         rows.append(row)
+    if "mujoco" in fits and pulls:
+        rows.append(_whole_exit_row(cfg, fits["mujoco"], pulls, run))
     return {"fit_freq": cfg.exit_fit_freq, "fit_seconds": cfg.exit_fit_seconds, "rows": rows,
             "pulls": {f"{ell:g}": pd for ell, pd in pulls.items()}, "pull_speed": cfg.pull_speed,
             "fits": {eng: {k: v for k, v in f.to_dict().items() if isinstance(v, (int, float))} | {
                 "amplitude": list(f.amplitude)} for eng, f in fits.items()}}
+
+
+#: What the chain's exit-force fit leaves below this frequency [Hz] goes back into the reduced model as
+#: tones (:meth:`reduced.detent.ExitForceFit.residual_tones`): the orbit's slow modes and the drive's first
+#: harmonics lie below it, contact and hinge vibration above (benchmarks/bench_exit_noise.txt).
+RESIDUAL_BELOW = 25.0
+
+
+def _whole_exit_row(cfg: CrosscheckConfig, fit, pulls: dict, run) -> dict:
+    """The reduced model with the flare and every channel of the exit measured on the chain: the pulled drag
+    (at the pull length nearest PULL_REFERENCE_ELL), the fitted cell ripple and what the fit leaves below
+    RESIDUAL_BELOW as tones (``benchmarks/bench_exit_channels.txt`` builds the same model channel by channel).
+    Member k of ``cfg.detent_phases`` takes the ripple phase 2 pi k / K (k = 0 the fitted one) and the tones'
+    seed k; ``up``/``down`` are the medians of the members that lost the rod, ``*_values`` every member's."""
+    from .pull import DragLaw
+
+    ell = min(pulls, key=lambda e: abs(e - PULL_REFERENCE_ELL))
+    law = DragLaw(pulls[ell]["drag"], pulls[ell]["drag_theta2"])
+    k_max = cfg.detent_phases
+    row = {"source": "mujoco", "model": f"flare + pulled drag (ell = {ell:g} m), fitted ripple and residual "
+                                        f"< {RESIDUAL_BELOW:g} Hz",
+           "drag": law.drag, "drag_theta2": law.drag_theta2, "members": k_max, "widths": {},
+           "neimark_sacker": None, "scan": "forced by the tones: no periodic orbit to follow"}
+    for direction in ("up", "down"):
+        rows, widths = [], []
+        for k in range(k_max):
+            det = dataclasses.replace(fit.detent(psi=fit.psi if k == 0 else 2.0 * math.pi * k / k_max),
+                                      drag=law.drag, drag_theta2=law.drag_theta2,
+                                      tones=fit.residual_tones(below=RESIDUAL_BELOW, seed=k))
+            r = run(ReducedEngine(flare=cfg.flare(), detent=det), direction)
+            rows.append(r.summary())
+            widths.append(step_widths(r.steps, rows[-1]))
+        lost = [critical_of(x) for x in rows if critical_of(x) is not None]
+        row[direction] = statistics.median(lost) if lost else None
+        row[f"{direction}_values"] = [critical_of(x) for x in rows]
+        outcomes = [x["outcome"] for x in rows]
+        row[f"{direction}_outcome"] = ", ".join(f"{outcomes.count(o)} {o}" for o in sorted(set(outcomes)))
+        row["widths"][direction] = widths
+    return row
+
+
+def step_widths(steps: list, row: dict) -> dict:
+    """How wide one protocol run's orbit was at each sustained step: ``freq`` [Hz] and ``width`` =
+    ell_max - ell_min over the step's last ``reduced.sweep.STEP_WINDOW_PERIODS`` periods [m], with how the
+    run ended (``end``: its outcome, ``end_value``: the frequency then, None if sustained to the limit). A
+    lost step is left out: its window holds the collapse. A periodic orbit's width is its 2f axial swing;
+    anything wider is the slow modulation of a torus."""
+    held = [s for s in steps if s["outcome"] == "sustained" and "ell_max" in s]
+    return {"freq": [float(s["value"]) for s in held], "width": [float(s["ell_max"] - s["ell_min"]) for s in held],
+            "end": row.get("outcome"), "end_value": end_of(row)}
+
+
+def orbit_widths(outcomes: dict, prefix: str) -> dict:
+    """{direction: {engine/rule: [step_widths of each member]}} of the protocol tasks under ``prefix``."""
+    out: dict = {}
+    for direction, who, value in _protocol_runs(outcomes, prefix):
+        out.setdefault(direction, {}).setdefault(who, []).append(step_widths(value["steps"], value["row"]))
+    return out
+
+
+def width_summary(members: list) -> dict:
+    """Distributions over members of their width in the hold (the protocol's first step) and at their last
+    sustained step [m], and of that step's frequency [Hz]; members sustained through no step are left out."""
+    held = [m for m in members if m["width"]]
+    return {"members": len(members), "hold": _dist([m["width"][0] for m in held]),
+            "last": _dist([m["width"][-1] for m in held]), "last_freq": _dist([m["freq"][-1] for m in held])}
 
 
 def error_budget(cfg: CrosscheckConfig, outcomes: dict) -> list:

@@ -7,6 +7,8 @@ Figures (PNG, SI units on the axes):
 * ``edges.png``: the island's edges under protocol (ii), each member a dot, the median a bar; the reduced
   model with the exit measured on the chain (:func:`mjsim.crosscheck.exit_drag_edges`: fitted on its orbit as
   diamonds, pulled through its guide as squares);
+* ``widths.png``: how wide the orbit is (ell_max - ell_min over a step's window) at each step of protocol (ii),
+  every member of every engine, and the reduced model with the chain's whole measured exit;
 * ``ell_t.png``: ell(t) of both engines from the same start at ``protocol_freq``;
 * ``eshelby.png``: the chain's measured axial contact force against M^2/(2B) from its own exit moment.
 """
@@ -50,7 +52,7 @@ def write_report(cfg, out: Path, outcomes: dict, starts: dict, missing=None) -> 
     """Write figures and ``report.md`` in ``out``; return the summary that goes to ``crosscheck.json``.
     ``missing``: keys of tasks not yet finished (listed in the report)."""
     from .crosscheck import (_edges, _fkey, best_fit_delta_mass, branch_ends, damping_corrected_edges, edge_shifts, error_budget,
-                             exit_drag_edges, loss_lengths, stability)
+                             exit_drag_edges, loss_lengths, orbit_widths, stability, width_summary)
 
     out = Path(out)
     light = {}
@@ -70,6 +72,8 @@ def write_report(cfg, out: Path, outcomes: dict, starts: dict, missing=None) -> 
     corrected = damping_corrected_edges(cfg, outcomes)
     stab = stability(cfg, outcomes)
     exit_drag = exit_drag_edges(cfg, outcomes)
+    widths = {d: {who: {"summary": width_summary(ms), "members": ms} for who, ms in ws.items()}
+              for d, ws in orbit_widths(outcomes, "light-").items()}
     real = {}
     real_edges = _edges(outcomes, "real-") if cfg.real_rod else {}
     cont = {k: o.value["row"] for k, o in outcomes.items()
@@ -91,7 +95,7 @@ def write_report(cfg, out: Path, outcomes: dict, starts: dict, missing=None) -> 
             real[_fkey(f)] = row
     summary = {"config": cfg.record(), "quick": cfg.quick, "light_rod": {"heights": light, "edges": edges_light,
                "error_budget": budget, "dissipation": audits, "damping_corrected_reduced_edges": corrected,
-               "stability": stab, "exit_drag": exit_drag}, "real_rod": {"heights": real, "edges": real_edges,
+               "stability": stab, "exit_drag": exit_drag, "widths": widths}, "real_rod": {"heights": real, "edges": real_edges,
                                                      "edge_shifts": edge_shifts(edges_light, real_edges),
                                                      "loss_lengths": {"light": loss_lengths(outcomes, "light-"),
                                                                       "real": loss_lengths(outcomes, "real-")},
@@ -100,7 +104,7 @@ def write_report(cfg, out: Path, outcomes: dict, starts: dict, missing=None) -> 
                "branch_ends": None if cfg.quick else branch_ends(cfg)}
     if missing:
         summary["missing_tasks"] = list(missing)
-    figs = _figures(cfg, out, outcomes, light, real, edges_light, real_edges, exit_drag)
+    figs = _figures(cfg, out, outcomes, light, real, edges_light, real_edges, exit_drag, widths)
     summary["figures"] = [str(f.name) for f in figs]
     write_text_atomic(out / "report.md", _markdown(cfg, summary))
     return summary
@@ -108,7 +112,7 @@ def write_report(cfg, out: Path, outcomes: dict, starts: dict, missing=None) -> 
 
 # ---------------------------------------------------------------------------------------------------
 
-def _figures(cfg, out, outcomes, light, real, edges_light, real_edges, exit_drag=None) -> list:
+def _figures(cfg, out, outcomes, light, real, edges_light, real_edges, exit_drag=None, widths=None) -> list:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -164,17 +168,28 @@ def _figures(cfg, out, outcomes, light, real, edges_light, real_edges, exit_drag
                 y += 1
             if name == "light" and exit_drag:
                 for r in exit_drag["rows"]:
-                    if r["source"] == "mujoco" and r.get(direction) is not None:
+                    if r["source"] != "mujoco" or r.get(direction) is None:
+                        continue
+                    if r.get("members"):        # the whole exit: every member, and their median
+                        vals = [v for v in r[f"{direction}_values"] if v is not None]
+                        ax.plot(vals, [y] * len(vals), "*", color="tab:cyan", ms=8, alpha=0.7)
+                        ax.plot([r[direction]] * 2, [y - 0.3, y + 0.3], "k-", lw=2)
+                        label = "reduced, the whole exit measured on the chain"
+                    else:
                         pulled = "pulled" in r["model"]
-                        ax.plot([r[direction]], [y], "s" if pulled else "D", color="tab:purple" if pulled else "tab:olive",
-                                ms=6)
-                        labels.append(f"light {direction}: reduced, {r['model']} (measured on the chain)")
-                        y += 1
+                        ax.plot([r[direction]], [y], "s" if pulled else "D",
+                                color="tab:purple" if pulled else "tab:olive", ms=6)
+                        label = f"reduced, {r['model']} (measured on the chain)"
+                    labels.append(f"light {direction}: {label}")
+                    y += 1
     ax.set_yticks(range(len(labels))); ax.set_yticklabels(labels, fontsize=7)
     ax.set_xlabel("f_cr: frequency in force at injection [Hz]")
     ax.set_title("island edges, protocol (ii)\nmembers (dots), median (bar)", fontsize=9)
     ax.grid(alpha=0.3, axis="x"); fig.tight_layout()
     f = out / "edges.png"; fig.savefig(f, dpi=120, bbox_inches="tight"); plt.close(fig); figs.append(f)
+
+    if widths:
+        figs.append(_widths_figure(plt, cfg, out, widths, exit_drag))
 
     # ell(t) and the emergent force at protocol_freq
     key = _fkey(cfg.protocol_freq)
@@ -203,6 +218,59 @@ def _figures(cfg, out, outcomes, light, real, edges_light, real_edges, exit_drag
             ax.legend(fontsize=7); ax.grid(alpha=0.3); fig.tight_layout()
             f = out / "eshelby.png"; fig.savefig(f, dpi=120); plt.close(fig); figs.append(f)
     return figs
+
+
+def _widths_figure(plt, cfg, out, widths: dict, exit_drag=None) -> Path:
+    """Each protocol member's width against the frequency in force, one panel per direction; a cross where
+    the run lost the rod (at the last sustained step's width)."""
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4.0), squeeze=False)
+    whole = next((r for r in (exit_drag or {}).get("rows", []) if r.get("members")), None)
+    for ax, direction in zip(axes[0], ("down", "up")):
+        series = [(who, d["members"]) for who, d in sorted(widths.get(direction, {}).items())]
+        if whole:
+            series.append(("reduced, whole exit measured on the chain", whole["widths"][direction]))
+        for who, members in series:
+            color = "tab:cyan" if who.startswith("reduced, whole") else _COLORS.get(who.split("-")[-1], "k")
+            for j, m in enumerate(members):
+                if not m["width"]:
+                    continue
+                w = 1e3 * np.asarray(m["width"])
+                ax.plot(m["freq"], w, "-", lw=1.0, color=color, alpha=0.7, label=who if j == 0 else None)
+                if m["end"] in ("injected", "ejected"):
+                    ax.plot([m["freq"][-1]], [w[-1]], "x", color=color, ms=7)
+        ax.set_yscale("log"); ax.set_xlabel("f̄ in force [Hz]"); ax.set_ylabel("ℓ_max − ℓ_min over the step [mm]")
+        ax.set_title(f"protocol (ii) {direction} from {cfg.protocol_freq:g} Hz: how wide the orbit is\n"
+                     "(× last sustained step before the loss)", fontsize=9)
+        ax.grid(alpha=0.3, which="both"); ax.legend(fontsize=7)
+    fig.tight_layout()
+    f = out / "widths.png"; fig.savefig(f, dpi=120); plt.close(fig)
+    return f
+
+
+def _widths_section(L: list, widths: dict, exit_drag=None) -> None:
+    """How wide each engine's orbit is in the protocol's hold and at its last sustained step."""
+    if not widths:
+        return
+    L.append("### How wide the orbit grows before the loss\n")
+    L.append("Width = ℓ_max − ℓ_min over the last 10 periods of a protocol step (`mjsim.crosscheck.orbit_widths`). "
+             "A periodic orbit's width is its 2f axial swing; anything wider is the slow modulation of a torus. "
+             "Medians (min–max) over the members; `widths.png` shows every step.\n")
+    L.append("| direction | engine | members | width in the hold [mm] | width at the last sustained step [mm] | "
+             "that step's f̄ [Hz] |")
+    L.append("|---|---|---|---|---|---|")
+    rows = [(d, who, v["summary"]) for d in ("down", "up") for who, v in sorted(widths.get(d, {}).items())]
+    whole = next((r for r in (exit_drag or {}).get("rows", []) if r.get("members")), None)
+    if whole:
+        from .crosscheck import width_summary
+        rows += [(d, "reduced, whole exit measured on the chain", width_summary(whole["widths"][d]))
+                 for d in ("down", "up")]
+    mm = lambda d: (f"{1e3 * d['median']:.0f} ({1e3 * d['min']:.0f}–{1e3 * d['max']:.0f})"  # noqa: E731
+                    if d["median"] is not None else "–")
+    for d, who, su in sorted(rows, key=lambda r: r[0]):
+        lf = su["last_freq"]
+        L.append(f"| {d} | {who} | {su['members']} | {mm(su['hold'])} | {mm(su['last'])} | "
+                 f"{_fmt(lf['median'], '.2f')} ({_fmt(lf['min'], '.2f')}–{_fmt(lf['max'], '.2f')}) |")
+    L.append("")
 
 
 def _edge_table(L: list, edges: dict, who_title: str) -> None:
@@ -263,19 +331,24 @@ def _exit_drag_section(L: list, xd, edges: dict) -> None:
     for r in xd["rows"]:
         src = "–" if r["model"] == "flare alone" else r["source"]
         ns = _fmt(r.get("neimark_sacker"), ".2f") if r.get("neimark_sacker") is not None else r.get("scan", "–")
-        L.append(f"| {r['model']} | {src} | {_fmt(r['down'], '.2f')} ({r['down_outcome']}) | "
-                 f"{_fmt(r['up'], '.2f')} ({r['up_outcome']}) | {ns} |")
+        def cell(direction):
+            c = f"{_fmt(r[direction], '.2f')} ({r[direction + '_outcome']})"
+            if r.get("members"):        # the median, then every member's f_cr
+                c += ": " + ", ".join(_fmt(v, ".2f") for v in r[f"{direction}_values"])
+            return c
+        L.append(f"| {r['model']} | {src} | {cell('down')} | {cell('up')} | {ns} |")
     L.append("")
     for direction in ("down", "up"):
         dm = edges.get(direction, {}).get("mujoco")
         if not (dm and dm["median"] is not None):
             continue
         for r in xd["rows"]:
-            if r["source"] != "mujoco" or "ripple" in r["model"] or r[direction] is None:
+            if r["source"] != "mujoco" or "fitted drag and ripple" in r["model"] or r[direction] is None:
                 continue
             v = r[direction]
+            who = (f"{r['members']} members, median" if r.get("members") else "")
             L.append(f"* {direction}: the reduced model with the {r['model'].replace('flare + ', 'flare and the ')} "
-                     f"loses the rod at {v:.2f} Hz ({r[direction + '_outcome']}) against the chain's median "
+                     f"loses the rod at {who + ' ' if who else ''}{v:.2f} Hz ({r[direction + '_outcome']}) against the chain's median "
                      f"{dm['median']:.2f} Hz ({v - dm['median']:+.2f} Hz, "
                      f"{'within' if abs(v - dm['median']) <= 0.1 + 1e-9 else 'outside'} 0.1 Hz).")
     L.append("")
@@ -334,6 +407,7 @@ def _markdown(cfg, s: dict) -> str:
              "period ds and its measured static peak-to-peak detent (`reduced.detent`, from `sleeve eshelby`; "
              "not fitted to any edge), over hinge phases ψ = 2πk/K.\n")
     _exit_drag_section(L, lr.get("exit_drag"), ed)
+    _widths_section(L, lr.get("widths"), lr.get("exit_drag"))
     st = lr.get("stability") or {}
     if st:
         L.append("### Stability of the sustained orbit (what sets the upper edge)\n")

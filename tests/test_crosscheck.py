@@ -26,7 +26,8 @@ def test_crosscheck_smoke(tmp_path, monkeypatch):
     out = tmp_path / "cc"
     js = json.loads((out / "crosscheck.json").read_text())
     assert js["quick"] is True
-    for f in ("report.md", "results.csv", "manifest.json", "heights.png", "edges.png", "ell_t.png", "eshelby.png"):
+    for f in ("report.md", "results.csv", "manifest.json", "heights.png", "edges.png", "ell_t.png", "eshelby.png",
+              "widths.png"):
         assert (out / f).exists(), f
     assert "not converged" in (out / "report.md").read_text()
     assert "ds = 5.0 mm where the rod passes the exit" in (out / "report.md").read_text()   # the default chain
@@ -42,7 +43,17 @@ def test_crosscheck_smoke(tmp_path, monkeypatch):
     assert set(xd["fits"]) == {"reduced", "mujoco"}
     assert abs(xd["fits"]["reduced"]["drag"]) < 1e-3      # the null control: the reduced model's own exit
     assert [r["model"] for r in xd["rows"]] == ["flare alone", "flare + fitted drag", "flare + fitted drag and ripple",
-                                                "flare + pulled drag (ell = 0.44 m)"]
+                                                "flare + pulled drag (ell = 0.44 m)",
+                                                "flare + pulled drag (ell = 0.44 m), fitted ripple and residual < 25 Hz"]
+    whole = xd["rows"][-1]
+    assert whole["members"] == cfg.detent_phases and len(whole["up_values"]) == cfg.detent_phases
+    assert len(whole["widths"]["up"]) == cfg.detent_phases
+    # every protocol member's widths, one per sustained step, from the steps the store holds
+    w = s["light_rod"]["widths"]
+    assert set(w) == {"up", "down"} and set(w["up"]) == {"mujoco", "reduced", "reduced_detent"}
+    m = w["up"]["mujoco"]["members"][0]
+    assert len(m["freq"]) == len(m["width"]) and all(x > 0 for x in m["width"])
+    assert "How wide the orbit grows" in (out / "report.md").read_text()
     pd = xd["pulls"]["0.44"]
     assert len(pd["points"]) == 2 and all(d > 0 for _, d in pd["points"])   # the guide resists sliding
     assert "measured on the chain" in (out / "report.md").read_text()
@@ -309,3 +320,34 @@ def test_branch_ends_locate_the_reduced_orbits_fold_beside_the_protocols_lower_e
     text = "\n".join(lines)
     assert "| light | reduced | 1.062 | fold |" in text and "| 1.15 | +0.09 | 1.175 |" in text
     assert "| real | reduced-none | 1.29" in text or "| real | reduced-none | 1.30" in text
+
+
+def test_orbit_widths_follow_the_sustained_steps_and_say_how_the_run_ended():
+    """The width is ell_max - ell_min of each sustained step; the lost step (its window holds the collapse)
+    is left out, and the end is the frequency in force at the loss; a run lost in its hold has no widths."""
+    from mjsim.crosscheck import orbit_widths, width_summary
+    from reduced.execution import TaskOutcome
+
+    def proto(spans, outcome, fcr):
+        steps = [{"value": 2.5 + 0.05 * j, "outcome": "sustained", "ell_mean": 0.44, "ell_min": 0.44 - w / 2,
+                  "ell_max": 0.44 + w / 2} for j, w in enumerate(spans)]
+        if outcome != "sustained":
+            steps.append({"value": 2.5 + 0.05 * len(spans), "outcome": outcome, "ell_mean": 0.3, "ell_min": 0.1,
+                          "ell_max": 0.45})
+        return {"steps": steps, "row": {"freq_critical": fcr, "outcome": outcome,
+                                        "end_value": None if outcome == "sustained" else fcr}}
+
+    outs = {"light-up-mujoco-k0": proto([0.01, 0.05, 0.2], "injected", 2.65),
+            "light-up-mujoco-k1": proto([0.02, 0.03], "diverged", None),
+            "light-up-mujoco-k2": proto([], "injected", 2.5),
+            "light-up-reduced-k0": proto([0.012] * 4, "sustained", None)}
+    outs = {k: TaskOutcome(k, "done", v, None, 1, 0.0) for k, v in outs.items()}
+    w = orbit_widths(outs, "light-")
+    k0, k1, k2 = w["up"]["mujoco"]
+    assert k0["freq"] == [2.5, 2.55, 2.6] and k0["width"] == pytest.approx([0.01, 0.05, 0.2])
+    assert (k0["end"], k0["end_value"]) == ("injected", 2.65)
+    assert k1["end"] == "diverged" and k2["width"] == []
+    assert w["up"]["reduced"][0]["end_value"] is None
+    su = width_summary(w["up"]["mujoco"])
+    assert su["members"] == 3 and su["last"]["values"] == pytest.approx([0.2, 0.03])
+    assert su["hold"]["median"] == pytest.approx(0.015) and su["last_freq"]["max"] == pytest.approx(2.6)

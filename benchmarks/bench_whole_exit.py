@@ -13,9 +13,14 @@ the report does. The last row is the whole exit: the pulled drag at 0.44 m, the 
 the fit leaves below 25 Hz as tones, 8 members (ripple phase 2 pi k / 8, tones' seed k). The chain's edges
 are read from ``docs/crosscheck_default/crosscheck.json``. Nothing is fitted to an edge.
 
-Run: ``python benchmarks/bench_whole_exit.py [--jobs 2]`` (about 5 minutes of chain on 2 cores, then a few
-minutes of reduced model); output ``benchmarks/bench_whole_exit.txt``, store
-``benchmarks/results/bench_whole_exit`` (resumable).
+The pulls run at the cross-check's 0.05 m/s and again at 0.2 m/s, the sliding speed the orbit reaches (its
+2f axial swing, 11-23 mm wide at 2.5-3 Hz, peaks at 0.17-0.43 m/s): the pulled drag falls slowly with the
+speed (``bench_pull_through.txt``: 0.119 / 0.113 / 0.105 N s/m at 0.025 / 0.05 / 0.1 m/s), so the law at the
+slow pull may overstate the drag the orbit feels.
+
+Run: ``python benchmarks/bench_whole_exit.py [--jobs 2]`` (about 7 minutes of chain on 2 cores, then a few
+minutes of reduced model); output ``benchmarks/bench_whole_exit.txt``, stores
+``benchmarks/results/bench_whole_exit`` and ``..._v0.2`` (resumable).
 """
 import argparse
 import json
@@ -39,13 +44,21 @@ def main(argv=None) -> list:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--report-only", action="store_true")
     a = ap.parse_args(argv)
-    cfg = CrosscheckConfig()
+    lines = []
+    for speed, store in ((0.05, "bench_whole_exit"), (0.2, "bench_whole_exit_v0.2")):
+        lines += section(CrosscheckConfig(pull_speed=speed), HERE / "results" / store, a) + [""]
+    return lines
+
+
+def section(cfg: CrosscheckConfig, store: Path, a) -> list:
+    """The exit tasks of ``cfg`` run into ``store``, and the reduced model's edges with what they measure."""
     tasks = [t for t in light_tasks(cfg)[0] if t.key.startswith(("light-exit-", "light-pull-"))]
-    outs = run_or_read(tasks, HERE / "results" / "bench_whole_exit", report_only=a.report_only, jobs=a.jobs,
-                       progress=True, desc="exit tasks").outcomes
+    outs = run_or_read(tasks, store, report_only=a.report_only, jobs=a.jobs, progress=True,
+                       desc=f"exit tasks (pulls at {cfg.pull_speed:g} m/s)").outcomes
     xd = exit_drag_edges(cfg, outs)
     ch = chain_edges()
-    lines = [f"light rod, u_amp = {cfg.u_amp * 1e3:g} mm, the default cross-check's numerics ({cfg.numerics()}); "
+    lines = [f"## pulls at {cfg.pull_speed:g} m/s", "",
+             f"light rod, u_amp = {cfg.u_amp * 1e3:g} mm, the default cross-check's numerics ({cfg.numerics()}); "
              f"protocol (ii) from {cfg.protocol_freq:g} Hz ({cfg.hold_seconds:g} s hold, {cfg.freq_step:g} Hz per "
              f"{cfg.step_seconds:g} s), the reduced model from its orbit; the exit measured on the chain by the "
              f"cross-check's own tasks ({len(tasks)}: {', '.join(t.key for t in tasks)})", ""]

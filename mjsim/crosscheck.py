@@ -54,14 +54,14 @@ from reduced.flare import Flare
 from reduced.io import write_json
 from reduced.parameters import (ParameterError, SystemParameters, check_rule_damper, get_preset, require_positive,
                                study_damper_mass)
-from reduced.sweep import critical_of, end_of, loss_length
+from reduced.sweep import LOSS_OUTCOMES, critical_of, end_of, loss_length
 
 from .builder import ModelSettings
 from .engine import MujocoEngine
 from .report import write_report
 
 __all__ = ["CrosscheckConfig", "run_crosscheck", "common_start", "write_report", "error_budget",
-           "best_fit_delta_mass", "orbit_widths", "step_widths", "width_summary", "PERTURBATION"]
+           "best_fit_delta_mass", "orbit_widths", "step_widths", "width_summary", "whole_exit_row", "PERTURBATION"]
 
 #: Tip offset between ensemble members [m]: rounding level for a 0.4 m rod (a few ulp of its coordinates
 #: times 1e6); enough to decorrelate the chain's quasi-periodic motion within seconds, far too small to
@@ -668,13 +668,16 @@ def _edges(outcomes: dict, prefix: str) -> dict:
     for direction, who, value in _protocol_runs(outcomes, prefix):
         out.setdefault(direction, {}).setdefault(who, []).append(value["row"])
 
-    def dist(rows: list) -> dict:
-        # only a lost rod has an f_cr; a member still sustained at the protocol's last frequency is censored
-        # (the edge lies beyond), one that diverged (a numerical failure) is counted apart with where it failed
-        return {**_dist([critical_of(r) for r in rows]),
-                "censored": sum(r.get("outcome") == "sustained" for r in rows),
-                "diverged": [end_of(r) for r in rows if r.get("outcome") == "diverged"]}
-    return {d: {w: dist(v) for w, v in ws.items()} for d, ws in out.items()}
+    return {d: {w: _member_dist(v) for w, v in ws.items()} for d, ws in out.items()}
+
+
+def _member_dist(rows: list) -> dict:
+    """The f_cr distribution of protocol members' rows: only a lost rod has an f_cr; a member still sustained
+    at the protocol's last frequency is censored (the edge lies beyond), one that diverged (a numerical
+    failure) is counted apart with where it failed."""
+    return {**_dist([critical_of(r) for r in rows]),
+            "censored": sum(r.get("outcome") == "sustained" for r in rows),
+            "diverged": [end_of(r) for r in rows if r.get("outcome") == "diverged"]}
 
 
 def stability(cfg: CrosscheckConfig, outcomes: dict) -> dict:
@@ -760,19 +763,23 @@ def exit_drag_edges(cfg: CrosscheckConfig, outcomes: dict) -> Optional[dict]:
     Models: the flare alone (the reference), the chain's fitted drag alone, its fitted drag with the fitted
     cell ripple (the reduced model's own fit, the null control, is reported but adds no rows), and the sliding
     drag measured by pulling the bent rod through the chain's guide at each of ``pull_ells``
-    (:func:`pulled_drags`; no orbit in it). Nothing is fitted to an edge. None where neither a fit nor pulls
-    are stored.
+    (:func:`pulled_drags`; no orbit in it), and, where the chain's fit and pulls are both stored, the whole
+    exit (:func:`whole_exit_row`: the pulled drag nearest PULL_REFERENCE_ELL, the fitted ripple and the fit's
+    residual below RESIDUAL_BELOW as tones, an ensemble of ``detent_phases`` members). Nothing is fitted to an
+    edge. None where neither a fit nor pulls are stored. The reduced protocols run here, when the report is
+    written (a few seconds each), not as stored tasks.
 
     Returns
     -------
     dict with ``fits`` ({engine: the fit's scalars}), ``pulls`` (:func:`pulled_drags`, keys as strings) and
     ``rows`` (one per model: source engine, model, drag [N s/m], drag_theta2 [N s/(m rad^2)], up/down f_cr [Hz]
-    and outcomes, Neimark-Sacker [Hz]).
+    and outcomes, ``widths`` per direction, Neimark-Sacker [Hz] or ``scan`` saying why there is none; the whole
+    exit's row also ``members`` and ``up_values``/``down_values``).
     """
     from reduced.detent import ExitForceFit
     from reduced.floquet import floquet_scan, neimark_sacker_status
     from .pull import DragLaw
-    from reduced.sweep import frequency_grid, frequency_protocol
+    from reduced.sweep import frequency_grid
 
     fits = {}
     for eng in ("reduced", "mujoco") if cfg.exit_fit_freq else ():
@@ -794,27 +801,25 @@ def exit_drag_edges(cfg: CrosscheckConfig, outcomes: dict) -> Optional[dict]:
         models.append(("mujoco", f"flare + pulled drag (ell = {ell:g} m)",
                        DragLaw(pd["drag"], pd["drag_theta2"]).detent()))
 
-    def run(red, direction):
-        kw = cfg.protocol_kw(direction)
-        return frequency_protocol(p, kw.pop("freq_stop"), engine=red, initial=OrbitStart(), progress=False, **kw)
-
     rows = []
     for source, model, det in models:
         row = {"source": source, "model": model, "drag": 0.0 if det is None else det.drag,
                "drag_theta2": 0.0 if det is None else det.drag_theta2, "widths": {}}
         red = ReducedEngine(flare=fl, detent=det)
         for direction in ("up", "down"):
-            r = run(red, direction)
-            row[direction], row[f"{direction}_outcome"] = r.critical_value, r.outcome
-            row["widths"][direction] = [step_widths(r.steps, r.summary())]
+            r = _reduced_protocol(cfg, red, direction)
+            row[direction], row[f"{direction}_outcome"] = critical_of(r["row"]), r["row"]["outcome"]
+            row["widths"][direction] = [step_widths(r["steps"], r["row"])]
         try:
             scan = floquet_scan(p, grid, flare=fl, detent=det)
             row["neimark_sacker"], row["scan"] = neimark_sacker_status(scan, grid)
         except ParameterError as e:
             row.update(neimark_sacker=None, scan=f"Newton failed ({e})")
         rows.append(row)
-    if "mujoco" in fits and pulls:
-        rows.append(_whole_exit_row(cfg, fits["mujoco"], pulls, run))
+    if "mujoco" in fits and pulls and fits["mujoco"].residual_bands:   # a fit stored before the bands has none
+        ell = min(pulls, key=lambda e: abs(e - PULL_REFERENCE_ELL))
+        rows.append(whole_exit_row(cfg, fits["mujoco"], DragLaw(pulls[ell]["drag"], pulls[ell]["drag_theta2"]),
+                                   f"pulled drag (ell = {ell:g} m)"))
     return {"fit_freq": cfg.exit_fit_freq, "fit_seconds": cfg.exit_fit_seconds, "rows": rows,
             "pulls": {f"{ell:g}": pd for ell, pd in pulls.items()}, "pull_speed": cfg.pull_speed,
             "fits": {eng: {k: v for k, v in f.to_dict().items() if isinstance(v, (int, float))} | {
@@ -827,36 +832,46 @@ def exit_drag_edges(cfg: CrosscheckConfig, outcomes: dict) -> Optional[dict]:
 RESIDUAL_BELOW = 25.0
 
 
-def _whole_exit_row(cfg: CrosscheckConfig, fit, pulls: dict, run) -> dict:
-    """The reduced model with the flare and every channel of the exit measured on the chain: the pulled drag
-    (at the pull length nearest PULL_REFERENCE_ELL), the fitted cell ripple and what the fit leaves below
-    RESIDUAL_BELOW as tones (``benchmarks/bench_exit_channels.txt`` builds the same model channel by channel).
-    Member k of ``cfg.detent_phases`` takes the ripple phase 2 pi k / K (k = 0 the fitted one) and the tones'
-    seed k; ``up``/``down`` are the medians of the members that lost the rod, ``*_values`` every member's."""
-    from .pull import DragLaw
+def _reduced_protocol(cfg: CrosscheckConfig, engine: ReducedEngine, direction: str) -> dict:
+    """Protocol (ii) of ``cfg`` in ``direction`` on a reduced engine from the light rod's orbit, as a stored
+    protocol member reads (:func:`reduced.tasks.protocol`: ``row`` and ``steps``)."""
+    from reduced.tasks import protocol
+    return protocol(engine, cfg.light_params(), "frequency", OrbitStart(), **cfg.protocol_kw(direction))
 
-    ell = min(pulls, key=lambda e: abs(e - PULL_REFERENCE_ELL))
-    law = DragLaw(pulls[ell]["drag"], pulls[ell]["drag_theta2"])
+
+def whole_exit_row(cfg: CrosscheckConfig, fit, law, drag_name: str) -> dict:
+    """The reduced model with the flare and every channel of the exit measured on the chain: the drag ``law``
+    (a :class:`mjsim.pull.DragLaw`, named ``drag_name`` in the row's model; d_0 clamped at 0 as
+    :meth:`~mjsim.pull.DragLaw.detent` clamps it), the fitted cell ripple of ``fit`` (a
+    :class:`reduced.detent.ExitForceFit` with ``residual_bands``) and what that fit leaves below RESIDUAL_BELOW
+    as tones (``benchmarks/bench_exit_channels.txt`` builds the same model channel by channel). Member k of
+    ``cfg.detent_phases`` (K) takes the ripple phase psi_fit + 2 pi k / K and the tones' seed k.
+
+    Returns
+    -------
+    dict like the other rows of :func:`exit_drag_edges`, with ``members`` (K); per direction ``up``/``down``
+    (the median f_cr over the members that lost the rod [Hz], None if none did), ``*_values`` (each member's
+    f_cr, None where it was sustained to the limit or diverged), ``*_outcome`` (the outcomes counted), and
+    ``widths`` ({direction: [:func:`step_widths` of each member]}); ``neimark_sacker`` None (the tones force the
+    model: it has no periodic orbit).
+    """
+    d = law.detent()
     k_max = cfg.detent_phases
-    row = {"source": "mujoco", "model": f"flare + pulled drag (ell = {ell:g} m), fitted ripple and residual "
-                                        f"< {RESIDUAL_BELOW:g} Hz",
-           "drag": law.drag, "drag_theta2": law.drag_theta2, "members": k_max, "widths": {},
+    row = {"source": "mujoco", "model": f"flare + {drag_name}, fitted ripple and residual < {RESIDUAL_BELOW:g} Hz",
+           "drag": d.drag, "drag_theta2": d.drag_theta2, "members": k_max, "widths": {},
            "neimark_sacker": None, "scan": "forced by the tones: no periodic orbit to follow"}
     for direction in ("up", "down"):
-        rows, widths = [], []
+        runs = []
         for k in range(k_max):
-            det = dataclasses.replace(fit.detent(psi=fit.psi if k == 0 else 2.0 * math.pi * k / k_max),
-                                      drag=law.drag, drag_theta2=law.drag_theta2,
-                                      tones=fit.residual_tones(below=RESIDUAL_BELOW, seed=k))
-            r = run(ReducedEngine(flare=cfg.flare(), detent=det), direction)
-            rows.append(r.summary())
-            widths.append(step_widths(r.steps, rows[-1]))
-        lost = [critical_of(x) for x in rows if critical_of(x) is not None]
-        row[direction] = statistics.median(lost) if lost else None
-        row[f"{direction}_values"] = [critical_of(x) for x in rows]
-        outcomes = [x["outcome"] for x in rows]
+            det = dataclasses.replace(fit.detent(psi=fit.psi + 2.0 * math.pi * k / k_max), drag=d.drag,
+                                      drag_theta2=d.drag_theta2, tones=fit.residual_tones(below=RESIDUAL_BELOW, seed=k))
+            runs.append(_reduced_protocol(cfg, ReducedEngine(flare=cfg.flare(), detent=det), direction))
+        dist = _member_dist([r["row"] for r in runs])
+        row[direction] = dist["median"]
+        row[f"{direction}_values"] = dist["values"]
+        outcomes = [r["row"]["outcome"] for r in runs]
         row[f"{direction}_outcome"] = ", ".join(f"{outcomes.count(o)} {o}" for o in sorted(set(outcomes)))
-        row["widths"][direction] = widths
+        row["widths"][direction] = [step_widths(r["steps"], r["row"]) for r in runs]
     return row
 
 
@@ -880,11 +895,16 @@ def orbit_widths(outcomes: dict, prefix: str) -> dict:
 
 
 def width_summary(members: list) -> dict:
-    """Distributions over members of their width in the hold (the protocol's first step) and at their last
-    sustained step [m], and of that step's frequency [Hz]; members sustained through no step are left out."""
+    """Distributions over members of their width in the hold (the protocol's first step) [m], and, over the
+    members that lost the rod (``reduced.sweep.LOSS_OUTCOMES``), of their width at the last sustained step
+    before the loss [m] and that step's frequency [Hz]; members sustained through no step have no widths.
+    ``censored`` and ``diverged`` count the members that were sustained to the limit or diverged."""
     held = [m for m in members if m["width"]]
+    lost = [m for m in held if m["end"] in LOSS_OUTCOMES]
     return {"members": len(members), "hold": _dist([m["width"][0] for m in held]),
-            "last": _dist([m["width"][-1] for m in held]), "last_freq": _dist([m["freq"][-1] for m in held])}
+            "last": _dist([m["width"][-1] for m in lost]), "last_freq": _dist([m["freq"][-1] for m in lost]),
+            "censored": sum(m["end"] == "sustained" for m in members),
+            "diverged": sum(m["end"] == "diverged" for m in members)}
 
 
 def error_budget(cfg: CrosscheckConfig, outcomes: dict) -> list:

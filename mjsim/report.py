@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from reduced.io import write_text_atomic
+from reduced.sweep import LOSS_OUTCOMES, STEP_WINDOW_PERIODS
 
 
 def damper_note(rule_damper: str) -> str:
@@ -188,8 +189,8 @@ def _figures(cfg, out, outcomes, light, real, edges_light, real_edges, exit_drag
     ax.grid(alpha=0.3, axis="x"); fig.tight_layout()
     f = out / "edges.png"; fig.savefig(f, dpi=120, bbox_inches="tight"); plt.close(fig); figs.append(f)
 
-    if widths:
-        figs.append(_widths_figure(plt, cfg, out, widths, exit_drag))
+    if widths or any(r.get("members") for r in (exit_drag or {}).get("rows", [])):
+        figs.append(_widths_figure(plt, cfg, out, widths or {}, exit_drag))
 
     # ell(t) and the emergent force at protocol_freq
     key = _fkey(cfg.protocol_freq)
@@ -236,7 +237,7 @@ def _widths_figure(plt, cfg, out, widths: dict, exit_drag=None) -> Path:
                     continue
                 w = 1e3 * np.asarray(m["width"])
                 ax.plot(m["freq"], w, "-", lw=1.0, color=color, alpha=0.7, label=who if j == 0 else None)
-                if m["end"] in ("injected", "ejected"):
+                if m["end"] in LOSS_OUTCOMES:
                     ax.plot([m["freq"][-1]], [w[-1]], "x", color=color, ms=7)
         ax.set_yscale("log"); ax.set_xlabel("f̄ in force [Hz]"); ax.set_ylabel("ℓ_max − ℓ_min over the step [mm]")
         ax.set_title(f"protocol (ii) {direction} from {cfg.protocol_freq:g} Hz: how wide the orbit is\n"
@@ -249,17 +250,18 @@ def _widths_figure(plt, cfg, out, widths: dict, exit_drag=None) -> Path:
 
 def _widths_section(L: list, widths: dict, exit_drag=None) -> None:
     """How wide each engine's orbit is in the protocol's hold and at its last sustained step."""
-    if not widths:
+    whole = next((r for r in (exit_drag or {}).get("rows", []) if r.get("members")), None)
+    if not widths and not whole:
         return
     L.append("### How wide the orbit grows before the loss\n")
-    L.append("Width = ℓ_max − ℓ_min over the last 10 periods of a protocol step (`mjsim.crosscheck.orbit_widths`). "
-             "A periodic orbit's width is its 2f axial swing; anything wider is the slow modulation of a torus. "
-             "Medians (min–max) over the members; `widths.png` shows every step.\n")
-    L.append("| direction | engine | members | width in the hold [mm] | width at the last sustained step [mm] | "
+    L.append(f"Width = ℓ_max − ℓ_min over the last {STEP_WINDOW_PERIODS} periods of a protocol step "
+             "(`mjsim.crosscheck.orbit_widths`). A periodic orbit's width is its 2f axial swing; anything wider is "
+             "the slow modulation of a torus. Medians (min–max): the hold's over every member, the last sustained "
+             "step's over the members that lost the rod; `widths.png` shows every step.\n")
+    L.append("| direction | engine | members | width in the hold [mm] | width at the last step before the loss [mm] | "
              "that step's f̄ [Hz] |")
     L.append("|---|---|---|---|---|---|")
-    rows = [(d, who, v["summary"]) for d in ("down", "up") for who, v in sorted(widths.get(d, {}).items())]
-    whole = next((r for r in (exit_drag or {}).get("rows", []) if r.get("members")), None)
+    rows = [(d, who, v["summary"]) for d in ("down", "up") for who, v in sorted((widths or {}).get(d, {}).items())]
     if whole:
         from .crosscheck import width_summary
         rows += [(d, "reduced, whole exit measured on the chain", width_summary(whole["widths"][d]))
@@ -268,7 +270,10 @@ def _widths_section(L: list, widths: dict, exit_drag=None) -> None:
                     if d["median"] is not None else "–")
     for d, who, su in sorted(rows, key=lambda r: r[0]):
         lf = su["last_freq"]
-        L.append(f"| {d} | {who} | {su['members']} | {mm(su['hold'])} | {mm(su['last'])} | "
+        apart = [f"+{n} {what}" for n, what in ((su["censored"], "sustained to the limit"),
+                                                 (su["diverged"], "diverged")) if n]
+        members = f"{su['members']}" + (f" ({'; '.join(apart)})" if apart else "")
+        L.append(f"| {d} | {who} | {members} | {mm(su['hold'])} | {mm(su['last'])} | "
                  f"{_fmt(lf['median'], '.2f')} ({_fmt(lf['min'], '.2f')}–{_fmt(lf['max'], '.2f')}) |")
     L.append("")
 
@@ -346,9 +351,9 @@ def _exit_drag_section(L: list, xd, edges: dict) -> None:
             if r["source"] != "mujoco" or "fitted drag and ripple" in r["model"] or r[direction] is None:
                 continue
             v = r[direction]
-            who = (f"{r['members']} members, median" if r.get("members") else "")
+            at = f"a median {v:.2f} Hz over {r['members']} members" if r.get("members") else f"{v:.2f} Hz"
             L.append(f"* {direction}: the reduced model with the {r['model'].replace('flare + ', 'flare and the ')} "
-                     f"loses the rod at {who + ' ' if who else ''}{v:.2f} Hz ({r[direction + '_outcome']}) against the chain's median "
+                     f"loses the rod at {at} ({r[direction + '_outcome']}) against the chain's median "
                      f"{dm['median']:.2f} Hz ({v - dm['median']:+.2f} Hz, "
                      f"{'within' if abs(v - dm['median']) <= 0.1 + 1e-9 else 'outside'} 0.1 Hz).")
     L.append("")

@@ -18,10 +18,12 @@ free shape along the axis).
 The exit also dissipates: the guide's contacts are damped, and the axial force the chain measures along
 its orbit carries a part proportional to the sliding rate (:func:`fit_exit_force`). The extension's drag
 
-    F_drag = -(drag + drag_theta2 theta_L^2) d ell/dt
+    F_drag = -max(drag + drag_theta2 theta_L^2, 0) d ell/dt
 
 acts along the sleeve axis as the detent does (ell the configurational family's external length of the
-tip position). Detent(scale=0, drag=...) is the drag alone.
+tip position). The coefficient is held at 0 where the quadratic would turn negative: the chain's measured
+laws fall with theta_L and, fitted over theta_L <= 0.44 rad, cross zero near 0.5 rad, which the orbit's tip
+reaches; a passive exit cannot feed energy in. Detent(scale=0, drag=...) is the drag alone.
 
 For sensitivity studies the extension can also add a prescribed axial force at the tip,
 
@@ -289,7 +291,7 @@ def _band_rms(signal: np.ndarray, dt: float) -> tuple:
     return tuple(out)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ExitForceSeries:
     """The samples behind one :func:`fit_exit_force`: the engine's tip along its run, with the residual of
     the reduced model's axial tip equation before and after the fit. Arrays of equal length, one per sample
@@ -422,7 +424,7 @@ def _fit(result, params, ds, flare, skip) -> tuple:
     centres = np.maximum.accumulate(np.maximum(centres, 1e-3)) + 1e-6 * np.arange(4)
     series = ExitForceSeries(t=t, ell=ell_k, ell_dot=ell_dot, theta_tip=theta, configurational_force=fe,
                              residual=resid, left=left, freq=float(params.freq), ds=float(ds))
-    return ExitForceFit(residual_bands=_band_rms(left, float(np.median(np.diff(t)))),
+    return ExitForceFit(residual_bands=_band_rms(left, series.dt),
         ds=float(ds), theta_bands=tuple(float(v) for v in centres), amplitude=tuple(amp),
         amplitude_error=tuple(amp_err), phase=tuple(phase), psi=float(math.atan2(-sum_c, -sum_s)),
         drag=float(-coef[ns]), drag_error=float(err[ns]), drag_theta2=float(-coef[ns + 1]),

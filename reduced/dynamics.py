@@ -267,9 +267,10 @@ def _rhs(t, z, m, m_lat0, m_lat1, c_m0, c_m1, B, g, zeta, u_amp, omega, phase, v
             fe = 0.5 * mom * mom / B
             fy += -fe * _detent_amplitude(det, th) * math.sin(2.0 * math.pi * ell / det[0] + det[2])
         if det[11] != 0.0 or det[12] != 0.0:
-            # exit drag on the family's sliding rate (reduced.detent)
+            # exit drag on the family's sliding rate (reduced.detent), never negative: a passive exit
+            # cannot feed energy in where the fitted quadratic in theta_L crosses zero
             gx, gy = _ell_gradient(z[0], z[1], values, slopes, d_alpha)
-            fy += -(det[11] + det[12] * th * th) * (gx * z[2] + gy * z[3])
+            fy += -max(det[11] + det[12] * th * th, 0.0) * (gx * z[2] + gy * z[3])
         # prescribed axial tones (reduced.detent.broadband): a_k sin(w_k t + phi_k)
         k = 13
         while k + 2 < det.shape[0]:

@@ -1,6 +1,7 @@
 """The cross-check end to end on a tiny configuration, and the adaptive mass-continuation start."""
 import json
 import math
+import statistics
 
 import pytest
 
@@ -46,7 +47,9 @@ def test_crosscheck_smoke(tmp_path, monkeypatch):
                                                 "flare + pulled drag (ell = 0.44 m)",
                                                 "flare + pulled drag (ell = 0.44 m), fitted ripple and residual < 25 Hz"]
     whole = xd["rows"][-1]
-    assert whole["members"] == cfg.detent_phases and len(whole["up_values"]) == cfg.detent_phases
+    lost = [v for v in whole["up_values"] if v is not None]
+    assert lost and whole["up"] == pytest.approx(statistics.median(lost))     # the tiny protocol loses the rod
+    assert sum(int(c.split()[0]) for c in whole["up_outcome"].split(", ")) == cfg.detent_phases
     assert len(whole["widths"]["up"]) == cfg.detent_phases
     # every protocol member's widths, one per sustained step, from the steps the store holds
     w = s["light_rod"]["widths"]
@@ -349,5 +352,7 @@ def test_orbit_widths_follow_the_sustained_steps_and_say_how_the_run_ended():
     assert k1["end"] == "diverged" and k2["width"] == []
     assert w["up"]["reduced"][0]["end_value"] is None
     su = width_summary(w["up"]["mujoco"])
-    assert su["members"] == 3 and su["last"]["values"] == pytest.approx([0.2, 0.03])
+    # the widths before the loss count only the member that lost the rod; the diverged one is counted apart
+    assert su["members"] == 3 and su["last"]["values"] == pytest.approx([0.2]) and su["diverged"] == 1
     assert su["hold"]["median"] == pytest.approx(0.015) and su["last_freq"]["max"] == pytest.approx(2.6)
+    assert width_summary(w["up"]["reduced"])["censored"] == 1

@@ -44,6 +44,14 @@ def test_zero_drag_and_zero_ripple_are_the_paper_model_bit_for_bit():
     np.testing.assert_array_equal(a.ell, b.ell)
 
 
+def test_a_drag_law_below_zero_is_held_at_zero():
+    """A passive exit cannot feed energy in: a law d_0 + d_2 theta_L^2 that is negative at every theta_L
+    (d_0 = 0, d_2 < 0; unclamped it would pump the orbit) is no drag, the paper model bit for bit."""
+    a = simulate(LIGHT, 2.0)
+    b = simulate(LIGHT, 2.0, detent=Detent(ds=0.005, scale=0.0, drag=0.0, drag_theta2=-1.0))
+    np.testing.assert_array_equal(a.ell, b.ell)
+
+
 def _run(detent):
     ini, _ = orbit_tip_state(LIGHT, OrbitStart(phase_fraction=0.25))
     ini = TipInitialState(ini.x, ini.y + 0.003, ini.vx, ini.vy, ini.phase)   # off the orbit: a ringdown
@@ -174,7 +182,10 @@ def test_the_fit_reports_what_it_leaves_by_frequency_and_feeds_it_back_as_tones(
     f = fit_exit_force(run, LIGHT, 0.005)
     s = exit_force_series(run, LIGHT, 0.005)
     prescribed = sum(a * np.sin(2 * np.pi * freq * s.t + ph) for a, freq, ph in tones)
-    assert s.left.size == f.samples and np.std(s.left) == pytest.approx(f.residual_rms, rel=1e-12)
+    arrays = (s.t, s.ell, s.ell_dot, s.theta_tip, s.configurational_force, s.residual, s.left)
+    assert {a.size for a in arrays} == {f.samples}
+    assert np.sqrt(np.mean(s.residual ** 2)) == pytest.approx(f.force_rms, rel=1e-12)   # before the fit
+    assert np.std(s.left) < np.std(s.residual)
     assert np.corrcoef(prescribed, s.left)[0, 1] > 0.98
     rms = {(lo, hi): r for lo, hi, r in f.residual_bands}
     assert [b[:2] for b in f.residual_bands][:-1] == [b for b in RESIDUAL_BANDS][:-1]

@@ -258,7 +258,7 @@ def _widths_section(L: list, widths: dict, exit_drag=None) -> None:
              "(`mjsim.crosscheck.orbit_widths`). A periodic orbit's width is its 2f axial swing; anything wider is "
              "the slow modulation of a torus. Medians (min–max): the hold's over every member, the last sustained "
              "step's over the members that lost the rod; `widths.png` shows every step.\n")
-    L.append("| direction | engine | members | width in the hold [mm] | width at the last step before the loss [mm] | "
+    L.append("| direction | engine | members lost | width in the hold [mm] | width at the last step before the loss [mm] | "
              "that step's f̄ [Hz] |")
     L.append("|---|---|---|---|---|---|")
     rows = [(d, who, v["summary"]) for d in ("down", "up") for who, v in sorted((widths or {}).get(d, {}).items())]
@@ -272,7 +272,7 @@ def _widths_section(L: list, widths: dict, exit_drag=None) -> None:
         lf = su["last_freq"]
         apart = [f"+{n} {what}" for n, what in ((su["censored"], "sustained to the limit"),
                                                  (su["diverged"], "diverged")) if n]
-        members = f"{su['members']}" + (f" ({'; '.join(apart)})" if apart else "")
+        members = f"{su['last']['n']}" + (f" ({'; '.join(apart)})" if apart else "")
         L.append(f"| {d} | {who} | {members} | {mm(su['hold'])} | {mm(su['last'])} | "
                  f"{_fmt(lf['median'], '.2f')} ({_fmt(lf['min'], '.2f')}–{_fmt(lf['max'], '.2f')}) |")
     L.append("")

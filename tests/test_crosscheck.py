@@ -47,8 +47,9 @@ def test_crosscheck_smoke(tmp_path, monkeypatch):
                                                 "flare + pulled drag (ell = 0.44 m)",
                                                 "flare + pulled drag (ell = 0.44 m), fitted ripple and residual < 25 Hz"]
     whole = xd["rows"][-1]
-    lost = [v for v in whole["up_values"] if v is not None]
-    assert lost and whole["up"] == pytest.approx(statistics.median(lost))     # the tiny protocol loses the rod
+    lost = [v for v in whole["up_values"] if v is not None]      # the tiny protocol may sustain every member
+    assert whole["up"] == (pytest.approx(statistics.median(lost)) if lost else None)
+    assert all(m["width"] and len(m["width"]) == len(m["freq"]) for m in whole["widths"]["up"])
     assert sum(int(c.split()[0]) for c in whole["up_outcome"].split(", ")) == cfg.detent_phases
     assert len(whole["widths"]["up"]) == cfg.detent_phases
     # every protocol member's widths, one per sustained step, from the steps the store holds

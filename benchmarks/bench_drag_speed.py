@@ -41,7 +41,7 @@ from reduced.detent import ExitForceFit
 from reduced.engine import OrbitStart, ReducedEngine
 from reduced.execution import Task, read_store, run_or_read
 
-from bench_whole_exit import chain_edges
+from bench_whole_exit import chain_row
 
 HERE = Path(__file__).resolve().parent
 SPEEDS = (0.05, 0.1, 0.2, 0.4)          # [m/s]
@@ -122,7 +122,6 @@ def main(argv=None) -> list:
     if fit_out is None or fit_out.status != "done":
         return lines + ["", f"no exit fit in {fit_store} (run bench_whole_exit.py first): no edges"]
     fit = ExitForceFit.from_dict(fit_out.value["fit"])
-    ch = chain_edges()
     lines += ["", f"4. the reduced model with the flare, the law, the fitted ripple and the residual < 25 Hz (the "
               f"cross-check's fit at {cfg.exit_fit_freq:g} Hz), {cfg.detent_phases} members",
               "| drag weighted over | up f_cr [Hz]: median (members) | down f_cr [Hz]: median (members) |",
@@ -135,9 +134,7 @@ def main(argv=None) -> list:
                  if r[d] is not None else f"- ({r[d + '_outcome']})" for d in ("up", "down")]
         lines.append(f"| {name} | {cells[0]} | {cells[1]} |")
         print(lines[-1], flush=True)
-    lines.append(f"| **chain** (docs/crosscheck_default, 4 members) | {ch['up'][0]:.3f} "
-                 f"({', '.join(f'{v:.2f}' for v in ch['up'][1])}) | {ch['down'][0]:.3f} "
-                 f"({', '.join(f'{v:.2f}' for v in ch['down'][1])}) |")
+    lines.append(chain_row())
     return lines
 
 

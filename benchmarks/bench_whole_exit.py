@@ -39,6 +39,13 @@ def chain_edges() -> dict:
     return {d: (edges[d]["mujoco"]["median"], edges[d]["mujoco"]["values"]) for d in ("up", "down")}
 
 
+def chain_row(extra_cells: int = 0) -> str:
+    """The table row of the chain's edges in the committed default run: median, then the members [Hz]."""
+    ch = chain_edges()
+    cells = [f"{ch[d][0]:.3f}: {', '.join(f'{v:.2f}' for v in ch[d][1])}" for d in ("up", "down")]
+    return f"| **chain** (docs/crosscheck_default, 4 members) | {cells[0]} | {cells[1]} |" + " |" * extra_cells
+
+
 def main(argv=None) -> list:
     ap = argparse.ArgumentParser()
     ap.add_argument("--jobs", type=int, default=2)
@@ -56,7 +63,6 @@ def section(cfg: CrosscheckConfig, store: Path, a) -> list:
     outs = run_or_read(tasks, store, report_only=a.report_only, jobs=a.jobs, progress=True,
                        desc=f"exit tasks (pulls at {cfg.pull_speed:g} m/s)").outcomes
     xd = exit_drag_edges(cfg, outs)
-    ch = chain_edges()
     lines = [f"## pulls at {cfg.pull_speed:g} m/s", "",
              f"light rod, u_amp = {cfg.u_amp * 1e3:g} mm, the default cross-check's numerics ({cfg.numerics()}); "
              f"protocol (ii) from {cfg.protocol_freq:g} Hz ({cfg.hold_seconds:g} s hold, {cfg.freq_step:g} Hz per "
@@ -81,9 +87,7 @@ def section(cfg: CrosscheckConfig, store: Path, a) -> list:
         ns = r.get("neimark_sacker")
         lines.append(f"| {r['model']} | {cell('up')} | {cell('down')} | "
                      f"{f'{ns:.2f}' if ns is not None else r.get('scan', '-')} |")
-    lines.append(f"| **chain** (docs/crosscheck_default, 4 members) | {ch['up'][0]:.3f}: "
-                 f"{', '.join(f'{v:.2f}' for v in ch['up'][1])} | {ch['down'][0]:.3f}: "
-                 f"{', '.join(f'{v:.2f}' for v in ch['down'][1])} | |")
+    lines.append(chain_row(extra_cells=1))
     return lines
 
 

@@ -63,7 +63,7 @@ from reduced import elastica
 
 from bench_exit_channels import DS, FIT_FREQ, FIT_SECONDS, LIGHT, chain
 from bench_exit_residual import (BANDS, F_CUT, CONTACTS, SKIP, DY, bandpass, folds, lowpass, regress, scores,
-                                 fit_blocks)
+                                 fit_blocks, stored)
 
 HERE = Path(__file__).resolve().parent
 STORE = HERE / "results" / "bench_exit_hidden"
@@ -148,13 +148,8 @@ def simulate(contact: str) -> dict:
 
 
 def series(contact: str) -> dict:
-    path = STORE / f"{contact}.npz"
-    if not path.exists():
-        print(f"{contact}: simulating {FIT_SECONDS:g} s of the chain ...", flush=True)
-        STORE.mkdir(parents=True, exist_ok=True)
-        np.savez_compressed(path, **simulate(contact))
-    with np.load(path) as z:
-        return {k: z[k] for k in z.files}
+    """The recorded run of ``contact``, simulated and stored first where absent."""
+    return stored(STORE / f"{contact}.npz", lambda: simulate(contact))
 
 
 class _Res:

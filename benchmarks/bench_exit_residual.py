@@ -98,15 +98,19 @@ def simulate(contact: str) -> dict:
                 fit_residual_bands=np.array(fit.residual_bands, float))
 
 
-def series(contact: str) -> dict:
-    """The stored series of ``contact``, simulated and stored first where absent."""
-    path = STORE / f"{contact}.npz"
+def stored(path: Path, make) -> dict:
+    """The arrays stored at ``path`` (npz), made by ``make()`` (a chain run) and stored first where absent."""
     if not path.exists():
-        print(f"{contact}: simulating {FIT_SECONDS:g} s of the chain ...", flush=True)
-        STORE.mkdir(parents=True, exist_ok=True)
-        np.savez(path, **simulate(contact))
+        print(f"{path.stem}: simulating {FIT_SECONDS:g} s of the chain ...", flush=True)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        np.savez_compressed(path, **make())
     with np.load(path) as z:
         return {k: z[k] for k in z.files}
+
+
+def series(contact: str) -> dict:
+    """The stored series of ``contact``, simulated and stored first where absent."""
+    return stored(STORE / f"{contact}.npz", lambda: simulate(contact))
 
 
 # ------------------------------------------------------------------------------------------------- filters

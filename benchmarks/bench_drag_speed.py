@@ -22,6 +22,11 @@ takes the choice out:
    ``benchmarks/results/bench_whole_exit``): protocol (ii) up and down from the 2.5 Hz orbit, against the
    chain's edges in ``docs/crosscheck_default``.
 
+5. the tip rotations beyond the pulls: the orbit's |theta_L| reaches 0.59 / 0.68 rad at 2.0 / 1.6 Hz (toward the
+   lower edge), beyond the cross-check's loads (theta_L <= 0.44 rad), where the fitted quadratic is extrapolated
+   (and held at zero past its root near 0.5 rad). Two more loads (``HIGH_LOADS``) at 0.05 m/s measure it there;
+   the law refitted over all five loads goes into the whole exit the same way.
+
 Only the drag's speed weighting is new; nothing is fitted to an edge. The orbit whose speeds weight the law is
 a choice between the frequencies where the torus grows (2.5-3.0 Hz); the rows give each.
 
@@ -45,6 +50,7 @@ from bench_whole_exit import chain_row
 
 HERE = Path(__file__).resolve().parent
 SPEEDS = (0.05, 0.1, 0.2, 0.4)          # [m/s]
+HIGH_LOADS = (10.0, 13.0)               # [N] tip loads beyond the cross-check's, at SPEEDS[0]
 WEIGHT_FREQS = (2.5, 2.75, 3.0)         # [Hz] the orbits whose sliding speeds weight the drag
 SAMPLES = 400                           # per period
 PERIODS = 20
@@ -55,7 +61,10 @@ def pull_tasks(cfg: CrosscheckConfig) -> list:
     return [Task(f"pull-{v:g}-{P:g}", "mjsim.crosscheck:pull_task",
                  dict(params=cfg.light_params(), settings=cfg.model_settings(), ell=PULL_REFERENCE_ELL, tip_force=P,
                       speed=v, cells=cfg.pull_cells, settle_time=cfg.pull_settle_seconds))
-            for v in SPEEDS for P in cfg.pull_loads]
+            for v in SPEEDS for P in cfg.pull_loads] + [
+        Task(f"pull-{SPEEDS[0]:g}-{P:g}", "mjsim.crosscheck:pull_task",
+             dict(params=cfg.light_params(), settings=cfg.model_settings(), ell=PULL_REFERENCE_ELL, tip_force=P,
+                  speed=SPEEDS[0], cells=cfg.pull_cells, settle_time=cfg.pull_settle_seconds)) for P in HIGH_LOADS]
 
 
 def orbit_speeds(cfg: CrosscheckConfig, freq: float) -> np.ndarray:
@@ -70,6 +79,12 @@ def equivalent_drag(speeds: np.ndarray, drag_at: dict) -> float:
     vs = np.array(sorted(drag_at))
     d = np.interp(np.log(np.clip(speeds, vs[0], vs[-1])), np.log(vs), [drag_at[v] for v in vs])
     return float(np.sum(d * speeds ** 2) / np.sum(speeds ** 2))
+
+
+def edge_cells(row: dict) -> list:
+    """'median (members)' [Hz] of a whole-exit row, up and down."""
+    return [f"{row[d]:.3f} ({', '.join(f'{x:.2f}' if x is not None else '-' for x in row[d + '_values'])})"
+            if row[d] is not None else f"- ({row[d + '_outcome']})" for d in ("up", "down")]
 
 
 def main(argv=None) -> list:
@@ -130,11 +145,24 @@ def main(argv=None) -> list:
         if law is None or not name.startswith("reduced"):
             continue                              # the chain's own speeds are a check on the weighting only
         r = whole_exit_row(cfg, fit, law, f"drag over {name}")
-        cells = [f"{r[d]:.3f} ({', '.join(f'{x:.2f}' if x is not None else '-' for x in r[d + '_values'])})"
-                 if r[d] is not None else f"- ({r[d + '_outcome']})" for d in ("up", "down")]
+        cells = edge_cells(r)
         lines.append(f"| {name} | {cells[0]} | {cells[1]} |")
         print(lines[-1], flush=True)
     lines.append(chain_row())
+    high = [(outs[k].value["theta_tip"], outs[k].value["drag"]) for k in
+            (f"pull-{SPEEDS[0]:g}-{P:g}" for P in HIGH_LOADS) if k in outs and outs[k].status == "done"]
+    if high:
+        pts = sorted([(th, d[SPEEDS[0]]) for th, d in table.values() if SPEEDS[0] in d] + high)
+        law = DragLaw.fit(pts)
+        lines += ["", f"5. beyond the cross-check's loads: the drag at {SPEEDS[0]:g} m/s at theta_L = "
+                  + ", ".join(f"{th:.3f} rad: {d:.4f}" for th, d in pts) + f" N s/m; refitted over all: {law.drag:.4f} "
+                  f"{law.drag_theta2:+.4f} theta^2 (root {math.sqrt(law.drag / -law.drag_theta2):.3f} rad)"
+                  if law.drag_theta2 < 0 else "", "| law | up f_cr [Hz]: median (members) | down f_cr [Hz]: median (members) |",
+                  "|---|---|---|"]
+        r = whole_exit_row(cfg, fit, law, "drag over five loads")
+        cells = edge_cells(r)
+        lines.append(f"| {SPEEDS[0]:g} m/s over five loads | {cells[0]} | {cells[1]} |")
+        lines.append(chain_row())
     return lines
 
 

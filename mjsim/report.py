@@ -34,7 +34,10 @@ def damper_note(rule_damper: str) -> str:
 
 __all__ = ["write_report"]
 
-_COLORS = {"reduced": "tab:blue", "mujoco": "tab:red", "paper": "tab:blue", "rayleigh": "tab:green",
+#: The widths' entry of the reduced model with the whole exit measured on the chain.
+WHOLE_EXIT = "reduced, whole exit measured on the chain"
+
+_COLORS = {WHOLE_EXIT: "tab:cyan", "reduced": "tab:blue", "mujoco": "tab:red", "paper": "tab:blue", "rayleigh": "tab:green",
            "elastica": "tab:brown", "none": "tab:purple", "reduced_detent": "tab:orange"}
 
 
@@ -75,6 +78,11 @@ def write_report(cfg, out: Path, outcomes: dict, starts: dict, missing=None) -> 
     exit_drag = exit_drag_edges(cfg, outcomes)
     widths = {d: {who: {"summary": width_summary(ms), "members": ms} for who, ms in ws.items()}
               for d, ws in orbit_widths(outcomes, "light-").items()}
+    # what the figure and the table show: the stored members and the reduced model with the whole measured exit
+    shown = {d: dict(ws) for d, ws in widths.items()}
+    whole = next((r for r in (exit_drag or {}).get("rows", []) if r.get("members")), None)
+    for d, ms in (whole["widths"] if whole else {}).items():
+        shown.setdefault(d, {})[WHOLE_EXIT] = {"summary": width_summary(ms), "members": ms}
     real = {}
     real_edges = _edges(outcomes, "real-") if cfg.real_rod else {}
     cont = {k: o.value["row"] for k, o in outcomes.items()
@@ -105,9 +113,9 @@ def write_report(cfg, out: Path, outcomes: dict, starts: dict, missing=None) -> 
                "branch_ends": None if cfg.quick else branch_ends(cfg)}
     if missing:
         summary["missing_tasks"] = list(missing)
-    figs = _figures(cfg, out, outcomes, light, real, edges_light, real_edges, exit_drag, widths)
+    figs = _figures(cfg, out, outcomes, light, real, edges_light, real_edges, exit_drag, shown)
     summary["figures"] = [str(f.name) for f in figs]
-    write_text_atomic(out / "report.md", _markdown(cfg, summary))
+    write_text_atomic(out / "report.md", _markdown(cfg, summary, shown))
     return summary
 
 
@@ -189,8 +197,8 @@ def _figures(cfg, out, outcomes, light, real, edges_light, real_edges, exit_drag
     ax.grid(alpha=0.3, axis="x"); fig.tight_layout()
     f = out / "edges.png"; fig.savefig(f, dpi=120, bbox_inches="tight"); plt.close(fig); figs.append(f)
 
-    if widths or any(r.get("members") for r in (exit_drag or {}).get("rows", [])):
-        figs.append(_widths_figure(plt, cfg, out, widths or {}, exit_drag))
+    if widths:
+        figs.append(_widths_figure(plt, cfg, out, widths))
 
     # ell(t) and the emergent force at protocol_freq
     key = _fkey(cfg.protocol_freq)
@@ -221,18 +229,14 @@ def _figures(cfg, out, outcomes, light, real, edges_light, real_edges, exit_drag
     return figs
 
 
-def _widths_figure(plt, cfg, out, widths: dict, exit_drag=None) -> Path:
+def _widths_figure(plt, cfg, out, widths: dict) -> Path:
     """Each protocol member's width against the frequency in force, one panel per direction; a cross where
     the run lost the rod (at the last sustained step's width)."""
     fig, axes = plt.subplots(1, 2, figsize=(10, 4.0), squeeze=False)
-    whole = next((r for r in (exit_drag or {}).get("rows", []) if r.get("members")), None)
     for ax, direction in zip(axes[0], ("down", "up")):
-        series = [(who, d["members"]) for who, d in sorted(widths.get(direction, {}).items())]
-        if whole:
-            series.append(("reduced, whole exit measured on the chain", whole["widths"][direction]))
-        for who, members in series:
-            color = "tab:cyan" if who.startswith("reduced, whole") else _COLORS.get(who.split("-")[-1], "k")
-            for j, m in enumerate(members):
+        for who, d in sorted(widths.get(direction, {}).items()):
+            color = _COLORS.get(who.split("-")[-1], "k")
+            for j, m in enumerate(d["members"]):
                 if not m["width"]:
                     continue
                 w = 1e3 * np.asarray(m["width"])
@@ -248,10 +252,9 @@ def _widths_figure(plt, cfg, out, widths: dict, exit_drag=None) -> Path:
     return f
 
 
-def _widths_section(L: list, widths: dict, exit_drag=None) -> None:
+def _widths_section(L: list, widths: dict) -> None:
     """How wide each engine's orbit is in the protocol's hold and at its last sustained step."""
-    whole = next((r for r in (exit_drag or {}).get("rows", []) if r.get("members")), None)
-    if not widths and not whole:
+    if not widths:
         return
     L.append("### How wide the orbit grows before the loss\n")
     L.append(f"Width = ℓ_max − ℓ_min over the last {STEP_WINDOW_PERIODS} periods of a protocol step "
@@ -261,14 +264,10 @@ def _widths_section(L: list, widths: dict, exit_drag=None) -> None:
     L.append("| direction | engine | members lost | width in the hold [mm] | width at the last step before the loss [mm] | "
              "that step's f̄ [Hz] |")
     L.append("|---|---|---|---|---|---|")
-    rows = [(d, who, v["summary"]) for d in ("down", "up") for who, v in sorted((widths or {}).get(d, {}).items())]
-    if whole:
-        from .crosscheck import width_summary
-        rows += [(d, "reduced, whole exit measured on the chain", width_summary(whole["widths"][d]))
-                 for d in ("down", "up")]
+    rows = [(d, who, v["summary"]) for d in ("down", "up") for who, v in sorted(widths.get(d, {}).items())]
     mm = lambda d: (f"{1e3 * d['median']:.0f} ({1e3 * d['min']:.0f}–{1e3 * d['max']:.0f})"  # noqa: E731
                     if d["median"] is not None else "–")
-    for d, who, su in sorted(rows, key=lambda r: r[0]):
+    for d, who, su in rows:
         lf = su["last_freq"]
         apart = [f"+{n} {what}" for n, what in ((su["censored"], "sustained to the limit"),
                                                  (su["diverged"], "diverged")) if n]
@@ -359,7 +358,8 @@ def _exit_drag_section(L: list, xd, edges: dict) -> None:
     L.append("")
 
 
-def _markdown(cfg, s: dict) -> str:
+def _markdown(cfg, s: dict, widths: dict) -> str:
+    """``report.md`` from the summary ``s``; ``widths`` as :func:`_widths_section` shows them."""
     L = []
     L.append("# Cross-check: MuJoCo chain against the reduced model\n")
     if cfg.quick:
@@ -412,7 +412,7 @@ def _markdown(cfg, s: dict) -> str:
              "period ds and its measured static peak-to-peak detent (`reduced.detent`, from `sleeve eshelby`; "
              "not fitted to any edge), over hinge phases ψ = 2πk/K.\n")
     _exit_drag_section(L, lr.get("exit_drag"), ed)
-    _widths_section(L, lr.get("widths"), lr.get("exit_drag"))
+    _widths_section(L, widths)
     st = lr.get("stability") or {}
     if st:
         L.append("### Stability of the sustained orbit (what sets the upper edge)\n")

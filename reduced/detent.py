@@ -18,12 +18,15 @@ free shape along the axis).
 The exit also dissipates: the guide's contacts are damped, and the axial force the chain measures along
 its orbit carries a part proportional to the sliding rate (:func:`fit_exit_force`). The extension's drag
 
-    F_drag = -max(drag + drag_theta2 theta_L^2, 0) d ell/dt
+    F_drag = -D(ell, theta_L) d ell/dt,    D = max(drag + drag_theta2 theta_L^2, 0)  or  the table drag_table,
 
 acts along the sleeve axis as the detent does (ell the configurational family's external length of the
-tip position). The coefficient is held at 0 where the quadratic would turn negative: the chain's measured
+tip position). The quadratic's coefficient is held at 0 where it would turn negative: the chain's measured
 laws fall with theta_L and, fitted over theta_L <= 0.44 rad, cross zero near 0.5 rad, which the orbit's tip
-reaches; a passive exit cannot feed energy in. Detent(scale=0, drag=...) is the drag alone.
+reaches; a passive exit cannot feed energy in. The table takes the measured drag as it is: rows at external
+lengths ell_j, each a list of (theta_L, D) points, linear in theta_L within a row and in ell between rows,
+held at the table's ends (the pulled drag is not monotone in theta_L: it has a minimum near 0.45 rad,
+``benchmarks/bench_drag_speed.txt``). Detent(scale=0, drag=...) is the drag alone.
 
 For sensitivity studies the extension can also add a prescribed axial force at the tip,
 
@@ -45,7 +48,7 @@ import numpy as np
 from .parameters import ParameterError
 
 __all__ = ["Detent", "ExitForceFit", "ExitForceSeries", "fit_exit_force", "exit_force_series", "broadband", "RESIDUAL_BANDS", "CHAIN_DETENT_THETA", "CHAIN_DETENT_PP_DS10", "CHAIN_DETENT_PP_DS5", "CHAIN_DETENT_PP_DS2_5",
-           "CHAIN_DETENT_TABLES", "N_TABLE"]
+           "CHAIN_DETENT_TABLES", "N_TABLE", "DRAG_ROWS_MAX", "DRAG_POINTS_MAX"]
 
 #: Tip rotations theta_L [rad] of the static detent measurements (tip loads 1.8, 5, 8.5, 12 N, ell = 0.4 m).
 CHAIN_DETENT_THETA = (0.102, 0.273, 0.434, 0.566)
@@ -67,6 +70,14 @@ PROFILE_BINS = 24
 RESIDUAL_BANDS = ((0.2, 1.5), (1.5, 4.0), (4.0, 10.0), (10.0, 25.0), (25.0, 100.0), (100.0, None))
 #: Table points the compiled kernel takes.
 N_TABLE = 4
+#: Rows (external lengths) and points per row (tip rotations) of a drag table the kernel takes.
+DRAG_ROWS_MAX = 4
+DRAG_POINTS_MAX = 8
+#: Kernel layout of the drag table: [n_rows] at DRAG_AT, then per row [ell, n_points, theta_0..,
+#: drag_0..] in DRAG_ROW slots; the tones follow at TONES_AT.
+DRAG_AT = 5 + 2 * N_TABLE
+DRAG_ROW = 2 + 2 * DRAG_POINTS_MAX
+TONES_AT = DRAG_AT + 1 + DRAG_ROWS_MAX * DRAG_ROW
 
 
 @dataclass(frozen=True)
@@ -86,8 +97,12 @@ class Detent:
     drag : float
         Exit drag at theta_L = 0 [N s/m] (default 0: none).
     drag_theta2 : float
-        Its change with the tip rotation [N s/(m rad^2)]: the drag is drag + drag_theta2 theta_L^2
-        (a fit of a measured exit may make it slightly negative at the orbit's largest rotations).
+        Its change with the tip rotation [N s/(m rad^2)]: the drag is max(drag + drag_theta2 theta_L^2, 0)
+        (a fit of a measured exit falls with theta_L and crosses zero near 0.5 rad).
+    drag_table : tuple of (float, tuple of (float, float))
+        The drag as a table instead (default none; drag and drag_theta2 must then be 0): rows
+        (ell_j [m], ((theta_L [rad], D [N s/m]), ...)), ell_j increasing, at most DRAG_ROWS_MAX rows of 2 to
+        DRAG_POINTS_MAX points with theta_L >= 0 increasing and D >= 0.
     tones : tuple of (float, float, float)
         Prescribed axial tip force, (amplitude a_k [N], frequency f_k [Hz], phase phi_k [rad]) per tone
         (default none; :func:`broadband`).
@@ -101,6 +116,7 @@ class Detent:
     drag: float = 0.0
     drag_theta2: float = 0.0
     tones: tuple = ()
+    drag_table: tuple = ()
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.ds) and 1e-4 <= self.ds <= 0.1):
@@ -124,6 +140,9 @@ class Detent:
                 raise ParameterError(f"detent tone {t!r} must be (amplitude in [0, 100] N, frequency in (0, 1e4] Hz, "
                                      "phase in rad)")
         object.__setattr__(self, "tones", tones)
+        object.__setattr__(self, "drag_table", _check_drag_table(self.drag_table))
+        if self.drag_table and (self.drag != 0.0 or self.drag_theta2 != 0.0):
+            raise ParameterError("detent: give the drag either as drag/drag_theta2 or as drag_table, not both")
 
     @classmethod
     def for_chain(cls, ds: float, psi: float = 0.0, scale: float = 1.0) -> "Detent":
@@ -139,27 +158,60 @@ class Detent:
         return float(_amplitude(self.as_array(), abs(theta_tip)))
 
     def as_array(self) -> np.ndarray:
-        """Kernel layout: [ds, scale, psi, theta_0..3, pp_0..3, drag, drag_theta2, then a_k, 2 pi f_k, phi_k
-        per tone]."""
+        """Kernel layout: [ds, scale, psi, theta_0..3, pp_0..3, drag, drag_theta2], the drag table from
+        DRAG_AT (its row count, then DRAG_ROWS_MAX rows of DRAG_ROW slots), then from TONES_AT a_k, 2 pi f_k,
+        phi_k per tone."""
+        table = np.zeros(TONES_AT - DRAG_AT)
+        table[0] = len(self.drag_table)
+        for r, (ell, pts) in enumerate(self.drag_table):
+            row = table[1 + r * DRAG_ROW:]
+            row[0], row[1] = ell, len(pts)
+            row[2:2 + len(pts)] = [th for th, _ in pts]
+            row[2 + DRAG_POINTS_MAX:2 + DRAG_POINTS_MAX + len(pts)] = [d for _, d in pts]
         return np.array([self.ds, self.scale, self.psi, *self.theta_table, *self.pp_table, self.drag,
-                         self.drag_theta2, *(x for a, f, ph in self.tones for x in (a, 2 * math.pi * f, ph))],
+                         self.drag_theta2, *table, *(x for a, f, ph in self.tones for x in (a, 2 * math.pi * f, ph))],
                         dtype=float)
 
     def to_dict(self) -> dict:
-        """The fields; ``tones`` only where there are some (records of detents without them unchanged)."""
+        """The fields; ``tones`` and ``drag_table`` only where there are some (records of detents without
+        them unchanged)."""
         import dataclasses
         d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
-        if not self.tones:
-            d.pop("tones")
+        for name in ("tones", "drag_table"):
+            if not d[name]:
+                d.pop(name)
         return d
 
     def tones_rms(self) -> float:
         """The rms of the prescribed axial force [N] (tones of distinct frequencies)."""
         return math.sqrt(sum(0.5 * a * a for a, _, _ in self.tones))
 
-    def drag_at(self, theta_tip: float) -> float:
-        """The exit drag drag + drag_theta2 theta_L^2 [N s/m]."""
-        return self.drag + self.drag_theta2 * theta_tip * theta_tip
+    def drag_at(self, theta_tip: float, ell: float = 0.0) -> float:
+        """The exit drag D(ell, theta_L) the kernel applies [N s/m] (``ell`` [m] matters for a table only)."""
+        from .dynamics import _exit_drag
+        return float(_exit_drag(self.as_array(), float(ell), abs(float(theta_tip))))
+
+
+def _check_drag_table(table) -> tuple:
+    """``table`` as nested tuples of floats, or ParameterError naming what is wrong."""
+    rows = tuple((float(ell), tuple((float(th), float(d)) for th, d in pts)) for ell, pts in table)
+    if len(rows) > DRAG_ROWS_MAX:
+        raise ParameterError(f"detent drag_table has {len(rows)} rows; at most {DRAG_ROWS_MAX}")
+    ells = [ell for ell, _ in rows]
+    if not all(math.isfinite(e) and 0.0 < e <= 10.0 for e in ells) or any(b <= a for a, b in zip(ells, ells[1:])):
+        raise ParameterError(f"detent drag_table rows' ell = {ells!r} m must be increasing in (0, 10] m")
+    for ell, pts in rows:
+        th = [p[0] for p in pts]
+        if not 2 <= len(pts) <= DRAG_POINTS_MAX:
+            raise ParameterError(f"detent drag_table row at ell = {ell:g} m needs 2 to {DRAG_POINTS_MAX} points, "
+                                 f"has {len(pts)}")
+        if not all(math.isfinite(t) and 0.0 <= t <= math.pi for t in th) or any(b <= a for a, b in zip(th, th[1:])):
+            raise ParameterError(f"detent drag_table row at ell = {ell:g} m: theta_L = {th!r} rad must be "
+                                 "increasing in [0, pi]")
+        if not all(math.isfinite(d) and 0.0 <= d <= 100.0 for _, d in pts):
+            raise ParameterError(f"detent drag_table row at ell = {ell:g} m: drags {[p[1] for p in pts]!r} N s/m "
+                                 "must lie in [0, 100]")
+    return rows
 
 
 def broadband(rms: float, freq_lo: float, freq_hi: float, n_tones: int = 64, seed: int = 0) -> tuple:
@@ -178,7 +230,7 @@ def broadband(rms: float, freq_lo: float, freq_hi: float, n_tones: int = 64, see
 
 
 #: The kernel's "no detent" array (ds = 0 switches it off).
-OFF = np.zeros(5 + 2 * N_TABLE)
+OFF = np.zeros(TONES_AT)
 
 
 def _amplitude(det, th):

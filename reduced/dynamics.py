@@ -32,6 +32,7 @@ from numba import njit
 
 from . import elastica
 from .asymptotics import asymptotics
+from .detent import DRAG_AT, DRAG_POINTS_MAX, DRAG_ROW, TONES_AT
 from .parameters import ParameterError, SystemParameters
 from .results import SimulationResult
 
@@ -241,6 +242,44 @@ def _detent_amplitude(det, th):
     return 0.5 * det[1] * pp
 
 
+@njit(cache=True)
+def _drag_row(det, base, th):
+    """The drag of the table row at ``base`` at |theta_L| = ``th``: linear in theta_L, held at the row's ends."""
+    n = int(det[base + 1])
+    t0 = base + 2
+    d0 = base + 2 + DRAG_POINTS_MAX
+    if th <= det[t0]:
+        return det[d0]
+    if th >= det[t0 + n - 1]:
+        return det[d0 + n - 1]
+    j = 0
+    while th > det[t0 + j + 1]:
+        j += 1
+    w = (th - det[t0 + j]) / (det[t0 + j + 1] - det[t0 + j])
+    return det[d0 + j] + w * (det[d0 + j + 1] - det[d0 + j])
+
+
+@njit(cache=True)
+def _exit_drag(det, ell, th):
+    """The exit drag D(ell, theta_L) [N s/m] of ``det`` (reduced.detent): its table where it has one (linear
+    in ell between rows, held beyond the first and last), else max(drag + drag_theta2 theta_L^2, 0)."""
+    nr = int(det[DRAG_AT])
+    if nr == 0:
+        return max(det[11] + det[12] * th * th, 0.0)
+    first = DRAG_AT + 1
+    last = first + (nr - 1) * DRAG_ROW
+    if nr == 1 or ell <= det[first]:
+        return _drag_row(det, first, th)
+    if ell >= det[last]:
+        return _drag_row(det, last, th)
+    a = first
+    while ell > det[a + DRAG_ROW]:
+        a += DRAG_ROW
+    b = a + DRAG_ROW
+    w = (ell - det[a]) / (det[b] - det[a])
+    return (1.0 - w) * _drag_row(det, a, th) + w * _drag_row(det, b, th)
+
+
 @njit(cache=True, fastmath=_FASTMATH)
 def _rhs(t, z, m, m_lat0, m_lat1, c_m0, c_m1, B, g, zeta, u_amp, omega, phase, values, slopes, d_alpha, alpha_max,
          det, fl):
@@ -266,13 +305,13 @@ def _rhs(t, z, m, m_lat0, m_lat1, c_m0, c_m1, B, g, zeta, u_amp, omega, phase, v
             mom = B * _hermite(values, slopes, d_alpha, i, tt, 4) / ell
             fe = 0.5 * mom * mom / B
             fy += -fe * _detent_amplitude(det, th) * math.sin(2.0 * math.pi * ell / det[0] + det[2])
-        if det[11] != 0.0 or det[12] != 0.0:
+        if det[11] != 0.0 or det[12] != 0.0 or det[DRAG_AT] > 0.0:
             # exit drag on the family's sliding rate (reduced.detent), never negative: a passive exit
             # cannot feed energy in where the fitted quadratic in theta_L crosses zero
             gx, gy = _ell_gradient(z[0], z[1], values, slopes, d_alpha)
-            fy += -max(det[11] + det[12] * th * th, 0.0) * (gx * z[2] + gy * z[3])
+            fy += -_exit_drag(det, ell, th) * (gx * z[2] + gy * z[3])
         # prescribed axial tones (reduced.detent.broadband): a_k sin(w_k t + phi_k)
-        k = 13
+        k = TONES_AT
         while k + 2 < det.shape[0]:
             fy += det[k] * math.sin(det[k + 1] * t + det[k + 2])
             k += 3
@@ -507,7 +546,7 @@ def simulate(params: SystemParameters, duration: float, initial: Optional[TipIni
     if detent is not None and detent.tones:
         # the kernel's clock starts at 0: the tones' phases at t_start, so that a continued run (a protocol's
         # next step) carries on the same force
-        det[15::3] += det[14::3] * t_start
+        det[TONES_AT + 2::3] += det[TONES_AT + 1::3] * t_start
     from . import flare as _flare
     fl = _flare.OFF if flare is None else flare.as_array()
     # the kernel's drive is u_amp cos(omega (t - t_start) + phase)

@@ -18,12 +18,21 @@ LIGHT = get_preset("exp130").replace(tip_mass=0.195, rod_mass=0.002, freq=2.25)
 KNOWN = Detent(ds=0.005, psi=0.7, pp_table=(0.03,) * 4, drag=0.05, drag_theta2=0.1)
 
 
-def test_the_exit_drag_enters_the_trace_of_the_tip_equations():
-    """With the drag -D(theta) d ell/dt on the axial force, the trace of the tip equations is
-    -c/m_lat - c/m - D(theta) (d ell/dy)/m, so det(dP/dz) = exp of its integral over the orbit. Simpson on 400
-    samples against the monodromy's central differences: ~1e-8 apart; 1e-6 leaves room."""
+#: A drag table shaped as the chain's pulls are (falling to a minimum in theta_L, then rising; larger at the
+#: longer row), its rows inside the 2.25 Hz orbit's ell range so that both interpolations act.
+TABLE = Detent(ds=0.005, scale=0.0, drag_table=((0.45, ((0.1, 0.18), (0.25, 0.11), (0.4, 0.05), (0.6, 0.08))),
+                                                (0.49, ((0.1, 0.20), (0.3, 0.15), (0.45, 0.07)))))
+
+
+@pytest.mark.parametrize("det", [Detent(ds=0.005, scale=0.0, drag=0.05, drag_theta2=0.1), TABLE],
+                         ids=["quadratic", "table"])
+def test_the_exit_drag_enters_the_trace_of_the_tip_equations(det):
+    """With the drag -D(ell, theta) d ell/dt on the axial force, the trace of the tip equations is
+    -c/m_lat - c/m - D (d ell/dy)/m, so det(dP/dz) = exp of its integral over the orbit; D's own dependence on
+    the position does not enter the trace. Simpson on 400 samples against the monodromy's central
+    differences: ~1e-8 apart; 1e-6 leaves room (a table evaluated at the wrong ell or theta_L is off by
+    percents)."""
     guess, _ = orbit_tip_state(LIGHT, OrbitStart(settle_periods=600, phase_fraction=0.0))
-    det = Detent(ds=0.005, scale=0.0, drag=0.05, drag_theta2=0.1)
     r = periodic_orbit(LIGHT, guess, detent=det)
     run = simulate(LIGHT, LIGHT.period, TipInitialState(*r.state), steps_per_period=400, samples_per_period=400,
                    detent=det)
@@ -31,7 +40,7 @@ def test_the_exit_drag_enters_the_trace_of_the_tip_equations():
     values, slopes, d_alpha, _ = dynamics._table_arrays()
     gy = np.array([dynamics._ell_gradient(x, y, values, slopes, d_alpha)[1] for x, y in zip(run.x_tip, run.y_tip)])
     c = 2.0 * LIGHT.zeta * np.sqrt(3.0 * m * B / run.ell ** 3)
-    trace = -2.0 * c / m - (det.drag + det.drag_theta2 * run.theta_tip ** 2) * gy / m
+    trace = -2.0 * c / m - np.array([det.drag_at(th, ell) for th, ell in zip(run.theta_tip, run.ell)]) * gy / m
     assert math.log(abs(np.prod(r.multipliers))) == pytest.approx(simpson(trace, x=run.t), rel=1e-6)
     # and the drag damps: the multipliers' product shrinks against the plain orbit's
     plain = periodic_orbit(LIGHT, guess)
@@ -50,6 +59,38 @@ def test_a_drag_law_below_zero_is_held_at_zero():
     a = simulate(LIGHT, 2.0)
     b = simulate(LIGHT, 2.0, detent=Detent(ds=0.005, scale=0.0, drag=0.0, drag_theta2=-1.0))
     np.testing.assert_array_equal(a.ell, b.ell)
+
+
+def test_a_drag_table_interpolates_its_points_and_holds_its_ends():
+    """Linear in theta_L within a row, linear in ell between rows, held beyond the table's ends: checked at
+    the points, at midpoints, and outside, against the numbers written out by hand."""
+    assert TABLE.drag_at(0.25, 0.45) == pytest.approx(0.11, abs=1e-15)
+    assert TABLE.drag_at(0.5, 0.45) == pytest.approx(0.065, abs=1e-15)           # between 0.05 and 0.08
+    assert TABLE.drag_at(0.0, 0.30) == TABLE.drag_at(0.1, 0.45) == pytest.approx(0.18)   # held in theta and ell
+    assert TABLE.drag_at(0.9, 0.60) == pytest.approx(0.07)                      # the long row's last point
+    # halfway between the rows at theta_L = 0.3: (0.0833 + 0.15) / 2 (the short row at 0.3 rad is 0.11 - 0.06/3)
+    assert TABLE.drag_at(-0.3, 0.47) == pytest.approx(0.5 * (0.11 - 0.06 / 3 + 0.15), abs=1e-12)
+
+
+def test_a_flat_drag_table_is_the_constant_drag_bit_for_bit():
+    """A one-row table of one value D everywhere is drag = D (the kernel's two branches agree exactly)."""
+    a = simulate(LIGHT, 2.0, detent=Detent(ds=0.005, scale=0.0, drag=0.07))
+    b = simulate(LIGHT, 2.0, detent=Detent(ds=0.005, scale=0.0, drag_table=((0.4, ((0.0, 0.07), (3.0, 0.07))),)))
+    np.testing.assert_array_equal(a.ell, b.ell)
+    c = simulate(LIGHT, 2.0, detent=TABLE)
+    assert np.max(np.abs(c.ell - a.ell)) > 1e-5          # and a table that differs makes a different run
+
+
+def test_a_drag_table_is_checked_on_the_way_in():
+    for bad, match in [(((0.4, ((0.1, 0.1),)),), "2 to 8 points"),
+                       (((0.4, ((0.3, 0.1), (0.2, 0.1))),), "increasing"),
+                       (((0.4, ((0.1, 0.1), (0.2, -0.1))),), r"\[0, 100\]"),
+                       (((0.5, ((0.1, 0.1), (0.2, 0.1))), (0.4, ((0.1, 0.1), (0.2, 0.1)))), "rows' ell"),
+                       (tuple((0.1 * (k + 1), ((0.1, 0.1), (0.2, 0.1))) for k in range(5)), "at most 4")]:
+        with pytest.raises(ParameterError, match=match):
+            Detent(drag_table=bad)
+    with pytest.raises(ParameterError, match="not both"):
+        Detent(drag=0.1, drag_table=((0.4, ((0.1, 0.1), (0.2, 0.1))),))
 
 
 def _run(detent):

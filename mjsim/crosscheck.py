@@ -23,8 +23,9 @@ The light rod's edges get an account of their own (:func:`exit_drag_edges`): the
 feels beyond the reduced model's is fitted on the chain's own trajectory (:func:`reduced.detent.fit_exit_force`,
 a run from the ringdown's start at ``exit_fit_freq``), and the reduced model with the flare and that fitted exit
 (its drag alone, and drag with cell ripple) runs the same protocols, as does the reduced model with the sliding
-drag measured by pulling the rod through the guide, and with every channel at once (pulled drag, fitted ripple
-and what the fit leaves below 25 Hz, over ripple phases and tone seeds). Nothing in it is fitted to an edge. The
+drag measured by pulling the rod through the guide (tabulated in ell and theta_L as measured), and with every
+channel at once (pulled drag, fitted ripple and what the fit leaves below 25 Hz, over ripple phases and tone
+seeds). Nothing in it is fitted to an edge. The
 same fit on the reduced model's own trajectory (with the flare) is its null control. :func:`orbit_widths` follows
 how wide each protocol run's orbit grows, step by step, before the loss (``benchmarks/bench_edge_widths.txt``:
 both engines lose the rod once it swings 110-220 mm, the chain at a lower frequency).
@@ -46,7 +47,7 @@ from typing import Optional
 
 import numpy as np
 
-from reduced.detent import Detent
+from reduced.detent import DRAG_POINTS_MAX, DRAG_ROWS_MAX, Detent
 from reduced.ensemble import ENSEMBLE_KINDS, members
 from reduced.engine import EngineState, MassContinuationStart, OrbitStart, ReducedEngine, orbit_tip_state
 from reduced.execution import Task, run_tasks
@@ -166,7 +167,8 @@ class CrosscheckConfig:
     pull_loads : tuple of float
         Dead tip loads P [N] of those pulls at ell = PULL_REFERENCE_ELL, scaled as (PULL_REFERENCE_ELL / ell)^2
         at the other lengths (the elastica's theta_L depends on P ell^2 / B only, so every length sees the
-        same tip rotations); at least two, for the fit d_0 + d_2 theta_L^2.
+        same tip rotations); at least two, the rows of the drag table (:class:`mjsim.pull.DragTable`). The
+        default spans theta_L = 0.13-0.69 rad, what the orbit reaches between the edges.
     pull_speed : float
         Sliding speed of the pulls [m/s].
     pull_cells : int
@@ -216,7 +218,7 @@ class CrosscheckConfig:
     exit_fit_freq: float = 2.25
     exit_fit_seconds: float = 30.0
     pull_ells: tuple = (0.44, 0.65)
-    pull_loads: tuple = (2.0, 4.0, 7.0)
+    pull_loads: tuple = (2.0, 4.0, 7.0, 10.0, 13.0)
     pull_speed: float = 0.05
     pull_cells: int = 8
     pull_settle_seconds: float = 1.5
@@ -252,6 +254,10 @@ class CrosscheckConfig:
                 raise ParameterError(f"pull_ells = {self.pull_ells!r} m must lie in [0.2, {L - 0.15:.3f}] m")
             if not (len(self.pull_loads) >= 2 and all(math.isfinite(P) and 0.0 < P <= 20.0 for P in self.pull_loads)):
                 raise ParameterError(f"pull_loads = {self.pull_loads!r} N must name at least two loads in (0, 20] N")
+            if len(self.pull_ells) > DRAG_ROWS_MAX or len(self.pull_loads) > DRAG_POINTS_MAX:
+                raise ParameterError(f"pull_ells = {self.pull_ells!r} m and pull_loads = {self.pull_loads!r} N: at "
+                                     f"most {DRAG_ROWS_MAX} lengths and {DRAG_POINTS_MAX} loads (the drag table's "
+                                     "rows and points)")
             if not (math.isfinite(self.pull_speed) and 0.0 < self.pull_speed <= 1.0):
                 raise ParameterError(f"pull_speed = {self.pull_speed!r} m/s must lie in (0, 1] m/s")
             if not (isinstance(self.pull_cells, int) and 1 <= self.pull_cells <= 64):
@@ -430,10 +436,8 @@ def pull_task(params: SystemParameters, settings: ModelSettings, ell: float, tip
 
 
 def pulled_drags(cfg: CrosscheckConfig, outcomes: dict) -> dict:
-    """{ell: {'drag': d_0, 'drag_theta2': d_2, 'points': [(theta_L, drag), ...]}} from the stored pulls: the
-    chain's sliding drag fitted as d_0 + d_2 theta_L^2 over the loads at each length (two loads or more;
-    :class:`mjsim.pull.DragLaw`)."""
-    from .pull import DragLaw
+    """{ell: {'points': [(theta_L [rad], drag [N s/m]), ...]}} from the stored pulls, the lengths with two
+    loads or more (a row of :class:`mjsim.pull.DragTable` each)."""
     out = {}
     for ell in cfg.pull_ells:
         pts = []
@@ -442,8 +446,7 @@ def pulled_drags(cfg: CrosscheckConfig, outcomes: dict) -> dict:
             if o is not None and o.status == "done":
                 pts.append((o.value["theta_tip"], o.value["drag"]))
         if len(pts) >= 2:
-            law = DragLaw.fit(pts)
-            out[ell] = {"drag": law.drag, "drag_theta2": law.drag_theta2, "points": [list(map(float, q)) for q in pts]}
+            out[ell] = {"points": [list(map(float, q)) for q in pts]}
     return out
 
 
@@ -762,23 +765,25 @@ def exit_drag_edges(cfg: CrosscheckConfig, outcomes: dict) -> Optional[dict]:
     reduced members, and its modulation pair is followed up from ``exit_fit_freq`` (Neimark-Sacker point).
     Models: the flare alone (the reference), the chain's fitted drag alone, its fitted drag with the fitted
     cell ripple (the reduced model's own fit, the null control, is reported but adds no rows), and the sliding
-    drag measured by pulling the bent rod through the chain's guide at each of ``pull_ells``
-    (:func:`pulled_drags`; no orbit in it), and, where the chain's fit and pulls are both stored, the whole
-    exit (:func:`whole_exit_row`: the pulled drag nearest PULL_REFERENCE_ELL, the fitted ripple and the fit's
-    residual below RESIDUAL_BELOW as tones, an ensemble of ``detent_phases`` members). Nothing is fitted to an
-    edge. None where neither a fit nor pulls are stored. The reduced protocols run here, when the report is
+    drag measured by pulling the bent rod through the chain's guide (:func:`pulled_drags`; no orbit in it) as
+    a table in theta_L (:class:`mjsim.pull.DragTable`): each of ``pull_ells``' row alone (held at every ell),
+    and, with two lengths or more, all rows (linear in ell between them); and, where the chain's fit and pulls
+    are both stored, the whole exit (:func:`whole_exit_row`: the table of every pulled length, the fitted ripple
+    and the fit's residual below RESIDUAL_BELOW as tones, an ensemble of ``detent_phases`` members). Nothing
+    is fitted to an edge. None where neither a fit nor pulls are stored. The reduced protocols run here, when the report is
     written (a few seconds each), not as stored tasks.
 
     Returns
     -------
     dict with ``fits`` ({engine: the fit's scalars}), ``pulls`` (:func:`pulled_drags`, keys as strings) and
-    ``rows`` (one per model: source engine, model, drag [N s/m], drag_theta2 [N s/(m rad^2)], up/down f_cr [Hz]
+    ``rows`` (one per model: source engine, model, drag [N s/m], drag_theta2 [N s/(m rad^2)] (0 for a
+    table, which the row holds as ``drag_table``: [[ell, [[theta_L, drag], ...]], ...]), up/down f_cr [Hz]
     and outcomes, ``widths`` per direction, Neimark-Sacker [Hz] or ``scan`` saying why there is none; the whole
     exit's row also ``members`` and ``up_values``/``down_values``).
     """
     from reduced.detent import ExitForceFit
     from reduced.floquet import floquet_scan, neimark_sacker_status
-    from .pull import DragLaw
+    from .pull import DragTable
     from reduced.sweep import frequency_grid
 
     fits = {}
@@ -797,14 +802,19 @@ def exit_drag_edges(cfg: CrosscheckConfig, outcomes: dict) -> Optional[dict]:
         det = fits["mujoco"].detent()
         models += [("mujoco", "flare + fitted drag", dataclasses.replace(det, scale=0.0)),
                    ("mujoco", "flare + fitted drag and ripple", det)]
-    for ell, pd in pulls.items():
-        models.append(("mujoco", f"flare + pulled drag (ell = {ell:g} m)",
-                       DragLaw(pd["drag"], pd["drag_theta2"]).detent()))
+    tables = {f"ell = {ell:g} m": DragTable.from_points({ell: pd["points"]}) for ell, pd in pulls.items()}
+    every = f"ell = {', '.join(f'{ell:g}' for ell in pulls)} m"
+    if len(pulls) >= 2:
+        tables[every] = DragTable.from_points({ell: pd["points"] for ell, pd in pulls.items()})
+    for name, t in tables.items():
+        models.append(("mujoco", f"flare + pulled drag ({name})", t.detent()))
 
     rows = []
     for source, model, det in models:
         row = {"source": source, "model": model, "drag": 0.0 if det is None else det.drag,
                "drag_theta2": 0.0 if det is None else det.drag_theta2, "widths": {}}
+        if det is not None and det.drag_table:
+            row["drag_table"] = DragTable(det.drag_table).to_dict()["rows"]
         red = ReducedEngine(flare=fl, detent=det)
         for direction in ("up", "down"):
             r = _reduced_protocol(cfg, red, direction)
@@ -817,9 +827,7 @@ def exit_drag_edges(cfg: CrosscheckConfig, outcomes: dict) -> Optional[dict]:
             row.update(neimark_sacker=None, scan=f"Newton failed ({e})")
         rows.append(row)
     if "mujoco" in fits and pulls and fits["mujoco"].residual_bands:   # a fit stored before the bands has none
-        ell = min(pulls, key=lambda e: abs(e - PULL_REFERENCE_ELL))
-        rows.append(whole_exit_row(cfg, fits["mujoco"], DragLaw(pulls[ell]["drag"], pulls[ell]["drag_theta2"]),
-                                   f"pulled drag (ell = {ell:g} m)"))
+        rows.append(whole_exit_row(cfg, fits["mujoco"], tables[every], f"pulled drag ({every})"))
     return {"fit_freq": cfg.exit_fit_freq, "fit_seconds": cfg.exit_fit_seconds, "rows": rows,
             "pulls": {f"{ell:g}": pd for ell, pd in pulls.items()}, "pull_speed": cfg.pull_speed,
             "fits": {eng: {k: v for k, v in f.to_dict().items() if isinstance(v, (int, float))} | {
@@ -841,8 +849,8 @@ def _reduced_protocol(cfg: CrosscheckConfig, engine: ReducedEngine, direction: s
 
 def whole_exit_row(cfg: CrosscheckConfig, fit, law, drag_name: str) -> dict:
     """The reduced model with the flare and every channel of the exit measured on the chain: the drag ``law``
-    (a :class:`mjsim.pull.DragLaw`, named ``drag_name`` in the row's model; d_0 clamped at 0 as
-    :meth:`~mjsim.pull.DragLaw.detent` clamps it), the fitted cell ripple of ``fit`` (a
+    (a :class:`mjsim.pull.DragLaw`, d_0 clamped at 0 as :meth:`~mjsim.pull.DragLaw.detent` clamps it, or a
+    :class:`mjsim.pull.DragTable`; named ``drag_name`` in the row's model), the fitted cell ripple of ``fit`` (a
     :class:`reduced.detent.ExitForceFit` with ``residual_bands``) and what that fit leaves below RESIDUAL_BELOW
     as tones (``benchmarks/bench_exit_channels.txt`` builds the same model channel by channel). Member k of
     ``cfg.detent_phases`` (K) takes the ripple phase psi_fit + 2 pi k / K and the tones' seed k.
@@ -860,11 +868,14 @@ def whole_exit_row(cfg: CrosscheckConfig, fit, law, drag_name: str) -> dict:
     row = {"source": "mujoco", "model": f"flare + {drag_name}, fitted ripple and residual < {RESIDUAL_BELOW:g} Hz",
            "drag": d.drag, "drag_theta2": d.drag_theta2, "members": k_max, "widths": {},
            "neimark_sacker": None, "scan": "forced by the tones: no periodic orbit to follow"}
+    if d.drag_table:
+        row["drag_table"] = law.to_dict()["rows"]
     for direction in ("up", "down"):
         runs = []
         for k in range(k_max):
             det = dataclasses.replace(fit.detent(psi=fit.psi + 2.0 * math.pi * k / k_max), drag=d.drag,
-                                      drag_theta2=d.drag_theta2, tones=fit.residual_tones(below=RESIDUAL_BELOW, seed=k))
+                                      drag_theta2=d.drag_theta2, drag_table=d.drag_table,
+                                      tones=fit.residual_tones(below=RESIDUAL_BELOW, seed=k))
             runs.append(_reduced_protocol(cfg, ReducedEngine(flare=cfg.flare(), detent=det), direction))
         dist = _member_dist([r["row"] for r in runs])
         row[direction] = dist["median"]

@@ -36,7 +36,7 @@ from .builder import ModelSettings, build_model, segment_lengths
 from .root import root_for
 from .simulation import Simulation
 
-__all__ = ["PullThrough", "DragLaw", "exit_pull_through", "exit_ds_at"]
+__all__ = ["PullThrough", "DragLaw", "DragTable", "exit_pull_through", "exit_ds_at"]
 
 #: Lateral damping ratio of the tip while the bent rod settles before a pull (switched off for the pull).
 SETTLE_ZETA = 0.5
@@ -126,6 +126,43 @@ class DragLaw:
         """The law as the reduced model's exit: a drag without a cell ripple, d_0 clamped at 0 (as
         :meth:`reduced.detent.ExitForceFit.detent` clamps a fitted one)."""
         return Detent(scale=0.0, drag=max(self.drag, 0.0), drag_theta2=self.drag_theta2)
+
+
+@dataclass(frozen=True)
+class DragTable:
+    """The sliding drag as measured: pulls at several lengths and tip loads, as the reduced model's table
+    (:attr:`reduced.detent.Detent.drag_table`: linear in theta_L within a length's row, linear in ell between
+    rows, held at the table's ends). Unlike :class:`DragLaw` it follows a drag that is not monotone in
+    theta_L (the chain's falls to a minimum near 0.45 rad and rises beyond, ``benchmarks/bench_drag_speed.txt``).
+
+    Attributes
+    ----------
+    rows : tuple of (float, tuple of (float, float))
+        (ell [m], ((theta_L [rad], drag [N s/m]), ...)) per length, ell increasing, theta_L increasing.
+    """
+
+    rows: tuple
+
+    @classmethod
+    def from_points(cls, points: dict) -> "DragTable":
+        """From {ell [m]: [(theta_L [rad], drag [N s/m]), ...]} (two points or more per length; lengths with
+        fewer are left out). A pull whose measured drag comes out below 0 (the pulls scatter by about
+        0.02 N s/m) is held at 0, as the kernel holds a law: a passive exit cannot feed energy in."""
+        rows = []
+        for ell in sorted(points):
+            pts = sorted((abs(float(th)), max(float(d), 0.0)) for th, d in points[ell])
+            if len(pts) >= 2:
+                rows.append((float(ell), tuple(pts)))
+        if not rows:
+            raise ParameterError("a drag table needs at least one length with two pulls or more")
+        return cls(tuple(rows))
+
+    def detent(self) -> Detent:
+        """The table as the reduced model's exit: a drag without a cell ripple."""
+        return Detent(scale=0.0, drag_table=self.rows)
+
+    def to_dict(self) -> dict:
+        return {"rows": [[ell, [list(p) for p in pts]] for ell, pts in self.rows]}
 
 
 def exit_ds_at(params: SystemParameters, settings: ModelSettings, ell: float) -> float:

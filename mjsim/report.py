@@ -323,12 +323,15 @@ def _exit_drag_section(L: list, xd, edges: dict) -> None:
                  f"gravity off, under a dead tip load, is pulled out of the guide and back in at "
                  f"{xd['pull_speed']:g} m/s through whole cells; the difference of the guide's axial force between "
                  "the two directions (the static force P sin θ_L taken out sample by sample) over twice the speed "
-                 "is the drag, fitted as d₀ + d₂θ_L² over the loads at each length.\n")
-        L.append("| ℓ [m] | (θ_L [rad], drag [N s/m]) | d₀ [N s/m] | d₂ [N s/(m rad²)] |")
-        L.append("|---|---|---|---|")
+                 "is the drag. The reduced model takes the points as they are, a table linear in θ_L within a "
+                 "length and in ℓ between lengths, held at its ends (`reduced.detent.Detent.drag_table`): at the default "
+                 "numerics the drag falls to a minimum near θ_L = 0.45 rad and rises beyond, which no d₀ + d₂θ_L² "
+                 "follows (`benchmarks/bench_drag_table.txt`).\n")
+        L.append("| ℓ [m] | (θ_L [rad], drag [N s/m]) |")
+        L.append("|---|---|")
         for ell, pd in xd["pulls"].items():
-            pts = ", ".join(f"({t:.3f}, {d:.4f})" for t, d in pd["points"])
-            L.append(f"| {ell} | {pts} | {pd['drag']:.4f} | {pd['drag_theta2']:+.4f} |")
+            pts = ", ".join(f"({t:.3f}, {d:.4f})" for t, d in sorted(pd["points"]))
+            L.append(f"| {ell} | {pts} |")
         L.append("")
     L.append("| reduced model | exit measured on | down f_cr [Hz] | up f_cr [Hz] | Neimark-Sacker [Hz] |")
     L.append("|---|---|---|---|---|")

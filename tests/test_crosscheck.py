@@ -214,6 +214,37 @@ def test_the_exit_drag_edges_put_a_fitted_exit_into_the_reduced_models_protocols
     assert exit_drag_edges(CrosscheckConfig(exit_fit_freq=0.0), {}) is None
 
 
+def test_the_pulled_drag_goes_into_the_reduced_model_as_a_table_by_length():
+    """exit_drag_edges with pulls stored at two lengths and no fit: each length's table alone and both
+    together. A drag of 0.3 N s/m at 0.44 m must lower the upper edge as the fitted drag does (bound 0.3 Hz,
+    as above; measured 3.0 against 4.0 Hz); the zero drag at 0.65 m is the flare alone bit for bit (same
+    edge, same widths); the upward protocol's orbits lie mostly below 0.44 m (ell_mean 0.437 m at 2.5 Hz, less
+    above), where the table holds the 0.44 m row, so both rows together lose the rod where the 0.44 m row
+    does to one protocol step (measured: the same 3.0 Hz)."""
+    from mjsim.crosscheck import exit_drag_edges
+    from reduced.execution import TaskOutcome
+
+    cfg = CrosscheckConfig(hold_seconds=20.0, step_seconds=5.0, freq_step=0.1, pull_loads=(2.0, 7.0))
+    drag = {0.44: 0.3, 0.65: 0.0}
+    outs = {}
+    for ell in (0.44, 0.65):
+        for load, theta in zip(cfg.pull_loads, (0.13, 0.44)):
+            k = f"light-pull-mujoco-{ell:.3f}-{cfg.pull_load(ell, load):g}"
+            outs[k] = TaskOutcome(k, "done", {"theta_tip": theta, "drag": drag[ell]}, None, 1, 0.0)
+    xd = exit_drag_edges(cfg, outs)
+    rows = {r["model"]: r for r in xd["rows"]}
+    assert list(rows) == ["flare alone", "flare + pulled drag (ell = 0.44 m)", "flare + pulled drag (ell = 0.65 m)",
+                          "flare + pulled drag (ell = 0.44, 0.65 m)"]
+    both = rows["flare + pulled drag (ell = 0.44, 0.65 m)"]
+    assert both["drag_table"] == [[0.44, [[0.13, 0.3], [0.44, 0.3]]], [0.65, [[0.13, 0.0], [0.44, 0.0]]]]
+    assert xd["pulls"]["0.44"]["points"] == [[0.13, 0.3], [0.44, 0.3]]
+    plain, at44 = rows["flare alone"], rows["flare + pulled drag (ell = 0.44 m)"]
+    assert at44["up"] <= plain["up"] - 0.3
+    assert rows["flare + pulled drag (ell = 0.65 m)"]["up"] == plain["up"]
+    assert rows["flare + pulled drag (ell = 0.65 m)"]["widths"] == plain["widths"]
+    assert abs(both["up"] - at44["up"]) <= cfg.freq_step + 1e-9
+
+
 def test_the_exit_fit_settings_are_checked_and_stay_out_of_the_default_record():
     from reduced.parameters import ParameterError
     d = CrosscheckConfig().to_dict()

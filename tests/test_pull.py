@@ -62,3 +62,18 @@ def test_drag_law_recovers_a_known_law_and_clamps_its_exit():
     assert (law.drag, law.drag_theta2) == (pytest.approx(0.18, abs=1e-12), pytest.approx(-0.7, abs=1e-12))
     det = DragLaw(-0.01, 0.2).detent()
     assert (det.scale, det.drag, det.drag_theta2) == (0.0, 0.0, 0.2)   # no ripple; a negative d_0 feeds no energy
+
+
+def test_drag_table_keeps_the_pulls_as_measured():
+    """The table holds each pull's point, sorted, a negative drag held at 0, short rows left out; its detent
+    gives back the points (the kernel's interpolation is tested in tests/test_exit_force.py)."""
+    from mjsim.pull import DragTable
+    t = DragTable.from_points({0.65: [(0.44, 0.074), (0.14, 0.182), (0.27, 0.169)], 0.44: [(0.3, -0.01), (0.1, 0.2)],
+                               0.55: [(0.2, 0.1)]})
+    assert [ell for ell, _ in t.rows] == [0.44, 0.65]
+    assert t.rows[0][1] == ((0.1, 0.2), (0.3, 0.0))
+    det = t.detent()
+    assert det.scale == 0.0 and det.drag == 0.0 and det.drag_table == t.rows
+    assert det.drag_at(0.27, 0.65) == pytest.approx(0.169) and det.drag_at(0.3, 0.44) == 0.0
+    with pytest.raises(ParameterError, match="two pulls"):
+        DragTable.from_points({0.44: [(0.1, 0.2)]})

@@ -436,17 +436,20 @@ def pull_task(params: SystemParameters, settings: ModelSettings, ell: float, tip
 
 
 def pulled_drags(cfg: CrosscheckConfig, outcomes: dict) -> dict:
-    """{ell: {'points': [(theta_L [rad], drag [N s/m]), ...]}} from the stored pulls, the lengths with two
-    loads or more (a row of :class:`mjsim.pull.DragTable` each)."""
+    """{ell: {'points': [(theta_L [rad], drag [N s/m]), ...], 'errors': [the drags' standard errors [N s/m]
+    (None in a pull stored without it)]}} from the stored pulls, the lengths with two loads or more (a row of
+    :class:`mjsim.pull.DragTable` each)."""
     out = {}
     for ell in cfg.pull_ells:
-        pts = []
+        pts, errs = [], []
         for load in cfg.pull_loads:
             o = outcomes.get(f"light-pull-mujoco-{ell:.3f}-{cfg.pull_load(ell, load):g}")
             if o is not None and o.status == "done":
                 pts.append((o.value["theta_tip"], o.value["drag"]))
+                e = o.value.get("drag_error")
+                errs.append(float(e) if e is not None and math.isfinite(e) else None)
         if len(pts) >= 2:
-            out[ell] = {"points": [list(map(float, q)) for q in pts]}
+            out[ell] = {"points": [list(map(float, q)) for q in pts], "errors": errs}
     return out
 
 

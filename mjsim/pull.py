@@ -1,4 +1,5 @@
-r"""The exit's axial drag, measured by pulling the bent rod through the guide at a constant speed.
+r"""The exit's axial drag, measured by pulling the bent rod through the guide at a constant speed, or by
+shaking it axially as the orbit slides.
 
 The chain's exit force fitted along a sustained orbit (:func:`reduced.detent.fit_exit_force`) holds a part
 proportional to the sliding rate, -(d_0 + d_2 theta_L^2) d ell/dt, and that drag moves the reduced model's
@@ -15,6 +16,10 @@ same both ways (P sin theta_L, exact for any frictionless guide: ``mjsim.validat
 is the axial force per unit sliding rate that the guide adds; what is even in v cancels. The static force is
 taken out sample by sample (F - P_eff sin theta_L, P_eff the tip load less the tip mass's lateral inertia), so
 that a tip still ringing from the start does not enter.
+
+:func:`exit_shake` prescribes instead ell(t) = ell + A sin(2 pi f t), the to-and-fro slide of a sustained orbit
+(at twice its drive frequency), and fits the same residual's part that opposes d ell/dt. :class:`DragTable`
+carries the measured drags to the reduced model as they are, :class:`DragLaw` as d_0 + d_2 theta_L^2.
 
 The same pulls give an energy check of the measurement: with material damping in the hinges
 (``ModelSettings.hinge_damping`` c, each hinge's damper c k_j) the power the hinges dissipate,
@@ -36,12 +41,14 @@ from .builder import ModelSettings, build_model, segment_lengths
 from .root import root_for
 from .simulation import Simulation
 
-__all__ = ["PullThrough", "DragLaw", "DragTable", "exit_pull_through", "exit_ds_at"]
+__all__ = ["PullThrough", "AxialShake", "DragLaw", "DragTable", "exit_pull_through", "exit_shake", "exit_ds_at"]
 
 #: Lateral damping ratio of the tip while the bent rod settles before a pull (switched off for the pull).
 SETTLE_ZETA = 0.5
 #: Rod length pulled before the measured window, so that the speed is steady there [m per m/s of speed].
 PRE_ROLL_TIME = 0.15
+#: Drive cycles over which a shake's amplitude rises as a raised cosine before the measured cycles.
+SHAKE_RAMP_CYCLES = 2
 #: Time over which the prescribed speed rises from 0 to v as a raised cosine [s]: about one period of the tip's
 #: lateral mode (2.5 Hz at ell = 0.44 m), so that the start hardly rings it.
 RAMP_TIME = 0.4
@@ -69,6 +76,12 @@ class PullThrough:
         The drag [N s/m]: the difference of the two directions' mean residual F - P_eff sin theta_L, over
         2 speed (P_eff = P less the tip mass's lateral inertia, so that a ringing tip, whose load changes
         the static force, does not enter).
+    drag_error : float
+        Its standard error from the window's cells [N s/m]: the scatter of the drag cell by cell over
+        sqrt(cells) (each cell holds a whole ripple period; NaN for one cell). It counts what varies from cell
+        to cell (a ringing tip, contact chatter), not what a whole pull shares.
+    drag_cells : tuple of float
+        The drag cell by cell over the window, in increasing ell [N s/m] (their mean is ``drag``).
     drag_raw : float
         (force_in - force_out) / (2 speed) [N s/m]: the same without the static force taken out.
     theta_tip : float
@@ -90,11 +103,59 @@ class PullThrough:
     force_out: float
     force_in: float
     drag: float
+    drag_error: float
+    drag_cells: tuple
     drag_raw: float
     theta_tip: float
     force_exact: float
     hinge_drag: float
     speed_error: float
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class AxialShake:
+    """The exit's drag under the orbit's own kind of axial motion (:func:`exit_shake`; SI units).
+
+    Attributes
+    ----------
+    ell, tip_force, freq, amplitude : float
+        Mean external length [m], dead transverse tip load P [N], frequency [Hz] and amplitude [m] of the
+        prescribed ell(t) = ell + amplitude sin(2 pi freq t).
+    ds : float
+        The chain's segment length at the exit [m].
+    cycles : int
+        Cycles measured (after SHAKE_RAMP_CYCLES of ramp).
+    drag : float
+        The part of the guide's axial force less P_eff sin theta_L that opposes d ell/dt [N s/m], fitted with a
+        constant, a stiffness in ell and the cell ripple's first two harmonics.
+    drag_error : float
+        Its standard error: the scatter of the same fit cycle by cycle over sqrt(cycles) [N s/m].
+    stiffness : float
+        The in-phase part: d(F - P_eff sin theta_L)/d ell [N/m].
+    theta_tip : float
+        Mean tip rotation [rad].
+    speed_rms : float
+        rms of d ell/dt [m/s].
+    hinge_drag : float
+        Power the hinges' dampers dissipate over <ell'^2> [N s/m] (0 without hinge damping): the energy
+        identity drag >= hinge_drag holds as for a pull.
+    """
+
+    ell: float
+    tip_force: float
+    freq: float
+    amplitude: float
+    ds: float
+    cycles: int
+    drag: float
+    drag_error: float
+    stiffness: float
+    theta_tip: float
+    speed_rms: float
+    hinge_drag: float
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -175,13 +236,11 @@ def exit_ds_at(params: SystemParameters, settings: ModelSettings, ell: float) ->
     return float(seg[k])
 
 
-def _pull(params: SystemParameters, settings: ModelSettings, ell_lo: float, ell_hi: float, tip_force: float,
-          velocity: float, settle_time: float, sample_every: int) -> dict:
-    """One pull through [ell_lo, ell_hi] at the signed ``velocity`` [m/s]; samples inside the window."""
-    pre = PRE_ROLL_TIME * abs(velocity) + 0.5 * RAMP_TIME * abs(velocity)
-    ell_start = ell_lo - pre if velocity > 0 else ell_hi + pre
-    # the rigid root stays below the exit over the whole pull
-    reach = abs(ell_hi - ell_lo) + 2.0 * pre + 0.05
+def _settled(params: SystemParameters, settings: ModelSettings, ell_start: float, reach: float, tip_force: float,
+             settle_time: float):
+    """The chain held by ``rod_hold`` at ``ell_start`` (its rigid root ``reach`` [m] long below the exit), settled
+    under the dead tip load with a lateral tip damper that is then removed: (Simulation, the equality's id,
+    the hinges' damping coefficients)."""
     st = root_for(settings.replace(root_inner_length=max(settings.root_inner_length or 0.0, reach)), params, ell_start)
     built = build_model(params, st, ell=ell_start, hold=True)
     sim = Simulation(built, damper=False, drive=False)
@@ -189,17 +248,27 @@ def _pull(params: SystemParameters, settings: ModelSettings, ell_lo: float, ell_
     eq = b.hold_equality
     d.eq_active[eq] = 1
     m.eq_data[eq, 0] = 0.0
-    h = m.opt.timestep
-    # settle the bent rod under P with a lateral tip damper (removed for the pull)
     k_lat = 3.0 * params.bending_stiffness / ell_start ** 3
     c_lat = 2.0 * SETTLE_ZETA * math.sqrt(k_lat * params.tip_mass)
-    n_settle = int(round(settle_time / h))
-    for _ in range(n_settle):
+    for _ in range(int(round(settle_time / m.opt.timestep))):
         sim.tip_force = np.array([tip_force - c_lat * sim.observe_tip()["vx_tip"], 0.0, 0.0])
         if not sim.step(1):
             raise RuntimeError(f"the settling rod failed: {sim.failure}")
     sim.tip_force = np.array([tip_force, 0.0, 0.0])
-    hinge_c = m.dof_damping[b.hinge_dof].copy()
+    return sim, eq, m.dof_damping[b.hinge_dof].copy()
+
+
+def _pull(params: SystemParameters, settings: ModelSettings, ell_lo: float, ell_hi: float, tip_force: float,
+          velocity: float, settle_time: float, sample_every: int, cells: int) -> dict:
+    """One pull through [ell_lo, ell_hi] (``cells`` cells) at the signed ``velocity`` [m/s]: window means, and
+    the residual's mean in each cell."""
+    pre = PRE_ROLL_TIME * abs(velocity) + 0.5 * RAMP_TIME * abs(velocity)
+    ell_start = ell_lo - pre if velocity > 0 else ell_hi + pre
+    # the rigid root stays below the exit over the whole pull
+    sim, eq, hinge_c = _settled(params, settings, ell_start, abs(ell_hi - ell_lo) + 2.0 * pre + 0.05, tip_force,
+                                settle_time)
+    m, d, b = sim.m, sim.d, sim.built
+    h = m.opt.timestep
     t0 = d.time
     rows = []
     n = 0
@@ -243,8 +312,14 @@ def _pull(params: SystemParameters, settings: ModelSettings, ell_lo: float, ell_
     grid = np.linspace(ell_lo, ell_hi, 4 * len(a) + 1)
     # spatial means over the window (the samples are uniform in time, hence in ell at a steady speed)
     mean = lambda col: float(np.trapezoid(np.interp(grid, a[:, 0], a[:, col]), grid) / (ell_hi - ell_lo))
+    # the same residual cell by cell (each a whole cell of the window)
+    edges = np.linspace(ell_lo, ell_hi, cells + 1)
+    per_cell = []
+    for e, b in zip(edges, edges[1:]):
+        g = np.linspace(e, b, 4 * len(a) // cells + 2)
+        per_cell.append(float(np.trapezoid(np.interp(g, a[:, 0], a[:, 1] - a[:, 3]), g) / (b - e)))
     return {"force": mean(1), "theta": mean(2), "exact": mean(3), "residual": mean(1) - mean(3), "hinge_power": mean(4),
-            "speed_error": float(np.max(np.abs(a[:, 5] / velocity - 1.0)))}
+            "speed_error": float(np.max(np.abs(a[:, 5] / velocity - 1.0))), "cell_residuals": per_cell}
 
 
 def exit_pull_through(params: SystemParameters, settings: ModelSettings, ell: float, tip_force: float,
@@ -285,12 +360,93 @@ def exit_pull_through(params: SystemParameters, settings: ModelSettings, ell: fl
     p = params.replace(gravity=0.0, u_amp=0.0, zeta=0.0)
     ds = exit_ds_at(p, settings, ell)
     lo, hi = ell - 0.5 * cells * ds, ell + 0.5 * cells * ds
-    out = _pull(p, settings, lo, hi, tip_force, +speed, settle_time, sample_every)
-    back = _pull(p, settings, lo, hi, tip_force, -speed, settle_time, sample_every)
+    out = _pull(p, settings, lo, hi, tip_force, +speed, settle_time, sample_every, cells)
+    back = _pull(p, settings, lo, hi, tip_force, -speed, settle_time, sample_every, cells)
+    per_cell = (np.array(back["cell_residuals"]) - np.array(out["cell_residuals"])) / (2.0 * speed)
     return PullThrough(ell=ell, window=hi - lo, tip_force=tip_force, speed=speed, ds=ds,
                        force_out=out["force"], force_in=back["force"],
                        drag=(back["residual"] - out["residual"]) / (2.0 * speed),
+                       drag_error=float(np.std(per_cell, ddof=1) / math.sqrt(cells)) if cells > 1 else math.nan,
+                       drag_cells=tuple(float(x) for x in per_cell),
                        drag_raw=(back["force"] - out["force"]) / (2.0 * speed),
                        theta_tip=0.5 * (out["theta"] + back["theta"]), force_exact=0.5 * (out["exact"] + back["exact"]),
                        hinge_drag=0.5 * (out["hinge_power"] + back["hinge_power"]) / speed ** 2,
                        speed_error=max(out["speed_error"], back["speed_error"]))
+
+
+def _shake_fit(a: np.ndarray, ds: float) -> np.ndarray:
+    """Least squares of R = F - P_eff sin theta_L on [1, ell - mean, ell', cell ripple (2 harmonics)] over the
+    samples ``a`` (columns t, ell, F, theta_L, P_eff sin theta_L, hinge power, ell'); the coefficients."""
+    ell, v = a[:, 1], a[:, 6]
+    ph = 2.0 * math.pi * ell / ds
+    X = np.column_stack([np.ones_like(ell), ell - ell.mean(), v, np.sin(ph), np.cos(ph), np.sin(2 * ph),
+                         np.cos(2 * ph)])
+    return np.linalg.lstsq(X, a[:, 2] - a[:, 4], rcond=None)[0]
+
+
+def exit_shake(params: SystemParameters, settings: ModelSettings, ell: float, tip_force: float, freq: float,
+               amplitude: float, *, cycles: int = 10, settle_time: float = 1.5, sample_every: int = 4) -> AxialShake:
+    """The exit's drag under an axial oscillation like the orbit's: the bent rod under the dead tip load P,
+    gravity and drive off, its axial position prescribed as ell(t) = ell + amplitude sin(2 pi freq t) through
+    the equality ``rod_hold`` (the amplitude rising over SHAKE_RAMP_CYCLES cycles). The guide's axial contact
+    force less P_eff sin theta_L (P_eff the load less the tip mass's lateral inertia, as in a pull) is fitted
+    over ``cycles`` cycles; its part opposing d ell/dt is the drag. A steady pull measures the drag at one
+    speed and one direction at a time; the orbit slides to and fro at twice the drive frequency
+    (``benchmarks/bench_drag_shake.txt`` compares the two).
+
+    Parameters as :func:`exit_pull_through`, and ``freq`` [Hz] in (0, 50], ``amplitude`` [m] in (0, 0.05],
+    ``cycles`` >= 2.
+    """
+    check_positive("tip_force", tip_force, "N")
+    check_positive("freq", freq, "Hz")
+    check_positive("amplitude", amplitude, "m")
+    check_positive("settle_time", settle_time, "s")
+    if not tip_force <= 50.0:
+        raise ParameterError(f"tip_force = {tip_force!r} N must lie in (0, 50] N")
+    if not freq <= 50.0:
+        raise ParameterError(f"freq = {freq!r} Hz must lie in (0, 50] Hz")
+    if not amplitude <= 0.05:
+        raise ParameterError(f"amplitude = {amplitude!r} m must lie in (0, 0.05] m")
+    if not (isinstance(cycles, int) and cycles >= 2):
+        raise ParameterError(f"cycles = {cycles!r} must be an integer >= 2")
+    if not (math.isfinite(ell) and 0.2 <= ell - amplitude and ell + amplitude <= params.rod_length - 0.15):
+        raise ParameterError(f"ell = {ell!r} m with amplitude {amplitude!r} m must stay in [0.2, "
+                             f"{params.rod_length - 0.15:.3f}] m (L - 0.15 m)")
+    p = params.replace(gravity=0.0, u_amp=0.0, zeta=0.0)
+    ds = exit_ds_at(p, settings, ell)
+    sim, eq, hinge_c = _settled(p, settings, ell, 2.0 * amplitude + 0.05, tip_force, settle_time)
+    m, d, b = sim.m, sim.d, sim.built
+    h = m.opt.timestep
+    w = 2.0 * math.pi * freq
+    t_ramp = SHAKE_RAMP_CYCLES / freq
+    t_end = t_ramp + cycles / freq
+    t0 = d.time
+    rows, last, n = [], None, 0
+    while d.time - t0 < t_end:
+        t = d.time + h - t0
+        env = 0.5 * (1.0 - math.cos(math.pi * t / t_ramp)) if t < t_ramp else 1.0
+        m.eq_data[eq, 0] = amplitude * env * math.sin(w * t)
+        if not sim.step(1):
+            raise RuntimeError(f"the shaken rod failed at ell = {sim.ell:.4f} m: {sim.failure}")
+        n += 1
+        if n % sample_every:
+            continue
+        mujoco.mj_forward(m, d)
+        o = sim.observe()
+        vx, tx = o["vx_tip"], d.time
+        p_eff = tip_force - (p.tip_mass * (vx - last[0]) / (tx - last[1]) if last is not None else 0.0)
+        last = (vx, tx)
+        if d.time - t0 < t_ramp:
+            continue
+        qd = d.qvel[b.hinge_dof]
+        rows.append((d.time - t0 - t_ramp, sim.ell, o["axial_contact_force"], o["theta_tip"],
+                     p_eff * math.sin(o["theta_tip"]), float(np.sum(hinge_c * qd * qd)), float(d.qvel[b.slide_dof])))
+    a = np.array(rows)
+    coef = _shake_fit(a, ds)
+    k = np.minimum((a[:, 0] * freq).astype(int), cycles - 1)
+    per_cycle = [-_shake_fit(a[k == j], ds)[2] for j in range(cycles)]
+    v2 = float(np.mean(a[:, 6] ** 2))
+    return AxialShake(ell=ell, tip_force=tip_force, freq=freq, amplitude=amplitude, ds=ds, cycles=cycles,
+                      drag=float(-coef[2]), drag_error=float(np.std(per_cycle, ddof=1) / math.sqrt(cycles)),
+                      stiffness=float(coef[1]), theta_tip=float(np.mean(a[:, 3])), speed_rms=math.sqrt(v2),
+                      hinge_drag=float(np.mean(a[:, 5]) / v2))

@@ -327,10 +327,12 @@ def _exit_drag_section(L: list, xd, edges: dict) -> None:
                  "length and in ℓ between lengths, held at its ends (`reduced.detent.Detent.drag_table`): at the default "
                  "numerics the drag falls to a minimum near θ_L = 0.45 rad and rises beyond, which no d₀ + d₂θ_L² "
                  "follows (`benchmarks/bench_drag_table.txt`).\n")
-        L.append("| ℓ [m] | (θ_L [rad], drag [N s/m]) |")
+        L.append("| ℓ [m] | (θ_L [rad], drag ± its standard error from the window's cells [N s/m]) |")
         L.append("|---|---|")
         for ell, pd in xd["pulls"].items():
-            pts = ", ".join(f"({t:.3f}, {d:.4f})" for t, d in sorted(pd["points"]))
+            errs = pd.get("errors") or [None] * len(pd["points"])
+            pts = ", ".join(f"({t:.3f}, {d:.4f}" + (f" ± {e:.4f})" if e is not None else ")")
+                            for (t, d), e in sorted(zip(pd["points"], errs), key=lambda q: q[0][0]))
             L.append(f"| {ell} | {pts} |")
         L.append("")
     L.append("| reduced model | exit measured on | down f_cr [Hz] | up f_cr [Hz] | Neimark-Sacker [Hz] |")

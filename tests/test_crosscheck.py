@@ -60,6 +60,7 @@ def test_crosscheck_smoke(tmp_path, monkeypatch):
     assert "How wide the orbit grows" in (out / "report.md").read_text()
     pd = xd["pulls"]["0.44"]
     assert len(pd["points"]) == 2 and all(d > 0 for _, d in pd["points"])   # the guide resists sliding
+    assert pd["errors"] == [None, None]                # one cell per pull: no scatter to take
     assert "measured on the chain" in (out / "report.md").read_text()
     assert "pulled out of the guide" in (out / "report.md").read_text()
     cont = s["real_rod"]["mass_continuation"]["real-continuation-mujoco-k0"]

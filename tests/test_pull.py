@@ -77,3 +77,52 @@ def test_drag_table_keeps_the_pulls_as_measured():
     assert det.drag_at(0.27, 0.65) == pytest.approx(0.169) and det.drag_at(0.3, 0.44) == 0.0
     with pytest.raises(ParameterError, match="two pulls"):
         DragTable.from_points({0.44: [(0.1, 0.2)]})
+
+
+def test_the_drag_comes_with_its_cells_and_their_scatter(pulls):
+    """The window's drag is the mean of its cells' drags (two computations of one integral over the same
+    samples; 1e-3 relative: interpolation between them), and its standard error is their scatter over
+    sqrt(cells): positive, and below the drag where the guide plainly resists (measured 0.023 against
+    0.063 N s/m over the two cells of this coarse pull)."""
+    import math
+    import statistics
+    r0, _ = pulls
+    assert len(r0.drag_cells) == KW["cells"]
+    assert statistics.fmean(r0.drag_cells) == pytest.approx(r0.drag, rel=1e-3)
+    assert r0.drag_error == pytest.approx(statistics.stdev(r0.drag_cells) / math.sqrt(KW["cells"]), rel=1e-12)
+    assert 0.0 < r0.drag_error < r0.drag
+
+
+@pytest.fixture(scope="module")
+def shakes():
+    """The coarse chain shaken axially as the 2.5 Hz orbit slides (5 Hz, 6 mm) under P = 4 N, without and
+    with hinge damping c = 2e-4 s."""
+    from mjsim.pull import exit_shake
+    kw = dict(cycles=4, settle_time=0.5)
+    return (exit_shake(LIGHT, COARSE, 0.44, 4.0, 5.0, 0.006, **kw),
+            exit_shake(LIGHT, COARSE.replace(hinge_damping=2e-4), 0.44, 4.0, 5.0, 0.006, **kw))
+
+
+def test_a_shake_adds_the_power_the_hinges_dissipate(shakes):
+    """The energy identity of the pull, for the oscillating motion: the fitted drag's power D <ell'^2> grows by
+    what the hinge dampers dissipate. Measured: +0.0292 against 0.0293 N s/m; 10 %: the contacts' own
+    dissipation changes a little with the damped rod (15 % for the pull, above). The speed is the
+    prescribed motion's, A w / sqrt(2), within 2 % (the equality's compliance)."""
+    import math
+    s0, sc = shakes
+    assert s0.hinge_drag == 0.0 and sc.hinge_drag > 0.02
+    assert sc.drag - s0.drag == pytest.approx(sc.hinge_drag, rel=0.10)
+    assert s0.speed_rms == pytest.approx(0.006 * 2 * math.pi * 5.0 / math.sqrt(2), rel=0.02)
+    assert 0.0 < s0.drag_error < s0.drag        # the guide resists the oscillating slide too
+
+
+@pytest.mark.parametrize("kw, name", [(dict(freq=0.0), "freq"), (dict(freq=80.0), "freq"),
+                                      (dict(amplitude=0.2), "amplitude"), (dict(cycles=1), "cycles"),
+                                      (dict(ell=0.648), "ell")])
+def test_bad_shake_input_names_the_parameter(kw, name):
+    from mjsim.pull import exit_shake
+    args = dict(ell=0.44, tip_force=4.0, freq=5.0, amplitude=0.006)
+    args.update(kw)
+    with pytest.raises(ParameterError, match=name):
+        exit_shake(LIGHT, COARSE, args.pop("ell"), args.pop("tip_force"), args.pop("freq"), args.pop("amplitude"),
+                   **args)

@@ -236,6 +236,13 @@ def exit_ds_at(params: SystemParameters, settings: ModelSettings, ell: float) ->
     return float(seg[k])
 
 
+def _check_load(tip_force: float, settle_time: float) -> None:
+    check_positive("tip_force", tip_force, "N")
+    check_positive("settle_time", settle_time, "s")
+    if not tip_force <= 50.0:
+        raise ParameterError(f"tip_force = {tip_force!r} N must lie in (0, 50] N")
+
+
 def _settled(params: SystemParameters, settings: ModelSettings, ell_start: float, reach: float, tip_force: float,
              settle_time: float):
     """The chain held by ``rod_hold`` at ``ell_start`` (its rigid root ``reach`` [m] long below the exit), settled
@@ -346,11 +353,8 @@ def exit_pull_through(params: SystemParameters, settings: ModelSettings, ell: fl
     sample_every : int
         Steps between samples.
     """
-    check_positive("tip_force", tip_force, "N")
+    _check_load(tip_force, settle_time)
     check_positive("speed", speed, "m/s")
-    check_positive("settle_time", settle_time, "s")
-    if not tip_force <= 50.0:
-        raise ParameterError(f"tip_force = {tip_force!r} N must lie in (0, 50] N")
     if not speed <= 1.0:
         raise ParameterError(f"speed = {speed!r} m/s must lie in (0, 1] m/s")
     if not (isinstance(cells, int) and cells >= 1):
@@ -397,12 +401,9 @@ def exit_shake(params: SystemParameters, settings: ModelSettings, ell: float, ti
     Parameters as :func:`exit_pull_through`, and ``freq`` [Hz] in (0, 50], ``amplitude`` [m] in (0, 0.05],
     ``cycles`` >= 2.
     """
-    check_positive("tip_force", tip_force, "N")
+    _check_load(tip_force, settle_time)
     check_positive("freq", freq, "Hz")
     check_positive("amplitude", amplitude, "m")
-    check_positive("settle_time", settle_time, "s")
-    if not tip_force <= 50.0:
-        raise ParameterError(f"tip_force = {tip_force!r} N must lie in (0, 50] N")
     if not freq <= 50.0:
         raise ParameterError(f"freq = {freq!r} Hz must lie in (0, 50] Hz")
     if not amplitude <= 0.05:

@@ -6,11 +6,11 @@ the exit fit's residual bands, so its report has no row for the reduced model wi
 cross-check's own exit tasks run at the default configuration (``CrosscheckConfig()``) into a store:
 
 * the exit-force run at ``exit_fit_freq`` (2.25 Hz, 30 s from the ringdown's start, 400 samples per period);
-* the six pulls of the bent rod through the guide (ell = 0.44 and 0.65 m, three loads each).
+* the ten pulls of the bent rod through the guide (ell = 0.44 and 0.65 m, five loads each).
 
 :func:`mjsim.crosscheck.exit_drag_edges` then builds every row of the report's exit section from them, as
-the report does. The last row is the whole exit: the pulled drag at 0.44 m, the fitted cell ripple and what
-the fit leaves below 25 Hz as tones, 8 members (ripple phase 2 pi k / 8, tones' seed k). The chain's edges
+the report does. The last row is the whole exit: the pulled drag as a table over both lengths, the fitted
+cell ripple and what the fit leaves below 25 Hz as tones, 8 members (ripple phase 2 pi k / 8, tones' seed k). The chain's edges
 are read from ``docs/crosscheck_default/crosscheck.json``. Nothing is fitted to an edge.
 
 The pulls run at the cross-check's 0.05 m/s and again at 0.2 m/s, the sliding speed the orbit reaches (its
@@ -18,8 +18,8 @@ The pulls run at the cross-check's 0.05 m/s and again at 0.2 m/s, the sliding sp
 speed (``bench_pull_through.txt``: 0.119 / 0.113 / 0.105 N s/m at 0.025 / 0.05 / 0.1 m/s), so the law at the
 slow pull may overstate the drag the orbit feels.
 
-Run: ``python benchmarks/bench_whole_exit.py [--jobs 2]`` (about 7 minutes of chain on 2 cores, then a few
-minutes of reduced model); output ``benchmarks/bench_whole_exit.txt``, stores
+Run: ``python benchmarks/bench_whole_exit.py [--jobs 2]`` (about 10 minutes of chain on 2 cores, then about
+10 minutes of reduced model); output ``benchmarks/bench_whole_exit.txt``, stores
 ``benchmarks/results/bench_whole_exit`` and ``..._v0.2`` (resumable).
 """
 import argparse
@@ -75,8 +75,9 @@ def section(cfg: CrosscheckConfig, store: Path, a) -> list:
                      f"theta^2 N s/m, ripple / M^2/(2B) by quartile {', '.join(f'{x:.3f}' for x in f['amplitude'])}, "
                      f"residual rms {f['residual_rms']:.4f} N")
     for ell, pd in xd["pulls"].items():
-        lines.append(f"pulled drag at ell = {ell} m: {pd['drag']:.4f} {pd['drag_theta2']:+.4f} theta^2 N s/m, points "
-                     + ", ".join(f"({t:.3f} rad, {d:.4f})" for t, d in pd["points"]))
+        lines.append(f"pulled drag at ell = {ell} m [N s/m]: " + ", ".join(
+            f"({t:.3f} rad, {d:.4f}" + (f" ± {e:.4f})" if e is not None else ")")
+            for (t, d), e in zip(pd["points"], pd["errors"])))
     lines += ["", "| reduced + | up f_cr [Hz] | down f_cr [Hz] | Neimark-Sacker [Hz] |", "|---|---|---|---|"]
     for r in xd["rows"]:
         def cell(direction):

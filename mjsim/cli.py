@@ -530,6 +530,11 @@ def cmd_crosscheck(args) -> int:
             over["pull_ells"] = () if text == "none" else tuple(float(x) for x in text.split(","))
         except ValueError:
             raise CLIError(f"--pull-ells = {args.pull_ells!r} must be lengths in m separated by commas, or 'none'")
+    if args.pull_loads is not None:
+        try:
+            over["pull_loads"] = tuple(float(x) for x in args.pull_loads.split(","))
+        except ValueError:
+            raise CLIError(f"--pull-loads = {args.pull_loads!r} must be tip loads in N separated by commas")
     _rule_damper_over(args, over)
     try:
         cfg = CrosscheckConfig.quick_config(**over) if args.quick else CrosscheckConfig(**over)
@@ -537,7 +542,7 @@ def cmd_crosscheck(args) -> int:
     except ParameterError as e:
         raise CLIError(str(e).replace("n_segments", "--n-segments").replace("timestep", "--timestep")
                        .replace("fine_band", "--fine-band").replace("ensemble", "--ensemble")
-                       .replace("pull_ells", "--pull-ells"))
+                       .replace("pull_ells", "--pull-ells").replace("pull_loads", "--pull-loads"))
     summary = run_crosscheck(cfg, out, progress=_show(args), report_only=args.report_only, **ex)
     lr = summary["light_rod"]
     lines = []
@@ -990,6 +995,9 @@ def build_parser() -> argparse.ArgumentParser:
     x.add_argument("--pull-ells", metavar="ELL[,ELL...]|none",
                    help="external lengths [m] at which the chain's sliding drag is measured by pulling the bent rod "
                         "through the guide (default 0.44,0.65; quick 0.44); 'none': no pulls")
+    x.add_argument("--pull-loads", metavar="P[,P...]",
+                   help="dead tip loads [N] of those pulls at ell = 0.44 m, scaled as (0.44 / ell)^2 elsewhere: the "
+                        "points of the drag table in theta_L (default 2,4,7,10,13: theta_L 0.13-0.69 rad; 2 to 8)")
     _add_rule_damper(x)
     x.add_argument("--report-only", action="store_true",
                    help="run nothing: write the report from the tasks --out already holds (a study in progress)")

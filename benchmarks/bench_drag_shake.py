@@ -13,7 +13,11 @@ to and fro at twice the drive frequency, and the reduced model with the pulled t
 2. beside each, the steady pulls of ``bench_drag_table`` at 0.44 m weighted over the sinusoid's own speeds by
    the power they dissipate (d_eq = <d(|v|) v^2> / <v^2>, d interpolated in log v, held at the ends);
 3. the reduced model with the flare, the fitted ripple and residual and the shaken drag as a one-row table
-   (8 members, as ``bench_drag_table`` section 3), against the pulled row at 0.44 m alone.
+   (8 members, as ``bench_drag_table`` section 3), against the pulled row at 0.44 m alone;
+4. the cross-check's exit-force fit on the reduced model's own run with the flare and each measured drag: the
+   law it finds on that orbit, against the one it finds on the chain's (the fit recovers a known kernel drag to
+   2e-4, ``tests/test_exit_force.py``). A steady or shaken pull is under a dead load: the orbit swings the tip
+   through theta_L = 0 each period.
 
 Run: ``python benchmarks/bench_drag_shake.py [--jobs 2]`` (9 shakes, about 8 minutes on 2 cores, then about
 6 minutes of reduced model); output ``benchmarks/bench_drag_shake.txt``, store
@@ -22,11 +26,13 @@ first).
 """
 import argparse
 import math
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
 
 from mjsim.crosscheck import CrosscheckConfig, PULL_REFERENCE_ELL
+from reduced.engine import OrbitStart
 from reduced.execution import Task, read_store, run_or_read
 
 HERE = Path(__file__).resolve().parent
@@ -105,7 +111,39 @@ def main(argv=None) -> list:
     lines += ["", f"3. the reduced model with the flare, the drag as a one-row table, the fitted ripple and the residual "
               f"< 25 Hz (the cross-check's fit at {cfg.exit_fit_freq:g} Hz), {cfg.detent_phases} members",
               "| drag | up f_cr [Hz]: median (members) | down f_cr [Hz]: median (members) |", "|---|---|---|"]
-    return lines + edge_lines(cfg, fit, laws, a.jobs)
+    lines += edge_lines(cfg, fit, laws, a.jobs)
+    # 4. the orbit fit of the reduced model's own run with each measured drag, against the chain's
+    from bench_drag_table import ELLS
+    every = DragTable.from_points({ell: [(th, d[cfg.pull_speed]) for th, d in table[ell].values()]
+                                   for ell in ELLS if ell in table})
+    lines += ["", f"4. the exit-force fit (reduced.detent.fit_exit_force, {cfg.exit_fit_seconds:g} s at "
+              f"{cfg.exit_fit_freq:g} Hz, as the cross-check fits the chain) on the reduced model's own run with the "
+              "flare and each drag: the law -(d_0 + d_2 theta_L^2) ell' it finds on the orbit"]
+    with ProcessPoolExecutor(max_workers=max(1, a.jobs)) as pool:
+        fits = list(pool.map(self_fit, *zip(*((cfg, t.detent()) for _, t in laws + (("", every),)))))
+    q = fits[0][1]
+    lines += [f"| run | fitted d_0 [N s/m] | fitted d_2 [N s/(m rad^2)] | at theta_L^2 = {q:.3f} rad^2 (the first "
+              "run's mean) [N s/m] |", "|---|---|---|---|"]
+    for name, (f, _) in zip([n for n, _ in laws] + [f"pulled table over ell = {', '.join(f'{e:g}' for e in ELLS)} m"],
+                            fits):
+        lines.append(f"| reduced + flare + {name} | {f['drag']:.4f} | {f['drag_theta2']:+.3f} | "
+                     f"{f['drag'] + f['drag_theta2'] * q:.4f} |")
+    cf = fit.to_dict()
+    lines.append(f"| **chain** (the cross-check's fit, bench_whole_exit) | {cf['drag']:.4f} | {cf['drag_theta2']:+.3f} | "
+                 f"{cf['drag'] + cf['drag_theta2'] * q:.4f} |")
+    return lines
+
+
+def self_fit(cfg: CrosscheckConfig, detent) -> tuple:
+    """(the exit-force fit's dict on the reduced model's run with the flare and ``detent`` at the cross-check's
+    fit frequency, the run's mean theta_L^2 [rad^2])."""
+    from reduced.engine import ReducedEngine
+    from reduced.tasks import exit_force
+    eng = ReducedEngine(steps_per_period=400, samples_per_period=400, flare=cfg.flare(), detent=detent)
+    p = cfg.light_params().replace(freq=cfg.exit_fit_freq)
+    v = exit_force(eng, p, cfg.exit_fit_seconds, cfg.exit_ds(), flare=cfg.flare())
+    run = eng.run(p, cfg.exit_fit_seconds, OrbitStart())
+    return v["fit"], float(np.mean(np.asarray(run.theta_tip) ** 2))
 
 
 if __name__ == "__main__":

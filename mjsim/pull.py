@@ -129,12 +129,13 @@ class AxialShake:
     cycles : int
         Cycles measured (after SHAKE_RAMP_CYCLES of ramp).
     drag : float
-        The part of the guide's axial force less P_eff sin theta_L that opposes d ell/dt [N s/m], fitted with a
-        constant, a stiffness in ell and the cell ripple's first two harmonics.
+        The part of the guide's axial force less its static part (:func:`exit_shake`) that opposes d ell/dt
+        [N s/m], fitted with a constant, a stiffness in ell and the cell ripple's first two harmonics.
     drag_error : float
         Its standard error: the scatter of the same fit cycle by cycle over sqrt(cycles) [N s/m].
     stiffness : float
-        The in-phase part: d(F - P_eff sin theta_L)/d ell [N/m].
+        The in-phase part of what the static part leaves, d(F - static)/d ell [N/m] (without the tip's axial
+        inertia in the static part it would be -m (2 pi freq)^2 (1 - cos theta_L): -18 N/m at 0.43 rad).
     theta_tip : float
         Mean tip rotation [rad].
     speed_rms : float
@@ -393,8 +394,9 @@ def exit_shake(params: SystemParameters, settings: ModelSettings, ell: float, ti
     """The exit's drag under an axial oscillation like the orbit's: the bent rod under the dead tip load P,
     gravity and drive off, its axial position prescribed as ell(t) = ell + amplitude sin(2 pi freq t) through
     the equality ``rod_hold`` (the amplitude rising over SHAKE_RAMP_CYCLES cycles). The guide's axial contact
-    force less P_eff sin theta_L (P_eff the load less the tip mass's lateral inertia, as in a pull) is fitted
-    over ``cycles`` cycles; its part opposing d ell/dt is the drag. A steady pull measures the drag at one
+    force less its static part P_eff sin theta_L + P_y (cos theta_L - 1) (P_eff the load less the tip mass's
+    lateral inertia, as in a pull, and P_y = -m y'' the tip mass's axial inertia, which a steady pull does not
+    meet) is fitted over ``cycles`` cycles; its part opposing d ell/dt is the drag. A steady pull measures the drag at one
     speed and one direction at a time; the orbit slides to and fro at twice the drive frequency
     (``benchmarks/bench_drag_shake.txt`` compares the two).
 
@@ -434,14 +436,20 @@ def exit_shake(params: SystemParameters, settings: ModelSettings, ell: float, ti
             continue
         mujoco.mj_forward(m, d)
         o = sim.observe()
-        vx, tx = o["vx_tip"], d.time
-        p_eff = tip_force - (p.tip_mass * (vx - last[0]) / (tx - last[1]) if last is not None else 0.0)
-        last = (vx, tx)
+        vx, vy, tx = o["vx_tip"], o["vy_tip"], d.time
+        # the tip's load on the rod less the tip mass's inertia, both components: the lateral P_eff and the
+        # axial -m y'' (the rod slides to and fro under it); a frictionless exit's static axial force is then
+        # P_eff sin theta_L + P_y (cos theta_L - 1) (the first integral of the free elastica)
+        px = tip_force - (p.tip_mass * (vx - last[0]) / (tx - last[2]) if last is not None else 0.0)
+        py = -(p.tip_mass * (vy - last[1]) / (tx - last[2]) if last is not None else 0.0)
+        last = (vx, vy, tx)
         if d.time - t0 < t_ramp:
             continue
         qd = d.qvel[b.hinge_dof]
-        rows.append((d.time - t0 - t_ramp, sim.ell, o["axial_contact_force"], o["theta_tip"],
-                     p_eff * math.sin(o["theta_tip"]), float(np.sum(hinge_c * qd * qd)), float(d.qvel[b.slide_dof])))
+        th = o["theta_tip"]
+        rows.append((d.time - t0 - t_ramp, sim.ell, o["axial_contact_force"], th,
+                     px * math.sin(th) + py * (math.cos(th) - 1.0), float(np.sum(hinge_c * qd * qd)),
+                     float(d.qvel[b.slide_dof])))
     a = np.array(rows)
     coef = _shake_fit(a, ds)
     k = np.minimum((a[:, 0] * freq).astype(int), cycles - 1)

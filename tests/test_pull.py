@@ -105,7 +105,8 @@ def shakes():
 
 def test_a_shake_adds_the_power_the_hinges_dissipate(shakes):
     """The energy identity of the pull, for the oscillating motion: the fitted drag's power D <ell'^2> grows by
-    what the hinge dampers dissipate. Measured: +0.0292 against 0.0293 N s/m; 10 %: the contacts' own
+    what the hinge dampers dissipate. Measured: +0.0292 against 0.0293 N s/m (the static part without the
+    tip's axial inertia; +0.0291 with it); 10 %: the contacts' own
     dissipation changes a little with the damped rod (15 % for the pull, above). The speed is the
     prescribed motion's, A w / sqrt(2), within 2 % (the equality's compliance)."""
     import math
@@ -114,6 +115,17 @@ def test_a_shake_adds_the_power_the_hinges_dissipate(shakes):
     assert sc.drag - s0.drag == pytest.approx(sc.hinge_drag, rel=0.10)
     assert s0.speed_rms == pytest.approx(0.006 * 2 * math.pi * 5.0 / math.sqrt(2), rel=0.02)
     assert 0.0 < s0.drag_error < s0.drag        # the guide resists the oscillating slide too
+
+
+def test_a_shakes_static_part_holds_the_tips_axial_inertia(shakes):
+    """The frictionless exit's static axial force is P_x sin theta_L + P_y (cos theta_L - 1) for a tip load
+    (P_x, P_y); shaken axially, the tip mass loads the rod with P_y = -m y''. Left out, the fit's in-phase part
+    would be -m w^2 (1 - cos theta_L) = -6.8 N/m here (measured -5.2); taken in, what is left in phase is
+    under half of that (measured +1.6 N/m)."""
+    import math
+    s0, _ = shakes
+    w = 2 * math.pi * s0.freq
+    assert abs(s0.stiffness) < 0.5 * LIGHT.tip_mass * w * w * (1.0 - math.cos(s0.theta_tip))
 
 
 @pytest.mark.parametrize("kw, name", [(dict(freq=0.0), "freq"), (dict(freq=80.0), "freq"),

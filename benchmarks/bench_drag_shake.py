@@ -131,7 +131,49 @@ def main(argv=None) -> list:
     cf = fit.to_dict()
     lines.append(f"| **chain** (the cross-check's fit, bench_whole_exit) | {cf['drag']:.4f} | {cf['drag_theta2']:+.3f} | "
                  f"{cf['drag'] + cf['drag_theta2'] * q:.4f} |")
+    lines += ["", "5. where the orbit meets the pulled drag: the reduced model's 2.5 Hz orbit with the flare and the pulled "
+              f"table, the power D ell'^2 it dissipates by |theta_L|; and pulls at the smallest loads "
+              f"({', '.join(f'{P:g}' for P in SMALL_LOADS)} N at {PULL_REFERENCE_ELL:g} m, {cfg.pull_speed:g} m/s)"]
+    small = run_or_read(small_pull_tasks(cfg), STORE, report_only=a.report_only, jobs=a.jobs, progress=True,
+                        desc="small-load pulls").outcomes
+    for o in sorted((o for o in small.values() if o.status == "done"), key=lambda o: o.value["tip_force"]):
+        v = o.value
+        lines.append(f"pull at P = {v['tip_force']:g} N: theta_L = {v['theta_tip']:.3f} rad, drag {v['drag']:.4f} ± "
+                     f"{v['drag_error']:.4f} N s/m")
+    lines += ["| \\|theta_L\\| [rad] | share of the orbit's time | share of its sliding power ell'^2 | share of the drag's "
+              "dissipation D ell'^2 |", "|---|---|---|---|"]
+    lines += [f"| {lo:.1f}-{hi:.1f} | {t:.2f} | {pw:.2f} | {dp:.2f} |" for lo, hi, t, pw, dp in dissipation_by_theta(cfg, every)]
     return lines
+
+
+#: Tip loads [N] below the table's, at PULL_REFERENCE_ELL: the drag toward a straight rod.
+SMALL_LOADS = (0.5, 1.0)
+THETA_BINS = (0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.8)
+
+
+def small_pull_tasks(cfg: CrosscheckConfig) -> list:
+    return [Task(f"pull-small-{P:g}", "mjsim.crosscheck:pull_task",
+                 dict(params=cfg.light_params(), settings=cfg.model_settings(), ell=PULL_REFERENCE_ELL, tip_force=P,
+                      speed=cfg.pull_speed, cells=cfg.pull_cells, settle_time=cfg.pull_settle_seconds))
+            for P in SMALL_LOADS]
+
+
+def dissipation_by_theta(cfg: CrosscheckConfig, table) -> list:
+    """(|theta| bin low, high [rad], share of time, of <ell'^2>, of <D ell'^2>) on the reduced model's 2.5 Hz orbit
+    with the flare and the drag ``table`` (20 periods, 400 samples each)."""
+    from reduced.engine import ReducedEngine
+    det = table.detent()
+    p = cfg.light_params().replace(freq=cfg.protocol_freq)
+    eng = ReducedEngine(steps_per_period=400, samples_per_period=400, flare=cfg.flare(), detent=det)
+    res = eng.run(p, 20 / p.freq, OrbitStart())
+    th, ell = np.abs(np.asarray(res.theta_tip)), np.asarray(res.ell)
+    v2 = np.gradient(ell, np.asarray(res.t)) ** 2
+    dp = np.array([det.drag_at(a, b) for a, b in zip(th, ell)]) * v2
+    out = []
+    for lo, hi in zip(THETA_BINS, THETA_BINS[1:]):
+        m = (th >= lo) & (th < hi)
+        out.append((lo, hi, float(m.mean()), float(v2[m].sum() / v2.sum()), float(dp[m].sum() / dp.sum())))
+    return out
 
 
 def self_fit(cfg: CrosscheckConfig, detent) -> tuple:

@@ -772,8 +772,10 @@ def exit_drag_edges(cfg: CrosscheckConfig, outcomes: dict) -> Optional[dict]:
     a table in theta_L (:class:`mjsim.pull.DragTable`): each of ``pull_ells``' row alone (held at every ell),
     and, with two lengths or more, all rows (linear in ell between them); and, where the chain's fit and pulls
     are both stored, the whole exit (:func:`whole_exit_row`: the table of every pulled length, the fitted ripple
-    and the fit's residual below RESIDUAL_BELOW as tones, an ensemble of ``detent_phases`` members). Nothing
-    is fitted to an edge. None where neither a fit nor pulls are stored. The reduced protocols run here, when the report is
+    and the fit's residual below RESIDUAL_BELOW as tones, an ensemble of ``detent_phases`` members), and the
+    whole exit again with the fit's own drag instead of the pulled one (a pull under a dead tip load measures
+    about twice the dissipation the chain's contacts have on the orbit, ``benchmarks/bench_exit_power.txt``;
+    the two rows bracket the chain's upper edge). Nothing is fitted to an edge. None where neither a fit nor pulls are stored. The reduced protocols run here, when the report is
     written (a few seconds each), not as stored tasks.
 
     Returns
@@ -786,7 +788,7 @@ def exit_drag_edges(cfg: CrosscheckConfig, outcomes: dict) -> Optional[dict]:
     """
     from reduced.detent import ExitForceFit
     from reduced.floquet import floquet_scan, neimark_sacker_status
-    from .pull import DragTable
+    from .pull import DragLaw, DragTable
     from reduced.sweep import frequency_grid
 
     fits = {}
@@ -829,8 +831,13 @@ def exit_drag_edges(cfg: CrosscheckConfig, outcomes: dict) -> Optional[dict]:
         except ParameterError as e:
             row.update(neimark_sacker=None, scan=f"Newton failed ({e})")
         rows.append(row)
-    if "mujoco" in fits and pulls and fits["mujoco"].residual_bands:   # a fit stored before the bands has none
-        rows.append(whole_exit_row(cfg, fits["mujoco"], tables[every], f"pulled drag ({every})"))
+    if "mujoco" in fits and fits["mujoco"].residual_bands:   # a fit stored before the bands has none
+        f = fits["mujoco"]
+        if pulls:
+            rows.append(whole_exit_row(cfg, f, tables[every], f"pulled drag ({every})"))
+        # and with the drag the orbit fit itself measures: the chain's energy balance on its orbit leaves room
+        # for this one, not for the pulled one (benchmarks/bench_exit_power.txt)
+        rows.append(whole_exit_row(cfg, f, DragLaw(f.drag, f.drag_theta2), "fitted drag"))
     return {"fit_freq": cfg.exit_fit_freq, "fit_seconds": cfg.exit_fit_seconds, "rows": rows,
             "pulls": {f"{ell:g}": pd for ell, pd in pulls.items()}, "pull_speed": cfg.pull_speed,
             "fits": {eng: {k: v for k, v in f.to_dict().items() if isinstance(v, (int, float))} | {

@@ -80,7 +80,7 @@ def write_report(cfg, out: Path, outcomes: dict, starts: dict, missing=None) -> 
               for d, ws in orbit_widths(outcomes, "light-").items()}
     # what the figure and the table show: the stored members and the reduced model with the whole measured exit
     shown = {d: dict(ws) for d, ws in widths.items()}
-    whole = next((r for r in (exit_drag or {}).get("rows", []) if r.get("members")), None)
+    whole = next((r for r in (exit_drag or {}).get("rows", []) if r.get("members")), None)   # pulled drag first
     for d, ms in (whole["widths"] if whole else {}).items():
         shown.setdefault(d, {})[WHOLE_EXIT] = {"summary": width_summary(ms), "members": ms}
     real = {}
@@ -183,7 +183,8 @@ def _figures(cfg, out, outcomes, light, real, edges_light, real_edges, exit_drag
                         vals = [v for v in r[f"{direction}_values"] if v is not None]
                         ax.plot(vals, [y] * len(vals), "*", color="tab:cyan", ms=8, alpha=0.7)
                         ax.plot([r[direction]] * 2, [y - 0.3, y + 0.3], "k-", lw=2)
-                        label = "reduced, the whole exit measured on the chain"
+                        drag = r["model"].split(", fitted ripple")[0].replace("flare + ", "")
+                        label = f"reduced, the whole exit measured on the chain ({drag})"
                     else:
                         pulled = "pulled" in r["model"]
                         ax.plot([r[direction]], [y], "s" if pulled else "D",

@@ -45,8 +45,10 @@ def test_crosscheck_smoke(tmp_path, monkeypatch):
     assert abs(xd["fits"]["reduced"]["drag"]) < 1e-3      # the null control: the reduced model's own exit
     assert [r["model"] for r in xd["rows"]] == ["flare alone", "flare + fitted drag", "flare + fitted drag and ripple",
                                                 "flare + pulled drag (ell = 0.44 m)",
-                                                "flare + pulled drag (ell = 0.44 m), fitted ripple and residual < 25 Hz"]
-    whole = xd["rows"][-1]
+                                                "flare + pulled drag (ell = 0.44 m), fitted ripple and residual < 25 Hz",
+                                                "flare + fitted drag, fitted ripple and residual < 25 Hz"]
+    whole = xd["rows"][-2]
+    assert xd["rows"][-1]["drag"] == xd["fits"]["mujoco"]["drag"]     # the orbit fit's own drag, ripple and tones
     lost = [v for v in whole["up_values"] if v is not None]      # the tiny protocol may sustain every member
     assert whole["up"] == (pytest.approx(statistics.median(lost)) if lost else None)
     assert all(m["width"] and len(m["width"]) == len(m["freq"]) for m in whole["widths"]["up"])

@@ -19,7 +19,8 @@ The audit counts every loss, so it bounds the sliding drag's from above: a drag 
 the audit finds is more than the orbit feels. Section 3 runs the whole exit (``bench_drag_table`` section 3)
 with the orbit fit's drag, the one that fits within the contacts' power.
 
-Run: ``python benchmarks/bench_exit_power.py`` (run ``bench_drag_table.py``, ``bench_drag_shake.py`` and
+Run: ``python benchmarks/bench_exit_power.py [--freq F]`` (output ``bench_exit_power_<F>Hz.txt`` for another
+frequency than 2.5 Hz; run ``bench_drag_table.py``, ``bench_drag_shake.py`` and
 ``bench_whole_exit.py`` first; about 12 minutes on one core); output ``benchmarks/bench_exit_power.txt``.
 """
 import math
@@ -45,9 +46,9 @@ PERIODS = 20
 SETTLE = 4.0
 
 
-def main() -> list:
+def main(freq: float = FREQ) -> list:
     cfg = CrosscheckConfig()
-    p = cfg.light_params().replace(freq=FREQ)
+    p = cfg.light_params().replace(freq=freq)
     st = cfg.model_settings()
     wall = time.perf_counter()
     audit = dissipation_audit(p, PERIODS, settle_seconds=SETTLE, settings=st)
@@ -55,7 +56,7 @@ def main() -> list:
     # power is 2 P(h / 2) - P(h) to first order in h
     half = dissipation_audit(p, PERIODS, settle_seconds=SETTLE, settings=st.replace(timestep=0.5 * st.timestep))
     quarter = dissipation_audit(p, PERIODS, settle_seconds=SETTLE, settings=st.replace(timestep=0.25 * st.timestep))
-    seconds = PERIODS / FREQ
+    seconds = PERIODS / freq
     res = MujocoEngine(settings=st, samples_per_period=400).run(p, SETTLE + seconds, OrbitStart(), whole_periods=True)
     t, ell, th = np.asarray(res.t), np.asarray(res.ell), np.abs(np.asarray(res.theta_tip))
     keep = t >= t[-1] - seconds
@@ -82,7 +83,7 @@ def main() -> list:
     ps = np.array([a.dissipated / seconds for a in (audit, half, quarter)])
     slope, p_line = np.polyfit(hs, ps, 1)
     misfit = float(np.max(np.abs(ps - (p_line + slope * hs))))
-    lines = [f"light rod at {FREQ:g} Hz, u_amp = {p.u_amp * 1e3:g} mm, the default cross-check's numerics "
+    lines = [f"light rod at {freq:g} Hz, u_amp = {p.u_amp * 1e3:g} mm, the default cross-check's numerics "
              f"({cfg.numerics()}); {PERIODS} periods after {SETTLE:g} s from the reduced orbit", "",
              f"1. the audit: D = {audit.dissipated * 1e3:.3f} mJ over {seconds:g} s = {p_audit * 1e3:.3f} mW beyond the tip "
              f"damper (whose work is {audit.work_damper * 1e3:.3f} mJ); zeta_extra = {audit.zeta_extra:.5f}, of which the "
@@ -115,6 +116,10 @@ def main() -> list:
 
 
 if __name__ == "__main__":
-    out = main()
+    import argparse
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--freq", type=float, default=FREQ, help="drive frequency [Hz] (default 2.5)")
+    f = ap.parse_args().freq
+    out = main(f)
     print("\n".join(out))
-    (HERE / "bench_exit_power.txt").write_text("\n".join(out) + "\n")
+    (HERE / ("bench_exit_power.txt" if f == FREQ else f"bench_exit_power_{f:g}Hz.txt")).write_text("\n".join(out) + "\n")

@@ -168,7 +168,7 @@ def dissipation_by_theta(cfg: CrosscheckConfig, table) -> list:
     res = eng.run(p, 20 / p.freq, OrbitStart())
     th, ell = np.abs(np.asarray(res.theta_tip)), np.asarray(res.ell)
     v2 = np.gradient(ell, np.asarray(res.t)) ** 2
-    dp = np.array([det.drag_at(a, b) for a, b in zip(th, ell)]) * v2
+    dp = det.drag_at(th, ell) * v2
     out = []
     for lo, hi in zip(THETA_BINS, THETA_BINS[1:]):
         m = (th >= lo) & (th < hi)

@@ -100,7 +100,7 @@ def main(freq: float = FREQ) -> list:
              "| drag | <D ell'^2> on the chain's orbit [mW] | / the audit's D / t | / the audit less pi f h | "
              "/ the contacts' power extrapolated in h |", "|---|---|---|---|---|"]
     for name, det in drags.items():
-        pw = float(np.mean([det.drag_at(a, b) for a, b in zip(th, ell)] * v ** 2))
+        pw = float(np.mean(det.drag_at(th, ell) * v ** 2))
         lines.append(f"| {name} | {pw * 1e3:.3f} | {pw / p_audit:.2f} | {pw / (p_audit * (1 - share_num)):.2f} | "
                      f"{pw / p_contacts:.2f} |")
     # 3. the whole exit with the drag the orbit's own fit measures, the one within the contacts' budget

@@ -775,8 +775,9 @@ def exit_drag_edges(cfg: CrosscheckConfig, outcomes: dict) -> Optional[dict]:
     and the fit's residual below RESIDUAL_BELOW as tones, an ensemble of ``detent_phases`` members), and the
     whole exit again with the fit's own drag instead of the pulled one (a pull under a dead tip load measures
     about twice the dissipation the chain's contacts have on the orbit, ``benchmarks/bench_exit_power.txt``;
-    the two rows bracket the chain's upper edge). Nothing is fitted to an edge. None where neither a fit nor pulls are stored. The reduced protocols run here, when the report is
-    written (a few seconds each), not as stored tasks.
+    the two rows bracket the chain's upper edge). Nothing is fitted to an edge. None where neither a fit nor
+    pulls are stored. The reduced protocols run here, when the report is written (a few seconds each), not as
+    stored tasks.
 
     Returns
     -------
@@ -873,13 +874,14 @@ def whole_exit_row(cfg: CrosscheckConfig, fit, law, drag_name: str) -> dict:
     ``widths`` ({direction: [:func:`step_widths` of each member]}); ``neimark_sacker`` None (the tones force the
     model: it has no periodic orbit).
     """
+    from .pull import DragTable
     d = law.detent()
     k_max = cfg.detent_phases
     row = {"source": "mujoco", "model": f"flare + {drag_name}, fitted ripple and residual < {RESIDUAL_BELOW:g} Hz",
            "drag": d.drag, "drag_theta2": d.drag_theta2, "members": k_max, "widths": {},
            "neimark_sacker": None, "scan": "forced by the tones: no periodic orbit to follow"}
     if d.drag_table:
-        row["drag_table"] = law.to_dict()["rows"]
+        row["drag_table"] = DragTable(d.drag_table).to_dict()["rows"]
     for direction in ("up", "down"):
         runs = []
         for k in range(k_max):

@@ -323,9 +323,9 @@ def _pull(params: SystemParameters, settings: ModelSettings, ell_lo: float, ell_
     # the same residual cell by cell (each a whole cell of the window)
     edges = np.linspace(ell_lo, ell_hi, cells + 1)
     per_cell = []
-    for e, b in zip(edges, edges[1:]):
-        g = np.linspace(e, b, 4 * len(a) // cells + 2)
-        per_cell.append(float(np.trapezoid(np.interp(g, a[:, 0], a[:, 1] - a[:, 3]), g) / (b - e)))
+    for c_lo, c_hi in zip(edges, edges[1:]):
+        g = np.linspace(c_lo, c_hi, 4 * len(a) // cells + 2)
+        per_cell.append(float(np.trapezoid(np.interp(g, a[:, 0], a[:, 1] - a[:, 3]), g) / (c_hi - c_lo)))
     return {"force": mean(1), "theta": mean(2), "exact": mean(3), "residual": mean(1) - mean(3), "hinge_power": mean(4),
             "speed_error": float(np.max(np.abs(a[:, 5] / velocity - 1.0))), "cell_residuals": per_cell}
 
@@ -380,8 +380,8 @@ def exit_pull_through(params: SystemParameters, settings: ModelSettings, ell: fl
 
 
 def _shake_fit(a: np.ndarray, ds: float) -> np.ndarray:
-    """Least squares of R = F - P_eff sin theta_L on [1, ell - mean, ell', cell ripple (2 harmonics)] over the
-    samples ``a`` (columns t, ell, F, theta_L, P_eff sin theta_L, hinge power, ell'); the coefficients."""
+    """Least squares of R = F - static part on [1, ell - mean, ell', cell ripple (2 harmonics)] over the samples
+    ``a`` (columns t, ell, F, theta_L, static part, hinge power, ell'; :func:`exit_shake`); the coefficients."""
     ell, v = a[:, 1], a[:, 6]
     ph = 2.0 * math.pi * ell / ds
     X = np.column_stack([np.ones_like(ell), ell - ell.mean(), v, np.sin(ph), np.cos(ph), np.sin(2 * ph),
@@ -396,9 +396,9 @@ def exit_shake(params: SystemParameters, settings: ModelSettings, ell: float, ti
     the equality ``rod_hold`` (the amplitude rising over SHAKE_RAMP_CYCLES cycles). The guide's axial contact
     force less its static part P_eff sin theta_L + P_y (cos theta_L - 1) (P_eff the load less the tip mass's
     lateral inertia, as in a pull, and P_y = -m y'' the tip mass's axial inertia, which a steady pull does not
-    meet) is fitted over ``cycles`` cycles; its part opposing d ell/dt is the drag. A steady pull measures the drag at one
-    speed and one direction at a time; the orbit slides to and fro at twice the drive frequency
-    (``benchmarks/bench_drag_shake.txt`` compares the two).
+    meet) is fitted over ``cycles`` cycles; its part opposing d ell/dt is the drag. A steady pull measures
+    the drag at one speed and one direction at a time; the orbit slides to and fro at twice the drive
+    frequency (``benchmarks/bench_drag_shake.txt`` compares the two).
 
     Parameters as :func:`exit_pull_through`, and ``freq`` [Hz] in (0, 50], ``amplitude`` [m] in (0, 0.05],
     ``cycles`` >= 2.

@@ -186,10 +186,14 @@ class Detent:
         """The rms of the prescribed axial force [N] (tones of distinct frequencies)."""
         return math.sqrt(sum(0.5 * a * a for a, _, _ in self.tones))
 
-    def drag_at(self, theta_tip: float, ell: float = 0.0) -> float:
-        """The exit drag D(ell, theta_L) the kernel applies [N s/m] (``ell`` [m] matters for a table only)."""
+    def drag_at(self, theta_tip, ell=0.0):
+        """The exit drag D(ell, theta_L) the kernel applies [N s/m] (``ell`` [m] matters for a table only):
+        a float for scalars, an array for arrays (broadcast against each other)."""
         from .dynamics import _exit_drag
-        return float(_exit_drag(self.as_array(), float(ell), abs(float(theta_tip))))
+        det = self.as_array()
+        th, el = np.broadcast_arrays(np.abs(np.asarray(theta_tip, float)), np.asarray(ell, float))
+        out = np.array([_exit_drag(det, e, t) for t, e in zip(th.ravel(), el.ravel())]).reshape(th.shape)
+        return float(out) if out.ndim == 0 else out
 
 
 def _check_drag_table(table) -> tuple:

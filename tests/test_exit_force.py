@@ -40,7 +40,7 @@ def test_the_exit_drag_enters_the_trace_of_the_tip_equations(det):
     values, slopes, d_alpha, _ = dynamics._table_arrays()
     gy = np.array([dynamics._ell_gradient(x, y, values, slopes, d_alpha)[1] for x, y in zip(run.x_tip, run.y_tip)])
     c = 2.0 * LIGHT.zeta * np.sqrt(3.0 * m * B / run.ell ** 3)
-    trace = -2.0 * c / m - np.array([det.drag_at(th, ell) for th, ell in zip(run.theta_tip, run.ell)]) * gy / m
+    trace = -2.0 * c / m - det.drag_at(run.theta_tip, run.ell) * gy / m
     assert math.log(abs(np.prod(r.multipliers))) == pytest.approx(simpson(trace, x=run.t), rel=1e-6)
     # and the drag damps: the multipliers' product shrinks against the plain orbit's
     plain = periodic_orbit(LIGHT, guess)

@@ -15,6 +15,12 @@ the extra tip damping ratio zeta_extra a reduced model would need to dissipate a
 equivalence: exact for the dissipated power, approximate for where it acts). The integrator's share is
 estimated as zeta_num = pi f h, its free-decay damping measured on the clamped chain
 (``benchmarks/bench_validation.txt``).
+
+:func:`exit_dissipation` measures the contacts' part of D alone, sample by sample along the orbit: the work of
+the guide's contact forces on the relative motion of rod and guide (an ideal frictionless contact does none)
+less the change of the energy stored in their penetration. Binned by the tip rotation theta_L and divided by
+the sliding rate's square, it is the drag the orbit's contacts exert where a steady pull
+(:mod:`mjsim.pull`) would measure it, together with what no pull excites.
 """
 from __future__ import annotations
 
@@ -26,12 +32,12 @@ import mujoco
 import numpy as np
 
 from reduced.engine import OrbitStart
-from reduced.parameters import SystemParameters
+from reduced.parameters import ParameterError, SystemParameters, check_positive
 from .builder import ModelSettings, build_model
 from .engine import MujocoEngine
 from .simulation import Simulation
 
-__all__ = ["DissipationAudit", "dissipation_audit"]
+__all__ = ["DissipationAudit", "dissipation_audit", "ExitDissipation", "exit_dissipation"]
 
 
 @dataclass(frozen=True)
@@ -112,3 +118,103 @@ def dissipation_audit(params: SystemParameters, periods: int = 10, *, n_segments
     return DissipationAudit(params.freq, periods, w_sleeve, w_damp, e1 - e0, dissipated, params.zeta, zeta_extra,
                             zeta_num, zeta_extra - zeta_num, "sustained" if sim.ell > 0.02 else "injected",
                             float(np.mean(ells)), h, built.settings.n_segments)
+
+
+@dataclass(frozen=True)
+class ExitDissipation:
+    """The guide contacts' dissipation along a sustained orbit (:func:`exit_dissipation`; SI units).
+
+    Arrays hold one entry per sample interval (``samples_per_period`` per period): ``t`` its end [s], ``ell``
+    [m] and ``theta_tip`` [rad] there, ``ell_rate`` d ell/dt [m/s] (central differences of ``ell``) and
+    ``power`` the contacts' dissipated power averaged over the interval [W].
+    """
+
+    freq: float
+    periods: int
+    timestep: float
+    t: np.ndarray
+    ell: np.ndarray
+    theta_tip: np.ndarray
+    ell_rate: np.ndarray
+    power: np.ndarray
+    outcome: str
+
+    @property
+    def mean_power(self) -> float:
+        """Mean dissipated power over the whole record [W]."""
+        return float(np.mean(self.power))
+
+    def drag_by_theta(self, edges) -> list:
+        """(mean |theta_L| [rad], drag [N s/m], share of the mean power [-]) for each bin [edges[i], edges[i+1])
+        of |theta_L| that holds samples: the bin's dissipated energy over its integral of ell_rate^2, the drag
+        that would dissipate as much by sliding alone. Where the contacts also dissipate without sliding (the
+        exit's bending rate), the quotient counts that too: bins where the orbit barely slides show it most."""
+        th = np.abs(self.theta_tip)
+        total = float(np.sum(self.power))
+        out = []
+        for lo, hi in zip(edges[:-1], edges[1:]):
+            s = (th >= lo) & (th < hi)
+            if s.any():
+                v2 = float(np.sum(self.ell_rate[s] ** 2))
+                out.append((float(th[s].mean()), float(np.sum(self.power[s])) / v2 if v2 > 0 else math.nan,
+                            float(np.sum(self.power[s])) / total if total else math.nan))
+        return out
+
+    def to_dict(self) -> dict:
+        return {"freq": self.freq, "periods": self.periods, "timestep": self.timestep, "outcome": self.outcome,
+                "mean_power": self.mean_power,
+                **{k: getattr(self, k).tolist() for k in ("t", "ell", "theta_tip", "ell_rate", "power")}}
+
+
+def exit_dissipation(params: SystemParameters, periods: int = 20, *, settle_seconds: float = 4.0,
+                     settings: Optional[ModelSettings] = None, samples_per_period: int = 400) -> ExitDissipation:
+    """The guide contacts' dissipation along the chain's orbit: settle ``settle_seconds`` from the reduced
+    orbit (as :func:`dissipation_audit`), then step ``periods`` whole periods one step at a time, summing
+    :meth:`mjsim.simulation.Simulation.guide_contact_power` over each sample interval, less the change of
+    the energy stored in the contacts' penetration over it.
+
+    Parameters
+    ----------
+    params : SystemParameters
+        The rod and drive (a sustained state at ``params.freq``).
+    periods : int
+        Whole drive periods recorded (>= 1).
+    settle_seconds : float
+        Run from the reduced orbit before the record [s] (> 0).
+    settings : ModelSettings
+        The chain's numerics (default: ``ModelSettings()``).
+    samples_per_period : int
+        Sample intervals per period (>= 8; each at least one step).
+    """
+    check_positive("settle_seconds", settle_seconds, "s")
+    if not (isinstance(periods, int) and periods >= 1):
+        raise ParameterError(f"periods = {periods!r} must be an integer >= 1")
+    if not (isinstance(samples_per_period, int) and samples_per_period >= 8):
+        raise ParameterError(f"samples_per_period = {samples_per_period!r} must be an integer >= 8")
+    settings = settings or ModelSettings()
+    res0 = MujocoEngine(settings=settings).run(params, settle_seconds, OrbitStart(), whole_periods=True)
+    if res0.outcome != "sustained":
+        raise ValueError(f"the chain is {res0.outcome} during the settle at {params.freq} Hz; nothing to measure")
+    pl = res0.final_state.payload
+    sim = Simulation(build_model(params, pl["settings"], ell=pl["ell0"]), 0.0)
+    sim.set_state(pl["state"])
+    m, d = sim.m, sim.d
+    h = m.opt.timestep
+    every = max(1, int(round(params.period / (samples_per_period * h))))
+    n = every * int(round(periods * params.period / (every * h)))
+    mujoco.mj_forward(m, d)
+    stored_prev = sim.guide_contact_power(d.qvel)[1]
+    rows, work = [], 0.0
+    for k in range(n):
+        sim._apply_controls()
+        v_before = d.qvel.copy()
+        mujoco.mj_step(m, d)
+        work += sim.guide_contact_power(v_before)[0] * h
+        if (k + 1) % every == 0:
+            mujoco.mj_forward(m, d)
+            stored_now = sim.guide_contact_power(d.qvel)[1]
+            rows.append((d.time, sim.ell, sim.observe()["theta_tip"], -(work + stored_now - stored_prev) / (every * h)))
+            work, stored_prev = 0.0, stored_now
+    a = np.array(rows)
+    return ExitDissipation(params.freq, periods, h, a[:, 0], a[:, 1], a[:, 2], np.gradient(a[:, 1], a[:, 0]), a[:, 3],
+                           "sustained" if sim.ell > 0.02 else "injected")

@@ -91,6 +91,11 @@ class PullThrough:
     hinge_drag : float
         Mean power the hinges' dampers dissipate over the window, over speed^2 [N s/m] (0 without hinge
         damping).
+    contact_drag : float
+        Mean power the guide's contacts dissipate over the window (their work on the relative motion less the
+        change of the energy in their penetration, :meth:`mjsim.simulation.Simulation.guide_contact_power`),
+        over speed^2 [N s/m]: the drag's share that the contacts' damping takes, measured by energy rather
+        than by force.
     speed_error : float
         Largest relative deviation of the measured d ell/dt from the prescribed speed in the window [-].
     """
@@ -109,6 +114,7 @@ class PullThrough:
     theta_tip: float
     force_exact: float
     hinge_drag: float
+    contact_drag: float
     speed_error: float
 
     def to_dict(self) -> dict:
@@ -281,6 +287,7 @@ def _pull(params: SystemParameters, settings: ModelSettings, ell_lo: float, ell_
     rows = []
     n = 0
     last = None
+    work = 0.0          # the guide contacts' work since the last sample [J]
     t_end = (abs(ell_hi - ell_lo) + 2.0 * pre) / abs(velocity) + RAMP_TIME
     # samples are taken from one sample interval before the window (the first one only starts the tip
     # acceleration's difference quotient)
@@ -291,12 +298,16 @@ def _pull(params: SystemParameters, settings: ModelSettings, ell_lo: float, ell_
         q = velocity * (0.5 * t - RAMP_TIME / (2 * math.pi) * math.sin(math.pi * t / RAMP_TIME) if t < RAMP_TIME
                         else t - 0.5 * RAMP_TIME)
         m.eq_data[eq, 0] = q
+        v_before = d.qvel.copy()
         if not sim.step(1):
             raise RuntimeError(f"the pulled rod failed at ell = {sim.ell:.4f} m: {sim.failure}")
+        power, stored = sim.guide_contact_power(v_before)
+        work += power * h
         n += 1
         if n % sample_every:
             continue
         ell = sim.ell
+        step_work, work = work, 0.0
         if not (ell_lo - reach <= ell <= ell_hi + reach):
             last = None
             continue
@@ -311,10 +322,14 @@ def _pull(params: SystemParameters, settings: ModelSettings, ell_lo: float, ell_
             continue
         qd = d.qvel[b.hinge_dof]
         rows.append((ell, o["axial_contact_force"], o["theta_tip"], p_eff * math.sin(o["theta_tip"]),
-                     float(np.sum(hinge_c * qd * qd)), float(d.qvel[b.slide_dof])))
+                     float(np.sum(hinge_c * qd * qd)), float(d.qvel[b.slide_dof]), d.time, step_work, stored))
     if len(rows) < 20:
         raise RuntimeError(f"only {len(rows)} samples fell in the window [{ell_lo}, {ell_hi}] m")
     a = np.array(rows)
+    # the contacts' dissipation over the window's samples: their work (each row's since the row before) less
+    # the change of the energy stored in their penetration, per unit time
+    dissipated = -float(np.sum(a[1:, 7])) - (a[-1, 8] - a[0, 8])
+    contact_power = dissipated / (a[-1, 6] - a[0, 6])
     order = np.argsort(a[:, 0])
     a = a[order]
     grid = np.linspace(ell_lo, ell_hi, 4 * len(a) + 1)
@@ -327,7 +342,8 @@ def _pull(params: SystemParameters, settings: ModelSettings, ell_lo: float, ell_
         g = np.linspace(c_lo, c_hi, 4 * len(a) // cells + 2)
         per_cell.append(float(np.trapezoid(np.interp(g, a[:, 0], a[:, 1] - a[:, 3]), g) / (c_hi - c_lo)))
     return {"force": mean(1), "theta": mean(2), "exact": mean(3), "residual": mean(1) - mean(3), "hinge_power": mean(4),
-            "speed_error": float(np.max(np.abs(a[:, 5] / velocity - 1.0))), "cell_residuals": per_cell}
+            "speed_error": float(np.max(np.abs(a[:, 5] / velocity - 1.0))), "cell_residuals": per_cell,
+            "contact_power": contact_power}
 
 
 def exit_pull_through(params: SystemParameters, settings: ModelSettings, ell: float, tip_force: float,
@@ -376,6 +392,7 @@ def exit_pull_through(params: SystemParameters, settings: ModelSettings, ell: fl
                        drag_raw=(back["force"] - out["force"]) / (2.0 * speed),
                        theta_tip=0.5 * (out["theta"] + back["theta"]), force_exact=0.5 * (out["exact"] + back["exact"]),
                        hinge_drag=0.5 * (out["hinge_power"] + back["hinge_power"]) / speed ** 2,
+                       contact_drag=0.5 * (out["contact_power"] + back["contact_power"]) / speed ** 2,
                        speed_error=max(out["speed_error"], back["speed_error"]))
 
 

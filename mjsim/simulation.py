@@ -323,6 +323,30 @@ class Simulation:
         top = float(con.pos[use][loaded, 2].max()) if loaded.any() else -math.inf
         return float(s @ frame[:, 2]), float(s @ frame[:, 0]), top
 
+    def guide_contact_power(self, qvel_before: np.ndarray) -> tuple[float, float]:
+        """(power, stored) of the guide's contacts over the step just taken (call right after ``mj_step``,
+        with the velocities it started from): the power of their forces on the relative motion of rod and
+        guide, sum_i f_i (J_i v_mid) [W], at the step's mean velocity v_mid = (v_before + v_after) / 2 (the
+        kinetic-energy change of a step is h v_mid . F), and the energy stored in their penetration,
+        sum_i f_i r_i / 2 [J] (a contact's force grows linearly with its depth r). The guide is frictionless
+        and J is the relative Jacobian, so an ideal contact does no work: what the power integrates to, less
+        the stored energy's change, is what the contacts dissipate (their solref damping). Both are
+        evaluated in the state the step started from (its contacts and forces)."""
+        m, d = self.m, self.d
+        if d.ncon == 0 or d.nefc == 0:
+            return 0.0, 0.0
+        con = d.contact
+        g = con.geom
+        adr = con.efc_address
+        use = (self._sign_table[g[:, 0], g[:, 1]] != 0.0) & (adr >= 0)
+        if not use.any():
+            return 0.0, 0.0
+        rows = adr[use]
+        jv = np.empty(d.nefc)
+        mujoco.mj_mulJacVec(m, d, jv, 0.5 * (qvel_before + d.qvel))
+        f = d.efc_force[rows]
+        return float(f @ jv[rows]), 0.5 * float(f @ np.maximum(-con.dist[use], 0.0))
+
     def tunnelled(self) -> Optional[str]:
         """Reason string if a node below the exit lies outside the guide line (tunnelled), else None."""
         d, b = self.d, self.built

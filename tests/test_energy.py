@@ -1,10 +1,11 @@
 """The chain's dissipation audit: the energy the rod loses beyond the tip damper is the integrator's
-numerical damping plus a little contact damping, and the integrator's part scales with the step."""
+numerical damping plus a little contact damping, and the integrator's part scales with the step; the contacts'
+part measured on its own (mjsim.energy.exit_dissipation) closes the balance."""
 import math
 
 import pytest
 
-from mjsim.energy import dissipation_audit
+from mjsim.energy import dissipation_audit, exit_dissipation
 from reduced.parameters import get_preset
 
 LIGHT = get_preset("B", tip_mass=0.195, rod_mass=0.002, freq=2.5)
@@ -28,3 +29,35 @@ def test_settings_replace_n_segments_and_timestep():
     a = dissipation_audit(LIGHT, periods=1, settle_seconds=0.2, n_segments=40, timestep=1e-4)
     b = dissipation_audit(LIGHT, periods=1, settle_seconds=0.2, settings=ModelSettings(n_segments=40))
     assert b.n_segments == 40 and b.dissipated == a.dissipated and b.work_sleeve == a.work_sleeve
+
+
+def test_the_audit_less_the_contacts_is_the_integrators_damping():
+    # the contacts' dissipation measured by their own work (exit_dissipation, the same trajectory as the audit's)
+    # leaves the integrator's share: pi f h of the tip damper's work, measured within 6 % at h = 1e-4 and 4 % at
+    # 5e-5 over these two periods; 10 %. What is left halves with h (2.02 measured; 5 %).
+    from mjsim.builder import ModelSettings
+    rest = {}
+    for h in (1e-4, 5e-5):
+        a = dissipation_audit(LIGHT, periods=2, settle_seconds=0.4, timestep=h)
+        c = exit_dissipation(LIGHT, 2, settle_seconds=0.4, settings=ModelSettings(timestep=h), samples_per_period=40)
+        seconds = 2 / LIGHT.freq
+        assert c.outcome == "sustained" and len(c.power) == 80
+        assert 0.0 < c.mean_power * seconds < a.dissipated
+        rest[h] = a.dissipated - c.mean_power * seconds
+        assert rest[h] == pytest.approx(a.zeta_numerical / a.zeta * abs(a.work_damper), rel=0.10)
+    assert rest[1e-4] / rest[5e-5] == pytest.approx(2.0, rel=0.05)
+
+
+def test_exit_dissipation_bins_share_the_power_and_bad_input_is_named():
+    from reduced.parameters import ParameterError
+    c = exit_dissipation(LIGHT, 1, settle_seconds=0.2, samples_per_period=40)
+    bins = c.drag_by_theta([0.0, 0.2, 0.4, 2.0])
+    assert sum(share for _, _, share in bins) == pytest.approx(1.0)
+    assert all(0.0 <= th < 2.0 for th, _, _ in bins)
+    d = c.to_dict()
+    assert d["mean_power"] == c.mean_power and len(d["power"]) == 40
+    for kw, name in ((dict(periods=0), "periods"), (dict(samples_per_period=4), "samples_per_period"),
+                     (dict(settle_seconds=-1.0), "settle_seconds")):
+        args = dict(periods=1, settle_seconds=0.2, samples_per_period=40) | kw
+        with pytest.raises(ParameterError, match=name):
+            exit_dissipation(LIGHT, args.pop("periods"), **args)

@@ -38,6 +38,18 @@ def test_hinge_damping_adds_the_power_it_dissipates(pulls):
     assert rc.drag - r0.drag == pytest.approx(rc.hinge_drag, rel=0.15)
 
 
+def test_the_contacts_dissipate_the_drag_the_force_measures(pulls):
+    # two routes to the drag: the axial force (drag) and the guide contacts' own dissipation by their work
+    # (contact_drag) plus the hinge dampers' (hinge_drag). What they leave is the integrator's: measured 9.5 %
+    # (undamped) and 2.5 % (damped) on this coarse chain, 6 % at h = 5e-5 (benchmarks/bench_orbit_dissipation.txt);
+    # 12 %. The contacts' share does not depend on the hinges' damping (measured 0.4 %; 5 %).
+    r0, rc = pulls
+    assert r0.contact_drag > 0.0
+    for r in (r0, rc):
+        assert r.contact_drag + r.hinge_drag == pytest.approx(r.drag, rel=0.12)
+    assert rc.contact_drag == pytest.approx(r0.contact_drag, rel=0.05)
+
+
 def test_exit_ds_follows_the_band():
     st = ModelSettings(n_segments=80, fine_band=(0.28, 0.75), fine_factor=2)
     assert exit_ds_at(LIGHT, st, 0.44) == pytest.approx(0.005)

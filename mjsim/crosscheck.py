@@ -858,13 +858,14 @@ def _reduced_protocol(cfg: CrosscheckConfig, engine: ReducedEngine, direction: s
     return protocol(engine, cfg.light_params(), "frequency", OrbitStart(), **cfg.protocol_kw(direction))
 
 
-def whole_exit_row(cfg: CrosscheckConfig, fit, law, drag_name: str) -> dict:
+def whole_exit_row(cfg: CrosscheckConfig, fit, law, drag_name: str, directions=("up", "down")) -> dict:
     """The reduced model with the flare and every channel of the exit measured on the chain: the drag ``law``
     (a :class:`mjsim.pull.DragLaw`, d_0 clamped at 0 as :meth:`~mjsim.pull.DragLaw.detent` clamps it, or a
     :class:`mjsim.pull.DragTable`; named ``drag_name`` in the row's model), the fitted cell ripple of ``fit`` (a
     :class:`reduced.detent.ExitForceFit` with ``residual_bands``) and what that fit leaves below RESIDUAL_BELOW
     as tones (``benchmarks/bench_exit_channels.txt`` builds the same model channel by channel). Member k of
-    ``cfg.detent_phases`` (K) takes the ripple phase psi_fit + 2 pi k / K and the tones' seed k.
+    ``cfg.detent_phases`` (K) takes the ripple phase psi_fit + 2 pi k / K and the tones' seed k. ``directions``:
+    the protocol's directions run (a subset of up and down).
 
     Returns
     -------
@@ -882,7 +883,7 @@ def whole_exit_row(cfg: CrosscheckConfig, fit, law, drag_name: str) -> dict:
            "neimark_sacker": None, "scan": "forced by the tones: no periodic orbit to follow"}
     if d.drag_table:
         row["drag_table"] = DragTable(d.drag_table).to_dict()["rows"]
-    for direction in ("up", "down"):
+    for direction in directions:
         runs = []
         for k in range(k_max):
             det = dataclasses.replace(fit.detent(psi=fit.psi + 2.0 * math.pi * k / k_max), drag=d.drag,

@@ -158,13 +158,14 @@ def report(cfg: CrosscheckConfig, outs: dict, jobs: int) -> list:
             lines.append(f"| {r['tip_force']:.3g} | {h:g} | {r['theta_tip']:.3f} | {r['drag']:.4f} ± {r['drag_error']:.4f} | "
                          f"{r['contact_drag']:.4f} | {r['contact_drag'] / r['drag']:.2f} |")
 
-    orbits = {k: orbit(v[k]) for k in ("orbit-2.5Hz-h1", "orbit-2.5Hz-h2", "orbit-2.5Hz-h4", "orbit-3Hz-h1") if k in v}
+    orbits = {k: orbit(v[k]) for k in ("orbit-1.5Hz-h1", "orbit-2.5Hz-h1", "orbit-2.5Hz-h2", "orbit-2.5Hz-h4",
+                                       "orbit-3Hz-h1") if k in v}
     lines += ["", f"2. the orbit's contacts ({PERIODS} periods after {SETTLE:g} s from the reduced orbit) and the audit",
               "| f [Hz] | h [s] | contacts [mW] | audit D / t [mW] | audit - contacts [mW] | pi f h share of the damper's work [mW] | ell_mean [m] |",
               "|---|---|---|---|---|---|---|"]
     for key, o in orbits.items():
         k = int(key.rsplit("h", 1)[1])
-        a = v.get(f"audit-2.5Hz-h{k}") if o.freq == 2.5 else None
+        a = v.get(f"audit-{o.freq:g}Hz-h{k}")
         cells = ["", "", ""]
         if a:
             seconds = a["periods"] / a["freq"]
@@ -182,7 +183,7 @@ def report(cfg: CrosscheckConfig, outs: dict, jobs: int) -> list:
               "dissipate as much by sliding), against the pulled table (4 lengths, 0.05 m/s) and the orbit's force fit "
               f"({fit.drag:.4f} {fit.drag_theta2:+.3f} theta^2) on the same samples"]
     binned = {}
-    for key in ("orbit-2.5Hz-h1", "orbit-3Hz-h1"):
+    for key in ("orbit-1.5Hz-h1", "orbit-2.5Hz-h1", "orbit-3Hz-h1"):
         o = orbits.get(key)
         if o is None:
             continue
@@ -205,7 +206,8 @@ def report(cfg: CrosscheckConfig, outs: dict, jobs: int) -> list:
             lines.append(f"| {lo:.2f}-{hi:.2f} | {s.mean():.3f} | {o.power[s].sum() / n * 1e3:.3f} | {p_tab[s].sum() / n * 1e3:.3f} | "
                          f"{p_fit[s].sum() / n * 1e3:.3f} | {math.sqrt(v2[s].mean()):.3f} | {dq:.3f} | "
                          f"{p_tab[s].sum() / v2[s].sum():.3f} | {p_fit[s].sum() / v2[s].sum():.3f} |")
-        binned[key] = (float(o.ell.mean()), pts)
+        if key != "orbit-1.5Hz-h1":
+            binned[key] = (float(o.ell.mean()), pts)
         out_s = o.ell_rate > 0
         lines.append(f"sliding out: contacts {o.power[out_s].sum() / len(th) * 1e3:.3f} mW, in: "
                      f"{o.power[~out_s].sum() / len(th) * 1e3:.3f} mW")

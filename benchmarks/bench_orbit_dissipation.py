@@ -23,7 +23,9 @@ of rod and guide (an ideal frictionless contact does none) less the energy store
    audit's dissipation beyond the tip damper at the audit nearest the edge (3.0 Hz going up, 1.5 Hz going down)
    and P_drag what the drag dissipates on the chain's orbit there. D less P_drag is the integrator's damping
    (the audit less the contacts is 1.10 pi f h of the damper's work) and what the contacts dissipate beyond the
-   drag (the exit's bending rate); both act on the tip's lateral motion.
+   drag (the exit's bending rate); both act on the tip's lateral motion;
+7. the sensitivity of section 6's upper edge to the sliding drag: the orbit fit's law scaled by 1.25-2, so that
+   the sliding dissipation the chain's edge asks for can be set against what the orbit's contacts dissipate.
 
 Run: ``python benchmarks/bench_orbit_dissipation.py [--jobs 2]`` (13 tasks, about 8 minutes on 2 cores, then
 about 4 minutes of reduced model; run ``bench_drag_table.py`` and ``bench_whole_exit.py`` first); output
@@ -50,6 +52,7 @@ PERIODS = 20
 SETTLE = 4.0                         # [s]
 BIN_EDGES = (0.0, 0.05, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.8)    # [rad] of |theta_L| (at most 8 bins: a table row)
 HAT_NODES = np.array([0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6])          # [rad] of the sliding drag's fit
+SCALES = (1.25, 1.5, 1.75, 2.0)      # section 7's factors on the orbit fit's drag
 
 
 def pull_task(params, settings, ell, tip_force, speed, cells, settle_time) -> dict:
@@ -277,6 +280,28 @@ def report(cfg: CrosscheckConfig, outs: dict, jobs: int) -> list:
         for d in ("up", "down"):
             lines.append(f"| **chain** (docs/crosscheck_default, 4 members) | {d} | | | | | | "
                          f"{ch[d][0]:.3f} ({', '.join(f'{x:.2f}' for x in ch[d][1])}) |")
+
+        # 7. how much sliding dissipation the chain's upper edge asks of the reduced model: the orbit fit's drag
+        # scaled, zeta_add following as in section 6 (a sensitivity, not a measurement)
+        a = v["audit-3Hz-h1"]
+        o = orbit(v["orbit-3Hz-h1"])
+        seconds = a["periods"] / a["freq"]
+        d_pw, damp = a["dissipated"] / seconds, abs(a["work_damper"]) / seconds
+        runs, meta = [], []
+        for scale in SCALES:
+            law = DragLaw(scale * fit.drag, scale * fit.drag_theta2)
+            p_drag = float(np.mean(law.detent().drag_at(np.abs(o.theta_tip), o.ell) * o.ell_rate ** 2))
+            z_add = cfg.zeta * (d_pw - p_drag) / damp
+            runs.append((dataclasses.replace(cfg, zeta=cfg.zeta + z_add), fit, law, f"orbit fit x {scale:g}", ("up",)))
+            meta.append((scale, p_drag, z_add))
+        lines += ["", "7. the sensitivity: the orbit fit's drag scaled by s, zeta_add as in section 6 (3.0 Hz audit), going up",
+                  "| s | P_drag on the 3.0 Hz orbit [mW] | / the contacts' dissipation there | zeta_add | up f_cr [Hz]: median (members) |",
+                  "|---|---|---|---|---|"]
+        for (scale, p_drag, z_add), row in zip(meta, whole_exits(runs, jobs)):
+            vals = ", ".join(f"{x:.2f}" if x is not None else "-" for x in row["up_values"])
+            cell = f"{row['up']:.3f} ({vals})" if row["up"] is not None else f"- ({row['up_outcome']})"
+            lines.append(f"| {scale:g} | {p_drag * 1e3:.3f} | {p_drag / o.mean_power:.2f} | {z_add:.6f} | {cell} |")
+        lines.append(f"| **chain** | | | | {ch['up'][0]:.3f} ({', '.join(f'{x:.2f}' for x in ch['up'][1])}) |")
     return lines
 
 

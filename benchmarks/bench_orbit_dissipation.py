@@ -24,8 +24,9 @@ of rod and guide (an ideal frictionless contact does none) less the energy store
    and P_drag what the drag dissipates on the chain's orbit there. D less P_drag is the integrator's damping
    (the audit less the contacts is 1.10 pi f h of the damper's work) and what the contacts dissipate beyond the
    drag (the exit's bending rate); both act on the tip's lateral motion;
-7. the sensitivity of section 6's upper edge to the sliding drag: the orbit fit's law scaled by 1.25-2, so that
-   the sliding dissipation the chain's edge asks for can be set against what the orbit's contacts dissipate.
+7. the sensitivity of section 6's upper edge to the sliding drag: the orbit fit's law scaled by 1-2, so that
+   the sliding dissipation the chain's edge asks for can be set against what the orbit's contacts dissipate;
+8. the slow (modulation) mode's Floquet multiplier of those models against the chain's ringdowns.
 
 Run: ``python benchmarks/bench_orbit_dissipation.py [--jobs 2]`` (13 tasks, about 8 minutes on 2 cores, then
 about 4 minutes of reduced model; run ``bench_drag_table.py`` and ``bench_whole_exit.py`` first); output
@@ -42,6 +43,7 @@ from pathlib import Path
 import numpy as np
 
 from mjsim.crosscheck import CrosscheckConfig
+from reduced.detent import Detent
 from reduced.execution import Task, read_store, run_or_read
 
 HERE = Path(__file__).resolve().parent
@@ -52,7 +54,7 @@ PERIODS = 20
 SETTLE = 4.0                         # [s]
 BIN_EDGES = (0.0, 0.05, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.8)    # [rad] of |theta_L| (at most 8 bins: a table row)
 HAT_NODES = np.array([0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6])          # [rad] of the sliding drag's fit
-SCALES = (1.25, 1.5, 1.75, 2.0)      # section 7's factors on the orbit fit's drag
+SCALES = (1.0, 1.25, 1.5, 1.75, 2.0)      # section 7's factors on the orbit fit's drag
 
 
 def pull_task(params, settings, ell, tip_force, speed, cells, settle_time) -> dict:
@@ -138,6 +140,32 @@ def whole_exits(runs: list, jobs: int) -> list:
                 kept[k] = row
         path.write_text(json.dumps(kept, default=float))
     return [kept[k] for k in keys]
+
+
+def modulation_lines(cfg: CrosscheckConfig, fit, scaled: list) -> list:
+    """Section 8: the slow (modulation) mode's Floquet multiplier |mu| of the reduced model with the flare and the
+    orbit fit's drag (unscaled, then scaled as section 7's rows ``scaled``: (s, P_drag, zeta_add)) at the chain's
+    ringdown frequencies, against the chain's ringdowns in docs/crosscheck_default (reduced.floquet.ringdown)."""
+    from reduced.floquet import floquet_scan
+    doc = json.loads((HERE.parent / "docs" / "crosscheck_default" / "crosscheck.json").read_text())
+    rings = {r["freq"]: r for r in doc["light_rod"]["stability"]["ringdowns"] if r["engine"] == "mujoco"}
+    freqs = sorted(rings)
+    p = cfg.light_params()
+    models = [("flare alone", None, 0.0)] + [(f"flare + orbit fit x {s:g}, zeta + {z:.6f}", s, z)
+                                             for s, _, z in scaled]
+    lines = ["", "8. the slow mode: |mu| of the modulation pair (Floquet, per drive period) against the chain's ringdown "
+             "(docs/crosscheck_default; 1 - |mu| is the decay per period)",
+             "| model | " + " | ".join(f"{f:g} Hz" for f in freqs) + " |", "|---|" + "---|" * len(freqs)]
+    for name, scale, z_add in models:
+        det = None if scale is None else Detent(scale=0.0, drag=scale * max(fit.drag, 0.0),
+                                                  drag_theta2=scale * fit.drag_theta2)
+        res = {r.freq: r for r in floquet_scan(p.replace(zeta=cfg.zeta + z_add, freq=freqs[0]), freqs, detent=det,
+                                               flare=cfg.flare())}
+        lines.append(f"| {name} | " + " | ".join(f"{abs(res[f].multipliers[0]):.5f}" if f in res else "-" for f in freqs)
+                     + " |")
+    lines.append("| **chain** (ringdown; fit rms [m]) | " + " | ".join(
+        f"{rings[f]['modulation_modulus']:.5f} ({rings[f]['fit_rms']:.1e})" for f in freqs) + " |")
+    return lines
 
 
 def report(cfg: CrosscheckConfig, outs: dict, jobs: int) -> list:
@@ -302,6 +330,7 @@ def report(cfg: CrosscheckConfig, outs: dict, jobs: int) -> list:
             cell = f"{row['up']:.3f} ({vals})" if row["up"] is not None else f"- ({row['up_outcome']})"
             lines.append(f"| {scale:g} | {p_drag * 1e3:.3f} | {p_drag / o.mean_power:.2f} | {z_add:.6f} | {cell} |")
         lines.append(f"| **chain** | | | | {ch['up'][0]:.3f} ({', '.join(f'{x:.2f}' for x in ch['up'][1])}) |")
+        lines += modulation_lines(cfg, fit, meta)
     return lines
 
 

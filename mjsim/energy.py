@@ -58,6 +58,8 @@ class DissipationAudit:
     ell_mean: float           # [m]
     timestep: float           # [s]
     n_segments: int
+    contacts: float = math.nan   # [J] the guide contacts' own dissipation over the same steps (exit_dissipation's
+    #                              measure); D - contacts is the integrator's
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -97,14 +99,17 @@ def dissipation_audit(params: SystemParameters, periods: int = 10, *, n_segments
     mujoco.mj_forward(m, d)
     e0 = sim.rod_energy()
     p_prev = sleeve_power()
-    w_sleeve = w_damp = 0.0
+    stored0 = sim.guide_contact_power(d.qvel)[1]
+    w_sleeve = w_damp = w_contacts = 0.0
     ells = []
     for k in range(n):
         sim._apply_controls()                       # drive feed-forward and the tip damper at t_k
         f = sim._tip_xfrc[:3].copy()
         v_tip = sim._v6[3:].copy()                  # the tip's velocity the damper used
         w_damp += float(f @ v_tip) * h
+        v_before = d.qvel.copy()
         mujoco.mj_step(m, d)
+        w_contacts += sim.guide_contact_power(v_before)[0] * h
         mujoco.mj_forward(m, d)
         p_now = sleeve_power()
         w_sleeve += 0.5 * (p_prev + p_now) * h
@@ -112,12 +117,13 @@ def dissipation_audit(params: SystemParameters, periods: int = 10, *, n_segments
         if k % 100 == 0:
             ells.append(sim.ell)
     e1 = sim.rod_energy()
+    contacts = -(w_contacts + sim.guide_contact_power(d.qvel)[1] - stored0)
     dissipated = w_sleeve + w_damp - (e1 - e0)
     zeta_extra = params.zeta * dissipated / abs(w_damp)
     zeta_num = math.pi * params.freq * h
     return DissipationAudit(params.freq, periods, w_sleeve, w_damp, e1 - e0, dissipated, params.zeta, zeta_extra,
                             zeta_num, zeta_extra - zeta_num, "sustained" if sim.ell > 0.02 else "injected",
-                            float(np.mean(ells)), h, built.settings.n_segments)
+                            float(np.mean(ells)), h, built.settings.n_segments, contacts)
 
 
 @dataclass(frozen=True)

@@ -448,15 +448,17 @@ def _markdown(cfg, s: dict, widths: dict) -> str:
         L.append("Over whole periods of the sustained state: work of the sleeve on the rod + work of the tip damper = "
                  "change of the rod's energy + D, D being what the reduced model does not dissipate (contact damping, "
                  "the integrator). ζ_extra = ζ·D/|W_damper| is the extra tip damping that would dissipate as much; "
-                 "ζ_num = π f̄ h the integrator's free-decay damping.\n")
-        L.append("| f̄ [Hz] | periods | W_sleeve [J] | W_damper [J] | ΔE_rod [J] | D [J] | ζ_extra | ζ_num | contacts ζ_extra − ζ_num |")
-        L.append("|---|---|---|---|---|---|---|---|---|")
+                 "ζ_num = π f̄ h the integrator's free-decay damping; *contacts* is the guide contacts' own dissipation over the "
+                 "same steps (their force on the relative motion), so that D − contacts is the integrator's.\n")
+        L.append("| f̄ [Hz] | periods | W_sleeve [J] | W_damper [J] | ΔE_rod [J] | D [J] | contacts [J] | ζ_extra | ζ_num | ζ_extra − ζ_num |")
+        L.append("|---|---|---|---|---|---|---|---|---|---|")
         for a in lr["dissipation"]:
             if "zeta_extra" not in a:
-                L.append(f"| {a['freq']:.2f} | – | {a.get('error')} | | | | | | |")
+                L.append(f"| {a['freq']:.2f} | – | {a.get('error')} | | | | | | | |")
                 continue
             L.append(f"| {a['freq']:.2f} | {a['periods']} | {a['work_sleeve']:.4f} | {a['work_damper']:.4f} | "
-                     f"{a['delta_energy']:+.4f} | {a['dissipated']:.4f} | {a['zeta_extra']:.5f} | "
+                     f"{a['delta_energy']:+.4f} | {a['dissipated']:.4f} | {_fmt(a.get('contacts'), '.5f')} | "
+                     f"{a['zeta_extra']:.5f} | "
                      f"{a['zeta_numerical']:.5f} | {a['zeta_contacts']:+.5f} |")
         c = lr.get("damping_corrected_reduced_edges")
         if c:

@@ -65,6 +65,9 @@ def test_crosscheck_smoke(tmp_path, monkeypatch):
     assert pd["errors"] == [None, None]                # one cell per pull: no scatter to take
     assert "measured on the chain" in (out / "report.md").read_text()
     assert "pulled out of the guide" in (out / "report.md").read_text()
+    audit = s["light_rod"]["dissipation"][0]              # the audit's own count of the guide contacts' work
+    assert 0.0 < audit["contacts"] < audit["dissipated"]
+    assert "D − contacts is the integrator's" in (out / "report.md").read_text()
     cont = s["real_rod"]["mass_continuation"]["real-continuation-mujoco-k0"]
     assert cont["ok"] is True and cont["steps"] == 2      # 2 g -> 6 g in one 4 g step, after the light start
     real = s["real_rod"]["heights"]["2.50"]

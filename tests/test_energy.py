@@ -43,7 +43,11 @@ def test_the_audit_less_the_contacts_is_the_integrators_damping():
         seconds = 2 / LIGHT.freq
         assert c.outcome == "sustained" and len(c.power) == 80
         assert 0.0 < c.mean_power * seconds < a.dissipated
-        rest[h] = a.dissipated - c.mean_power * seconds
+        # the audit's own count of the contacts is the same measure on nearly the same steps: its extra mj_forward
+        # per step re-solves the contacts from a different warm start, which moves the unconverged solve (3.8 %
+        # apart at h = 1e-4, 0.1 % at 5e-5); 5 %
+        assert a.contacts == pytest.approx(c.mean_power * seconds, rel=0.05)
+        rest[h] = a.dissipated - a.contacts
         assert rest[h] == pytest.approx(a.zeta_numerical / a.zeta * abs(a.work_damper), rel=0.10)
     assert rest[1e-4] / rest[5e-5] == pytest.approx(2.0, rel=0.05)
 

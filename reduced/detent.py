@@ -21,7 +21,13 @@ its orbit carries a part proportional to the sliding rate (:func:`fit_exit_force
     F_drag = -D(ell, theta_L) d ell/dt,    D = max(drag + drag_theta2 theta_L^2, 0)  or  the table drag_table,
 
 acts along the sleeve axis as the detent does (ell the configurational family's external length of the
-tip position). The quadratic's coefficient is held at 0 where it would turn negative: the chain's measured
+tip position). The contacts also dissipate where the rod only turns in the exit without sliding; the extension's
+bending-rate damping takes that as the Rayleigh function C theta_L'^2 / 2 of the family's tip rotation,
+
+    F = -C theta_L' grad theta_L,    theta_L' = grad theta_L . (x', y'),
+
+(theta_L a function of the tip's direction alpha alone on the self-similar family, so that grad theta_L =
+(d theta_L / d alpha) grad alpha): it dissipates exactly C theta_L'^2 and acts across as well as along the axis. The quadratic's coefficient is held at 0 where it would turn negative: the chain's measured
 laws fall with theta_L and, fitted over theta_L <= 0.44 rad, cross zero near 0.5 rad, which the orbit's tip
 reaches; a passive exit cannot feed energy in. The table takes the measured drag as it is: rows at external
 lengths ell_j, each a list of (theta_L, D) points, linear in theta_L within a row and in ell between rows,
@@ -73,9 +79,10 @@ N_TABLE = 4
 #: Rows (external lengths) and points per row (tip rotations) of a drag table the kernel takes.
 DRAG_ROWS_MAX = 4
 DRAG_POINTS_MAX = 8
-#: Kernel layout of the drag table: [n_rows] at DRAG_AT, then per row [ell, n_points, theta_0..,
+#: Kernel layout: the bending-rate damping at THETA_RATE_AT; the drag table: [n_rows] at DRAG_AT, then per row [ell, n_points, theta_0..,
 #: drag_0..] in DRAG_ROW slots; the tones follow at TONES_AT.
-DRAG_AT = 5 + 2 * N_TABLE
+THETA_RATE_AT = 5 + 2 * N_TABLE
+DRAG_AT = THETA_RATE_AT + 1
 DRAG_ROW = 2 + 2 * DRAG_POINTS_MAX
 TONES_AT = DRAG_AT + 1 + DRAG_ROWS_MAX * DRAG_ROW
 
@@ -99,6 +106,9 @@ class Detent:
     drag_theta2 : float
         Its change with the tip rotation [N s/(m rad^2)]: the drag is max(drag + drag_theta2 theta_L^2, 0)
         (a fit of a measured exit falls with theta_L and crosses zero near 0.5 rad).
+    theta_rate_damping : float
+        The exit's bending-rate damping C [N m s] (default 0: none): the dissipation C theta_L'^2 of the
+        contacts that damp the rod's rotation where it leaves the guide, whether or not it slides.
     drag_table : tuple of (float, tuple of (float, float))
         The drag as a table instead (default none; drag and drag_theta2 must then be 0): rows
         (ell_j [m], ((theta_L [rad], D [N s/m]), ...)), ell_j increasing, at most DRAG_ROWS_MAX rows of 2 to
@@ -117,6 +127,7 @@ class Detent:
     drag_theta2: float = 0.0
     tones: tuple = ()
     drag_table: tuple = ()
+    theta_rate_damping: float = 0.0
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.ds) and 1e-4 <= self.ds <= 0.1):
@@ -134,6 +145,8 @@ class Detent:
             raise ParameterError(f"detent drag = {self.drag!r} N s/m must lie in [0, 100]")
         if not (math.isfinite(self.drag_theta2) and abs(self.drag_theta2) <= 100.0):
             raise ParameterError(f"detent drag_theta2 = {self.drag_theta2!r} N s/(m rad^2) must lie in [-100, 100]")
+        if not (math.isfinite(self.theta_rate_damping) and 0.0 <= self.theta_rate_damping <= 1.0):
+            raise ParameterError(f"detent theta_rate_damping = {self.theta_rate_damping!r} N m s must lie in [0, 1]")
         tones = tuple(tuple(float(x) for x in t) for t in self.tones)
         for t in tones:
             if len(t) != 3 or not all(math.isfinite(x) for x in t) or not (0.0 <= t[0] <= 100.0 and 0.0 < t[1] <= 1e4):
@@ -158,7 +171,7 @@ class Detent:
         return float(_amplitude(self.as_array(), abs(theta_tip)))
 
     def as_array(self) -> np.ndarray:
-        """Kernel layout: [ds, scale, psi, theta_0..3, pp_0..3, drag, drag_theta2], the drag table from
+        """Kernel layout: [ds, scale, psi, theta_0..3, pp_0..3, drag, drag_theta2, theta_rate_damping], the drag table from
         DRAG_AT (its row count, then DRAG_ROWS_MAX rows of DRAG_ROW slots), then from TONES_AT a_k, 2 pi f_k,
         phi_k per tone."""
         table = np.zeros(TONES_AT - DRAG_AT)
@@ -169,15 +182,15 @@ class Detent:
             row[2:2 + len(pts)] = [th for th, _ in pts]
             row[2 + DRAG_POINTS_MAX:2 + DRAG_POINTS_MAX + len(pts)] = [d for _, d in pts]
         return np.array([self.ds, self.scale, self.psi, *self.theta_table, *self.pp_table, self.drag,
-                         self.drag_theta2, *table, *(x for a, f, ph in self.tones for x in (a, 2 * math.pi * f, ph))],
+                         self.drag_theta2, self.theta_rate_damping, *table, *(x for a, f, ph in self.tones for x in (a, 2 * math.pi * f, ph))],
                         dtype=float)
 
     def to_dict(self) -> dict:
-        """The fields; ``tones`` and ``drag_table`` only where there are some (records of detents without
-        them unchanged)."""
+        """The fields; ``tones``, ``drag_table`` and ``theta_rate_damping`` only where there are some (records
+        of detents without them unchanged)."""
         import dataclasses
         d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
-        for name in ("tones", "drag_table"):
+        for name in ("tones", "drag_table", "theta_rate_damping"):
             if not d[name]:
                 d.pop(name)
         return d

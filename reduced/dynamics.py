@@ -32,7 +32,7 @@ from numba import njit
 
 from . import elastica
 from .asymptotics import asymptotics
-from .detent import DRAG_AT, DRAG_POINTS_MAX, DRAG_ROW, TONES_AT
+from .detent import DRAG_AT, DRAG_POINTS_MAX, DRAG_ROW, THETA_RATE_AT, TONES_AT
 from .parameters import ParameterError, SystemParameters
 from .results import SimulationResult
 
@@ -223,6 +223,20 @@ def _ell_gradient(x, y, values, slopes, d_alpha):
     return lx, ly
 
 
+@njit(cache=True, fastmath=_FASTMATH)
+def _theta_rate_force(z, C, values, slopes, d_alpha):
+    """-C theta_L' grad theta_L [N] at the state z: theta_L = theta(alpha), alpha = atan2(|x|, y), so
+    grad theta_L = theta_alpha (sg y, -|x|) / r^2 (sg the sign of x; its square drops out)."""
+    x, y = z[0], z[1]
+    r2 = x * x + y * y
+    i, t = _cell(math.atan2(abs(x), y), d_alpha, values.shape[0])
+    th_a = _hermite_slope(values, slopes, d_alpha, i, t, 3)
+    sg = 1.0 if x >= 0.0 else -1.0
+    ax, ay = th_a * sg * y / r2, -th_a * abs(x) / r2
+    rate = ax * z[2] + ay * z[3]
+    return -C * rate * ax, -C * rate * ay
+
+
 @njit(cache=True)
 def _detent_amplitude(det, th):
     """Relative detent amplitude scale * pp(theta) / 2, log-log interpolation in the table of ``det``."""
@@ -310,6 +324,11 @@ def _rhs(t, z, m, m_lat0, m_lat1, c_m0, c_m1, B, g, zeta, u_amp, omega, phase, v
             # cannot feed energy in where the fitted quadratic in theta_L crosses zero
             gx, gy = _ell_gradient(z[0], z[1], values, slopes, d_alpha)
             fy += -_exit_drag(det, ell, th) * (gx * z[2] + gy * z[3])
+        if det[THETA_RATE_AT] > 0.0:
+            # the exit's bending-rate damping (reduced.detent): Rayleigh C theta_L'^2 / 2, theta_L = theta(alpha)
+            fx_t, fy_t = _theta_rate_force(z, det[THETA_RATE_AT], values, slopes, d_alpha)
+            fx += fx_t
+            fy += fy_t
         # prescribed axial tones (reduced.detent.broadband): a_k sin(w_k t + phi_k)
         k = TONES_AT
         while k + 2 < det.shape[0]:

@@ -240,3 +240,56 @@ def test_the_fit_reports_what_it_leaves_by_frequency_and_feeds_it_back_as_tones(
     old = {k: v for k, v in f.to_dict().items() if k != "residual_bands"}       # a fit stored before the bands
     with pytest.raises(ParameterError, match="residual_bands"):
         ExitForceFit.from_dict(old).residual_tones()
+
+
+def test_the_bending_rate_damping_dissipates_c_theta_rate_squared():
+    """Undriven and undamped (u_amp = 0, zeta = 0), the rod's energy falls by exactly the integral of
+    C theta_L'^2 over a free swing (theta_L' from the samples). Measured: 5e-4 apart, as far as the plain
+    run's own energy drift (9e-7 J of 1.7e-3 J) and the differentiated theta_L allow; 3e-3. Without it the
+    energy is conserved to that drift."""
+    C = 2e-4                                                   # [N m s]
+    p = LIGHT.replace(zeta=0.0, u_amp=0.0)
+    ini, _ = orbit_tip_state(LIGHT, OrbitStart(phase_fraction=0.25))
+    drop = {}
+    for c in (0.0, C):
+        r = simulate(p, 0.3, ini, samples_per_period=4000, steps_per_period=8000,
+                     detent=Detent(scale=0.0, theta_rate_damping=c))
+        assert r.outcome == "sustained"
+        z = np.column_stack([r.x_tip, r.y_tip, r.extra["vx_tip"], r.extra["vy_tip"]])
+        e = dynamics.energy(p, r.t, z, r.ell)
+        drop[c] = (e[0] - e[-1], simpson(c * np.gradient(r.theta_tip, r.t, edge_order=2) ** 2, x=r.t))
+    assert abs(drop[0.0][0]) < 2e-6
+    assert drop[C][0] == pytest.approx(drop[C][1], rel=3e-3)
+    assert drop[C][1] > 1e-3                                   # the swing turns the tip: something to dissipate
+
+
+def test_the_bending_rate_damping_enters_the_trace_as_c_theta_alpha_squared():
+    """-C theta_L' grad theta_L adds -C theta_alpha^2 (alpha_x^2 / m_lat + alpha_y^2 / m) to the trace of the
+    tip equations (paper lumping: m_lat = m); Liouville's formula against the monodromy as for the drag
+    (1e-6: the drag's test measured ~1e-8; the term moves the log of the product by ~1e-2)."""
+    det = Detent(ds=0.005, scale=0.0, theta_rate_damping=3e-4)
+    guess, _ = orbit_tip_state(LIGHT, OrbitStart(settle_periods=600, phase_fraction=0.0))
+    r = periodic_orbit(LIGHT, guess, detent=det)
+    run = simulate(LIGHT, LIGHT.period, TipInitialState(*r.state), steps_per_period=400, samples_per_period=400,
+                   detent=det)
+    m, B = LIGHT.mass, LIGHT.bending_stiffness
+    values, slopes, d_alpha, _ = dynamics._table_arrays()
+    alpha = np.arctan2(np.abs(run.x_tip), run.y_tip)
+    r2 = run.x_tip ** 2 + run.y_tip ** 2
+    th_a = np.array([dynamics._hermite_slope(values, slopes, d_alpha, *dynamics._cell(a, d_alpha, values.shape[0]), 3)
+                     for a in alpha])
+    c = 2.0 * LIGHT.zeta * np.sqrt(3.0 * m * B / run.ell ** 3)
+    trace = -2.0 * c / m - 3e-4 * th_a ** 2 * (run.y_tip ** 2 + run.x_tip ** 2) / r2 ** 2 / m
+    assert math.log(abs(np.prod(r.multipliers))) == pytest.approx(simpson(trace, x=run.t), rel=1e-6)
+    plain = periodic_orbit(LIGHT, guess)
+    assert abs(np.prod(r.multipliers)) < abs(np.prod(plain.multipliers))
+
+
+def test_zero_bending_rate_damping_is_the_paper_model_and_stays_out_of_records():
+    a = simulate(LIGHT, 2.0)
+    b = simulate(LIGHT, 2.0, detent=Detent(ds=0.005, scale=0.0, theta_rate_damping=0.0))
+    np.testing.assert_array_equal(a.ell, b.ell)
+    assert "theta_rate_damping" not in Detent().to_dict()
+    assert Detent(theta_rate_damping=1e-5).to_dict()["theta_rate_damping"] == 1e-5
+    with pytest.raises(ParameterError, match="theta_rate_damping"):
+        Detent(theta_rate_damping=-1e-5)

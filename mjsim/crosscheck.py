@@ -858,14 +858,16 @@ def _reduced_protocol(cfg: CrosscheckConfig, engine: ReducedEngine, direction: s
     return protocol(engine, cfg.light_params(), "frequency", OrbitStart(), **cfg.protocol_kw(direction))
 
 
-def whole_exit_row(cfg: CrosscheckConfig, fit, law, drag_name: str, directions=("up", "down")) -> dict:
+def whole_exit_row(cfg: CrosscheckConfig, fit, law, drag_name: str, directions=("up", "down"),
+                   theta_rate_damping: float = 0.0) -> dict:
     """The reduced model with the flare and every channel of the exit measured on the chain: the drag ``law``
     (a :class:`mjsim.pull.DragLaw`, d_0 clamped at 0 as :meth:`~mjsim.pull.DragLaw.detent` clamps it, or a
     :class:`mjsim.pull.DragTable`; named ``drag_name`` in the row's model), the fitted cell ripple of ``fit`` (a
     :class:`reduced.detent.ExitForceFit` with ``residual_bands``) and what that fit leaves below RESIDUAL_BELOW
     as tones (``benchmarks/bench_exit_channels.txt`` builds the same model channel by channel). Member k of
     ``cfg.detent_phases`` (K) takes the ripple phase psi_fit + 2 pi k / K and the tones' seed k. ``directions``:
-    the protocol's directions run (a subset of up and down).
+    the protocol's directions run (a subset of up and down). ``theta_rate_damping``: the exit's bending-rate
+    damping C [N m s] (:class:`reduced.detent.Detent`; default 0, none), named in the row's model where given.
 
     Returns
     -------
@@ -881,6 +883,9 @@ def whole_exit_row(cfg: CrosscheckConfig, fit, law, drag_name: str, directions=(
     row = {"source": "mujoco", "model": f"flare + {drag_name}, fitted ripple and residual < {RESIDUAL_BELOW:g} Hz",
            "drag": d.drag, "drag_theta2": d.drag_theta2, "members": k_max, "widths": {},
            "neimark_sacker": None, "scan": "forced by the tones: no periodic orbit to follow"}
+    if theta_rate_damping:
+        row["model"] += f", bending-rate damping {theta_rate_damping:.3g} N m s"
+        row["theta_rate_damping"] = theta_rate_damping
     if d.drag_table:
         row["drag_table"] = DragTable(d.drag_table).to_dict()["rows"]
     for direction in directions:
@@ -888,7 +893,8 @@ def whole_exit_row(cfg: CrosscheckConfig, fit, law, drag_name: str, directions=(
         for k in range(k_max):
             det = dataclasses.replace(fit.detent(psi=fit.psi + 2.0 * math.pi * k / k_max), drag=d.drag,
                                       drag_theta2=d.drag_theta2, drag_table=d.drag_table,
-                                      tones=fit.residual_tones(below=RESIDUAL_BELOW, seed=k))
+                                      tones=fit.residual_tones(below=RESIDUAL_BELOW, seed=k),
+                                      theta_rate_damping=theta_rate_damping)
             runs.append(_reduced_protocol(cfg, ReducedEngine(flare=cfg.flare(), detent=det), direction))
         dist = _member_dist([r["row"] for r in runs])
         row[direction] = dist["median"]

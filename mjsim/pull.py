@@ -18,7 +18,9 @@ taken out sample by sample (F - P_eff sin theta_L, P_eff the tip load less the t
 that a tip still ringing from the start does not enter.
 
 :func:`exit_shake` prescribes instead ell(t) = ell + A sin(2 pi f t), the to-and-fro slide of a sustained orbit
-(at twice its drive frequency), and fits the same residual's part that opposes d ell/dt. :class:`DragTable`
+(at twice its drive frequency), and fits the same residual's part that opposes d ell/dt. :func:`exit_bending_shake`
+holds ell and swings the tip instead, so that the rod turns in the exit without sliding: what the guide's contacts
+dissipate then is the exit's bending-rate damping, per unit theta_L'^2. :class:`DragTable`
 carries the measured drags to the reduced model as they are, :class:`DragLaw` as d_0 + d_2 theta_L^2.
 
 The same pulls give an energy check of the measurement: with material damping in the hinges
@@ -41,7 +43,8 @@ from .builder import ModelSettings, build_model, segment_lengths
 from .root import root_for
 from .simulation import Simulation
 
-__all__ = ["PullThrough", "AxialShake", "DragLaw", "DragTable", "exit_pull_through", "exit_shake", "exit_ds_at"]
+__all__ = ["PullThrough", "AxialShake", "BendingShake", "DragLaw", "DragTable", "exit_pull_through", "exit_shake",
+           "exit_bending_shake", "exit_ds_at"]
 
 #: Lateral damping ratio of the tip while the bent rod settles before a pull (switched off for the pull).
 SETTLE_ZETA = 0.5
@@ -163,6 +166,51 @@ class AxialShake:
     theta_tip: float
     speed_rms: float
     hinge_drag: float
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class BendingShake:
+    """The exit's dissipation when the rod turns in it without sliding (:func:`exit_bending_shake`; SI units).
+
+    Attributes
+    ----------
+    ell, tip_force, freq : float
+        External length held [m], amplitude of the transverse tip load P(t) = P sin(2 pi freq t) [N] and its
+        frequency [Hz].
+    ds : float
+        The chain's segment length at the exit [m].
+    cycles : int
+        Cycles measured (after SHAKE_RAMP_CYCLES of ramp).
+    theta_amplitude : float
+        Largest |theta_L| over the measured cycles [rad].
+    theta_rate_rms : float
+        rms of d theta_L/dt [rad/s].
+    ell_rate_rms : float
+        rms of d ell/dt [m/s] (the hold's compliance: the rod barely slides).
+    contact_power : float
+        Mean power the guide's contacts dissipate (their work less the change of the energy in their
+        penetration, :meth:`mjsim.simulation.Simulation.guide_contact_power`) [W].
+    contact_power_error : float
+        Its standard error from the cycles' scatter [W].
+    theta_rate_damping : float
+        contact_power / <theta_L'^2> [N m s]: the C of the Rayleigh function C theta_L'^2 / 2 that would
+        dissipate as much (reduced.detent's ``theta_rate_damping``).
+    """
+
+    ell: float
+    tip_force: float
+    freq: float
+    ds: float
+    cycles: int
+    theta_amplitude: float
+    theta_rate_rms: float
+    ell_rate_rms: float
+    contact_power: float
+    contact_power_error: float
+    theta_rate_damping: float
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -476,3 +524,66 @@ def exit_shake(params: SystemParameters, settings: ModelSettings, ell: float, ti
                       drag=float(-coef[2]), drag_error=float(np.std(per_cycle, ddof=1) / math.sqrt(cycles)),
                       stiffness=float(coef[1]), theta_tip=float(np.mean(a[:, 3])), speed_rms=math.sqrt(v2),
                       hinge_drag=float(np.mean(a[:, 5]) / v2))
+
+
+def exit_bending_shake(params: SystemParameters, settings: ModelSettings, ell: float, tip_force: float, freq: float,
+                       *, cycles: int = 6, settle_time: float = 1.0, sample_every: int = 4) -> BendingShake:
+    """The guide contacts' dissipation when the rod turns in the exit without sliding: the rod held at ``ell``
+    by the equality ``rod_hold``, gravity, drive and tip damper off, settled straight, then swung both ways by
+    the transverse tip load P(t) = tip_force env(t) sin(2 pi freq t) (env rising as a raised cosine over
+    SHAKE_RAMP_CYCLES cycles), as the orbit swings its tip through theta_L = 0. Over ``cycles`` whole cycles the
+    contacts' dissipated energy (:meth:`mjsim.simulation.Simulation.guide_contact_power`, less the change of the
+    energy in their penetration) over the integral of theta_L'^2 is the bending-rate damping C.
+
+    Parameters as :func:`exit_shake`; ``tip_force`` [N] in (0, 50], ``freq`` [Hz] in (0, 50], ``cycles`` >= 2.
+    """
+    _check_load(tip_force, settle_time)
+    check_positive("freq", freq, "Hz")
+    if not freq <= 50.0:
+        raise ParameterError(f"freq = {freq!r} Hz must lie in (0, 50] Hz")
+    if not (isinstance(cycles, int) and cycles >= 2):
+        raise ParameterError(f"cycles = {cycles!r} must be an integer >= 2")
+    if not (math.isfinite(ell) and 0.2 <= ell <= params.rod_length - 0.15):
+        raise ParameterError(f"ell = {ell!r} m must lie in [0.2, {params.rod_length - 0.15:.3f}] m (L - 0.15 m)")
+    p = params.replace(gravity=0.0, u_amp=0.0, zeta=0.0)
+    ds = exit_ds_at(p, settings, ell)
+    # settled straight (no load): the swing starts from rest
+    sim, eq, _ = _settled(p, settings, ell, 0.05, 0.0, settle_time)
+    m, d = sim.m, sim.d
+    h = m.opt.timestep
+    w = 2.0 * math.pi * freq
+    t_ramp = SHAKE_RAMP_CYCLES / freq
+    t_end = t_ramp + cycles / freq
+    t0 = d.time
+    mujoco.mj_forward(m, d)
+    stored_prev = sim.guide_contact_power(d.qvel)[1]
+    work, n, rows = 0.0, 0, []
+    while d.time - t0 < t_end - 0.5 * h:
+        t = d.time + h - t0
+        env = 0.5 * (1.0 - math.cos(math.pi * t / t_ramp)) if t < t_ramp else 1.0
+        sim.tip_force = np.array([tip_force * env * math.sin(w * t), 0.0, 0.0])
+        v_before = d.qvel.copy()
+        if not sim.step(1):
+            raise RuntimeError(f"the swung rod failed at ell = {sim.ell:.4f} m: {sim.failure}")
+        work += sim.guide_contact_power(v_before)[0] * h
+        n += 1
+        if n % sample_every:
+            continue
+        mujoco.mj_forward(m, d)
+        stored = sim.guide_contact_power(d.qvel)[1]
+        rows.append((d.time - t0, sim.ell, sim.observe()["theta_tip"], -(work + stored - stored_prev)))
+        work, stored_prev = 0.0, stored
+    a = np.array(rows)
+    keep = a[:, 0] > t_ramp + 0.5 * sample_every * h
+    t, ell_s, th, e = a[keep, 0], a[keep, 1], a[keep, 2], a[keep, 3]
+    rate = np.gradient(a[:, 2], a[:, 0])[keep]
+    ell_rate = np.gradient(a[:, 1], a[:, 0])[keep]
+    dt = sample_every * h
+    k = np.minimum(((t - t_ramp) * freq).astype(int), cycles - 1)
+    per_cycle = np.array([e[k == j].sum() / (np.count_nonzero(k == j) * dt) for j in range(cycles)])
+    power = float(e.sum() / (len(e) * dt))
+    return BendingShake(ell=ell, tip_force=tip_force, freq=freq, ds=ds, cycles=cycles,
+                        theta_amplitude=float(np.max(np.abs(th))), theta_rate_rms=float(np.sqrt(np.mean(rate ** 2))),
+                        ell_rate_rms=float(np.sqrt(np.mean(ell_rate ** 2))), contact_power=power,
+                        contact_power_error=float(np.std(per_cycle, ddof=1) / math.sqrt(cycles)),
+                        theta_rate_damping=power / float(np.mean(rate ** 2)))

@@ -150,3 +150,28 @@ def test_bad_shake_input_names_the_parameter(kw, name):
     with pytest.raises(ParameterError, match=name):
         exit_shake(LIGHT, COARSE, args.pop("ell"), args.pop("tip_force"), args.pop("freq"), args.pop("amplitude"),
                    **args)
+
+
+def test_a_bending_shake_turns_the_rod_in_the_exit_and_its_damping_is_viscous():
+    """Held at ell and swung both ways at 1 Hz, the rod turns in the exit without sliding (ell' rms below
+    1e-4 m/s while the tip moves at ~0.4-0.8 m/s), and the contacts' dissipation goes with theta_L'^2: C at
+    0.21 and 0.43 rad of swing measured 15 % apart on this coarse chain (9 % at the cross-check's numerics);
+    25 % (a Coulomb-like dissipation, growing as |theta_L'|, would halve C when the swing doubles)."""
+    from mjsim.pull import exit_bending_shake
+    small, large = (exit_bending_shake(LIGHT, COARSE, 0.44, P, 1.0, cycles=3, settle_time=0.5) for P in (2.5, 5.0))
+    assert 0.18 < small.theta_amplitude < 0.25 and 0.38 < large.theta_amplitude < 0.48
+    assert max(small.ell_rate_rms, large.ell_rate_rms) < 1e-4
+    assert small.theta_rate_damping > 0.0 and large.contact_power > 3.0 * small.contact_power
+    assert large.theta_rate_damping == pytest.approx(small.theta_rate_damping, rel=0.25)
+    assert large.contact_power_error < 0.1 * large.contact_power
+    assert large.to_dict()["theta_rate_damping"] == large.theta_rate_damping
+
+
+@pytest.mark.parametrize("kw, name", [(dict(freq=0.0), "freq"), (dict(freq=80.0), "freq"), (dict(cycles=1), "cycles"),
+                                      (dict(ell=0.66), "ell"), (dict(tip_force=-1.0), "tip_force")])
+def test_bad_bending_shake_input_names_the_parameter(kw, name):
+    from mjsim.pull import exit_bending_shake
+    args = dict(ell=0.44, tip_force=4.0, freq=1.0)
+    args.update(kw)
+    with pytest.raises(ParameterError, match=name):
+        exit_bending_shake(LIGHT, COARSE, args.pop("ell"), args.pop("tip_force"), args.pop("freq"), **args)

@@ -31,7 +31,7 @@ where the contacts dissipate nothing.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from typing import Optional
 
 import mujoco
@@ -197,7 +197,13 @@ class BendingShake:
         Its standard error from the cycles' scatter [W].
     theta_rate_damping : float
         contact_power / <theta_L'^2> [N m s]: the C of the Rayleigh function C theta_L'^2 / 2 that would
-        dissipate as much (reduced.detent's ``theta_rate_damping``).
+        dissipate as much (reduced.detent's ``theta_rate_damping``); with a slide it counts the slide's
+        dissipation too.
+    slide_amplitude, slide_phase : float
+        The prescribed slide ell(t) = ell + slide_amplitude sin(4 pi freq t + slide_phase) [m], [rad] (0: none).
+    t, theta_tip, ell_samples, ell_rate : numpy.ndarray
+        The measured cycles' samples: time from the swing's start [s], theta_L [rad], ell [m], d ell/dt [m/s]
+        (so that any drag law D(theta_L) can be weighed on the same motion).
     """
 
     ell: float
@@ -211,9 +217,15 @@ class BendingShake:
     contact_power: float
     contact_power_error: float
     theta_rate_damping: float
+    slide_amplitude: float = 0.0
+    slide_phase: float = 0.0
+    t: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    theta_tip: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    ell_samples: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    ell_rate: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in asdict(self).items()}
 
 
 @dataclass(frozen=True)
@@ -527,7 +539,8 @@ def exit_shake(params: SystemParameters, settings: ModelSettings, ell: float, ti
 
 
 def exit_bending_shake(params: SystemParameters, settings: ModelSettings, ell: float, tip_force: float, freq: float,
-                       *, cycles: int = 6, settle_time: float = 1.0, sample_every: int = 4) -> BendingShake:
+                       *, cycles: int = 6, settle_time: float = 1.0, sample_every: int = 4,
+                       slide_amplitude: float = 0.0, slide_phase: float = 0.0) -> BendingShake:
     """The guide contacts' dissipation when the rod turns in the exit without sliding: the rod held at ``ell``
     by the equality ``rod_hold``, gravity, drive and tip damper off, settled straight, then swung both ways by
     the transverse tip load P(t) = tip_force env(t) sin(2 pi freq t) (env rising as a raised cosine over
@@ -535,7 +548,12 @@ def exit_bending_shake(params: SystemParameters, settings: ModelSettings, ell: f
     contacts' dissipated energy (:meth:`mjsim.simulation.Simulation.guide_contact_power`, less the change of the
     energy in their penetration) over the integral of theta_L'^2 is the bending-rate damping C.
 
-    Parameters as :func:`exit_shake`; ``tip_force`` [N] in (0, 50], ``freq`` [Hz] in (0, 50], ``cycles`` >= 2.
+    With ``slide_amplitude`` A > 0 the rod also slides as a sustained orbit does, at twice the swing's frequency:
+    ell(t) = ell + A env(t) sin(4 pi freq t + slide_phase), so that the dissipation of sliding while the exit's
+    bending reverses can be set against a steady pull's and against the swing's alone.
+
+    Parameters as :func:`exit_shake`; ``tip_force`` [N] in (0, 50], ``freq`` [Hz] in (0, 50], ``cycles`` >= 2,
+    ``slide_amplitude`` [m] in [0, 0.05], ``slide_phase`` [rad] finite.
     """
     _check_load(tip_force, settle_time)
     check_positive("freq", freq, "Hz")
@@ -543,12 +561,17 @@ def exit_bending_shake(params: SystemParameters, settings: ModelSettings, ell: f
         raise ParameterError(f"freq = {freq!r} Hz must lie in (0, 50] Hz")
     if not (isinstance(cycles, int) and cycles >= 2):
         raise ParameterError(f"cycles = {cycles!r} must be an integer >= 2")
-    if not (math.isfinite(ell) and 0.2 <= ell <= params.rod_length - 0.15):
-        raise ParameterError(f"ell = {ell!r} m must lie in [0.2, {params.rod_length - 0.15:.3f}] m (L - 0.15 m)")
+    if not (math.isfinite(slide_amplitude) and 0.0 <= slide_amplitude <= 0.05):
+        raise ParameterError(f"slide_amplitude = {slide_amplitude!r} m must lie in [0, 0.05] m")
+    if not math.isfinite(slide_phase):
+        raise ParameterError(f"slide_phase = {slide_phase!r} rad must be finite")
+    if not (math.isfinite(ell) and 0.2 <= ell - slide_amplitude and ell + slide_amplitude <= params.rod_length - 0.15):
+        raise ParameterError(f"ell = {ell!r} m (with slide_amplitude {slide_amplitude!r} m) must stay in [0.2, "
+                             f"{params.rod_length - 0.15:.3f}] m (L - 0.15 m)")
     p = params.replace(gravity=0.0, u_amp=0.0, zeta=0.0)
     ds = exit_ds_at(p, settings, ell)
     # settled straight (no load): the swing starts from rest
-    sim, eq, _ = _settled(p, settings, ell, 0.05, 0.0, settle_time)
+    sim, eq, _ = _settled(p, settings, ell, 2.0 * slide_amplitude + 0.05, 0.0, settle_time)
     m, d = sim.m, sim.d
     h = m.opt.timestep
     w = 2.0 * math.pi * freq
@@ -562,6 +585,8 @@ def exit_bending_shake(params: SystemParameters, settings: ModelSettings, ell: f
         t = d.time + h - t0
         env = 0.5 * (1.0 - math.cos(math.pi * t / t_ramp)) if t < t_ramp else 1.0
         sim.tip_force = np.array([tip_force * env * math.sin(w * t), 0.0, 0.0])
+        if slide_amplitude:
+            m.eq_data[eq, 0] = slide_amplitude * env * math.sin(2.0 * w * t + slide_phase)
         v_before = d.qvel.copy()
         if not sim.step(1):
             raise RuntimeError(f"the swung rod failed at ell = {sim.ell:.4f} m: {sim.failure}")
@@ -586,4 +611,5 @@ def exit_bending_shake(params: SystemParameters, settings: ModelSettings, ell: f
                         theta_amplitude=float(np.max(np.abs(th))), theta_rate_rms=float(np.sqrt(np.mean(rate ** 2))),
                         ell_rate_rms=float(np.sqrt(np.mean(ell_rate ** 2))), contact_power=power,
                         contact_power_error=float(np.std(per_cycle, ddof=1) / math.sqrt(cycles)),
-                        theta_rate_damping=power / float(np.mean(rate ** 2)))
+                        theta_rate_damping=power / float(np.mean(rate ** 2)), slide_amplitude=slide_amplitude,
+                        slide_phase=slide_phase, t=t, theta_tip=th, ell_samples=ell_s, ell_rate=ell_rate)

@@ -1,4 +1,6 @@
 """The exit's sliding drag by pull-through (mjsim.pull): the static force, the energy identity, bad input."""
+import math
+
 import pytest
 
 from mjsim.builder import ModelSettings
@@ -175,3 +177,19 @@ def test_bad_bending_shake_input_names_the_parameter(kw, name):
     args.update(kw)
     with pytest.raises(ParameterError, match=name):
         exit_bending_shake(LIGHT, COARSE, args.pop("ell"), args.pop("tip_force"), args.pop("freq"), **args)
+
+
+def test_a_bending_shake_with_a_slide_follows_it_and_the_slide_adds_dissipation():
+    """With slide_amplitude A the hold prescribes ell + A sin(4 pi f t + phi) over the measured cycles: rms ell'
+    = A 4 pi f / sqrt(2) within 3 % (the equality's compliance; the swing alone slides ~1e-5 m/s), and sliding
+    adds to what the contacts dissipate (the samples it returns weigh any drag law on the same motion)."""
+    from mjsim.pull import exit_bending_shake
+    kw = dict(cycles=3, settle_time=0.5)
+    alone = exit_bending_shake(LIGHT, COARSE, 0.44, 5.0, 1.0, **kw)
+    slid = exit_bending_shake(LIGHT, COARSE, 0.44, 5.0, 1.0, slide_amplitude=0.004, slide_phase=0.5, **kw)
+    assert slid.ell_rate_rms == pytest.approx(0.004 * 4.0 * math.pi / math.sqrt(2.0), rel=0.03)
+    assert slid.contact_power > 1.2 * alone.contact_power
+    assert len(slid.theta_tip) == len(slid.ell_rate) == len(slid.t) > 100
+    assert slid.t[0] >= 2.0 and slid.t[-1] <= 5.0 + 1e-9          # the ramp's two cycles are left out
+    with pytest.raises(ParameterError, match="slide_amplitude"):
+        exit_bending_shake(LIGHT, COARSE, 0.44, 5.0, 1.0, slide_amplitude=0.2)

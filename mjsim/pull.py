@@ -310,6 +310,15 @@ def _check_load(tip_force: float, settle_time: float) -> None:
         raise ParameterError(f"tip_force = {tip_force!r} N must lie in (0, 50] N")
 
 
+def _check_cycles(freq: float, cycles: int) -> None:
+    """A shake's frequency [Hz] in (0, 50] and its measured cycles (an integer >= 2), or ParameterError."""
+    check_positive("freq", freq, "Hz")
+    if not freq <= 50.0:
+        raise ParameterError(f"freq = {freq!r} Hz must lie in (0, 50] Hz")
+    if not (isinstance(cycles, int) and cycles >= 2):
+        raise ParameterError(f"cycles = {cycles!r} must be an integer >= 2")
+
+
 def _settled(params: SystemParameters, settings: ModelSettings, ell_start: float, reach: float, tip_force: float,
              settle_time: float):
     """The chain held by ``rod_hold`` at ``ell_start`` (its rigid root ``reach`` [m] long below the exit), settled
@@ -481,14 +490,10 @@ def exit_shake(params: SystemParameters, settings: ModelSettings, ell: float, ti
     ``cycles`` >= 2.
     """
     _check_load(tip_force, settle_time)
-    check_positive("freq", freq, "Hz")
+    _check_cycles(freq, cycles)
     check_positive("amplitude", amplitude, "m")
-    if not freq <= 50.0:
-        raise ParameterError(f"freq = {freq!r} Hz must lie in (0, 50] Hz")
     if not amplitude <= 0.05:
         raise ParameterError(f"amplitude = {amplitude!r} m must lie in (0, 0.05] m")
-    if not (isinstance(cycles, int) and cycles >= 2):
-        raise ParameterError(f"cycles = {cycles!r} must be an integer >= 2")
     if not (math.isfinite(ell) and 0.2 <= ell - amplitude and ell + amplitude <= params.rod_length - 0.15):
         raise ParameterError(f"ell = {ell!r} m with amplitude {amplitude!r} m must stay in [0.2, "
                              f"{params.rod_length - 0.15:.3f}] m (L - 0.15 m)")
@@ -556,11 +561,7 @@ def exit_bending_shake(params: SystemParameters, settings: ModelSettings, ell: f
     ``slide_amplitude`` [m] in [0, 0.05], ``slide_phase`` [rad] finite.
     """
     _check_load(tip_force, settle_time)
-    check_positive("freq", freq, "Hz")
-    if not freq <= 50.0:
-        raise ParameterError(f"freq = {freq!r} Hz must lie in (0, 50] Hz")
-    if not (isinstance(cycles, int) and cycles >= 2):
-        raise ParameterError(f"cycles = {cycles!r} must be an integer >= 2")
+    _check_cycles(freq, cycles)
     if not (math.isfinite(slide_amplitude) and 0.0 <= slide_amplitude <= 0.05):
         raise ParameterError(f"slide_amplitude = {slide_amplitude!r} m must lie in [0, 0.05] m")
     if not math.isfinite(slide_phase):

@@ -24,6 +24,16 @@ TABLE = Detent(ds=0.005, scale=0.0, drag_table=((0.45, ((0.1, 0.18), (0.25, 0.11
                                                 (0.49, ((0.1, 0.20), (0.3, 0.15), (0.45, 0.07)))))
 
 
+def _periodic_orbit_and_run(det):
+    """The light rod's periodic orbit with ``det`` (the settled orbit's guess, the orbit, one period of it
+    sampled 400 times)."""
+    guess, _ = orbit_tip_state(LIGHT, OrbitStart(settle_periods=600, phase_fraction=0.0))
+    r = periodic_orbit(LIGHT, guess, detent=det)
+    run = simulate(LIGHT, LIGHT.period, TipInitialState(*r.state), steps_per_period=400, samples_per_period=400,
+                   detent=det)
+    return guess, r, run
+
+
 @pytest.mark.parametrize("det", [Detent(ds=0.005, scale=0.0, drag=0.05, drag_theta2=0.1), TABLE],
                          ids=["quadratic", "table"])
 def test_the_exit_drag_enters_the_trace_of_the_tip_equations(det):
@@ -32,10 +42,7 @@ def test_the_exit_drag_enters_the_trace_of_the_tip_equations(det):
     the position does not enter the trace. Simpson on 400 samples against the monodromy's central
     differences: ~1e-8 apart; 1e-6 leaves room (a table evaluated at the wrong ell or theta_L is off by
     percents)."""
-    guess, _ = orbit_tip_state(LIGHT, OrbitStart(settle_periods=600, phase_fraction=0.0))
-    r = periodic_orbit(LIGHT, guess, detent=det)
-    run = simulate(LIGHT, LIGHT.period, TipInitialState(*r.state), steps_per_period=400, samples_per_period=400,
-                   detent=det)
+    guess, r, run = _periodic_orbit_and_run(det)
     m, B = LIGHT.mass, LIGHT.bending_stiffness
     values, slopes, d_alpha, _ = dynamics._table_arrays()
     gy = np.array([dynamics._ell_gradient(x, y, values, slopes, d_alpha)[1] for x, y in zip(run.x_tip, run.y_tip)])
@@ -268,10 +275,7 @@ def test_the_bending_rate_damping_enters_the_trace_as_c_theta_alpha_squared():
     tip equations (paper lumping: m_lat = m); Liouville's formula against the monodromy as for the drag
     (1e-6: the drag's test measured ~1e-8; the term moves the log of the product by ~1e-2)."""
     det = Detent(ds=0.005, scale=0.0, theta_rate_damping=3e-4)
-    guess, _ = orbit_tip_state(LIGHT, OrbitStart(settle_periods=600, phase_fraction=0.0))
-    r = periodic_orbit(LIGHT, guess, detent=det)
-    run = simulate(LIGHT, LIGHT.period, TipInitialState(*r.state), steps_per_period=400, samples_per_period=400,
-                   detent=det)
+    guess, r, run = _periodic_orbit_and_run(det)
     m, B = LIGHT.mass, LIGHT.bending_stiffness
     values, slopes, d_alpha, _ = dynamics._table_arrays()
     alpha = np.arctan2(np.abs(run.x_tip), run.y_tip)

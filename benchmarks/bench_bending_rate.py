@@ -105,6 +105,34 @@ def chain_runs(cfg: CrosscheckConfig, a) -> tuple:
     return {**done(shaken), **done(rung)}, done(orbits), done(fits).get(fit_key)
 
 
+def orbit_terms(od_values: dict, fitted, C: float) -> dict:
+    """{f: the 3.0 / 1.5 Hz orbit's and audit's powers [W]}: the audit's dissipation beyond the damper ``d``, its
+    count of the contacts ``contacts``, the damper's ``damp``, the orbit record's contacts ``orbit_contacts``,
+    what the drag of ``fitted`` (a Detent) slides away on it ``sliding`` and C <theta_L'^2> ``bending``."""
+    import bench_orbit_dissipation as od
+    terms = {}
+    for f in (3.0, 1.5):
+        o = od.orbit(od_values[f"orbit-{f:g}Hz-h1"])
+        au = od_values[f"audit-{f:g}Hz-h1"]
+        seconds = au["periods"] / au["freq"]
+        contacts = au.get("contacts", o.mean_power * seconds) / seconds     # older audits lack their own count
+        terms[f] = dict(d=au["dissipated"] / seconds, contacts=contacts, damp=abs(au["work_damper"]) / seconds,
+                        orbit_contacts=o.mean_power,
+                        sliding=float(np.mean(fitted.drag_at(np.abs(o.theta_tip), o.ell) * o.ell_rate ** 2)),
+                        bending=C * float(np.mean(np.gradient(o.theta_tip, o.t) ** 2)))
+    return terms
+
+
+def edge_zeta_add(cfg: CrosscheckConfig, terms: dict, direction: str, sliding_scale: float, c: float) -> float:
+    """zeta's addition for the dissipation a model leaves out, from the audit nearest the edge (EDGE_AUDIT):
+    with c = 0 the bending rate counts as tip damping (section 6 of bench_orbit_dissipation), with c > 0 only the
+    integrator's share (the audit less its count of the contacts)."""
+    t = terms[EDGE_AUDIT[direction]]
+    if c:
+        return cfg.zeta * (t["d"] - t["contacts"]) / t["damp"]
+    return cfg.zeta * (t["d"] - sliding_scale * t["sliding"]) / t["damp"]
+
+
 def _whole_exit(args):
     from mjsim.crosscheck import whole_exit_row
     cfg, fit, law, name, directions, c = args
@@ -145,31 +173,17 @@ def report(cfg: CrosscheckConfig, shakes: dict, od_values: dict, fit_value, jobs
               "| f [Hz] | contacts, orbit record [mW] | audit: D / contacts / D - contacts [mW] | fit's sliding [mW] | "
               "C <theta_L'^2> [mW] | (sliding + bending) / contacts | |W_damper| / t [mW] |",
               "|---|---|---|---|---|---|---|"]
-    terms = {}
-    for f in (3.0, 1.5):
-        o = od.orbit(od_values[f"orbit-{f:g}Hz-h1"])
-        au = od_values[f"audit-{f:g}Hz-h1"]
-        seconds = au["periods"] / au["freq"]
-        d_pw, damp = au["dissipated"] / seconds, abs(au["work_damper"]) / seconds
-        contacts = au.get("contacts", o.mean_power * seconds) / seconds     # older audits lack their own count
-        sliding = float(np.mean(fitted.drag_at(np.abs(o.theta_tip), o.ell) * o.ell_rate ** 2))
-        bending = C * float(np.mean(np.gradient(o.theta_tip, o.t) ** 2))
-        terms[f] = dict(d=d_pw, contacts=contacts, sliding=sliding, bending=bending, damp=damp,
-                        orbit_contacts=o.mean_power)
-        lines.append(f"| {f:g} | {o.mean_power * 1e3:.3f} | {d_pw * 1e3:.3f} / {contacts * 1e3:.3f} / "
+    terms = orbit_terms(od_values, fitted, C)
+    for f, t in terms.items():
+        d_pw, contacts, sliding, bending, damp = t["d"], t["contacts"], t["sliding"], t["bending"], t["damp"]
+        lines.append(f"| {f:g} | {t['orbit_contacts'] * 1e3:.3f} | {d_pw * 1e3:.3f} / {contacts * 1e3:.3f} / "
                      f"{(d_pw - contacts) * 1e3:.3f} | {sliding * 1e3:.3f} | {bending * 1e3:.3f} | "
-                     f"{(sliding + bending) / o.mean_power:.2f} | {damp * 1e3:.2f} |")
+                     f"{(sliding + bending) / t['orbit_contacts']:.2f} | {damp * 1e3:.2f} |")
     t3 = terms[3.0]
     s_bal = max(t3["orbit_contacts"] - t3["bending"], 0.0) / t3["sliding"]
     lines.append(f"the share of the fit's sliding that the 3.0 Hz contacts leave beside C <theta_L'^2>: {s_bal:.2f}")
 
-    def zeta_add(direction, sliding_scale, c):
-        """zeta's addition for the dissipation the model leaves out: with c = 0 the bending rate counts as tip
-        damping (section 6 of bench_orbit_dissipation), with c = C only the integrator's share."""
-        t = terms[EDGE_AUDIT[direction]]
-        if c:
-            return cfg.zeta * (t["d"] - t["contacts"]) / t["damp"]
-        return cfg.zeta * (t["d"] - sliding_scale * t["sliding"]) / t["damp"]
+    zeta_add = lambda direction, s, c: edge_zeta_add(cfg, terms, direction, s, c)
 
     models = [("fit's drag, bending rate as tip damping", 1.0, 0.0),
               ("fit's drag + C theta_L'^2", 1.0, C),

@@ -1,0 +1,156 @@
+"""Does the chain's periodic orbit attract at the cross-check's default numerics, and does that converge?
+
+At the default numerics (5 mm segments where the rod passes the exit, h = 5e-5 s, contact time constant 2e-4 s)
+the chain's ringdowns from the reduced orbit kicked by 3 mm decay cleanly only at 2.25 Hz (|mu| = 0.984 per
+period, ``docs/crosscheck_default``); at 2.0, 2.5 and 2.75 Hz the fitted modulus is 0.999-1.012 with a poor fit
+(``bench_bending_rate``, section 3), while the reduced model's modulation pair stays inside the unit circle up
+to 3.2 Hz. Here the same ringdown (80 s, :func:`reduced.tasks.ringdown` through the cross-check's own task) at
+2.0 and 2.75 Hz with h halved (the contact time constant kept) and with the exit's segments halved (2.5 mm,
+``fine_factor`` 4), beside the default's: the fitted modulus, the fit's rms, and how far ell still spreads at
+the strobe (once per period) over the last quarter of the run, which a decaying ringdown shrinks to nothing and
+a torus keeps. Beside them, the reduced models' modulation multipliers and Neimark-Sacker points: the paper's
+exit, the flare, and the flare with the orbit fit's drag and the chain's remaining dissipation (as
+``bench_bending_rate`` builds them, from its stores).
+
+Run: ``python benchmarks/bench_slow_mode_convergence.py [--jobs 2] [--report-only]`` (4 ringdowns, about 16
+minutes on 2 cores; the default numerics' are read from ``bench_bending_rate``'s store); output
+``benchmarks/bench_slow_mode_convergence.txt``, store ``benchmarks/results/bench_slow_mode_convergence``.
+"""
+import argparse
+import dataclasses
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from mjsim.crosscheck import CrosscheckConfig, light_tasks
+from reduced.execution import read_store, run_or_read
+
+HERE = Path(__file__).resolve().parent
+STORE = HERE / "results" / "bench_slow_mode_convergence"
+DEFAULT_STORE = HERE / "results" / "bench_bending_rate"
+FREQS = (2.0, 2.25, 2.5, 2.75)
+#: (label, key prefix, CrosscheckConfig changes, frequencies [Hz]) of the numerics beside the default
+VARIANTS = (("h / 2", "h2", dict(timestep=2.5e-5), (2.0, 2.75)),
+            ("exit ds / 2", "ds2", dict(fine_factor=4), FREQS))
+
+
+def variant_tasks(cfg: CrosscheckConfig) -> list:
+    """The chain's ringdown tasks at FREQS for every variant, keyed by the variant."""
+    out = []
+    for _, prefix, change, freqs in VARIANTS:
+        c = dataclasses.replace(cfg, ringdown_freqs=freqs, **change)
+        out += [dataclasses.replace(t, key=f"{prefix}-{t.key}") for t in light_tasks(c)[0]
+                if t.key.startswith("light-ringdown-mujoco-")]
+    return out
+
+
+def _default_rows(cfg: CrosscheckConfig) -> dict:
+    """The default numerics' ringdowns: 2.0 and 2.75 Hz from bench_bending_rate's store, 2.25 and 2.5 Hz from
+    docs/crosscheck_default (rows without their strobe)."""
+    default = {k: o.value for k, o in read_store(DEFAULT_STORE, [f"light-ringdown-mujoco-{f:.2f}" for f in FREQS]).items()
+               if o.status == "done"}
+    doc = json.loads((HERE.parent / "docs" / "crosscheck_default" / "crosscheck.json").read_text())
+    for r in doc["light_rod"]["stability"]["ringdowns"]:
+        if r["engine"] == "mujoco":
+            default.setdefault(f"light-ringdown-mujoco-{r['freq']:.2f}", {"row": r})
+    return default
+
+
+def row(label: str, numerics: str, value) -> str:
+    if value is None:
+        return f"| {label} | {numerics} | not run | | | |"
+    r = value["row"]
+    spread = "-"
+    if "strobe" in value:
+        tail = np.asarray(value["strobe"])[3 * len(value["strobe"]) // 4:]
+        spread = f"{(tail.max() - tail.min()) * 1e3:.2f}"
+    return (f"| {label} | {numerics} | {r['outcome']} | {r['modulation_modulus']:.5f} | {r['fit_rms'] * 1e3:.2f} | "
+            f"{spread} |")
+
+
+def main(argv=None) -> list:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--report-only", action="store_true")
+    a = ap.parse_args(argv)
+    cfg = CrosscheckConfig()
+    wall = time.perf_counter()
+    tasks = variant_tasks(cfg)
+    outs = run_or_read(tasks, STORE, report_only=a.report_only, jobs=a.jobs, progress=True,
+                       desc="chain ringdowns").outcomes
+    default = _default_rows(cfg)
+    lines = [f"light rod, u_amp = {cfg.u_amp * 1e3:g} mm; ringdowns of {cfg.ringdown_seconds:g} s from the reduced orbit "
+             "with y_tip + 3 mm; |mu| the fitted modulation modulus per drive period (1 - |mu|: decay per period); "
+             "the strobe's spread: max - min of ell once per period over the last quarter of the run", ""]
+    for f in FREQS:
+        lines += [f"{f:g} Hz", "| numerics | chain | outcome | modulation |mu| | fit rms [mm] | strobe spread, last quarter [mm] |",
+                  "|---|---|---|---|---|---|"]
+        lines.append(row("default", cfg.numerics(), default.get(f"light-ringdown-mujoco-{f:.2f}")))
+        for label, prefix, change, freqs in VARIANTS:
+            if f not in freqs:
+                continue
+            c = dataclasses.replace(cfg, **change)
+            o = outs.get(f"{prefix}-light-ringdown-mujoco-{f:.2f}")
+            lines.append(row(label, c.numerics(), o.value if o is not None and o.status == "done" else None))
+        lines.append("")
+    return lines + reduced_lines(cfg, outs) + ["", f"(wall {time.perf_counter() - wall:.0f} s)"]
+
+
+def reduced_lines(cfg: CrosscheckConfig, outs: dict) -> list:
+    """The reduced models' modulation |mu| at FREQS and their Neimark-Sacker points, and where each chain's kicked
+    orbit does not decay: the paper's exit, the flare, and the flare with the orbit fit's drag and the
+    chain's remaining dissipation (bench_bending_rate's models, needing its stores)."""
+    from bench_bending_rate import FIT_STORE, ORBIT_KEYS, STORE as BR_STORE, SHAKES, edge_zeta_add, orbit_terms, \
+        shake_key
+    import bench_orbit_dissipation as od
+    from reduced.detent import Detent, ExitForceFit
+    from reduced.floquet import floquet_scan, neimark_sacker
+    from reduced.sweep import frequency_grid
+
+    p = cfg.light_params()
+    models = [("paper's sharp exit", None, None, 0.0), ("flare", cfg.flare(), None, 0.0)]
+    fit_key = f"light-exit-mujoco-{cfg.exit_fit_freq:.2f}"
+    fits = read_store(FIT_STORE, [fit_key])
+    odv = {k: o.value for k, o in read_store(od.STORE, list(ORBIT_KEYS)).items() if o.status == "done"}
+    shakes = [o.value["theta_rate_damping"] for k, o in read_store(BR_STORE, [shake_key(*x) for x in SHAKES
+                                                                            if x[3] == 1]).items() if o.status == "done"]
+    if fit_key in fits and fits[fit_key].status == "done" and len(odv) == len(ORBIT_KEYS) and shakes:
+        fit = ExitForceFit.from_dict(fits[fit_key].value["fit"])
+        C = float(np.median(shakes))
+        terms = orbit_terms(odv, fit.detent(scale=0.0), C)
+        drag = dict(scale=0.0, drag=max(fit.drag, 0.0), drag_theta2=fit.drag_theta2)
+        models += [("flare + orbit fit's drag, bending rate as tip damping", cfg.flare(), Detent(**drag),
+                    edge_zeta_add(cfg, terms, "up", 1.0, 0.0)),
+                   (f"flare + orbit fit's drag + C = {C:.3g} N m s", cfg.flare(),
+                    Detent(**drag, theta_rate_damping=C), edge_zeta_add(cfg, terms, "up", 1.0, C))]
+    grid = frequency_grid(2.0, 3.6, 0.05)
+    lines = ["the reduced models (zeta + zeta_add of bench_bending_rate's up edge): modulation |mu| per period "
+             "(Floquet) and the Neimark-Sacker frequency on a 0.05 Hz grid",
+             "| model | zeta_add | " + " | ".join(f"{f:g} Hz" for f in FREQS) + " | Neimark-Sacker [Hz] |",
+             "|---|---|" + "---|" * len(FREQS) + "---|"]
+    for name, fl, det, z in models:
+        scan = floquet_scan(p.replace(zeta=cfg.zeta + z, freq=grid[0]), grid, detent=det, flare=fl)
+        by = {round(r.freq, 4): abs(r.multipliers[0]) for r in scan}
+        ns = neimark_sacker(scan)
+        lines.append(f"| {name} | {z:.6f} | " + " | ".join(f"{by[round(f, 4)]:.5f}" if round(f, 4) in by else "-"
+                                                           for f in FREQS)
+                     + (f" | {ns:.3f} |" if ns is not None else " | none below 3.6 |"))
+    for label, prefix, _, freqs in (("default", None, None, FREQS),) + VARIANTS:
+        grow = []
+        for f in freqs:
+            o = outs.get(f"{prefix}-light-ringdown-mujoco-{f:.2f}") if prefix else None
+            v = (o.value if o is not None and o.status == "done" else None) if prefix else \
+                _default_rows(cfg).get(f"light-ringdown-mujoco-{f:.2f}")
+            if v is not None and v["row"]["modulation_modulus"] >= 1.0:
+                grow.append(f"{f:g}")
+        lines.append(f"the chain ({label}): the kicked orbit does not decay (fitted |mu| >= 1) at "
+                     f"{', '.join(grow) + ' Hz' if grow else 'none of its frequencies'}")
+    return lines
+
+
+if __name__ == "__main__":
+    out = main()
+    print("\n".join(out))
+    (HERE / "bench_slow_mode_convergence.txt").write_text("\n".join(out) + "\n")

@@ -5,14 +5,14 @@ the chain's ringdowns from the reduced orbit kicked by 3 mm decay cleanly only a
 period, ``docs/crosscheck_default``); at 2.0, 2.5 and 2.75 Hz the fitted modulus is 0.999-1.012 with a poor fit
 (``bench_bending_rate``, section 3), while the reduced model's modulation pair stays inside the unit circle up
 to 3.2 Hz. Here the same ringdown (80 s, :func:`reduced.tasks.ringdown` through the cross-check's own task) at
-2.0 and 2.75 Hz with h halved (the contact time constant kept) and with the exit's segments halved (2.5 mm,
+2.0 and 2.75 Hz with h halved (the contact time constant kept), and at 2.0-2.75 Hz with the exit's segments halved (2.5 mm,
 ``fine_factor`` 4), beside the default's: the fitted modulus, the fit's rms, and how far ell still spreads at
 the strobe (once per period) over the last quarter of the run, which a decaying ringdown shrinks to nothing and
 a torus keeps. Beside them, the reduced models' modulation multipliers and Neimark-Sacker points: the paper's
 exit, the flare, and the flare with the orbit fit's drag and the chain's remaining dissipation (as
 ``bench_bending_rate`` builds them, from its stores).
 
-Run: ``python benchmarks/bench_slow_mode_convergence.py [--jobs 2] [--report-only]`` (4 ringdowns, about 16
+Run: ``python benchmarks/bench_slow_mode_convergence.py [--jobs 2] [--report-only]`` (8 ringdowns, about 30
 minutes on 2 cores; the default numerics' are read from ``bench_bending_rate``'s store); output
 ``benchmarks/bench_slow_mode_convergence.txt``, store ``benchmarks/results/bench_slow_mode_convergence``.
 """
@@ -30,7 +30,7 @@ from reduced.execution import read_store, run_or_read
 HERE = Path(__file__).resolve().parent
 STORE = HERE / "results" / "bench_slow_mode_convergence"
 DEFAULT_STORE = HERE / "results" / "bench_bending_rate"
-FREQS = (2.0, 2.25, 2.5, 2.75)
+FREQS = (2.0, 2.25, 2.5, 2.6, 2.7, 2.75)
 #: (label, key prefix, CrosscheckConfig changes, frequencies [Hz]) of the numerics beside the default
 VARIANTS = (("h / 2", "h2", dict(timestep=2.5e-5), (2.0, 2.75)),
             ("exit ds / 2", "ds2", dict(fine_factor=4), FREQS))
@@ -87,7 +87,8 @@ def main(argv=None) -> list:
     for f in FREQS:
         lines += [f"{f:g} Hz", "| numerics | chain | outcome | modulation |mu| | fit rms [mm] | strobe spread, last quarter [mm] |",
                   "|---|---|---|---|---|---|"]
-        lines.append(row("default", cfg.numerics(), default.get(f"light-ringdown-mujoco-{f:.2f}")))
+        if f"light-ringdown-mujoco-{f:.2f}" in default:
+            lines.append(row("default", cfg.numerics(), default[f"light-ringdown-mujoco-{f:.2f}"]))
         for label, prefix, change, freqs in VARIANTS:
             if f not in freqs:
                 continue

@@ -29,7 +29,6 @@ ringdowns where their stores lack them: about 18 minutes on 2 cores, then about 
 ``benchmarks/bench_bending_rate.txt``; stores ``benchmarks/results/bench_bending_rate`` and those of
 ``bench_orbit_dissipation`` and ``bench_whole_exit`` (shared, resumable).
 """
-import argparse
 import dataclasses
 import json
 import statistics
@@ -39,6 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
+import bench_args
 from mjsim.crosscheck import CrosscheckConfig, light_tasks
 from reduced.detent import Detent, ExitForceFit
 from reduced.execution import Task, run_or_read
@@ -272,10 +272,7 @@ def slide_lines(shakes: dict, od_values: dict, terms: dict, fitted) -> list:
 
 
 def main(argv=None) -> list:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--jobs", type=int, default=2)
-    ap.add_argument("--report-only", action="store_true")
-    a = ap.parse_args(argv)
+    a = bench_args.parse(argv, __doc__)
     cfg = CrosscheckConfig()
     wall = time.perf_counter()
     shakes, od_values, fit_value = chain_runs(cfg, a)

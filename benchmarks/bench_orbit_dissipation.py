@@ -32,7 +32,6 @@ Run: ``python benchmarks/bench_orbit_dissipation.py [--jobs 2]`` (13 tasks, abou
 about 4 minutes of reduced model; run ``bench_drag_table.py`` and ``bench_whole_exit.py`` first); output
 ``benchmarks/bench_orbit_dissipation.txt``, store ``benchmarks/results/bench_orbit_dissipation`` (resumable).
 """
-import argparse
 import dataclasses
 import json
 import math
@@ -42,6 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
+import bench_args
 from mjsim.crosscheck import CrosscheckConfig
 from reduced.detent import Detent
 from reduced.execution import Task, read_store, run_or_read
@@ -335,10 +335,7 @@ def report(cfg: CrosscheckConfig, outs: dict, jobs: int) -> list:
 
 
 def main(argv=None) -> list:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--jobs", type=int, default=2)
-    ap.add_argument("--report-only", action="store_true")
-    a = ap.parse_args(argv)
+    a = bench_args.parse(argv, __doc__)
     cfg = CrosscheckConfig()
     wall = time.perf_counter()
     outs = run_or_read(tasks(cfg), STORE, report_only=a.report_only, jobs=a.jobs, progress=True,

@@ -16,7 +16,6 @@ Run: ``python benchmarks/bench_slow_mode_convergence.py [--jobs 2] [--report-onl
 minutes on 2 cores; the default numerics' are read from ``bench_bending_rate``'s store); output
 ``benchmarks/bench_slow_mode_convergence.txt``, store ``benchmarks/results/bench_slow_mode_convergence``.
 """
-import argparse
 import dataclasses
 import json
 import time
@@ -24,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+import bench_args
 from mjsim.crosscheck import CrosscheckConfig, light_tasks
 from reduced.execution import read_store, run_or_read
 
@@ -71,10 +71,7 @@ def row(label: str, numerics: str, value) -> str:
 
 
 def main(argv=None) -> list:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--jobs", type=int, default=2)
-    ap.add_argument("--report-only", action="store_true")
-    a = ap.parse_args(argv)
+    a = bench_args.parse(argv, __doc__)
     cfg = CrosscheckConfig()
     wall = time.perf_counter()
     tasks = variant_tasks(cfg)

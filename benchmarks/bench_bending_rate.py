@@ -203,7 +203,7 @@ def report(cfg: CrosscheckConfig, shakes: dict, od_values: dict, fit_value, jobs
         res = {r.freq: r for r in floquet_scan(p.replace(zeta=cfg.zeta + z, freq=freqs[0]), freqs, detent=det,
                                                flare=cfg.flare())}
         lines.append(f"| {name} | {z:.6f} | " + " | ".join(
-            f"{abs(res[f].multipliers[0]):.5f}" if f in res else "-" for f in freqs) + " |")
+            f"{res[f].modulation()[0]:.5f}" if f in res else "-" for f in freqs) + " |")
     lines.append("| **chain** (ringdown; fit rms [m], outcome) | | " + " | ".join(
         f"{rings[f]['modulation_modulus']:.5f} ({rings[f]['fit_rms']:.1e}, {rings[f]['outcome']})" for f in freqs)
         + " |")

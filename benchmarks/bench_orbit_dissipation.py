@@ -161,7 +161,7 @@ def modulation_lines(cfg: CrosscheckConfig, fit, scaled: list) -> list:
                                                   drag_theta2=scale * fit.drag_theta2)
         res = {r.freq: r for r in floquet_scan(p.replace(zeta=cfg.zeta + z_add, freq=freqs[0]), freqs, detent=det,
                                                flare=cfg.flare())}
-        lines.append(f"| {name} | " + " | ".join(f"{abs(res[f].multipliers[0]):.5f}" if f in res else "-" for f in freqs)
+        lines.append(f"| {name} | " + " | ".join(f"{res[f].modulation()[0]:.5f}" if f in res else "-" for f in freqs)
                      + " |")
     lines.append("| **chain** (ringdown; fit rms [m]) | " + " | ".join(
         f"{rings[f]['modulation_modulus']:.5f} ({rings[f]['fit_rms']:.1e})" for f in freqs) + " |")

@@ -130,11 +130,11 @@ def reduced_lines(cfg: CrosscheckConfig, outs: dict) -> list:
              "|---|---|" + "---|" * len(FREQS) + "---|"]
     for name, fl, det, z in models:
         scan = floquet_scan(p.replace(zeta=cfg.zeta + z, freq=grid[0]), grid, detent=det, flare=fl)
-        by = {round(r.freq, 4): abs(r.multipliers[0]) for r in scan}
+        by = {round(r.freq, 4): r.modulation()[0] for r in scan}
         ns = neimark_sacker(scan)
         lines.append(f"| {name} | {z:.6f} | " + " | ".join(f"{by[round(f, 4)]:.5f}" if round(f, 4) in by else "-"
                                                            for f in FREQS)
-                     + (f" | {ns:.3f} |" if ns is not None else " | none below 3.6 |"))
+                     + (f" | {ns:.3f} |" if ns is not None else " | none on the grid |"))
     for label, prefix, _, freqs in (("default", None, None, FREQS),) + VARIANTS:
         grow = []
         for f in freqs:
@@ -143,8 +143,9 @@ def reduced_lines(cfg: CrosscheckConfig, outs: dict) -> list:
                 _default_rows(cfg).get(f"light-ringdown-mujoco-{f:.2f}")
             if v is not None and v["row"]["modulation_modulus"] >= 1.0:
                 grow.append(f"{f:g}")
-        lines.append(f"the chain ({label}): the kicked orbit does not decay (fitted |mu| >= 1) at "
-                     f"{', '.join(grow) + ' Hz' if grow else 'none of its frequencies'}")
+        lines.append(f"the chain ({label}): fitted |mu| >= 1 at "
+                     f"{', '.join(grow) + ' Hz' if grow else 'none of its frequencies'} (the fits are poor where "
+                     "the strobe keeps spreading: read the spread beside them)")
     return lines
 
 

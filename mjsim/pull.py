@@ -303,9 +303,11 @@ def exit_ds_at(params: SystemParameters, settings: ModelSettings, ell: float) ->
     return float(seg[k])
 
 
-def _check_load(tip_force: float, settle_time: float) -> None:
+def _check_load(tip_force: float, settle_time: float, sample_every: int) -> None:
     check_positive("tip_force", tip_force, "N")
     check_positive("settle_time", settle_time, "s")
+    if not (isinstance(sample_every, int) and sample_every >= 1):
+        raise ParameterError(f"sample_every = {sample_every!r} must be an integer >= 1 (steps between samples)")
     if not tip_force <= 50.0:
         raise ParameterError(f"tip_force = {tip_force!r} N must lie in (0, 50] N")
 
@@ -439,7 +441,7 @@ def exit_pull_through(params: SystemParameters, settings: ModelSettings, ell: fl
     sample_every : int
         Steps between samples.
     """
-    _check_load(tip_force, settle_time)
+    _check_load(tip_force, settle_time, sample_every)
     check_positive("speed", speed, "m/s")
     if not speed <= 1.0:
         raise ParameterError(f"speed = {speed!r} m/s must lie in (0, 1] m/s")
@@ -489,7 +491,7 @@ def exit_shake(params: SystemParameters, settings: ModelSettings, ell: float, ti
     Parameters as :func:`exit_pull_through`, and ``freq`` [Hz] in (0, 50], ``amplitude`` [m] in (0, 0.05],
     ``cycles`` >= 2.
     """
-    _check_load(tip_force, settle_time)
+    _check_load(tip_force, settle_time, sample_every)
     _check_cycles(freq, cycles)
     check_positive("amplitude", amplitude, "m")
     if not amplitude <= 0.05:
@@ -560,7 +562,7 @@ def exit_bending_shake(params: SystemParameters, settings: ModelSettings, ell: f
     Parameters as :func:`exit_shake`; ``tip_force`` [N] in (0, 50], ``freq`` [Hz] in (0, 50], ``cycles`` >= 2,
     ``slide_amplitude`` [m] in [0, 0.05], ``slide_phase`` [rad] finite.
     """
-    _check_load(tip_force, settle_time)
+    _check_load(tip_force, settle_time, sample_every)
     _check_cycles(freq, cycles)
     if not (math.isfinite(slide_amplitude) and 0.0 <= slide_amplitude <= 0.05):
         raise ParameterError(f"slide_amplitude = {slide_amplitude!r} m must lie in [0, 0.05] m")

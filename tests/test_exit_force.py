@@ -297,3 +297,23 @@ def test_zero_bending_rate_damping_is_the_paper_model_and_stays_out_of_records()
     assert Detent(theta_rate_damping=1e-5).to_dict()["theta_rate_damping"] == 1e-5
     with pytest.raises(ParameterError, match="theta_rate_damping"):
         Detent(theta_rate_damping=-1e-5)
+
+
+def test_the_bending_rate_force_is_minus_c_theta_rate_times_the_gradient_of_signed_theta():
+    """-C theta_L' grad theta_L against central differences of the signed theta_L(x, y) of the family
+    (observables' theta_tip), on both sides of the axis: agree to 1e-6 relative (measured ~1e-8; the differences'
+    step 1e-7 m against the table's smooth Hermite cells)."""
+    values, slopes, d_alpha, _ = dynamics._table_arrays()
+    C = 2e-5
+    theta = lambda x, y: dynamics.observables(LIGHT, np.array([[x, y, 0.0, 0.0]]), np.array([0.4]))[0][0]
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        alpha = rng.uniform(-1.2, 1.2)
+        r = rng.uniform(0.3, 0.5)
+        z = np.array([r * math.sin(alpha), r * math.cos(alpha), rng.normal(0, 0.5), rng.normal(0, 0.3)])
+        e = 1e-7
+        gx = (theta(z[0] + e, z[1]) - theta(z[0] - e, z[1])) / (2 * e)
+        gy = (theta(z[0], z[1] + e) - theta(z[0], z[1] - e)) / (2 * e)
+        rate = gx * z[2] + gy * z[3]
+        fx, fy = dynamics._theta_rate_force(z, C, values, slopes, d_alpha)
+        np.testing.assert_allclose([fx, fy], [-C * rate * gx, -C * rate * gy], rtol=1e-6, atol=1e-12 * C)

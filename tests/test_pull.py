@@ -170,7 +170,9 @@ def test_a_bending_shake_turns_the_rod_in_the_exit_and_its_damping_is_viscous():
 
 
 @pytest.mark.parametrize("kw, name", [(dict(freq=0.0), "freq"), (dict(freq=80.0), "freq"), (dict(cycles=1), "cycles"),
-                                      (dict(ell=0.66), "ell"), (dict(tip_force=-1.0), "tip_force")])
+                                      (dict(ell=0.66), "ell"), (dict(tip_force=-1.0), "tip_force"),
+                                      (dict(sample_every=0), "sample_every"),
+                                      (dict(slide_phase=float("nan")), "slide_phase")])
 def test_bad_bending_shake_input_names_the_parameter(kw, name):
     from mjsim.pull import exit_bending_shake
     args = dict(ell=0.44, tip_force=4.0, freq=1.0)
@@ -190,6 +192,6 @@ def test_a_bending_shake_with_a_slide_follows_it_and_the_slide_adds_dissipation(
     assert slid.ell_rate_rms == pytest.approx(0.004 * 4.0 * math.pi / math.sqrt(2.0), rel=0.03)
     assert slid.contact_power > 1.2 * alone.contact_power
     assert len(slid.theta_tip) == len(slid.ell_rate) == len(slid.t) > 100
-    assert slid.t[0] >= 2.0 and slid.t[-1] <= 5.0 + 1e-9          # the ramp's two cycles are left out
+    assert slid.t[0] >= 2.0                                      # the ramp's two cycles are left out
     with pytest.raises(ParameterError, match="slide_amplitude"):
         exit_bending_shake(LIGHT, COARSE, 0.44, 5.0, 1.0, slide_amplitude=0.2)

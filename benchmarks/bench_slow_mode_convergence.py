@@ -8,11 +8,12 @@ to 3.2 Hz. Here the same ringdown (80 s, :func:`reduced.tasks.ringdown` through 
 2.0 and 2.75 Hz with h halved (the contact time constant kept), and at 2.0-2.75 Hz with the exit's segments halved (2.5 mm,
 ``fine_factor`` 4), beside the default's: the fitted modulus, the fit's rms, and how far ell still spreads at
 the strobe (once per period) over the last quarter of the run, which a decaying ringdown shrinks to nothing and
-a torus keeps. Beside them, the reduced models' modulation multipliers and Neimark-Sacker points: the paper's
+a torus keeps; and the 2.5 mm chain's at 2.25 and 2.5 Hz again with kicks of 1 and 6 mm, since a torus keeps
+the same late spread whatever the kick while a slow decay's scales with it. Beside them, the reduced models' modulation multipliers and Neimark-Sacker points: the paper's
 exit, the flare, and the flare with the orbit fit's drag and the chain's remaining dissipation (as
 ``bench_bending_rate`` builds them, from its stores).
 
-Run: ``python benchmarks/bench_slow_mode_convergence.py [--jobs 2] [--report-only]`` (8 ringdowns, about 30
+Run: ``python benchmarks/bench_slow_mode_convergence.py [--jobs 2] [--report-only]`` (12 ringdowns, about 45
 minutes on 2 cores; the default numerics' are read from ``bench_bending_rate``'s store); output
 ``benchmarks/bench_slow_mode_convergence.txt``, store ``benchmarks/results/bench_slow_mode_convergence``.
 """
@@ -36,14 +37,46 @@ VARIANTS = (("h / 2", "h2", dict(timestep=2.5e-5), (2.0, 2.75)),
             ("exit ds / 2", "ds2", dict(fine_factor=4), FREQS))
 
 
+#: [Hz] and [m]: the 2.5 mm chain's ringdowns repeated with other kicks, so that a torus (the same late spread
+#: whatever the kick) can be told from a slow decay (a late spread that scales with the kick)
+KICK_FREQS = (2.25, 2.5)
+KICKS = (1e-3, 6e-3)
+
+
 def variant_tasks(cfg: CrosscheckConfig) -> list:
-    """The chain's ringdown tasks at FREQS for every variant, keyed by the variant."""
+    """The chain's ringdown tasks at FREQS for every variant, keyed by the variant, and the 2.5 mm chain's at
+    KICK_FREQS with each of KICKS."""
     out = []
     for _, prefix, change, freqs in VARIANTS:
         c = dataclasses.replace(cfg, ringdown_freqs=freqs, **change)
         out += [dataclasses.replace(t, key=f"{prefix}-{t.key}") for t in light_tasks(c)[0]
                 if t.key.startswith("light-ringdown-mujoco-")]
+    c = dataclasses.replace(cfg, ringdown_freqs=KICK_FREQS, fine_factor=4)
+    out += [dataclasses.replace(t, key=f"ds2-dy{dy * 1e3:g}mm-{t.key}", kwargs={**t.kwargs, "dy": dy})
+            for t in light_tasks(c)[0] if t.key.startswith("light-ringdown-mujoco-") for dy in KICKS]
     return out
+
+
+def kick_lines(outs: dict) -> list:
+    """The 2.5 mm chain's late strobe spread against the kick (3 mm from the variants' runs)."""
+    lines = ["the 2.5 mm chain's kick: strobe spread over the last quarter [mm] (fitted |mu|) by kick size",
+             "| f [Hz] | " + " | ".join(f"{dy * 1e3:g} mm" for dy in sorted(KICKS + (3e-3,))) + " |",
+             "|---|" + "---|" * (len(KICKS) + 1)]
+    for f in KICK_FREQS:
+        cells = []
+        for dy in sorted(KICKS + (3e-3,)):
+            key = (f"ds2-light-ringdown-mujoco-{f:.2f}" if dy == 3e-3 else
+                   f"ds2-dy{dy * 1e3:g}mm-light-ringdown-mujoco-{f:.2f}")
+            o = outs.get(key)
+            if o is None or o.status != "done":
+                cells.append("not run")
+                continue
+            strobe = np.asarray(o.value["strobe"])
+            tail = strobe[3 * len(strobe) // 4:]
+            cells.append(f"{(tail.max() - tail.min()) * 1e3:.2f} ({o.value['row']['modulation_modulus']:.5f}, "
+                         f"{o.value['row']['outcome']})")
+        lines.append(f"| {f:g} | " + " | ".join(cells) + " |")
+    return lines + [""]
 
 
 def _default_rows(cfg: CrosscheckConfig) -> dict:
@@ -93,7 +126,7 @@ def main(argv=None) -> list:
             o = outs.get(f"{prefix}-light-ringdown-mujoco-{f:.2f}")
             lines.append(row(label, c.numerics(), o.value if o is not None and o.status == "done" else None))
         lines.append("")
-    return lines + reduced_lines(cfg, outs) + ["", f"(wall {time.perf_counter() - wall:.0f} s)"]
+    return lines + kick_lines(outs) + reduced_lines(cfg, outs) + ["", f"(wall {time.perf_counter() - wall:.0f} s)"]
 
 
 def reduced_lines(cfg: CrosscheckConfig, outs: dict) -> list:

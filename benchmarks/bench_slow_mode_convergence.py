@@ -57,24 +57,32 @@ def variant_tasks(cfg: CrosscheckConfig) -> list:
     return out
 
 
+def _done(outs: dict, key: str):
+    """The stored value of task ``key`` if it finished, else None."""
+    o = outs.get(key)
+    return o.value if o is not None and o.status == "done" else None
+
+
+def _spread(value) -> float:
+    """max - min of ell at the strobe over the last quarter of a ringdown [m] (NaN for a row without its strobe)."""
+    if "strobe" not in value:
+        return float("nan")
+    tail = np.asarray(value["strobe"])[3 * len(value["strobe"]) // 4:]
+    return float(tail.max() - tail.min())
+
+
 def kick_lines(outs: dict) -> list:
     """The 2.5 mm chain's late strobe spread against the kick (3 mm from the variants' runs)."""
+    kicks = sorted(KICKS + (3e-3,))
     lines = ["the 2.5 mm chain's kick: strobe spread over the last quarter [mm] (fitted |mu|) by kick size",
-             "| f [Hz] | " + " | ".join(f"{dy * 1e3:g} mm" for dy in sorted(KICKS + (3e-3,))) + " |",
-             "|---|" + "---|" * (len(KICKS) + 1)]
+             "| f [Hz] | " + " | ".join(f"{dy * 1e3:g} mm" for dy in kicks) + " |", "|---|" + "---|" * len(kicks)]
     for f in KICK_FREQS:
         cells = []
-        for dy in sorted(KICKS + (3e-3,)):
-            key = (f"ds2-light-ringdown-mujoco-{f:.2f}" if dy == 3e-3 else
-                   f"ds2-dy{dy * 1e3:g}mm-light-ringdown-mujoco-{f:.2f}")
-            o = outs.get(key)
-            if o is None or o.status != "done":
-                cells.append("not run")
-                continue
-            strobe = np.asarray(o.value["strobe"])
-            tail = strobe[3 * len(strobe) // 4:]
-            cells.append(f"{(tail.max() - tail.min()) * 1e3:.2f} ({o.value['row']['modulation_modulus']:.5f}, "
-                         f"{o.value['row']['outcome']})")
+        for dy in kicks:
+            v = _done(outs, f"ds2-light-ringdown-mujoco-{f:.2f}" if dy == 3e-3 else
+                      f"ds2-dy{dy * 1e3:g}mm-light-ringdown-mujoco-{f:.2f}")
+            cells.append("not run" if v is None else
+                         f"{_spread(v) * 1e3:.2f} ({v['row']['modulation_modulus']:.5f}, {v['row']['outcome']})")
         lines.append(f"| {f:g} | " + " | ".join(cells) + " |")
     return lines + [""]
 
@@ -95,12 +103,9 @@ def row(label: str, numerics: str, value) -> str:
     if value is None:
         return f"| {label} | {numerics} | not run | | | |"
     r = value["row"]
-    spread = "-"
-    if "strobe" in value:
-        tail = np.asarray(value["strobe"])[3 * len(value["strobe"]) // 4:]
-        spread = f"{(tail.max() - tail.min()) * 1e3:.2f}"
+    spread = _spread(value)
     return (f"| {label} | {numerics} | {r['outcome']} | {r['modulation_modulus']:.5f} | {r['fit_rms'] * 1e3:.2f} | "
-            f"{spread} |")
+            f"{'-' if np.isnan(spread) else f'{spread * 1e3:.2f}'} |")
 
 
 def main(argv=None) -> list:
@@ -111,27 +116,31 @@ def main(argv=None) -> list:
     outs = run_or_read(tasks, STORE, report_only=a.report_only, jobs=a.jobs, progress=True,
                        desc="chain ringdowns").outcomes
     default = _default_rows(cfg)
+    # each chain's ringdowns by frequency: (label, numerics, {f: value or None})
+    chains = [("default", cfg.numerics(), {f: default.get(f"light-ringdown-mujoco-{f:.2f}") for f in FREQS})]
+    chains += [(label, dataclasses.replace(cfg, **change).numerics(),
+                {f: _done(outs, f"{prefix}-light-ringdown-mujoco-{f:.2f}") for f in freqs})
+               for label, prefix, change, freqs in VARIANTS]
     lines = [f"light rod, u_amp = {cfg.u_amp * 1e3:g} mm; ringdowns of {cfg.ringdown_seconds:g} s from the reduced orbit "
              "with y_tip + 3 mm; |mu| the fitted modulation modulus per drive period (1 - |mu|: decay per period); "
              "the strobe's spread: max - min of ell once per period over the last quarter of the run", ""]
     for f in FREQS:
         lines += [f"{f:g} Hz", "| numerics | chain | outcome | modulation |mu| | fit rms [mm] | strobe spread, last quarter [mm] |",
                   "|---|---|---|---|---|---|"]
-        if f"light-ringdown-mujoco-{f:.2f}" in default:
-            lines.append(row("default", cfg.numerics(), default[f"light-ringdown-mujoco-{f:.2f}"]))
-        for label, prefix, change, freqs in VARIANTS:
-            if f not in freqs:
-                continue
-            c = dataclasses.replace(cfg, **change)
-            o = outs.get(f"{prefix}-light-ringdown-mujoco-{f:.2f}")
-            lines.append(row(label, c.numerics(), o.value if o is not None and o.status == "done" else None))
+        lines += [row(label, numerics, runs[f]) for label, numerics, runs in chains
+                  if f in runs and (runs[f] is not None or label != "default")]
         lines.append("")
-    return lines + kick_lines(outs) + reduced_lines(cfg, outs) + ["", f"(wall {time.perf_counter() - wall:.0f} s)"]
+    lines += kick_lines(outs) + reduced_lines(cfg, outs)
+    for label, _, runs in chains:
+        grow = [f"{f:g}" for f, v in runs.items() if v is not None and v["row"]["modulation_modulus"] >= 1.0]
+        lines.append(f"the chain ({label}): fitted |mu| >= 1 at "
+                     f"{', '.join(grow) + ' Hz' if grow else 'none of its frequencies'} (the fits are poor where "
+                     "the strobe keeps spreading: read the spread beside them)")
+    return lines + ["", f"(wall {time.perf_counter() - wall:.0f} s)"]
 
 
 def reduced_lines(cfg: CrosscheckConfig, outs: dict) -> list:
-    """The reduced models' modulation |mu| at FREQS and their Neimark-Sacker points, and where each chain's kicked
-    orbit does not decay: the paper's exit, the flare, and the flare with the orbit fit's drag and the
+    """The reduced models' modulation |mu| at FREQS and their Neimark-Sacker points: the paper's exit, the flare, and the flare with the orbit fit's drag and the
     chain's remaining dissipation (bench_bending_rate's models, needing its stores)."""
     from bench_bending_rate import FIT_STORE, ORBIT_KEYS, STORE as BR_STORE, SHAKES, edge_zeta_add, orbit_terms, \
         shake_key
@@ -168,17 +177,6 @@ def reduced_lines(cfg: CrosscheckConfig, outs: dict) -> list:
         lines.append(f"| {name} | {z:.6f} | " + " | ".join(f"{by[round(f, 4)]:.5f}" if round(f, 4) in by else "-"
                                                            for f in FREQS)
                      + (f" | {ns:.3f} |" if ns is not None else " | none on the grid |"))
-    for label, prefix, _, freqs in (("default", None, None, FREQS),) + VARIANTS:
-        grow = []
-        for f in freqs:
-            o = outs.get(f"{prefix}-light-ringdown-mujoco-{f:.2f}") if prefix else None
-            v = (o.value if o is not None and o.status == "done" else None) if prefix else \
-                _default_rows(cfg).get(f"light-ringdown-mujoco-{f:.2f}")
-            if v is not None and v["row"]["modulation_modulus"] >= 1.0:
-                grow.append(f"{f:g}")
-        lines.append(f"the chain ({label}): fitted |mu| >= 1 at "
-                     f"{', '.join(grow) + ' Hz' if grow else 'none of its frequencies'} (the fits are poor where "
-                     "the strobe keeps spreading: read the spread beside them)")
     return lines
 
 

@@ -35,7 +35,7 @@ from reduced.engine import OrbitStart
 from reduced.parameters import ParameterError, SystemParameters, check_positive
 from .builder import ModelSettings, build_model
 from .engine import MujocoEngine
-from .simulation import Simulation
+from .simulation import ContactLedger, Simulation
 
 __all__ = ["DissipationAudit", "dissipation_audit", "ExitDissipation", "exit_dissipation"]
 
@@ -99,8 +99,8 @@ def dissipation_audit(params: SystemParameters, periods: int = 10, *, n_segments
     mujoco.mj_forward(m, d)
     e0 = sim.rod_energy()
     p_prev = sleeve_power()
-    stored0 = sim.guide_contact_power(d.qvel)[1]
-    w_sleeve = w_damp = w_contacts = 0.0
+    ledger = ContactLedger(sim)
+    w_sleeve = w_damp = 0.0
     ells = []
     for k in range(n):
         sim._apply_controls()                       # drive feed-forward and the tip damper at t_k
@@ -109,7 +109,7 @@ def dissipation_audit(params: SystemParameters, periods: int = 10, *, n_segments
         w_damp += float(f @ v_tip) * h
         v_before = d.qvel.copy()
         mujoco.mj_step(m, d)
-        w_contacts += sim.guide_contact_power(v_before)[0] * h
+        ledger.add_step(v_before, h)
         mujoco.mj_forward(m, d)
         p_now = sleeve_power()
         w_sleeve += 0.5 * (p_prev + p_now) * h
@@ -117,7 +117,7 @@ def dissipation_audit(params: SystemParameters, periods: int = 10, *, n_segments
         if k % 100 == 0:
             ells.append(sim.ell)
     e1 = sim.rod_energy()
-    contacts = -(w_contacts + sim.guide_contact_power(d.qvel)[1] - stored0)
+    contacts = ledger.take()
     dissipated = w_sleeve + w_damp - (e1 - e0)
     zeta_extra = params.zeta * dissipated / abs(w_damp)
     zeta_num = math.pi * params.freq * h
@@ -209,18 +209,16 @@ def exit_dissipation(params: SystemParameters, periods: int = 20, *, settle_seco
     every = max(1, int(round(params.period / (samples_per_period * h))))
     n = every * int(round(periods * params.period / (every * h)))
     mujoco.mj_forward(m, d)
-    stored_prev = sim.guide_contact_power(d.qvel)[1]
-    rows, work = [], 0.0
+    ledger = ContactLedger(sim)
+    rows = []
     for k in range(n):
         sim._apply_controls()
         v_before = d.qvel.copy()
         mujoco.mj_step(m, d)
-        work += sim.guide_contact_power(v_before)[0] * h
+        ledger.add_step(v_before, h)
         if (k + 1) % every == 0:
             mujoco.mj_forward(m, d)
-            stored_now = sim.guide_contact_power(d.qvel)[1]
-            rows.append((d.time, sim.ell, sim.observe()["theta_tip"], -(work + stored_now - stored_prev) / (every * h)))
-            work, stored_prev = 0.0, stored_now
+            rows.append((d.time, sim.ell, sim.observe()["theta_tip"], ledger.take() / (every * h)))
     a = np.array(rows)
     return ExitDissipation(params.freq, periods, h, a[:, 0], a[:, 1], a[:, 2], np.gradient(a[:, 1], a[:, 0]), a[:, 3],
                            "sustained" if sim.ell > 0.02 else "injected")

@@ -41,7 +41,7 @@ from reduced.detent import Detent
 from reduced.parameters import ParameterError, SystemParameters, check_positive
 from .builder import ModelSettings, build_model, segment_lengths
 from .root import root_for
-from .simulation import Simulation
+from .simulation import ContactLedger, Simulation
 
 __all__ = ["PullThrough", "AxialShake", "BendingShake", "DragLaw", "DragTable", "exit_pull_through", "exit_shake",
            "exit_bending_shake", "exit_ds_at"]
@@ -312,6 +312,15 @@ def _check_load(tip_force: float, settle_time: float, sample_every: int) -> None
         raise ParameterError(f"tip_force = {tip_force!r} N must lie in (0, 50] N")
 
 
+def _check_ell(params: SystemParameters, ell: float, reach: float = 0.0, name: str = "") -> None:
+    """ell [m], and ell -/+ ``reach`` [m] (the parameter ``name``'s oscillation about it), within [0.2, L - 0.15]
+    m, or ParameterError."""
+    if not (math.isfinite(ell) and 0.2 <= ell - reach and ell + reach <= params.rod_length - 0.15):
+        with_reach = f" (with {name} {reach!r} m)" if reach else ""
+        raise ParameterError(f"ell = {ell!r} m{with_reach} must stay in [0.2, {params.rod_length - 0.15:.3f}] m "
+                             "(L - 0.15 m)")
+
+
 def _check_cycles(freq: float, cycles: int) -> None:
     """A shake's frequency [Hz] in (0, 50] and its measured cycles (an integer >= 2), or ParameterError."""
     check_positive("freq", freq, "Hz")
@@ -447,8 +456,7 @@ def exit_pull_through(params: SystemParameters, settings: ModelSettings, ell: fl
         raise ParameterError(f"speed = {speed!r} m/s must lie in (0, 1] m/s")
     if not (isinstance(cells, int) and cells >= 1):
         raise ParameterError(f"cells = {cells!r} must be an integer >= 1")
-    if not (math.isfinite(ell) and 0.2 <= ell <= params.rod_length - 0.15):
-        raise ParameterError(f"ell = {ell!r} m must lie in [0.2, {params.rod_length - 0.15:.3f}] m (L - 0.15 m)")
+    _check_ell(params, ell)
     p = params.replace(gravity=0.0, u_amp=0.0, zeta=0.0)
     ds = exit_ds_at(p, settings, ell)
     lo, hi = ell - 0.5 * cells * ds, ell + 0.5 * cells * ds
@@ -496,9 +504,7 @@ def exit_shake(params: SystemParameters, settings: ModelSettings, ell: float, ti
     check_positive("amplitude", amplitude, "m")
     if not amplitude <= 0.05:
         raise ParameterError(f"amplitude = {amplitude!r} m must lie in (0, 0.05] m")
-    if not (math.isfinite(ell) and 0.2 <= ell - amplitude and ell + amplitude <= params.rod_length - 0.15):
-        raise ParameterError(f"ell = {ell!r} m with amplitude {amplitude!r} m must stay in [0.2, "
-                             f"{params.rod_length - 0.15:.3f}] m (L - 0.15 m)")
+    _check_ell(params, ell, amplitude, "amplitude")
     p = params.replace(gravity=0.0, u_amp=0.0, zeta=0.0)
     ds = exit_ds_at(p, settings, ell)
     sim, eq, hinge_c = _settled(p, settings, ell, 2.0 * amplitude + 0.05, tip_force, settle_time)
@@ -568,9 +574,7 @@ def exit_bending_shake(params: SystemParameters, settings: ModelSettings, ell: f
         raise ParameterError(f"slide_amplitude = {slide_amplitude!r} m must lie in [0, 0.05] m")
     if not math.isfinite(slide_phase):
         raise ParameterError(f"slide_phase = {slide_phase!r} rad must be finite")
-    if not (math.isfinite(ell) and 0.2 <= ell - slide_amplitude and ell + slide_amplitude <= params.rod_length - 0.15):
-        raise ParameterError(f"ell = {ell!r} m (with slide_amplitude {slide_amplitude!r} m) must stay in [0.2, "
-                             f"{params.rod_length - 0.15:.3f}] m (L - 0.15 m)")
+    _check_ell(params, ell, slide_amplitude, "slide_amplitude")
     p = params.replace(gravity=0.0, u_amp=0.0, zeta=0.0)
     ds = exit_ds_at(p, settings, ell)
     # settled straight (no load): the swing starts from rest
@@ -582,8 +586,8 @@ def exit_bending_shake(params: SystemParameters, settings: ModelSettings, ell: f
     t_end = t_ramp + cycles / freq
     t0 = d.time
     mujoco.mj_forward(m, d)
-    stored_prev = sim.guide_contact_power(d.qvel)[1]
-    work, n, rows = 0.0, 0, []
+    ledger = ContactLedger(sim)
+    n, rows = 0, []
     while d.time - t0 < t_end - 0.5 * h:
         t = d.time + h - t0
         env = 0.5 * (1.0 - math.cos(math.pi * t / t_ramp)) if t < t_ramp else 1.0
@@ -593,14 +597,12 @@ def exit_bending_shake(params: SystemParameters, settings: ModelSettings, ell: f
         v_before = d.qvel.copy()
         if not sim.step(1):
             raise RuntimeError(f"the swung rod failed at ell = {sim.ell:.4f} m: {sim.failure}")
-        work += sim.guide_contact_power(v_before)[0] * h
+        ledger.add_step(v_before, h)
         n += 1
         if n % sample_every:
             continue
         mujoco.mj_forward(m, d)
-        stored = sim.guide_contact_power(d.qvel)[1]
-        rows.append((d.time - t0, sim.ell, sim.observe()["theta_tip"], -(work + stored - stored_prev)))
-        work, stored_prev = 0.0, stored
+        rows.append((d.time - t0, sim.ell, sim.observe()["theta_tip"], ledger.take()))
     a = np.array(rows)
     keep = a[:, 0] > t_ramp + 0.5 * sample_every * h
     t, ell_s, th, e = a[keep, 0], a[keep, 1], a[keep, 2], a[keep, 3]

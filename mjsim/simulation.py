@@ -30,7 +30,7 @@ import numpy as np
 from reduced import elastica
 from .builder import BuiltModel
 
-__all__ = ["Simulation", "PENETRATION_LIMIT", "TUNNEL_LIMIT", "CONTACT_FORCE_FLOOR"]
+__all__ = ["Simulation", "ContactLedger", "PENETRATION_LIMIT", "TUNNEL_LIMIT", "CONTACT_FORCE_FLOOR"]
 
 #: Largest admissible penetration of a node into the guide, as a fraction of the strip thickness H:
 #: beyond a quarter of H the contact no longer represents a rigid frictionless sleeve.
@@ -411,3 +411,26 @@ class Simulation:
     def set_state(self, s: np.ndarray) -> None:
         mujoco.mj_setState(self.m, self.d, np.asarray(s, dtype=float), mujoco.mjtState.mjSTATE_INTEGRATION)
         mujoco.mj_forward(self.m, self.d)
+
+
+class ContactLedger:
+    """Running count of what the guide's contacts dissipate (:meth:`Simulation.guide_contact_power`): their
+    work on the relative motion, step by step, less the change of the energy stored in their penetration.
+    Create it and call :meth:`take` where ``mj_forward`` has just run (the stored energy is then the current
+    state's); call :meth:`add_step` right after every step."""
+
+    def __init__(self, sim: Simulation):
+        self.sim = sim
+        self.work = 0.0                                       # [J] since the last take
+        self.stored = sim.guide_contact_power(sim.d.qvel)[1]  # [J] at the last take
+
+    def add_step(self, qvel_before: np.ndarray, h: float) -> None:
+        """Add the step just taken from velocities ``qvel_before``, of length ``h`` [s]."""
+        self.work += self.sim.guide_contact_power(qvel_before)[0] * h
+
+    def take(self) -> float:
+        """The energy the contacts dissipated since the last take [J]; starts the next count."""
+        stored = self.sim.guide_contact_power(self.sim.d.qvel)[1]
+        dissipated = -(self.work + stored - self.stored)
+        self.work, self.stored = 0.0, stored
+        return dissipated

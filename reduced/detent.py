@@ -27,7 +27,8 @@ bending-rate damping takes that as the Rayleigh function C theta_L'^2 / 2 of the
     F = -C theta_L' grad theta_L,    theta_L' = grad theta_L . (x', y'),
 
 (theta_L a function of the tip's direction alpha alone on the self-similar family, so that grad theta_L =
-(d theta_L / d alpha) grad alpha): it dissipates exactly C theta_L'^2 and acts across as well as along the axis. The quadratic's coefficient is held at 0 where it would turn negative: the chain's measured
+(d theta_L / d alpha) grad alpha): it dissipates exactly C theta_L'^2 and acts across as well as along the
+axis. The drag's quadratic coefficient is held at 0 where it would turn negative: the chain's measured
 laws fall with theta_L and, fitted over theta_L <= 0.44 rad, cross zero near 0.5 rad, which the orbit's tip
 reaches; a passive exit cannot feed energy in. The table takes the measured drag as it is: rows at external
 lengths ell_j, each a list of (theta_L, D) points, linear in theta_L within a row and in ell between rows,

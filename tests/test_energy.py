@@ -32,8 +32,8 @@ def test_settings_replace_n_segments_and_timestep():
 
 
 def test_the_audit_less_the_contacts_is_the_integrators_damping():
-    # the contacts' dissipation measured by their own work (exit_dissipation, the same trajectory as the audit's)
-    # leaves the integrator's share: pi f h of the tip damper's work, measured within 6 % at h = 1e-4 and 4 % at
+    # the contacts' dissipation measured by their own work (the audit's count, and exit_dissipation on nearly the
+    # same trajectory) leaves the integrator's share: pi f h of the tip damper's work, measured within 6 % at h = 1e-4 and 4 % at
     # 5e-5 over these two periods; 10 %. What is left halves with h (2.02 measured; 5 %).
     from mjsim.builder import ModelSettings
     rest = {}

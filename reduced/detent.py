@@ -54,7 +54,7 @@ import numpy as np
 
 from .parameters import ParameterError
 
-__all__ = ["Detent", "ExitForceFit", "ExitForceSeries", "fit_exit_force", "exit_force_series", "broadband", "RESIDUAL_BANDS", "CHAIN_DETENT_THETA", "CHAIN_DETENT_PP_DS10", "CHAIN_DETENT_PP_DS5", "CHAIN_DETENT_PP_DS2_5",
+__all__ = ["Detent", "ExitForceFit", "ExitForceSeries", "SlowForce", "fit_exit_force", "exit_force_series", "slow_force", "broadband", "RESIDUAL_BANDS", "CHAIN_DETENT_THETA", "CHAIN_DETENT_PP_DS10", "CHAIN_DETENT_PP_DS5", "CHAIN_DETENT_PP_DS2_5",
            "CHAIN_DETENT_TABLES", "N_TABLE", "DRAG_ROWS_MAX", "DRAG_POINTS_MAX"]
 
 #: Tip rotations theta_L [rad] of the static detent measurements (tip loads 1.8, 5, 8.5, 12 N, ell = 0.4 m).
@@ -380,6 +380,70 @@ class ExitForceSeries:
     def dt(self) -> float:
         """Median sample spacing [s]."""
         return float(np.median(np.diff(self.t)))
+
+
+@dataclass(frozen=True)
+class SlowForce:
+    """What the exit fit leaves, averaged over each drive period, regressed on the period-mean motion.
+
+    The fit's force law is a function of the tip's instantaneous position and rate, so a force that lags the
+    motion on the slow (modulation) time scale is left in its residual. Averaging over each period keeps the
+    slow band; the regression <left>_n = a + b n - stiffness dell_n - drag <d ell/dt>_n gives that force's parts
+    in phase with the period-mean length (a stiffness) and with its rate (a drag; negative: it feeds the slow
+    motion). The errors are least squares' with independent periods, a lower bound where the residual is
+    correlated from period to period.
+
+    Attributes
+    ----------
+    stiffness, stiffness_error : float
+        [N/m]
+    drag, drag_error : float
+        [N s/m]
+    periods : int
+        Whole drive periods averaged.
+    ell_rate_rms : float
+        Rms of the period-mean d ell/dt [m/s] (how much slow motion there was to measure against).
+    ell_rms : float
+        Rms of the period-mean ell about its mean [m].
+    left_rms : float
+        Rms of the period-mean residual [N].
+    """
+
+    stiffness: float
+    stiffness_error: float
+    drag: float
+    drag_error: float
+    periods: int
+    ell_rate_rms: float
+    ell_rms: float
+    left_rms: float
+
+
+def slow_force(series: ExitForceSeries) -> SlowForce:
+    """:class:`SlowForce` of one fit's residual series. Raises ParameterError for fewer than 16 whole periods."""
+    t = np.asarray(series.t, float)
+    n = np.floor((t - t[0]) * series.freq + 1e-9).astype(int)
+    counts = np.bincount(n)
+    whole = np.flatnonzero(counts >= 0.9 * np.median(counts))
+    whole = whole[whole < n.max()]                 # the last period is cut by the run's end
+    if whole.size < 16:
+        raise ParameterError(f"the series holds {whole.size} whole periods at {series.freq} Hz; the slow-band "
+                             "regression needs at least 16")
+
+    def per_period(x):
+        return np.bincount(n, weights=np.asarray(x, float))[whole] / counts[whole]
+
+    left, ell, rate = per_period(series.left), per_period(series.ell), per_period(series.ell_dot)
+    dell = ell - ell.mean()
+    k = whole.astype(float)
+    X = np.column_stack([np.ones_like(k), k - k.mean(), -dell, -rate])
+    coef, *_ = np.linalg.lstsq(X, left, rcond=None)
+    res = left - X @ coef
+    dof = max(len(left) - X.shape[1], 1)
+    err = np.sqrt(np.diag(np.linalg.pinv(X.T @ X)) * float(res @ res) / dof)
+    return SlowForce(float(coef[2]), float(err[2]), float(coef[3]), float(err[3]), int(whole.size),
+                     float(np.sqrt(np.mean(rate ** 2))), float(np.sqrt(np.mean(dell ** 2))),
+                     float(np.sqrt(np.mean((left - left.mean()) ** 2))))
 
 
 def fit_exit_force(result, params, ds: float, *, flare=None, skip: float = 2.0) -> ExitForceFit:

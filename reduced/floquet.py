@@ -34,7 +34,7 @@ from .engine import Engine, EngineState, OrbitStart, orbit_tip_state
 from .parameters import ParameterError, SystemParameters, check_positive
 
 __all__ = ["FloquetResult", "OrbitFold", "orbit_fold", "next_orbit", "periodic_orbit", "perturbed_orbit_state", "floquet_scan", "neimark_sacker", "neimark_sacker_status", "DampedRotation",
-           "StrobeModes", "fit_strobe_modes", "Ringdown", "ringdown"]
+           "StrobeModes", "fit_strobe_modes", "StrobeLine", "strobe_line", "Ringdown", "ringdown"]
 
 #: RK4 steps per period of the period map (the protocol runs use 100; 200 moves the multipliers by < 1e-5).
 FLOQUET_STEPS_PER_PERIOD = 200
@@ -404,6 +404,74 @@ def fit_strobe_modes(strobe, rotations: Sequence[float] = (0.15, 0.45), *, skip:
     modes = tuple(DampedRotation(float(q[2 + 4 * j]), float(q[3 + 4 * j]), float(q[1 + 4 * j]))
                   for j in range(len(rotations)))
     return StrobeModes(float(q[0]), modes, float(math.sqrt(2.0 * best.cost / len(s))), len(s))
+
+
+@dataclass(frozen=True)
+class StrobeLine:
+    """The dominant line of a stroboscopic sequence's late part, and its envelope over the whole run.
+
+    A ringdown's strobe either decays to the fixed point or keeps moving. What keeps moving is told apart by
+    this: a line at the modulation pair's rotation carrying most of the late power is that mode itself,
+    sustained (a torus of the strobe map, or a mode too weakly damped to have decayed); a broad spectrum is not one
+    mode; a line near rotation 0 is a slow drift of the fixed point.
+
+    Attributes
+    ----------
+    rotation : float
+        Rotation of the periodogram's peak over the tail [turns per period], in (0, 0.5].
+    line_fraction : float
+        Share of the tail's power (its mean and linear trend removed) within +-2/n_tail of the peak [-].
+    envelope : tuple of float
+        max - min of the strobe in consecutive windows of ``window`` periods, from the start [m].
+    window : int
+        Periods per envelope window.
+    n_tail : int
+        Samples in the tail.
+    """
+
+    rotation: float
+    line_fraction: float
+    envelope: tuple
+    window: int
+    n_tail: int
+
+    @property
+    def growth(self) -> float:
+        """Last window's envelope over the first's [-] (below 1: decaying; about 1 or above: sustained or growing)."""
+        return float(self.envelope[-1] / self.envelope[0]) if self.envelope[0] > 0 else math.inf
+
+
+def strobe_line(strobe, *, window: int = 14, tail: float = 0.5) -> StrobeLine:
+    """The dominant line of the last ``tail`` of ``strobe`` (a Hann-windowed, zero-padded periodogram of the
+    detrended tail, its peak refined by a parabola through the three highest bins) and the envelope of the whole
+    sequence in windows of ``window`` periods (:class:`StrobeLine`). Raises ParameterError for a window outside
+    [2, len / 2] or a tail of fewer than 32 samples."""
+    s = np.asarray(strobe, float)
+    if not (isinstance(window, (int, np.integer)) and 2 <= window <= len(s) // 2):
+        raise ParameterError(f"window = {window!r} periods must be an integer in [2, {len(s) // 2}] "
+                             f"(half the strobe's {len(s)} samples)")
+    if not (math.isfinite(tail) and 0.0 < tail <= 1.0):
+        raise ParameterError(f"tail = {tail!r} must lie in (0, 1] (the share of the strobe analysed)")
+    h = s[len(s) - int(round(tail * len(s))):]
+    if len(h) < 32:
+        raise ParameterError(f"strobe: {len(h)} samples in the tail; the line needs at least 32")
+    k = np.arange(len(h), dtype=float)
+    h = h - np.polyval(np.polyfit(k, h, 1), k)
+    n_fft = 16 * (1 << int(math.ceil(math.log2(len(h)))))
+    power = np.abs(np.fft.rfft(h * np.hanning(len(h)), n_fft)) ** 2
+    nu = np.fft.rfftfreq(n_fft)
+    power[0] = 0.0
+    j = int(np.argmax(power))
+    peak = nu[j]
+    if 0 < j < len(power) - 1:
+        a, b, c = np.log(power[j - 1:j + 2] + 1e-300)
+        if a - 2 * b + c < 0:
+            peak += 0.5 * (a - c) / (a - 2 * b + c) * (nu[1] - nu[0])
+    total = float(power.sum())
+    near = np.abs(nu - nu[j]) <= 2.0 / len(h)
+    env = tuple(float(s[i:i + window].max() - s[i:i + window].min()) for i in range(0, len(s) - window + 1, window))
+    return StrobeLine(float(min(max(peak, 0.0), 0.5)), float(power[near].sum() / total) if total > 0 else 0.0,
+                      env, int(window), int(len(h)))
 
 
 @dataclass(frozen=True)

@@ -317,3 +317,54 @@ def test_the_bending_rate_force_is_minus_c_theta_rate_times_the_gradient_of_sign
         rate = gx * z[2] + gy * z[3]
         fx, fy = dynamics._theta_rate_force(z, C, values, slopes, d_alpha)
         np.testing.assert_allclose([fx, fy], [-C * rate * gx, -C * rate * gy], rtol=1e-6, atol=1e-12 * C)
+
+
+def test_the_slow_band_regression_finds_a_lagged_force_and_none_where_the_exit_is_instantaneous():
+    """Positive control: a series whose residual holds -k dell - c d ell/dt of a slow (0.16 turns per period)
+    motion, under a fast 2f swing, a 2f force and noise, gives k and c back within 3 of its own errors, and those
+    errors are under 5 % of them. Null control: a reduced ringdown with an instantaneous exit drag (KNOWN) goes
+    through the fit and leaves no slow drag: |c| < 1e-3 N s/m, a fiftieth of the drag the fit removed
+    (measured -1.6e-4 +- 2.8e-4)."""
+    from reduced.detent import ExitForceSeries, exit_force_series, slow_force
+
+    f, n_per = 2.75, 400
+    t = np.arange(60 * n_per) / (f * n_per)
+    w, ws = 2 * np.pi * f, 2 * np.pi * 0.16 * f
+    slow, slow_rate = 5e-3 * np.cos(ws * t), -5e-3 * ws * np.sin(ws * t)
+    ell = 0.46 + 0.01 * np.cos(2 * w * t) + slow
+    rate = -0.02 * w * np.sin(2 * w * t) + slow_rate
+    k, c = 0.8, -0.012                                          # [N/m], [N s/m]: c < 0 feeds the slow motion
+    rng = np.random.default_rng(2)
+    left = -k * slow - c * slow_rate + 0.05 * np.sin(2 * w * t + 0.4) + 2e-4 * rng.standard_normal(t.size)
+    z = np.zeros_like(t)
+    s = ExitForceSeries(t=t, ell=ell, ell_dot=rate, theta_tip=z, configurational_force=z, residual=left, left=left,
+                        freq=f, ds=0.005)
+    r = slow_force(s)
+    assert r.periods == 59
+    assert abs(r.stiffness - k) < 3 * r.stiffness_error < 0.05 * k
+    assert abs(r.drag - c) < 3 * r.drag_error < 0.05 * abs(c)
+    null = slow_force(exit_force_series(_run(KNOWN), LIGHT, 0.005))
+    assert abs(null.drag) < 1e-3 and null.ell_rate_rms > 1e-3
+    with pytest.raises(ParameterError, match="whole periods"):
+        slow_force(ExitForceSeries(t=t[:10 * n_per], ell=ell[:10 * n_per], ell_dot=rate[:10 * n_per], theta_tip=z[:10 * n_per],
+                                   configurational_force=z[:10 * n_per], residual=left[:10 * n_per],
+                                   left=left[:10 * n_per], freq=f, ds=0.005))
+
+
+def test_the_cell_ripple_is_trace_free_and_trades_damping_between_the_pairs():
+    """The ripple is a force of the tip's position alone, so it leaves the trace of the tip equations (-2c/m)
+    and with it the product of the multipliers as Liouville's formula gives it for its own orbit. Measured
+    2.2e-5 apart, bound 1e-4: the monodromy's central differences err by h^2 times the ripple's curvature
+    ((2 pi / ds)^2; a step ten times smaller brings it to 1e-6), where the smooth drag's test holds 1e-6. The
+    ripple still moves the pairs: the modulation pair's modulus goes from 0.990 to 1.678 (the 1.5 % ripple at
+    psi = 0.7 rad makes the orbit unstable) while the product stays within 1e-3 of the plain orbit's (the
+    orbits' ell paths differ by the ripple's displacement): what one pair loses in damping the other gains."""
+    ripple = Detent(ds=0.005, psi=0.7, pp_table=(0.03,) * 4)
+    guess, r, run = _periodic_orbit_and_run(ripple)
+    m, B = LIGHT.mass, LIGHT.bending_stiffness
+    c = 2.0 * LIGHT.zeta * np.sqrt(3.0 * m * B / run.ell ** 3)
+    assert math.log(abs(np.prod(r.multipliers))) == pytest.approx(simpson(-2.0 * c / m, x=run.t), rel=1e-4)
+    plain = periodic_orbit(LIGHT, guess)
+    assert abs(np.prod(r.multipliers)) == pytest.approx(abs(np.prod(plain.multipliers)), rel=1e-3)
+    assert r.modulation()[0] > 1.5 and plain.modulation()[0] < 1.0
+    assert (r.modulation()[0] - plain.modulation()[0]) * (r.axial()[0] - plain.axial()[0]) < 0

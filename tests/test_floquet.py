@@ -9,8 +9,8 @@ from reduced.analysis import classify
 from reduced.dynamics import TipInitialState, simulate
 from reduced.engine import OrbitStart, ReducedEngine, orbit_tip_state
 from reduced.asymptotics import damped_fold_for
-from reduced.floquet import (DampedRotation, fit_strobe_modes, floquet_scan, neimark_sacker, neimark_sacker_status,
-                             orbit_fold, periodic_orbit, ringdown)
+from reduced.floquet import (DampedRotation, StrobeLine, fit_strobe_modes, floquet_scan, neimark_sacker,
+                             neimark_sacker_status, orbit_fold, periodic_orbit, ringdown, strobe_line)
 from reduced.parameters import ParameterError, get_preset
 from reduced.sweep import frequency_protocol
 
@@ -98,6 +98,28 @@ def test_the_strobe_fit_recovers_synthetic_modes_and_refuses_short_records():
     assert fit.center == pytest.approx(0.43, abs=1e-12)
     with pytest.raises(ParameterError, match="strobe"):
         fit_strobe_modes(s[:50], (0.15, 0.45))
+
+
+def test_the_strobe_line_tells_a_sustained_mode_from_noise_and_decay():
+    """A saturating rotation keeps its line (rotation to the periodogram's refined peak, most of the power in
+    it, envelope not decaying); white noise spreads its power; a decaying mode's envelope shrinks."""
+    k = np.arange(220)
+    rng = np.random.default_rng(0)
+    torus = 0.46 + 10e-3 * np.tanh(k / 60.0 + 0.2) * np.cos(2 * np.pi * 0.1606 * k + 0.3) + 2e-4 * rng.standard_normal(k.size)
+    line = strobe_line(torus)
+    assert isinstance(line, StrobeLine) and line.n_tail == 110
+    assert line.rotation == pytest.approx(0.1606, abs=1e-3)      # a tenth of the tail's bin 1/110 (parabola refinement)
+    assert line.line_fraction > 0.9                                # noise 2 % of the line's amplitude
+    assert line.growth > 2.0
+    noise = strobe_line(0.46 + 1e-3 * rng.standard_normal(k.size))
+    assert noise.line_fraction < 0.3     # the highest of ~55 bins with its neighbours: 0.12-0.25 over 20 seeds
+    decay = strobe_line(0.46 + 3e-3 * 0.97 ** k * np.cos(2 * np.pi * 0.14 * k))
+    assert decay.growth < 0.05                                     # 0.97^210 = 0.0017
+    assert decay.rotation == pytest.approx(0.14, abs=3e-3)
+    with pytest.raises(ParameterError, match="window"):
+        strobe_line(torus, window=200)
+    with pytest.raises(ParameterError, match="tail"):
+        strobe_line(torus[:40])
 
 
 def test_bad_ringdown_and_orbit_inputs_are_refused():

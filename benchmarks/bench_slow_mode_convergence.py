@@ -5,15 +5,16 @@ the chain's ringdowns from the reduced orbit kicked by 3 mm decay cleanly only a
 period, ``docs/crosscheck_default``); at 2.0, 2.5 and 2.75 Hz the fitted modulus is 0.999-1.012 with a poor fit
 (``bench_bending_rate``, section 3), while the reduced model's modulation pair stays inside the unit circle up
 to 3.2 Hz. Here the same ringdown (80 s, :func:`reduced.tasks.ringdown` through the cross-check's own task) at
-2.0 and 2.75 Hz with h halved (the contact time constant kept), and at 2.0-2.75 Hz with the exit's segments halved (2.5 mm,
-``fine_factor`` 4), beside the default's: the fitted modulus, the fit's rms, and how far ell still spreads at
+2.0 and 2.75 Hz with h halved (the contact time constant kept), at 2.0-2.75 Hz with the exit's segments halved (2.5 mm,
+``fine_factor`` 4) and at 2.25, 2.5 and 2.75 Hz with them quartered (1.25 mm, ``fine_factor`` 8), beside the default's: the fitted modulus, the fit's rms, and how far ell still spreads at
 the strobe (once per period) over the last quarter of the run, which a decaying ringdown shrinks to nothing and
 a torus keeps; and the 2.5 mm chain's at 2.25 and 2.5 Hz again with kicks of 1 and 6 mm, since a torus keeps
-the same late spread whatever the kick while a slow decay's scales with it. Beside them, the reduced models' modulation multipliers and Neimark-Sacker points: the paper's
+the same late spread whatever the kick while a slow decay's scales with it; what keeps the strobe moving
+(:func:`reduced.floquet.strobe_line`: a line at the modulation pair's rotation is that mode, sustained). Beside them, the reduced models' modulation multipliers and Neimark-Sacker points: the paper's
 exit, the flare, and the flare with the orbit fit's drag and the chain's remaining dissipation (as
 ``bench_bending_rate`` builds them, from its stores).
 
-Run: ``python benchmarks/bench_slow_mode_convergence.py [--jobs 2] [--report-only]`` (12 ringdowns, about 45
+Run: ``python benchmarks/bench_slow_mode_convergence.py [--jobs 2] [--report-only]`` (15 ringdowns, about 75
 minutes on 2 cores; the default numerics' are read from ``bench_bending_rate``'s store); output
 ``benchmarks/bench_slow_mode_convergence.txt``, store ``benchmarks/results/bench_slow_mode_convergence``.
 """
@@ -27,6 +28,7 @@ import numpy as np
 import bench_args
 from mjsim.crosscheck import CrosscheckConfig, light_tasks
 from reduced.execution import read_store, run_or_read
+from reduced.floquet import strobe_line
 
 HERE = Path(__file__).resolve().parent
 STORE = HERE / "results" / "bench_slow_mode_convergence"
@@ -34,7 +36,8 @@ DEFAULT_STORE = HERE / "results" / "bench_bending_rate"
 FREQS = (2.0, 2.25, 2.5, 2.6, 2.7, 2.75)
 #: (label, key prefix, CrosscheckConfig changes, frequencies [Hz]) of the numerics beside the default
 VARIANTS = (("h / 2", "h2", dict(timestep=2.5e-5), (2.0, 2.75)),
-            ("exit ds / 2", "ds2", dict(fine_factor=4), FREQS))
+            ("exit ds / 2", "ds2", dict(fine_factor=4), FREQS),
+            ("exit ds / 4", "ds4", dict(fine_factor=8), (2.25, 2.5, 2.75)))
 
 
 #: [Hz] and [m]: the 2.5 mm chain's ringdowns repeated with other kicks, so that a torus (the same late spread
@@ -87,7 +90,29 @@ def kick_lines(outs: dict) -> list:
     return lines + [""]
 
 
-def _default_rows(cfg: CrosscheckConfig) -> dict:
+def line_lines(chains: list, outs: dict) -> list:
+    """What keeps the strobe moving (reduced.floquet.strobe_line): the late half's dominant line against the
+    fitted and the reduced model's modulation rotations, its share of the late power, and the envelope's
+    first and last windows, for every ringdown with its strobe (the kicks' too)."""
+    runs = [(label, f, v) for label, _, by in chains for f, v in by.items() if v is not None and "strobe" in v]
+    runs += [(f"exit ds / 2, kick {dy * 1e3:g} mm", f, _done(outs, f"ds2-dy{dy * 1e3:g}mm-light-ringdown-mujoco-{f:.2f}"))
+             for f in KICK_FREQS for dy in KICKS]
+    lines = ["what keeps the strobe moving: the dominant line of its last half (turns per period) against the "
+             "fitted modulation rotation and the reduced model's; the line's share of the late power; the strobe's "
+             "max - min in its first and last 14-period windows",
+             "| numerics | f [Hz] | line | fitted | reduced | share | first window [mm] | last window [mm] | last / first |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for label, f, v in runs:
+        if v is None or "strobe" not in v:
+            continue
+        ln, r = strobe_line(v["strobe"]), v["row"]
+        lines.append(f"| {label} | {f:g} | {ln.rotation:.4f} | {r['modulation_rotation']:.4f} | "
+                     f"{r['reduced_modulation_rotation']:.4f} | {ln.line_fraction:.2f} | {ln.envelope[0] * 1e3:.1f} | "
+                     f"{ln.envelope[-1] * 1e3:.1f} | {ln.growth:.2f} |")
+    return lines + [""]
+
+
+def default_rows(cfg: CrosscheckConfig) -> dict:
     """The default numerics' ringdowns: 2.0 and 2.75 Hz from bench_bending_rate's store, 2.25 and 2.5 Hz from
     docs/crosscheck_default (rows without their strobe)."""
     default = {k: o.value for k, o in read_store(DEFAULT_STORE, [f"light-ringdown-mujoco-{f:.2f}" for f in FREQS]).items()
@@ -115,7 +140,7 @@ def main(argv=None) -> list:
     tasks = variant_tasks(cfg)
     outs = run_or_read(tasks, STORE, report_only=a.report_only, jobs=a.jobs, progress=True,
                        desc="chain ringdowns").outcomes
-    default = _default_rows(cfg)
+    default = default_rows(cfg)
     # each chain's ringdowns by frequency: (label, numerics, {f: value or None})
     chains = [("default", cfg.numerics(), {f: default.get(f"light-ringdown-mujoco-{f:.2f}") for f in FREQS})]
     chains += [(label, dataclasses.replace(cfg, **change).numerics(),
@@ -130,7 +155,7 @@ def main(argv=None) -> list:
         lines += [row(label, numerics, runs[f]) for label, numerics, runs in chains
                   if f in runs and (runs[f] is not None or label != "default")]
         lines.append("")
-    lines += kick_lines(outs) + reduced_lines(cfg, outs)
+    lines += kick_lines(outs) + line_lines(chains, outs) + reduced_lines(cfg, outs)
     for label, _, runs in chains:
         grow = [f"{f:g}" for f, v in runs.items() if v is not None and v["row"]["modulation_modulus"] >= 1.0]
         lines.append(f"the chain ({label}): fitted |mu| >= 1 at "

@@ -315,7 +315,9 @@ class CrosscheckConfig:
         if self.fine_band is None:
             return f"N = {self.n_segments} (ds = {L / self.n_segments * 1e3:.1f} mm), h = {self.timestep:g} s"
         lo, hi = self.fine_band
-        return (f"graded chain: ds = {self.exit_ds() * 1e3:.1f} mm where the rod passes the exit while "
+        exit_mm = f"{self.exit_ds() * 1e3:.2f}"
+        exit_mm = exit_mm[:-1] if exit_mm.endswith("0") else exit_mm    # 5.0, 2.5, 1.25
+        return (f"graded chain: ds = {exit_mm} mm where the rod passes the exit while "
                 f"{lo:g} m < ℓ < {hi:g} m, {L / self.n_segments * 1e3:.1f} mm elsewhere (grid N = "
                 f"{self.n_segments}), h = {self.timestep:g} s")
 

@@ -43,6 +43,10 @@ a stand-in for what a chain's exit does at frequencies far above the orbit's (co
 vibration: the part of the measured exit force that :func:`fit_exit_force` leaves). :func:`broadband`
 makes equal-amplitude tones with random phases over a band, of a given rms. It is deterministic in t,
 so the RK4 integration stays smooth; the step must resolve the highest tone.
+
+What a fit's force law in the tip's position and rate misses on the slow (modulation) time scale, a force that
+lags the motion, stays in its residual; :func:`slow_force` averages that residual over each drive period and
+regresses it on the period-mean length and its rate.
 """
 from __future__ import annotations
 

@@ -20,6 +20,9 @@ Two routes to the multipliers:
   ``dy``, record ell once per period and fit damped rotations to the stroboscopic sequence
   (:func:`fit_strobe_modes`). On the reduced model this reproduces :func:`periodic_orbit` (tested), so
   it measures the same quantity on the MuJoCo chain, whose state has no 4-vector to differentiate.
+
+Where a ringdown does not decay, :func:`strobe_line` says what keeps it moving: the dominant line of the
+strobe's late part (at the modulation pair's rotation: that mode, sustained) and its envelope.
 """
 from __future__ import annotations
 

@@ -275,6 +275,7 @@ def test_the_default_numerics_are_the_converged_ones_and_quick_keeps_the_coarse_
     lo, hi = CONVERGED_FINE_BAND
     assert lo <= 0.30 and hi >= 0.72        # the light rod's ell near its upper and its lower edge
     assert "ds = 5.0 mm where the rod passes the exit" in cfg.numerics()
+    assert "ds = 1.25 mm where" in CrosscheckConfig(fine_factor=8).numerics()    # not rounded to 1.2
     q = CrosscheckConfig.quick_config()
     assert q.fine_band is None and q.timestep == 1e-4 and q.exit_ds() == pytest.approx(0.01)
     assert q.mujoco().settings is None and "fine_band" not in q.to_dict() and "fine_factor" not in q.to_dict()

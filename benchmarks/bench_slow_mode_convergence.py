@@ -14,8 +14,8 @@ the same late spread whatever the kick while a slow decay's scales with it; what
 exit, the flare, and the flare with the orbit fit's drag and the chain's remaining dissipation (as
 ``bench_bending_rate`` builds them, from its stores).
 
-Run: ``python benchmarks/bench_slow_mode_convergence.py [--jobs 2] [--report-only]`` (15 ringdowns, about 75
-minutes on 2 cores; the default numerics' are read from ``bench_bending_rate``'s store); output
+Run: ``python benchmarks/bench_slow_mode_convergence.py [--jobs 2] [--report-only]`` (15 ringdowns, about 100
+minutes on 2 cores, the three 1.25 mm ones 31-43 minutes each; the default numerics' are read from ``bench_bending_rate``'s store); output
 ``benchmarks/bench_slow_mode_convergence.txt``, store ``benchmarks/results/bench_slow_mode_convergence``.
 """
 import dataclasses

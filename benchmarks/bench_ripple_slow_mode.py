@@ -39,11 +39,11 @@ from pathlib import Path
 import numpy as np
 
 import bench_args
-from bench_slow_mode_convergence import default_rows
+from bench_slow_mode_convergence import default_rows, late_spread, stored_value
 from mjsim.crosscheck import CrosscheckConfig, light_tasks
 from reduced.detent import ExitForceFit
 from reduced.engine import OrbitStart, ReducedEngine
-from reduced.execution import Task, read_store, run_or_read
+from reduced.execution import Task, read_store
 from reduced.floquet import floquet_scan, neimark_sacker_status, strobe_line
 from reduced.sweep import frequency_grid
 
@@ -100,17 +100,6 @@ def reduced_tasks(cfg: CrosscheckConfig, label: str, fit: ExitForceFit) -> list:
     return out
 
 
-def late_spread(strobe) -> float:
-    """max - min of the strobe over its last quarter [m]."""
-    s = np.asarray(strobe)[3 * len(strobe) // 4:]
-    return float(s.max() - s.min())
-
-
-def _value(outs: dict, key: str):
-    o = outs.get(key)
-    return o.value if o is not None and o.status == "done" else None
-
-
 def _cells(v) -> str:
     """|mu| / rotation / line / late spread of one ringdown value."""
     if v is None:
@@ -129,27 +118,26 @@ def main(argv=None) -> list:
     a = bench_args.parse(argv, __doc__)
     cfg = CrosscheckConfig()
     wall = time.perf_counter()
-    fit_outs = run_or_read(chain_fit_tasks(cfg), STORE, report_only=a.report_only, jobs=a.jobs, progress=True,
-                           desc="chain exit fits").outcomes
+    fit_outs = bench_args.outcomes(chain_fit_tasks(cfg), STORE, a, "chain exit fits")
     fits = {}
     for label, _, prefix, store, _ in CHAINS:
         outs = fit_outs if store == STORE else read_store(store, [FIT_KEY])
-        v = _value(outs, prefix + FIT_KEY if store == STORE else FIT_KEY)
+        v = stored_value(outs, prefix + FIT_KEY if store == STORE else FIT_KEY)
         if v is not None and v.get("fit") is not None:
             fits[label] = ExitForceFit.from_dict(v["fit"])
     tasks = [t for label, fit in fits.items() for t in reduced_tasks(cfg, label, fit)]
-    outs = run_or_read(tasks, STORE, report_only=a.report_only, jobs=a.jobs, progress=True,
-                       desc="reduced ringdowns").outcomes
+    outs = bench_args.outcomes(tasks, STORE, a, "reduced ringdowns")
     lines = [f"light rod, u_amp = {cfg.u_amp * 1e3:g} mm; chains at the cross-check's defaults but for the segments "
-             "where the rod passes the exit; the reduced model with the flare and a chain's fitted exit (2.25 Hz, "
-             f"30 s from the ringdown's start); ringdowns of {cfg.ringdown_seconds:g} s from the reduced orbit with "
-             "y_tip + 3 mm", "",
+             "where the rod passes the exit; the reduced model with the flare and a chain's fitted exit "
+             f"({cfg.exit_fit_freq:g} Hz, {cfg.exit_fit_seconds:g} s from the ringdown's start); ringdowns of "
+             f"{cfg.ringdown_seconds:g} s from the reduced orbit with y_tip + 3 mm", "",
              "1. the chains' exit fits: ripple amplitude / M^2/(2B) by quartile of |theta_L|, its phase psi, drag",
              "| chain | ripple by quartile | psi [rad] | drag [N s/m] | residual rms [N] | reduced steps per period |",
              "|---|---|---|---|---|---|"]
     for label, fit in fits.items():
         lines.append(f"| {label} | {', '.join(f'{x:.4f}' for x in fit.amplitude)} | {fit.psi:+.3f} | "
-                     f"{fit.drag:.4f} {fit.drag_theta2:+.3f} theta^2 | {fit.residual_rms:.4f} | {_steps(fit.ds)} |")
+                     f"{fit.drag:.4f} ± {fit.drag_error:.4f} {fit.drag_theta2:+.3f} ± {fit.drag_theta2_error:.3f} "
+                     f"theta^2 | {fit.residual_rms:.4f} | {_steps(fit.ds)} |")
     missing = [label for label, *_ in CHAINS if label not in fits]
     if missing:
         lines.append(f"(no fit yet for {', '.join(missing)}: run without --report-only)")
@@ -160,7 +148,7 @@ def main(argv=None) -> list:
               "Floquet |mu| with ripple | no ripple: |mu| | rotation | line | spread |",
               "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     p = cfg.light_params()
-    for label, factor, prefix, _, ring_store in CHAINS:
+    for label, _, prefix, _, ring_store in CHAINS:
         if label not in fits:
             continue
         fit = fits[label]
@@ -175,8 +163,16 @@ def main(argv=None) -> list:
         for f in FREQS:
             fl = scan.get(round(f, 4))
             lines.append(f"| {label} | {f:g} | {_cells(chain.get(f'{prefix}light-ringdown-mujoco-{f:.2f}'))} | "
-                         f"{_cells(_value(outs, f'red-{tag}-ripple-{f:.2f}'))} | "
-                         f"{'no orbit' if fl is None else f'{fl:.4f}'} | {_cells(_value(outs, f'red-{tag}-drag-{f:.2f}'))} |")
+                         f"{_cells(stored_value(outs, f'red-{tag}-ripple-{f:.2f}'))} | "
+                         f"{'no orbit' if fl is None else f'{fl:.4f}'} | {_cells(stored_value(outs, f'red-{tag}-drag-{f:.2f}'))} |")
+    fine = frequency_grid(2.0, 2.8, 0.05)
+    for label, fit in fits.items():
+        scan = floquet_scan(p.replace(freq=fine[0]), fine, detent=fit.detent(scale=1.0), flare=cfg.flare(),
+                            steps_per_period=_steps(fit.ds))
+        lines.append(f"{label}: Floquet modulation |mu| with the ripple on a 0.05 Hz grid: "
+                     + ", ".join(f"{r.freq:g} Hz {r.modulation()[0]:.4f}" for r in scan)
+                     + ("" if len(scan) == len(fine) else f" (scan ended after {scan[-1].freq:g} Hz)" if scan else
+                        " (no orbit)"))
     lines += ["", f"3. the kick, {KICK_SECONDS:g} s, reduced model with the chain's ripple: late spread [mm] "
               "(line [turns/period])",
               "| chain | f [Hz] | " + " | ".join(f"{dy * 1e3:g} mm" for dy in KICKS) + " |",
@@ -186,7 +182,7 @@ def main(argv=None) -> list:
         for f in KICK_FREQS:
             cells = []
             for dy in KICKS:
-                v = _value(outs, f"red-{tag}-ripple-kick{dy * 1e3:g}-{f:.2f}")
+                v = stored_value(outs, f"red-{tag}-ripple-kick{dy * 1e3:g}-{f:.2f}")
                 cells.append("not run" if v is None else v["row"]["outcome"] if "strobe" not in v else
                              f"{late_spread(v['strobe']) * 1e3:.1f} ({strobe_line(v['strobe']).rotation:.4f})")
             lines.append(f"| {label} | {f:g} | " + " | ".join(cells) + " |")
@@ -199,7 +195,7 @@ def main(argv=None) -> list:
         for f in FREQS:
             vals = []
             for k in range(PHASES):
-                v = _value(outs, f"red-{tag}-{'ripple' if k == 0 else f'psi{k}'}-{f:.2f}")
+                v = stored_value(outs, f"red-{tag}-{'ripple' if k == 0 else f'psi{k}'}-{f:.2f}")
                 if v is not None and "strobe" in v:
                     vals.append(late_spread(v["strobe"]) * 1e3)
             cells.append("-" if not vals else f"{np.median(vals):.1f} ({min(vals):.1f}-{max(vals):.1f}), "
@@ -218,7 +214,7 @@ def main(argv=None) -> list:
                                                      flare=cfg.flare()), grid)
         cells = []
         for name in ("drag", "ripple", "ripple100"):
-            v = _value(outs, f"red-{tag}-{name}-protocol-up")
+            v = stored_value(outs, f"red-{tag}-{name}-protocol-up")
             cells.append("not run" if v is None else f"{v['row']['freq_critical']} ({v['row']['outcome']})")
         lines.append(f"| {label} | {fit.drag:.4f} {fit.drag_theta2:+.3f} theta^2 | "
                      f"{how if ns is None else f'{ns:.3f}'} | {cells[0]} | {cells[1]} | {cells[2]} |")
@@ -240,8 +236,8 @@ def figure(cfg: CrosscheckConfig, outs: dict, path: Path) -> None:
     fig, axes = plt.subplots(len(freqs), 1, figsize=(8, 3.2 * len(freqs)), sharex=True, squeeze=False)
     for ax, f in zip(axes[:, 0], freqs):
         for v, name, style in ((chain[f"light-ringdown-mujoco-{f:.2f}"], "chain, 5 mm", "k-"),
-                               (_value(outs, f"red-5mm-ripple-{f:.2f}"), "reduced + the chain's ripple and drag", "C3-"),
-                               (_value(outs, f"red-5mm-drag-{f:.2f}"), "reduced + the chain's drag", "C0--")):
+                               (stored_value(outs, f"red-5mm-ripple-{f:.2f}"), "reduced + the chain's ripple and drag", "C3-"),
+                               (stored_value(outs, f"red-5mm-drag-{f:.2f}"), "reduced + the chain's drag", "C0--")):
             if v is not None and "strobe" in v:
                 ax.plot(np.arange(len(v["strobe"])), np.asarray(v["strobe"]) * 1e3, style, lw=1.0, label=name)
         ax.set_ylabel("ℓ at the strobe [mm]")

@@ -31,7 +31,7 @@ import numpy as np
 import bench_args
 from mjsim.crosscheck import EXIT_FIT_SAMPLES, EXIT_FIT_SKIP, CrosscheckConfig
 from reduced.engine import ReducedEngine
-from reduced.execution import Task, run_or_read
+from reduced.execution import Task
 
 HERE = Path(__file__).resolve().parent
 STORE = HERE / "results" / "bench_slow_force"
@@ -87,11 +87,10 @@ def main(argv=None) -> list:
     cfg = CrosscheckConfig()
     wall = time.perf_counter()
     runs = tasks(cfg)
-    outs = run_or_read([t for _, t in runs], STORE, report_only=a.report_only, jobs=a.jobs, progress=True,
-                       desc="slow force").outcomes
+    outs = bench_args.outcomes([t for _, t in runs], STORE, a, "slow force")
     lines = [f"light rod, u_amp = {cfg.u_amp * 1e3:g} mm, {cfg.numerics()} (and the exit's segments halved); "
              f"{SECONDS:g} s from the reduced orbit "
-             f"with y_tip + {DY * 1e3:g} mm, 400 samples per period; the exit fit on each run's own trajectory "
+             f"with y_tip + {DY * 1e3:g} mm, {EXIT_FIT_SAMPLES} samples per period; the exit fit on each run's own trajectory "
              "(with the flare), then the per-period means of what it leaves regressed on the period-mean ell and "
              "its rate (reduced.detent.slow_force; errors: least squares with independent periods)",
              "",

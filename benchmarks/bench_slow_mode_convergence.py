@@ -27,7 +27,7 @@ import numpy as np
 
 import bench_args
 from mjsim.crosscheck import CrosscheckConfig, light_tasks
-from reduced.execution import read_store, run_or_read
+from reduced.execution import read_store
 from reduced.floquet import strobe_line
 
 HERE = Path(__file__).resolve().parent
@@ -60,18 +60,21 @@ def variant_tasks(cfg: CrosscheckConfig) -> list:
     return out
 
 
-def _done(outs: dict, key: str):
+def stored_value(outs: dict, key: str):
     """The stored value of task ``key`` if it finished, else None."""
     o = outs.get(key)
     return o.value if o is not None and o.status == "done" else None
 
 
-def _spread(value) -> float:
-    """max - min of ell at the strobe over the last quarter of a ringdown [m] (NaN for a row without its strobe)."""
-    if "strobe" not in value:
-        return float("nan")
-    tail = np.asarray(value["strobe"])[3 * len(value["strobe"]) // 4:]
+def late_spread(strobe) -> float:
+    """max - min of a strobe over its last quarter [m]."""
+    tail = np.asarray(strobe)[3 * len(strobe) // 4:]
     return float(tail.max() - tail.min())
+
+
+def _spread(value) -> float:
+    """:func:`late_spread` of a ringdown's stored strobe [m] (NaN for a row without its strobe)."""
+    return late_spread(value["strobe"]) if "strobe" in value else float("nan")
 
 
 def kick_lines(outs: dict) -> list:
@@ -82,7 +85,7 @@ def kick_lines(outs: dict) -> list:
     for f in KICK_FREQS:
         cells = []
         for dy in kicks:
-            v = _done(outs, f"ds2-light-ringdown-mujoco-{f:.2f}" if dy == 3e-3 else
+            v = stored_value(outs, f"ds2-light-ringdown-mujoco-{f:.2f}" if dy == 3e-3 else
                       f"ds2-dy{dy * 1e3:g}mm-light-ringdown-mujoco-{f:.2f}")
             cells.append("not run" if v is None else
                          f"{_spread(v) * 1e3:.2f} ({v['row']['modulation_modulus']:.5f}, {v['row']['outcome']})")
@@ -95,7 +98,7 @@ def line_lines(chains: list, outs: dict) -> list:
     fitted and the reduced model's modulation rotations, its share of the late power, and the envelope's
     first and last windows, for every ringdown with its strobe (the kicks' too)."""
     runs = [(label, f, v) for label, _, by in chains for f, v in by.items() if v is not None and "strobe" in v]
-    runs += [(f"exit ds / 2, kick {dy * 1e3:g} mm", f, _done(outs, f"ds2-dy{dy * 1e3:g}mm-light-ringdown-mujoco-{f:.2f}"))
+    runs += [(f"exit ds / 2, kick {dy * 1e3:g} mm", f, stored_value(outs, f"ds2-dy{dy * 1e3:g}mm-light-ringdown-mujoco-{f:.2f}"))
              for f in KICK_FREQS for dy in KICKS]
     lines = ["what keeps the strobe moving: the dominant line of its last half (turns per period) against the "
              "fitted modulation rotation and the reduced model's; the line's share of the late power; the strobe's "
@@ -138,13 +141,12 @@ def main(argv=None) -> list:
     cfg = CrosscheckConfig()
     wall = time.perf_counter()
     tasks = variant_tasks(cfg)
-    outs = run_or_read(tasks, STORE, report_only=a.report_only, jobs=a.jobs, progress=True,
-                       desc="chain ringdowns").outcomes
+    outs = bench_args.outcomes(tasks, STORE, a, "chain ringdowns")
     default = default_rows(cfg)
     # each chain's ringdowns by frequency: (label, numerics, {f: value or None})
     chains = [("default", cfg.numerics(), {f: default.get(f"light-ringdown-mujoco-{f:.2f}") for f in FREQS})]
     chains += [(label, dataclasses.replace(cfg, **change).numerics(),
-                {f: _done(outs, f"{prefix}-light-ringdown-mujoco-{f:.2f}") for f in freqs})
+                {f: stored_value(outs, f"{prefix}-light-ringdown-mujoco-{f:.2f}") for f in freqs})
                for label, prefix, change, freqs in VARIANTS]
     lines = [f"light rod, u_amp = {cfg.u_amp * 1e3:g} mm; ringdowns of {cfg.ringdown_seconds:g} s from the reduced orbit "
              "with y_tip + 3 mm; |mu| the fitted modulation modulus per drive period (1 - |mu|: decay per period); "

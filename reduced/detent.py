@@ -392,9 +392,11 @@ class SlowForce:
 
     The fit's force law is a function of the tip's instantaneous position and rate, so a force that lags the
     motion on the slow (modulation) time scale is left in its residual. Averaging over each period keeps the
-    slow band; the regression <left>_n = a + b n - stiffness dell_n - drag <d ell/dt>_n gives that force's parts
-    in phase with the period-mean length (a stiffness) and with its rate (a drag; negative: it feeds the slow
-    motion). The errors are least squares' with independent periods, a lower bound where the residual is
+    slow band; the regression <left>_n = a + b n - stiffness dell_n - drag <d ell/dt>_n (dell_n the period mean of
+    the fit's ell, with the flare where it has one, about its mean; d ell/dt the sharp exit's sliding rate, the
+    drag's own) gives that force's parts in phase with the period-mean length (a stiffness) and with its rate (a
+    drag beyond the fit's instantaneous one; negative: it feeds the slow motion). Periods are whole periods of
+    the samples from the series' first (sample means, the samples being evenly spaced). The errors are least squares' with independent periods, a lower bound where the residual is
     correlated from period to period.
 
     Attributes

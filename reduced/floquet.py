@@ -445,10 +445,10 @@ class StrobeLine:
 
 
 def strobe_line(strobe, *, window: int = 14, tail: float = 0.5) -> StrobeLine:
-    """The dominant line of the last ``tail`` of ``strobe`` (a Hann-windowed, zero-padded periodogram of the
-    detrended tail, its peak refined by a parabola through the three highest bins) and the envelope of the whole
-    sequence in windows of ``window`` periods (:class:`StrobeLine`). Raises ParameterError for a window outside
-    [2, len / 2] or a tail of fewer than 32 samples."""
+    """The dominant line of the last ``tail`` of ``strobe`` (a Hann-windowed periodogram of the detrended tail,
+    zero-padded 16-fold, its peak refined by a parabola through the log power at the peak and its two neighbours)
+    and the envelope of the whole sequence in windows of ``window`` periods (:class:`StrobeLine`). Raises
+    ParameterError for a window outside [2, len / 2], a tail of fewer than 32 samples or a constant strobe."""
     s = np.asarray(strobe, float)
     if not (isinstance(window, (int, np.integer)) and 2 <= window <= len(s) // 2):
         raise ParameterError(f"window = {window!r} periods must be an integer in [2, {len(s) // 2}] "
@@ -464,6 +464,8 @@ def strobe_line(strobe, *, window: int = 14, tail: float = 0.5) -> StrobeLine:
     power = np.abs(np.fft.rfft(h * np.hanning(len(h)), n_fft)) ** 2
     nu = np.fft.rfftfreq(n_fft)
     power[0] = 0.0
+    if not np.any(power > 0.0) or np.ptp(s) == 0.0:
+        raise ParameterError("strobe: constant (no line to find)")
     j = int(np.argmax(power))
     peak = nu[j]
     if 0 < j < len(power) - 1:
@@ -473,7 +475,7 @@ def strobe_line(strobe, *, window: int = 14, tail: float = 0.5) -> StrobeLine:
     total = float(power.sum())
     near = np.abs(nu - nu[j]) <= 2.0 / len(h)
     env = tuple(float(s[i:i + window].max() - s[i:i + window].min()) for i in range(0, len(s) - window + 1, window))
-    return StrobeLine(float(min(max(peak, 0.0), 0.5)), float(power[near].sum() / total) if total > 0 else 0.0,
+    return StrobeLine(float(min(max(peak, 0.0), 0.5)), float(power[near].sum() / total),
                       env, int(window), int(len(h)))
 
 

@@ -321,7 +321,7 @@ def test_the_bending_rate_force_is_minus_c_theta_rate_times_the_gradient_of_sign
 
 def test_the_slow_band_regression_finds_a_lagged_force_and_none_where_the_exit_is_instantaneous():
     """Positive control: a series whose residual holds -k dell - c d ell/dt of a slow (0.16 turns per period)
-    motion, under a fast 2f swing, a 2f force and noise, gives k and c back within 3 of its own errors, and those
+    motion, under the orbit's f and 2f swings, f and 2f forces and noise (only whole periods average them out), gives k and c back within 3 of its own errors, and those
     errors are under 5 % of them. Null control: a reduced ringdown with an instantaneous exit drag (KNOWN) goes
     through the fit and leaves no slow drag: |c| < 1e-3 N s/m, a fiftieth of the drag the fit removed
     (measured -1.6e-4 +- 2.8e-4)."""
@@ -331,11 +331,12 @@ def test_the_slow_band_regression_finds_a_lagged_force_and_none_where_the_exit_i
     t = np.arange(60 * n_per) / (f * n_per)
     w, ws = 2 * np.pi * f, 2 * np.pi * 0.16 * f
     slow, slow_rate = 5e-3 * np.cos(ws * t), -5e-3 * ws * np.sin(ws * t)
-    ell = 0.46 + 0.01 * np.cos(2 * w * t) + slow
-    rate = -0.02 * w * np.sin(2 * w * t) + slow_rate
+    ell = 0.46 + 0.01 * np.cos(2 * w * t) + 0.004 * np.cos(w * t) + slow      # the orbit's f and 2f swings
+    rate = -0.02 * w * np.sin(2 * w * t) - 0.004 * w * np.sin(w * t) + slow_rate
     k, c = 0.8, -0.012                                          # [N/m], [N s/m]: c < 0 feeds the slow motion
     rng = np.random.default_rng(2)
-    left = -k * slow - c * slow_rate + 0.05 * np.sin(2 * w * t + 0.4) + 2e-4 * rng.standard_normal(t.size)
+    left = (-k * slow - c * slow_rate + 0.05 * np.sin(2 * w * t + 0.4) + 0.03 * np.sin(w * t + 1.1)
+            + 2e-4 * rng.standard_normal(t.size))
     z = np.zeros_like(t)
     s = ExitForceSeries(t=t, ell=ell, ell_dot=rate, theta_tip=z, configurational_force=z, residual=left, left=left,
                         freq=f, ds=0.005)

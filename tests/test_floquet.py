@@ -105,10 +105,11 @@ def test_the_strobe_line_tells_a_sustained_mode_from_noise_and_decay():
     it, envelope not decaying); white noise spreads its power; a decaying mode's envelope shrinks."""
     k = np.arange(220)
     rng = np.random.default_rng(0)
-    torus = 0.46 + 10e-3 * np.tanh(k / 60.0 + 0.2) * np.cos(2 * np.pi * 0.1606 * k + 0.3) + 2e-4 * rng.standard_normal(k.size)
+    nu = 0.16083                    # 0.38 of a bin off the periodogram's grid (2048 points): the nearest bin is 1.9e-4 off
+    torus = 0.46 + 10e-3 * np.tanh(k / 60.0 + 0.2) * np.cos(2 * np.pi * nu * k + 0.3) + 2e-4 * rng.standard_normal(k.size)
     line = strobe_line(torus)
     assert isinstance(line, StrobeLine) and line.n_tail == 110
-    assert line.rotation == pytest.approx(0.1606, abs=1e-3)      # a tenth of the tail's bin 1/110 (parabola refinement)
+    assert line.rotation == pytest.approx(nu, abs=5e-5)     # the peak's refinement: 1.4e-5 measured, 1.9e-4 without it
     assert line.line_fraction > 0.9                                # noise 2 % of the line's amplitude
     assert line.growth > 2.0
     noise = strobe_line(0.46 + 1e-3 * rng.standard_normal(k.size))
@@ -120,6 +121,8 @@ def test_the_strobe_line_tells_a_sustained_mode_from_noise_and_decay():
         strobe_line(torus, window=200)
     with pytest.raises(ParameterError, match="tail"):
         strobe_line(torus[:40])
+    with pytest.raises(ParameterError, match="constant"):
+        strobe_line(np.full(220, 0.46))
 
 
 def test_bad_ringdown_and_orbit_inputs_are_refused():

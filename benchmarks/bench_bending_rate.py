@@ -183,8 +183,6 @@ def report(cfg: CrosscheckConfig, shakes: dict, od_values: dict, fit_value, jobs
     s_bal = max(t3["orbit_contacts"] - t3["bending"], 0.0) / t3["sliding"]
     lines.append(f"the share of the fit's sliding that the 3.0 Hz contacts leave beside C <theta_L'^2>: {s_bal:.2f}")
 
-    zeta_add = lambda direction, s, c: edge_zeta_add(cfg, terms, direction, s, c)
-
     models = [("fit's drag, bending rate as tip damping", 1.0, 0.0),
               ("fit's drag + C theta_L'^2", 1.0, C),
               (f"fit's drag x {s_bal:.2f} + C theta_L'^2", s_bal, C)]
@@ -199,7 +197,7 @@ def report(cfg: CrosscheckConfig, shakes: dict, od_values: dict, fit_value, jobs
               "| model | zeta_add | " + " | ".join(f"{f:g} Hz" for f in freqs) + " |", "|---|---|" + "---|" * len(freqs)]
     for name, s, c in models:
         det = Detent(scale=0.0, drag=s * max(fit.drag, 0.0), drag_theta2=s * fit.drag_theta2, theta_rate_damping=c)
-        z = zeta_add("up", s, c)
+        z = edge_zeta_add(cfg, terms, "up", s, c)
         res = {r.freq: r for r in floquet_scan(p.replace(zeta=cfg.zeta + z, freq=freqs[0]), freqs, detent=det,
                                                flare=cfg.flare())}
         lines.append(f"| {name} | {z:.6f} | " + " | ".join(
@@ -211,7 +209,7 @@ def report(cfg: CrosscheckConfig, shakes: dict, od_values: dict, fit_value, jobs
     runs, meta = [], []
     for name, s, c in models:
         for direction in ("up", "down"):
-            z = zeta_add(direction, s, c)
+            z = edge_zeta_add(cfg, terms, direction, s, c)
             runs.append((dataclasses.replace(cfg, zeta=cfg.zeta + z), fit, DragLaw(s * fit.drag, s * fit.drag_theta2),
                          name, (direction,), c))
             meta.append((name, direction, z))

@@ -396,8 +396,8 @@ class SlowForce:
     the fit's ell, with the flare where it has one, about its mean; d ell/dt the sharp exit's sliding rate, the
     drag's own) gives that force's parts in phase with the period-mean length (a stiffness) and with its rate (a
     drag beyond the fit's instantaneous one; negative: it feeds the slow motion). Periods are whole periods of
-    the samples from the series' first (sample means, the samples being evenly spaced). The errors are least squares' with independent periods, a lower bound where the residual is
-    correlated from period to period.
+    the samples from the series' first (sample means, the samples being evenly spaced). The errors are least
+    squares' with independent periods, a lower bound where the residual is correlated from period to period.
 
     Attributes
     ----------

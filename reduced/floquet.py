@@ -464,8 +464,8 @@ def strobe_line(strobe, *, window: int = 14, tail: float = 0.5) -> StrobeLine:
     power = np.abs(np.fft.rfft(h * np.hanning(len(h)), n_fft)) ** 2
     nu = np.fft.rfftfreq(n_fft)
     power[0] = 0.0
-    if not np.any(power > 0.0) or np.ptp(s) == 0.0:
-        raise ParameterError("strobe: constant (no line to find)")
+    if np.ptp(h) <= 1e-12 * max(float(np.abs(s).max()), 1e-300):      # rounding of the detrend only
+        raise ParameterError("strobe: its tail is constant beyond a linear trend (no line to find)")
     j = int(np.argmax(power))
     peak = nu[j]
     if 0 < j < len(power) - 1:

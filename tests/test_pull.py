@@ -192,6 +192,6 @@ def test_a_bending_shake_with_a_slide_follows_it_and_the_slide_adds_dissipation(
     assert slid.ell_rate_rms == pytest.approx(0.004 * 4.0 * math.pi / math.sqrt(2.0), rel=0.03)
     assert slid.contact_power > 1.2 * alone.contact_power
     assert len(slid.theta_tip) == len(slid.ell_rate) == len(slid.t) > 100
-    assert slid.t[0] >= 2.0                                      # the ramp's two cycles are left out
+    assert slid.t[0] >= 2.0 and slid.t[-1] <= 5.0 + 1e-9          # the ramp's two cycles are left out
     with pytest.raises(ParameterError, match="slide_amplitude"):
         exit_bending_shake(LIGHT, COARSE, 0.44, 5.0, 1.0, slide_amplitude=0.2)

@@ -431,10 +431,11 @@ def continuation_task(params: SystemParameters, engine: MujocoEngine, start: Mas
 # ---------------------------------------------------------------------------------------------------
 
 def pull_task(params: SystemParameters, settings: ModelSettings, ell: float, tip_force: float, speed: float,
-              cells: int, settle_time: float) -> dict:
+              cells: int, settle_time: float, profile: bool = False) -> dict:
     """The chain's sliding drag at ``ell`` under the tip load ``tip_force`` (:func:`mjsim.pull.exit_pull_through`)."""
     from .pull import exit_pull_through
-    return exit_pull_through(params, settings, ell, tip_force, speed, cells=cells, settle_time=settle_time).to_dict()
+    return exit_pull_through(params, settings, ell, tip_force, speed, cells=cells, settle_time=settle_time,
+                             profile=profile).to_dict()
 
 
 def pulled_drags(cfg: CrosscheckConfig, outcomes: dict) -> dict:

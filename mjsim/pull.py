@@ -41,10 +41,10 @@ from reduced.detent import Detent
 from reduced.parameters import ParameterError, SystemParameters, check_positive
 from .builder import ModelSettings, build_model, segment_lengths
 from .root import root_for
-from .simulation import ContactLedger, Simulation
+from .simulation import GUIDE_KINDS, ContactLedger, Simulation
 
 __all__ = ["PullThrough", "AxialShake", "BendingShake", "DragLaw", "DragTable", "exit_pull_through", "exit_shake",
-           "exit_bending_shake", "exit_ds_at"]
+           "exit_bending_shake", "exit_ds_at", "cell_ripple", "PROFILE_EDGES"]
 
 #: Lateral damping ratio of the tip while the bent rod settles before a pull (switched off for the pull).
 SETTLE_ZETA = 0.5
@@ -52,6 +52,10 @@ SETTLE_ZETA = 0.5
 PRE_ROLL_TIME = 0.15
 #: Drive cycles over which a shake's amplitude rises as a raised cosine before the measured cycles.
 SHAKE_RAMP_CYCLES = 2
+#: Edges of the contact heights above the exit [m] over which a pull resolves what the contacts dissipate
+#: (``PullThrough.profile_drag``): 1 mm bins from 20 mm inside the walls to the flare's default top; contacts
+#: outside fall in the end bins.
+PROFILE_EDGES = np.round(np.arange(-0.020, 0.0505, 0.001), 6)
 #: Time over which the prescribed speed rises from 0 to v as a raised cosine [s]: about one period of the tip's
 #: lateral mode (2.5 Hz at ell = 0.44 m), so that the start hardly rings it.
 RAMP_TIME = 0.4
@@ -101,6 +105,16 @@ class PullThrough:
         than by force.
     speed_error : float
         Largest relative deviation of the measured d ell/dt from the prescribed speed in the window [-].
+    profile_drag : tuple of float
+        What the contacts dissipate over the window (``contact_drag``, their work less the change of the
+        energy stored in their penetration) by the contact's height above the exit in the bins of
+        PROFILE_EDGES, over speed^2 [N s/m per bin], both directions' mean; it sums to ``contact_drag``. A bin
+        can be negative where the contacts there give back work that others took (a load passed on).
+    kind_drag : tuple of float
+        The same summed by the guide geom touched, in the order of :data:`mjsim.simulation.GUIDE_KINDS`.
+    ripple : float
+        Amplitude of the residual F - P_eff sin theta_L's first harmonic in ell over the cell ds [N], both
+        directions' mean (:func:`cell_ripple`): the chain's cell detent as the pull meets it.
     """
 
     ell: float
@@ -119,6 +133,9 @@ class PullThrough:
     hinge_drag: float
     contact_drag: float
     speed_error: float
+    profile_drag: tuple = ()
+    kind_drag: tuple = ()
+    ripple: float = math.nan
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -330,6 +347,18 @@ def _check_cycles(freq: float, cycles: int) -> None:
         raise ParameterError(f"cycles = {cycles!r} must be an integer >= 2")
 
 
+def cell_ripple(ell: np.ndarray, residual: np.ndarray, ds: float) -> float:
+    """Amplitude of the first harmonic in ``ell`` of period ``ds`` in ``residual`` [its unit], by least squares
+    on [1, ell - mean, cos, sin] (the line takes out a ringing tip's slow drift across the window)."""
+    ell = np.asarray(ell, dtype=float)
+    if ell.size < 8 or np.ptp(ell) < ds:
+        raise ValueError(f"cell_ripple needs at least 8 samples over a whole cell ds = {ds!r} m")
+    phase = 2.0 * math.pi * ell / ds
+    basis = np.column_stack([np.ones_like(ell), ell - ell.mean(), np.cos(phase), np.sin(phase)])
+    coef = np.linalg.lstsq(basis, np.asarray(residual, dtype=float), rcond=None)[0]
+    return float(math.hypot(coef[2], coef[3]))
+
+
 def _settled(params: SystemParameters, settings: ModelSettings, ell_start: float, reach: float, tip_force: float,
              settle_time: float):
     """The chain held by ``rod_hold`` at ``ell_start`` (its rigid root ``reach`` [m] long below the exit), settled
@@ -353,9 +382,10 @@ def _settled(params: SystemParameters, settings: ModelSettings, ell_start: float
 
 
 def _pull(params: SystemParameters, settings: ModelSettings, ell_lo: float, ell_hi: float, tip_force: float,
-          velocity: float, settle_time: float, sample_every: int, cells: int) -> dict:
+          velocity: float, settle_time: float, sample_every: int, cells: int, profiled: bool = False) -> dict:
     """One pull through [ell_lo, ell_hi] (``cells`` cells) at the signed ``velocity`` [m/s]: window means, and
-    the residual's mean in each cell."""
+    the residual's mean in each cell; with ``profiled``, the contacts' dissipation by guide kind and height
+    (zeros otherwise)."""
     pre = PRE_ROLL_TIME * abs(velocity) + 0.5 * RAMP_TIME * abs(velocity)
     ell_start = ell_lo - pre if velocity > 0 else ell_hi + pre
     # the rigid root stays below the exit over the whole pull
@@ -368,6 +398,11 @@ def _pull(params: SystemParameters, settings: ModelSettings, ell_lo: float, ell_
     n = 0
     last = None
     work = 0.0          # the guide contacts' work since the last sample [J]
+    nb = len(PROFILE_EDGES) - 1
+    pending = np.zeros((len(GUIDE_KINDS), nb))      # the same by guide kind and contact height
+    profile = np.zeros((len(GUIDE_KINDS), nb))      # summed over the window's rows but its first
+    stored_first = None                             # the energy stored in their penetration, as binned, at
+    stored_last = None                              # the window's first and latest rows
     t_end = (abs(ell_hi - ell_lo) + 2.0 * pre) / abs(velocity) + RAMP_TIME
     # samples are taken from one sample interval before the window (the first one only starts the tip
     # acceleration's difference quotient)
@@ -381,13 +416,23 @@ def _pull(params: SystemParameters, settings: ModelSettings, ell_lo: float, ell_
         v_before = d.qvel.copy()
         if not sim.step(1):
             raise RuntimeError(f"the pulled rod failed at ell = {sim.ell:.4f} m: {sim.failure}")
-        power, stored = sim.guide_contact_power(v_before)
-        work += power * h
+        if profiled:
+            c = sim.guide_contacts(v_before)
+            terms = c.force * c.rate * h
+            work += float(np.sum(terms))
+            stored = 0.5 * float(c.force @ c.depth)
+            if terms.size:
+                cell = c.kind * nb + np.clip(np.searchsorted(PROFILE_EDGES, c.height) - 1, 0, nb - 1)
+                pending += np.bincount(cell, terms, minlength=pending.size).reshape(pending.shape)
+        else:
+            power, stored = sim.guide_contact_power(v_before)
+            work += power * h
         n += 1
         if n % sample_every:
             continue
         ell = sim.ell
         step_work, work = work, 0.0
+        step_profile, pending = pending, np.zeros_like(pending)
         if not (ell_lo - reach <= ell <= ell_hi + reach):
             last = None
             continue
@@ -401,6 +446,13 @@ def _pull(params: SystemParameters, settings: ModelSettings, ell_lo: float, ell_
         if first or not (ell_lo <= ell <= ell_hi):
             continue
         qd = d.qvel[b.hinge_dof]
+        if profiled:
+            if rows:
+                profile -= step_profile
+            stored_last = (np.bincount(cell, 0.5 * c.force * c.depth, minlength=profile.size).reshape(profile.shape)
+                           if terms.size else np.zeros_like(profile))
+            if not rows:
+                stored_first = stored_last
         rows.append((ell, o["axial_contact_force"], o["theta_tip"], p_eff * math.sin(o["theta_tip"]),
                      float(np.sum(hinge_c * qd * qd)), float(d.qvel[b.slide_dof]), d.time, step_work, stored))
     if len(rows) < 20:
@@ -410,6 +462,8 @@ def _pull(params: SystemParameters, settings: ModelSettings, ell_lo: float, ell_
     # the change of the energy stored in their penetration, per unit time
     dissipated = -float(np.sum(a[1:, 7])) - (a[-1, 8] - a[0, 8])
     contact_power = dissipated / (a[-1, 6] - a[0, 6])
+    if profiled:
+        profile = (profile - (stored_last - stored_first)) / (a[-1, 6] - a[0, 6])
     order = np.argsort(a[:, 0])
     a = a[order]
     grid = np.linspace(ell_lo, ell_hi, 4 * len(a) + 1)
@@ -423,12 +477,13 @@ def _pull(params: SystemParameters, settings: ModelSettings, ell_lo: float, ell_
         per_cell.append(float(np.trapezoid(np.interp(g, a[:, 0], a[:, 1] - a[:, 3]), g) / (c_hi - c_lo)))
     return {"force": mean(1), "theta": mean(2), "exact": mean(3), "residual": mean(1) - mean(3), "hinge_power": mean(4),
             "speed_error": float(np.max(np.abs(a[:, 5] / velocity - 1.0))), "cell_residuals": per_cell,
-            "contact_power": contact_power}
+            "contact_power": contact_power, "profile": profile,
+            "ripple": cell_ripple(a[:, 0], a[:, 1] - a[:, 3], (ell_hi - ell_lo) / cells)}
 
 
 def exit_pull_through(params: SystemParameters, settings: ModelSettings, ell: float, tip_force: float,
                       speed: float, *, cells: int = 4, settle_time: float = 1.5,
-                      sample_every: int = 4) -> PullThrough:
+                      sample_every: int = 4, profile: bool = False) -> PullThrough:
     """Pull the bent rod out of and back into the guide through ``cells`` cells around ``ell`` (module doc).
 
     Parameters
@@ -449,6 +504,10 @@ def exit_pull_through(params: SystemParameters, settings: ModelSettings, ell: fl
         Time the bent rod settles at each start before it is pulled [s].
     sample_every : int
         Steps between samples.
+    profile : bool
+        Resolve the contacts' dissipation by guide kind and contact height (``PullThrough.profile_drag``,
+        ``kind_drag``; empty without). It costs ~45 us a step (27 us for the total alone), most of a coarse
+        chain's step: off by default.
     """
     _check_load(tip_force, settle_time, sample_every)
     check_positive("speed", speed, "m/s")
@@ -460,9 +519,11 @@ def exit_pull_through(params: SystemParameters, settings: ModelSettings, ell: fl
     p = params.replace(gravity=0.0, u_amp=0.0, zeta=0.0)
     ds = exit_ds_at(p, settings, ell)
     lo, hi = ell - 0.5 * cells * ds, ell + 0.5 * cells * ds
-    out = _pull(p, settings, lo, hi, tip_force, +speed, settle_time, sample_every, cells)
-    back = _pull(p, settings, lo, hi, tip_force, -speed, settle_time, sample_every, cells)
+    out = _pull(p, settings, lo, hi, tip_force, +speed, settle_time, sample_every, cells, profile)
+    back = _pull(p, settings, lo, hi, tip_force, -speed, settle_time, sample_every, cells, profile)
     per_cell = (np.array(back["cell_residuals"]) - np.array(out["cell_residuals"])) / (2.0 * speed)
+    # the contacts' dissipation by kind and height: minus their work, both directions' mean, over v^2
+    bins = 0.5 * (out["profile"] + back["profile"]) / speed ** 2
     return PullThrough(ell=ell, window=hi - lo, tip_force=tip_force, speed=speed, ds=ds,
                        force_out=out["force"], force_in=back["force"],
                        drag=(back["residual"] - out["residual"]) / (2.0 * speed),
@@ -472,7 +533,10 @@ def exit_pull_through(params: SystemParameters, settings: ModelSettings, ell: fl
                        theta_tip=0.5 * (out["theta"] + back["theta"]), force_exact=0.5 * (out["exact"] + back["exact"]),
                        hinge_drag=0.5 * (out["hinge_power"] + back["hinge_power"]) / speed ** 2,
                        contact_drag=0.5 * (out["contact_power"] + back["contact_power"]) / speed ** 2,
-                       speed_error=max(out["speed_error"], back["speed_error"]))
+                       speed_error=max(out["speed_error"], back["speed_error"]),
+                       profile_drag=tuple(float(x) for x in bins.sum(axis=0)) if profile else (),
+                       kind_drag=tuple(float(x) for x in bins.sum(axis=1)) if profile else (),
+                       ripple=0.5 * (out["ripple"] + back["ripple"]))
 
 
 def _shake_fit(a: np.ndarray, ds: float) -> np.ndarray:

@@ -22,6 +22,7 @@ vertex of the highest guide contact that carries load.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Optional
 
 import mujoco
@@ -30,7 +31,7 @@ import numpy as np
 from reduced import elastica
 from .builder import BuiltModel
 
-__all__ = ["Simulation", "ContactLedger", "PENETRATION_LIMIT", "TUNNEL_LIMIT", "CONTACT_FORCE_FLOOR"]
+__all__ = ["Simulation", "ContactLedger", "GuideContacts", "GUIDE_KINDS", "PENETRATION_LIMIT", "TUNNEL_LIMIT", "CONTACT_FORCE_FLOOR"]
 
 #: Largest admissible penetration of a node into the guide, as a fraction of the strip thickness H:
 #: beyond a quarter of H the contact no longer represents a rigid frictionless sleeve.
@@ -56,6 +57,36 @@ CHUNKS_PER_PERIOD = 100
 #: Normal force [N] above which a guide contact counts as carrying the rod (for the effective exit): the
 #: light rod's exit contacts carry ~0.1-10 N; 1e-4 N is below any load that shapes the rod.
 CONTACT_FORCE_FLOOR = 1e-4
+
+
+#: The kinds of guide geom a contact can be with (``GuideContacts.kind`` indexes this), by geom name.
+GUIDE_KINDS = ("wall", "flare", "mouth", "roller", "other")
+
+
+@dataclass(frozen=True)
+class GuideContacts:
+    """The guide's contacts with the rod over one step (:meth:`Simulation.guide_contacts`), one entry each.
+
+    Attributes
+    ----------
+    force : numpy.ndarray
+        Normal force of the contact [N] (MuJoCo's constraint force, >= 0 for a frictionless contact).
+    rate : numpy.ndarray
+        J v at the step's mean velocity [m/s]: the rate at which the contact's distance changes; force * rate
+        is the contact's power on the relative motion [W] (0 for an ideal contact).
+    depth : numpy.ndarray
+        Penetration [m] (0 where the geoms are apart).
+    height : numpy.ndarray
+        Height of the contact point above the exit (the flare's vertex) [m].
+    kind : numpy.ndarray
+        Index into GUIDE_KINDS of the guide geom touched.
+    """
+
+    force: np.ndarray
+    rate: np.ndarray
+    depth: np.ndarray
+    height: np.ndarray
+    kind: np.ndarray
 
 
 class Simulation:
@@ -108,6 +139,11 @@ class Simulation:
         if len(built.guide_geoms) and len(rod):
             self._sign_table[np.ix_(built.guide_geoms, rod)] = 1.0
             self._sign_table[np.ix_(rod, built.guide_geoms)] = -1.0
+        self._guide_kind = np.full(ng, len(GUIDE_KINDS) - 1, dtype=int)
+        for gid in built.guide_geoms:
+            name = built.model.geom(int(gid)).name
+            self._guide_kind[gid] = next((k for k, kind in enumerate(GUIDE_KINDS[:-1]) if f"_{kind}_" in name),
+                                         len(GUIDE_KINDS) - 1)
         self._xw = 0.5 * self.p.rod_thickness + st.guide.clearance
         # Collision window: only nodes between WINDOW_BELOW below the exit and the flare top (+ margin)
         # are tested against the guide; it is moved every WINDOW_EVERY steps.
@@ -323,6 +359,21 @@ class Simulation:
         top = float(con.pos[use][loaded, 2].max()) if loaded.any() else -math.inf
         return float(s @ frame[:, 2]), float(s @ frame[:, 0]), top
 
+    def _guide_rows(self, qvel_before: np.ndarray):
+        """(mask of the guide's contacts in d.contact, their efc rows, J v_mid over all efc rows), or None."""
+        m, d = self.m, self.d
+        if d.ncon == 0 or d.nefc == 0:
+            return None
+        con = d.contact
+        g = con.geom
+        adr = con.efc_address
+        use = (self._sign_table[g[:, 0], g[:, 1]] != 0.0) & (adr >= 0)
+        if not use.any():
+            return None
+        jv = np.empty(d.nefc)
+        mujoco.mj_mulJacVec(m, d, jv, 0.5 * (qvel_before + d.qvel))
+        return use, adr[use], jv
+
     def guide_contact_power(self, qvel_before: np.ndarray) -> tuple[float, float]:
         """(power, stored) of the guide's contacts over the step just taken (call right after ``mj_step``,
         with the velocities it started from): the power of their forces on the relative motion of rod and
@@ -332,20 +383,28 @@ class Simulation:
         and J is the relative Jacobian, so an ideal contact does no work: what the power integrates to, less
         the stored energy's change, is what the contacts dissipate (their solref damping). Both are
         evaluated in the state the step started from (its contacts and forces)."""
-        m, d = self.m, self.d
-        if d.ncon == 0 or d.nefc == 0:
+        got = self._guide_rows(qvel_before)
+        if got is None:
             return 0.0, 0.0
-        con = d.contact
-        g = con.geom
-        adr = con.efc_address
-        use = (self._sign_table[g[:, 0], g[:, 1]] != 0.0) & (adr >= 0)
-        if not use.any():
-            return 0.0, 0.0
-        rows = adr[use]
-        jv = np.empty(d.nefc)
-        mujoco.mj_mulJacVec(m, d, jv, 0.5 * (qvel_before + d.qvel))
-        f = d.efc_force[rows]
-        return float(f @ jv[rows]), 0.5 * float(f @ np.maximum(-con.dist[use], 0.0))
+        use, rows, jv = got
+        f = self.d.efc_force[rows]
+        return float(f @ jv[rows]), 0.5 * float(f @ np.maximum(-self.d.contact.dist[use], 0.0))
+
+    def guide_contacts(self, qvel_before: np.ndarray) -> "GuideContacts":
+        """The guide's contacts one by one over the step just taken (the terms that
+        :meth:`guide_contact_power` sums; call it the same way)."""
+        got = self._guide_rows(qvel_before)
+        if got is None:
+            e = np.zeros(0)
+            return GuideContacts(e, e, e, e, np.zeros(0, dtype=int))
+        use, rows, jv = got
+        con = self.d.contact
+        z0 = self.d.site_xpos[self.built.exit_site][2]
+        g = con.geom[use]
+        guide = np.where(self._sign_table[g[:, 0], g[:, 1]] > 0.0, g[:, 0], g[:, 1])
+        return GuideContacts(force=self.d.efc_force[rows].copy(), rate=jv[rows].copy(),
+                             depth=np.maximum(-con.dist[use], 0.0), height=con.pos[use, 2] - z0,
+                             kind=self._guide_kind[guide])
 
     def tunnelled(self) -> Optional[str]:
         """Reason string if a node below the exit lies outside the guide line (tunnelled), else None."""

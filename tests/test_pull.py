@@ -14,8 +14,9 @@ KW = dict(cells=2, settle_time=0.5)
 
 @pytest.fixture(scope="module")
 def pulls():
-    """The coarse chain pulled at 0.1 m/s under P = 4 N, without and with hinge damping c = 2e-4 s."""
-    r0 = exit_pull_through(LIGHT, COARSE, 0.44, 4.0, 0.1, **KW)
+    """The coarse chain pulled at 0.1 m/s under P = 4 N, without and with hinge damping c = 2e-4 s (the first with
+    its dissipation resolved by height)."""
+    r0 = exit_pull_through(LIGHT, COARSE, 0.44, 4.0, 0.1, profile=True, **KW)
     rc = exit_pull_through(LIGHT, COARSE.replace(hinge_damping=2e-4), 0.44, 4.0, 0.1, **KW)
     return r0, rc
 
@@ -50,6 +51,61 @@ def test_the_contacts_dissipate_the_drag_the_force_measures(pulls):
     for r in (r0, rc):
         assert r.contact_drag + r.hinge_drag == pytest.approx(r.drag, rel=0.12)
     assert rc.contact_drag == pytest.approx(r0.contact_drag, rel=0.05)
+
+
+def test_the_dissipation_profile_adds_up_and_sits_at_the_exit(pulls):
+    """The profile by contact height and the split by guide geom both sum to the contacts' dissipation (the
+    same terms binned; 1e-9 relative: rounding). Most of it is taken within 1 mm of the exit, where the walls
+    end in the flare: measured 0.70 of it in 2 of the profile's 70 mm here (0.5 in the 5 mm chain,
+    benchmarks/bench_contact_drag.txt); bound 0.4, where an even spread would put 0.03. A pull not asked for the
+    profile has none, and the same drag to the last bit (the profile only reads the contacts)."""
+    import numpy as np
+    from mjsim.pull import PROFILE_EDGES
+    from mjsim.simulation import GUIDE_KINDS
+    r0, rc = pulls
+    prof = np.array(r0.profile_drag)
+    assert prof.shape == (len(PROFILE_EDGES) - 1,) and len(r0.kind_drag) == len(GUIDE_KINDS)
+    assert prof.sum() == pytest.approx(r0.contact_drag, rel=1e-9)
+    assert sum(r0.kind_drag) == pytest.approx(r0.contact_drag, rel=1e-9)
+    assert r0.kind_drag[GUIDE_KINDS.index("wall")] > 0.0 and r0.kind_drag[GUIDE_KINDS.index("flare")] > 0.0
+    mid = 0.5 * (PROFILE_EDGES[1:] + PROFILE_EDGES[:-1])
+    assert prof[np.abs(mid) < 0.001].sum() > 0.4 * r0.contact_drag
+    assert rc.profile_drag == () and rc.kind_drag == ()
+    plain = exit_pull_through(LIGHT, COARSE, 0.44, 4.0, 0.1, **KW)
+    assert plain.drag == r0.drag
+    assert plain.contact_drag == pytest.approx(r0.contact_drag, rel=1e-12)     # the same terms summed otherwise
+
+
+def test_harder_contacts_drag_less_in_proportion(pulls):
+    """The guide's sliding drag is the contacts' softness: with solref's time constant halved (h halved with it,
+    the same h / tc) the contacts dissipate about half as much: measured 0.42 of it on this coarse chain, 0.52 at
+    the cross-check's 5 mm exit and 0.65 at 2.5 mm (benchmarks/bench_contact_drag.txt). Bounds 0.25-0.75: linear
+    in tc is 0.5, and the coarse window's two cells scatter by ~35 %. A frictionless sleeve has no drag: it
+    vanishes as the contacts are made hard."""
+    import dataclasses
+    r0, _ = pulls
+    st = COARSE.replace(timestep=0.5 * COARSE.timestep)
+    st = st.replace(guide=dataclasses.replace(st.guide, solref=(0.5 * st.guide.solref[0], st.guide.solref[1])))
+    hard = exit_pull_through(LIGHT, st, 0.44, 4.0, 0.1, **KW)
+    assert 0.25 < hard.contact_drag / r0.contact_drag < 0.75
+
+
+def test_cell_ripple_recovers_a_harmonic_on_a_drift():
+    """A cell harmonic of 3 mN on a drifting mean, sampled unevenly over 2.3 cells, comes back to 1e-9 (the fit's
+    basis holds it exactly); noise of 1 mN rms over 400 samples moves it by ~0.1 mN (bound 0.5 mN). Fewer than
+    8 samples, or less than a cell, are refused."""
+    import numpy as np
+    from mjsim.pull import cell_ripple
+    rng = np.random.default_rng(3)
+    ds = 0.005
+    ell = np.sort(0.44 + rng.uniform(0.0, 2.3 * ds, 400))
+    r = 1.2 + 40.0 * (ell - 0.44) + 0.003 * np.cos(2 * np.pi * ell / ds + 0.7)
+    assert cell_ripple(ell, r, ds) == pytest.approx(0.003, rel=1e-9)
+    assert cell_ripple(ell, r + 0.001 * rng.standard_normal(ell.size), ds) == pytest.approx(0.003, abs=5e-4)
+    with pytest.raises(ValueError, match="whole cell"):
+        cell_ripple(ell[:7], r[:7], ds)
+    with pytest.raises(ValueError, match="whole cell"):
+        cell_ripple(ell[ell < 0.44 + 0.5 * ds], r[ell < 0.44 + 0.5 * ds], ds)
 
 
 def test_exit_ds_follows_the_band():

@@ -524,6 +524,8 @@ def cmd_crosscheck(args) -> int:
         over["fine_band"] = None if args.fine_band.strip().lower() == "none" else _fine_band(args.fine_band)
     if args.no_real_rod:
         over["real_rod"] = False
+    if args.exit_shape != "ellipsoid":
+        over["exit_shape"] = args.exit_shape
     if args.pull_ells is not None:
         text = args.pull_ells.strip().lower()
         try:
@@ -992,6 +994,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="MuJoCo graded chain: the rod that passes the exit while ell [m] is in this band gets "
                         "segments of ds / 2 (default 0.28,0.75; quick none); 'none': uniform")
     x.add_argument("--no-real-rod", action="store_true", help="light rod only")
+    x.add_argument("--exit-shape", choices=("ellipsoid", "capsule"), default="ellipsoid",
+                   help="MuJoCo guide exit: box walls and a bounded ellipsoidal flare (default), or each wall one "
+                        "capsule whose rounded top is the lip (a third of the contacts' sliding drag, converged in ds)")
     x.add_argument("--pull-ells", metavar="ELL[,ELL...]|none",
                    help="external lengths [m] at which the chain's sliding drag is measured by pulling the bent rod "
                         "through the guide (default 0.44,0.65; quick 0.44); 'none': no pulls")

@@ -57,7 +57,7 @@ from reduced.parameters import (ParameterError, SystemParameters, check_rule_dam
                                study_damper_mass)
 from reduced.sweep import LOSS_OUTCOMES, critical_of, end_of, loss_length
 
-from .builder import ModelSettings
+from .builder import GuideSettings, ModelSettings
 from .engine import MujocoEngine
 from .report import write_report
 
@@ -82,6 +82,8 @@ CONVERGED_TIMESTEP = 5e-5
 #: External lengths [m] whose rod is cut finer where it passes the exit: from below the light rod's
 #: shortest sustained ell near its upper edge to above its longest near the lower edge.
 CONVERGED_FINE_BAND = (0.28, 0.75)
+#: The guide exits a cross-check can run (``GuideSettings.exit_shape``), the default first.
+EXIT_SHAPES = ("ellipsoid", "capsule")
 
 #: Lowest frequency [Hz] of the Neimark-Sacker scans of the reduced model with a measured exit: below the chain's
 #: own crossing (2.25-2.5 Hz at the converged numerics), where the pulled drag puts the model's (2.3-2.9 Hz).
@@ -133,6 +135,10 @@ class CrosscheckConfig:
         The default band covers every ell the light and the real rod reach in the protocols (the
         light rod's lower edge at ~1.2 Hz is the highest), so the exit's ds is L / (N fine_factor)
         throughout.
+    exit_shape : {'ellipsoid', 'capsule'}
+        The guide's exit (:class:`mjsim.builder.GuideSettings`): box walls handing the rod to a bounded
+        ellipsoidal flare (default), or each wall one capsule whose rounded top is the lip, which drags about a
+        third as much and converges in ds (``benchmarks/bench_contact_drag.txt``).
     budget_ds : bool
         Include a run at 2N for the error budget.
     real_rod : bool
@@ -203,6 +209,7 @@ class CrosscheckConfig:
     timestep: float = CONVERGED_TIMESTEP
     fine_band: Optional[tuple] = CONVERGED_FINE_BAND
     fine_factor: int = 2
+    exit_shape: str = "ellipsoid"
     budget_ds: bool = True
     real_rod: bool = True
     real_edges: bool = True
@@ -239,6 +246,8 @@ class CrosscheckConfig:
         if not self.height_freqs:
             raise ParameterError("height_freqs must name at least one frequency [Hz]")
         check_rule_damper(self.rule_damper)
+        if self.exit_shape not in EXIT_SHAPES:
+            raise ParameterError(f"exit_shape = {self.exit_shape!r} must be one of {', '.join(EXIT_SHAPES)}")
         for f in tuple(self.height_freqs) + tuple(self.real_freqs) + tuple(self.ringdown_freqs):
             if not (math.isfinite(f) and 0.1 <= f <= 100):
                 raise ParameterError(f"frequency {f!r} Hz is outside [0.1, 100] Hz")
@@ -296,13 +305,19 @@ class CrosscheckConfig:
     def model_settings(self, n_segments: Optional[int] = None) -> ModelSettings:
         """The chain's model settings (grid N, h, the graded band); ``n_segments`` overrides N."""
         return ModelSettings(n_segments=n_segments or self.n_segments, timestep=self.timestep,
-                             fine_band=self.fine_band, fine_factor=self.fine_factor)
+                             fine_band=self.fine_band, fine_factor=self.fine_factor,
+                             guide=GuideSettings(exit_shape=self.exit_shape))
+
+    def custom_settings(self) -> bool:
+        """Whether the chain needs its ModelSettings spelled out (a graded band or a non-default exit) rather
+        than derived from N and h, as the stores of uniform runs record them."""
+        return self.fine_band is not None or self.exit_shape != EXIT_SHAPES[0]
 
     def mujoco(self, n_segments: Optional[int] = None, samples_per_period: int = 100) -> MujocoEngine:
         st = self.model_settings(n_segments)
         # a uniform chain's engine as the stores of uniform runs record it (settings derived from N and h)
         return MujocoEngine(n_segments=st.n_segments, timestep=st.timestep, samples_per_period=samples_per_period,
-                            settings=st if self.fine_band is not None else None)
+                            settings=st if self.custom_settings() else None)
 
     def exit_ds(self) -> float:
         """The chain's segment length where the rod passes the exit [m] (the band's, for a graded chain)."""
@@ -312,19 +327,28 @@ class CrosscheckConfig:
     def numerics(self) -> str:
         """The chain's numerics in words."""
         L = self.light_params().rod_length
+        exit_words = "" if self.exit_shape == EXIT_SHAPES[0] else f", {self.exit_shape} exit"
         if self.fine_band is None:
-            return f"N = {self.n_segments} (ds = {L / self.n_segments * 1e3:.1f} mm), h = {self.timestep:g} s"
+            return (f"N = {self.n_segments} (ds = {L / self.n_segments * 1e3:.1f} mm), h = {self.timestep:g} s"
+                    + exit_words)
         lo, hi = self.fine_band
         exit_mm = f"{self.exit_ds() * 1e3:.2f}"
         exit_mm = exit_mm[:-1] if exit_mm.endswith("0") else exit_mm    # 5.0, 2.5, 1.25
         return (f"graded chain: ds = {exit_mm} mm where the rod passes the exit while "
                 f"{lo:g} m < ℓ < {hi:g} m, {L / self.n_segments * 1e3:.1f} mm elsewhere (grid N = "
-                f"{self.n_segments}), h = {self.timestep:g} s")
+                f"{self.n_segments}), h = {self.timestep:g} s" + exit_words)
 
     def flare(self) -> Optional[Flare]:
-        """The chain's guide flare as the reduced model's :class:`~reduced.flare.Flare` (None for a sharp exit)."""
+        """The chain's guide flare as the reduced model's :class:`~reduced.flare.Flare` (None for a sharp exit).
+        The capsule exit's lip, a circle of radius R_f, is the flare ellipse of the same vertex radius and the
+        height c = min(R_f, 0.5 m): their offsets from the wall differ by (z^2 / 4)(1/c^2 - 1/R_f^2) of
+        themselves, 3e-5 at the 10 mm a rod wraps at most."""
         g = self.mujoco().model_settings().guide
-        return Flare(g.flare_radius, g.flare_height) if g.flare_radius > 0 and g.exit_shape == "ellipsoid" else None
+        if g.flare_radius <= 0:
+            return None
+        if g.exit_shape == "capsule":
+            return Flare(g.flare_radius, min(g.flare_radius, 0.5))
+        return Flare(g.flare_radius, g.flare_height)
 
     def pull_load(self, ell: float, load: float) -> float:
         """The pull's tip load at ``ell`` for the load ``load`` given at PULL_REFERENCE_ELL [N]."""
@@ -345,6 +369,9 @@ class CrosscheckConfig:
         for name in ("exit_fit_freq", "exit_fit_seconds"):
             if d[name] == _FIELD_DEFAULTS[name]:
                 d.pop(name)
+        # the default exit's record as before the exit could be chosen
+        if self.exit_shape == EXIT_SHAPES[0]:
+            d.pop("exit_shape")
         # a uniform chain's record as before the graded band existed
         if self.fine_band is None:
             d.pop("fine_band")
@@ -479,8 +506,8 @@ def light_tasks(cfg: CrosscheckConfig) -> tuple[list, dict]:
             if starts.get(_fkey(f), "").startswith("reduced orbit"):
                 tasks.append(Task(f"light-audit-mujoco-{_fkey(f)}", "mjsim.crosscheck:audit_task",
                                   dict(params=p.replace(freq=f), periods=cfg.audit_periods,
-                                       **({"n_segments": cfg.n_segments, "timestep": cfg.timestep}
-                                          if cfg.fine_band is None else {"settings": cfg.model_settings()}))))
+                                       **({"settings": cfg.model_settings()} if cfg.custom_settings()
+                                          else {"n_segments": cfg.n_segments, "timestep": cfg.timestep}))))
     if cfg.budget_ds:
         f = cfg.protocol_freq
         st, _ = common_start(p, f, cfg.protocol_freq)

@@ -284,6 +284,27 @@ def test_the_default_numerics_are_the_converged_ones_and_quick_keeps_the_coarse_
         CrosscheckConfig(fine_band=(0.7, 0.3))
 
 
+def test_the_exit_shape_reaches_the_chain_the_pulls_and_the_reduced_flare():
+    """``exit_shape='capsule'`` builds every chain of the cross-check (runs, pulls, a uniform chain's engine too)
+    with the one-geom exit; the reduced model gets the lip as the flare ellipse of the same vertex radius
+    (height min(R_f, 0.5 m)); the record names it, and the default's record is what it was before the
+    option existed (the store fingerprints of docs/crosscheck_default). A bad shape is refused by name."""
+    from mjsim.crosscheck import EXIT_SHAPES
+    from reduced.flare import Flare
+    from reduced.parameters import ParameterError
+    assert EXIT_SHAPES[0] == "ellipsoid" and "exit_shape" not in CrosscheckConfig().to_dict()
+    assert CrosscheckConfig().flare() == Flare(0.6, 0.05)
+    cap = CrosscheckConfig(exit_shape="capsule")
+    assert cap.model_settings().guide.exit_shape == "capsule"
+    assert cap.mujoco().model_settings().guide.exit_shape == "capsule"
+    uni = CrosscheckConfig.quick_config(exit_shape="capsule")
+    assert uni.fine_band is None and uni.mujoco().model_settings().guide.exit_shape == "capsule"
+    assert cap.flare() == Flare(0.6, 0.5)
+    assert cap.to_dict()["exit_shape"] == "capsule" and cap.numerics().endswith("capsule exit")
+    with pytest.raises(ParameterError, match="exit_shape"):
+        CrosscheckConfig(exit_shape="cone")
+
+
 def test_edge_shifts_compare_each_engine_with_its_own_light_rod():
     """The real rod's edge shift is the chain's member medians against the light rod's, with the widest
     spread the members allow, and each rule's real-rod edge against the reduced model's light-rod edge."""

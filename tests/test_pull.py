@@ -90,6 +90,20 @@ def test_harder_contacts_drag_less_in_proportion(pulls):
     assert 0.25 < hard.contact_drag / r0.contact_drag < 0.75
 
 
+def test_a_smooth_one_geom_exit_drags_less_than_walls_handing_over_to_a_flare(pulls):
+    """Most of the drag is taken where the box walls hand the rod to the ellipsoidal flare (the walls' top 2 mm
+    carry 0.4-0.84 of it, benchmarks/bench_contact_drag.txt). With each wall one capsule whose rounded top is the
+    lip (exit_shape 'capsule') there is no hand-over and the contacts dissipate 0.38 as much here (0.36 / 0.33 /
+    0.31 at 5 / 2.5 / 1.25 mm, where the ellipsoid's drag grows with refinement and the capsule's hardly does).
+    Bound 0.6: a third of the ellipsoid's, with the coarse window's scatter."""
+    import dataclasses
+    r0, _ = pulls
+    st = COARSE.replace(guide=dataclasses.replace(COARSE.guide, exit_shape="capsule"))
+    smooth = exit_pull_through(LIGHT, st, 0.44, 4.0, 0.1, **KW)
+    assert 0.5 * (smooth.force_out + smooth.force_in) == pytest.approx(smooth.force_exact, rel=0.01)
+    assert 0.0 < smooth.contact_drag < 0.6 * r0.contact_drag
+
+
 def test_cell_ripple_recovers_a_harmonic_on_a_drift():
     """A cell harmonic of 3 mN on a drifting mean, sampled unevenly over 2.3 cells, comes back to 1e-9 (the fit's
     basis holds it exactly); noise of 1 mN rms over 400 samples moves it by ~0.1 mN (bound 0.5 mN). Fewer than

@@ -69,6 +69,18 @@ def chain_fit_tasks(cfg: CrosscheckConfig) -> list:
     return out
 
 
+def chain_fits(cfg: CrosscheckConfig, args) -> dict:
+    """{label: ExitForceFit} of the CHAINS whose exit fit is stored (run first unless ``args.report_only``)."""
+    fit_outs = bench_args.outcomes(chain_fit_tasks(cfg), STORE, args, "chain exit fits")
+    fits = {}
+    for label, _, prefix, store, _ in CHAINS:
+        outs = fit_outs if store == STORE else read_store(store, [FIT_KEY])
+        v = stored_value(outs, prefix + FIT_KEY if store == STORE else FIT_KEY)
+        if v is not None and v.get("fit") is not None:
+            fits[label] = ExitForceFit.from_dict(v["fit"])
+    return fits
+
+
 def _steps(ds: float) -> int:
     """RK4 steps per period for a ripple of cell ds: 400 at 5 mm (a cell in >= 3 steps at the orbit's fastest
     sliding, 0.43 m/s at 2.75 Hz), more in proportion for finer cells."""
@@ -118,13 +130,7 @@ def main(argv=None) -> list:
     a = bench_args.parse(argv, __doc__)
     cfg = CrosscheckConfig()
     wall = time.perf_counter()
-    fit_outs = bench_args.outcomes(chain_fit_tasks(cfg), STORE, a, "chain exit fits")
-    fits = {}
-    for label, _, prefix, store, _ in CHAINS:
-        outs = fit_outs if store == STORE else read_store(store, [FIT_KEY])
-        v = stored_value(outs, prefix + FIT_KEY if store == STORE else FIT_KEY)
-        if v is not None and v.get("fit") is not None:
-            fits[label] = ExitForceFit.from_dict(v["fit"])
+    fits = chain_fits(cfg, a)
     tasks = [t for label, fit in fits.items() for t in reduced_tasks(cfg, label, fit)]
     outs = bench_args.outcomes(tasks, STORE, a, "reduced ringdowns")
     lines = [f"light rod, u_amp = {cfg.u_amp * 1e3:g} mm; chains at the cross-check's defaults but for the segments "

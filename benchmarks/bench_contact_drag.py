@@ -1,0 +1,187 @@
+"""What sets the guide contacts' sliding drag, and does it vanish when the contacts are made hard?
+
+The chain's exit drag (0.113 / 0.140 / 0.166 N s/m pulled at theta_L = 0.265 rad with 5 / 2.5 / 1.25 mm
+segments where the rod passes the exit, ``bench_drag_ds.txt``) is what the guide's contacts dissipate: the
+frictionless sleeve has none. A MuJoCo contact is a spring-damper set by solref = (time constant tc, damping
+ratio zeta) in acceleration units (stiffness k = 1 / (tc zeta)^2 and damping b = 2 / tc per unit effective mass,
+for solimp's d near 1), so the contact's relaxation time is tau = b / k = 2 tc zeta^2. The light rod is pulled
+through the guide (:func:`mjsim.pull.exit_pull_through`, the cross-check's pull at ell = 0.44 m, P = 4 N,
+0.05 m/s over 8 cells), with the contacts' dissipation resolved by guide geom and contact height
+(``profile=True``) and the cell ripple the pull meets:
+
+1. at 5 mm, b and k apart: b doubled at the same k (solref (1e-4, 2)), k four times at the same b
+   ((2e-4, 0.5)), a softer impedance (solimp d = 0.99);
+2. tc halved twice with h = tc / 4 (the cross-check's ratio) at each of the three ds: the drag over tc;
+3. where the contacts dissipate: the walls, the wall's top millimetres, the flare;
+5. the exit as one smooth geom per wall (``GuideSettings.exit_shape = 'capsule'``), where no contact hands the
+   rod from one geom to another;
+4. what it does to the upper island edge: the reduced model with the flare and each chain's orbit-fitted drag
+   (``bench_ripple_slow_mode``'s fits at tc = 2e-4 s), scaled by the pulls' drag at each tc (and exit) over
+   the ellipsoid exit's at 2e-4 s, down to the hard-contact limit (no drag); protocol (ii) up from the 2.5 Hz
+   orbit, one member each. The chain's own edges at some of these numerics are in
+   ``bench_edge_convergence.txt``.
+
+Run: ``python benchmarks/bench_contact_drag.py [--jobs 2] [--report-only]`` (16 pulls, about 25 minutes on
+2 cores, then 12 reduced protocols, under a minute); output ``benchmarks/bench_contact_drag.txt``, store ``benchmarks/results/bench_contact_drag``.
+"""
+import dataclasses
+import time
+from pathlib import Path
+
+import numpy as np
+
+import bench_args
+from bench_ripple_slow_mode import chain_fits
+from mjsim.crosscheck import CrosscheckConfig
+from mjsim.pull import PROFILE_EDGES
+from mjsim.simulation import GUIDE_KINDS
+from reduced.engine import OrbitStart, ReducedEngine
+from reduced.execution import Task
+
+HERE = Path(__file__).resolve().parent
+STORE = HERE / "results" / "bench_contact_drag"
+ELL, LOAD = 0.44, 4.0                    # [m], [N]: the cross-check's pull at theta_L ~ 0.265 rad
+#: name: (fine_factor, solref time constant tc [s], damping ratio zeta, timestep h [s], solimp d, the guide's
+#: exit_shape), longest first
+VARIANTS = {
+    "tc5e-5-1.25mm": (8, 5e-5, 1.0, 1.25e-5, 0.9999, "ellipsoid"),
+    "tc1e-4-1.25mm": (8, 1e-4, 1.0, 2.5e-5, 0.9999, "ellipsoid"),
+    "tc5e-5-2.5mm": (4, 5e-5, 1.0, 1.25e-5, 0.9999, "ellipsoid"),
+    "tc5e-5-5mm": (2, 5e-5, 1.0, 1.25e-5, 0.9999, "ellipsoid"),
+    "tc2e-4-1.25mm": (8, 2e-4, 1.0, 5e-5, 0.9999, "ellipsoid"),
+    "tc1e-4-2.5mm": (4, 1e-4, 1.0, 2.5e-5, 0.9999, "ellipsoid"),
+    "tc1e-4-5mm": (2, 1e-4, 1.0, 2.5e-5, 0.9999, "ellipsoid"),
+    "tc2e-4-2.5mm": (4, 2e-4, 1.0, 5e-5, 0.9999, "ellipsoid"),
+    "d0.99-5mm": (2, 2e-4, 1.0, 5e-5, 0.99, "ellipsoid"),
+    "k4x-5mm": (2, 2e-4, 0.5, 5e-5, 0.9999, "ellipsoid"),
+    "b2x-5mm": (2, 1e-4, 2.0, 5e-5, 0.9999, "ellipsoid"),
+    "tc2e-4-5mm": (2, 2e-4, 1.0, 5e-5, 0.9999, "ellipsoid"),
+    "capsule-1.25mm": (8, 2e-4, 1.0, 5e-5, 0.9999, "capsule"),
+    "capsule-tc1e-4-5mm": (2, 1e-4, 1.0, 2.5e-5, 0.9999, "capsule"),
+    "capsule-2.5mm": (4, 2e-4, 1.0, 5e-5, 0.9999, "capsule"),
+    "capsule-5mm": (2, 2e-4, 1.0, 5e-5, 0.9999, "capsule"),
+}
+#: Height bands [m] of the dissipation's location: deep in the walls, the walls' top millimetres, the flare's
+#: first 3 mm, the rest of the flare.
+BANDS = (("walls below -2 mm", -1.0, -0.002), ("walls' top 2 mm", -0.002, 0.0), ("flare (or lip) 0-3 mm", 0.0, 0.003),
+         ("flare (or lip) above 3 mm", 0.003, 1.0))
+
+
+def settings_of(cfg: CrosscheckConfig, variant: tuple):
+    """The chain's ModelSettings of one VARIANTS entry."""
+    ff, tc, zeta, h, dimp, shape = variant
+    st = dataclasses.replace(cfg, fine_factor=ff, timestep=h).model_settings()
+    g = st.guide
+    return st.replace(guide=dataclasses.replace(g, solref=(tc, zeta), solimp=(dimp, dimp) + tuple(g.solimp[2:]),
+                                                exit_shape=shape))
+
+
+def tasks(cfg: CrosscheckConfig) -> list:
+    p = cfg.light_params()
+    return [Task(f"pull-{name}", "mjsim.crosscheck:pull_task",
+                 dict(params=p, settings=settings_of(cfg, v), ell=ELL, tip_force=LOAD, speed=cfg.pull_speed,
+                      cells=cfg.pull_cells, settle_time=cfg.pull_settle_seconds, profile=True))
+            for name, v in VARIANTS.items()]
+
+
+def relaxation_time(tc: float, zeta: float) -> float:
+    """The contact's relaxation time b / k = 2 tc zeta^2 [s] (solimp's d near 1)."""
+    return 2.0 * tc * zeta ** 2
+
+
+def band_shares(v: dict) -> list:
+    """The contacts' dissipation in each of BANDS, as shares of their total."""
+    prof = np.array(v["profile_drag"])
+    mid = 0.5 * (PROFILE_EDGES[1:] + PROFILE_EDGES[:-1])
+    total = prof.sum()
+    return [float(prof[(mid >= lo) & (mid < hi)].sum() / total) for _, lo, hi in BANDS]
+
+
+def main(argv=None) -> list:
+    a = bench_args.parse(argv, __doc__)
+    cfg = CrosscheckConfig()
+    wall = time.perf_counter()
+    outs = bench_args.outcomes(tasks(cfg), STORE, a, "pulls")
+    val = {n: (outs[f"pull-{n}"].value if f"pull-{n}" in outs and outs[f"pull-{n}"].status == "done" else None)
+           for n in VARIANTS}
+    lines = [f"light rod pulled at ell = {ELL:g} m under P = {LOAD:g} N, {cfg.pull_speed:g} m/s over {cfg.pull_cells} "
+             f"cells; the cross-check's graded chain (N = {cfg.n_segments}) with the exit's ds, the guide's solref "
+             "(tc, zeta), solimp d and h as named; tau = 2 tc zeta^2 the contacts' relaxation time", ""]
+
+    def row(name):
+        ff, tc, zeta, h, dimp, _ = VARIANTS[name]
+        ds_mm = cfg.exit_ds() * cfg.fine_factor / ff * 1e3
+        v = val[name]
+        head = f"| {ds_mm:g} | {tc:g} | {zeta:g} | {dimp:g} | {h:g} | {relaxation_time(tc, zeta):g} |"
+        if v is None:
+            return head + " not run | | | | |"
+        return (head + f" {v['theta_tip']:.3f} | {v['drag']:.4f} ± {v['drag_error']:.4f} | {v['contact_drag']:.4f} | "
+                f"{v['drag'] / relaxation_time(tc, zeta):.0f} | {v['ripple'] * 1e3:.2f} |")
+
+    head = ["| exit ds [mm] | tc [s] | zeta | d | h [s] | tau [s] | theta_L [rad] | drag [N s/m] | contacts' "
+            "dissipation / v^2 [N s/m] | drag / tau [N/m] | cell ripple [mN] |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines += ["1. damping and stiffness apart (5 mm, h = 5e-5 s)"] + head
+    lines += [row(n) for n in ("tc2e-4-5mm", "b2x-5mm", "k4x-5mm", "d0.99-5mm")]
+    lines += ["", "2. the contacts made harder, h = tc / 4, at each exit ds"] + head
+    lines += [row(n) for n in sorted((n for n in VARIANTS if n.startswith("tc")),
+                                     key=lambda n: (VARIANTS[n][0], -VARIANTS[n][1]))]
+    lines += ["", "5. the exit as one smooth geom per wall (exit_shape 'capsule': a capsule of radius R_f whose rounded "
+              "top is the lip) instead of box walls handing the rod to the ellipsoidal flare"] + head
+    lines += [row(n) for n in sorted((n for n in VARIANTS if n.startswith("capsule")),
+                                     key=lambda n: (VARIANTS[n][0], -VARIANTS[n][1]))]
+    lines += ["", "3. where the contacts dissipate: shares of their dissipation by contact height above the exit, "
+              "and by the geom touched", "| variant | " + " | ".join(b[0] for b in BANDS) + " | " +
+              " | ".join(GUIDE_KINDS[:2]) + " |", "|---|" + "---|" * (len(BANDS) + 2)]
+    for name in VARIANTS:
+        v = val[name]
+        if v is None:
+            continue
+        kinds = np.array(v["kind_drag"]) / v["contact_drag"]
+        lines.append(f"| {name} | " + " | ".join(f"{s:.2f}" for s in band_shares(v)) + " | " +
+                     " | ".join(f"{k:.2f}" for k in kinds[:2]) + " |")
+    lines += ["", "4. the upper edge with each chain's orbit-fitted drag scaled as its pulls' drag with tc (0: hard "
+              "contacts, no drag; the reduced engine's 100 RK4 steps per period, no ripple)",
+              "| chain | drag at tc = 2e-4 s [N s/m] | exit | tc [s] | scale | up f_cr [Hz] (outcome) |",
+              "|---|---|---|---|---|---|"]
+    fits = chain_fits(cfg, a)
+    preds = edge_tasks(cfg, fits, val)
+    outs = bench_args.outcomes([t for *_, t in preds], STORE, a, "reduced protocols")
+    for label, shape, tc, scale, t in preds:
+        o = outs.get(t.key)
+        r = o.value["row"] if o is not None and o.status == "done" else None
+        fit = fits[label]
+        lines.append(f"| {label} | {fit.drag:.4f} {fit.drag_theta2:+.3f} theta^2 | {shape} | {tc:g} | {scale:.3f} | "
+                     + (f"{r['freq_critical']} ({r['outcome']}) |" if r else "not run |"))
+    return lines + ["", f"(wall {time.perf_counter() - wall:.0f} s)"]
+
+
+def edge_tasks(cfg: CrosscheckConfig, fits: dict, val: dict) -> list:
+    """(chain label, exit shape, tc, drag scale, Task) of section 4 for the chains of ``fits`` (label:
+    ExitForceFit) whose pulls ``val`` (variant: stored value or None) hold the tc = 2e-4 s one: the drag scaled
+    as the pulls' with tc, and as the capsule exit's pulls against the ellipsoid's at tc = 2e-4 s."""
+    p, fl = cfg.light_params(), cfg.flare()
+    out = []
+    for label, fit in fits.items():
+        ff = {"5 mm": 2, "2.5 mm": 4, "1.25 mm": 8}[label]
+        by_tc = {v[1]: val[n] for n, v in VARIANTS.items()
+                 if n.startswith("tc") and v[0] == ff and val[n] is not None}
+        if 2e-4 not in by_tc:
+            continue
+        cases = [("ellipsoid", tc, by_tc[tc]["drag"] / by_tc[2e-4]["drag"] if tc > 0 else 0.0)
+                 for tc in sorted(by_tc, reverse=True) + [0.0]]
+        cases += [("capsule", v[1], val[n]["drag"] / by_tc[2e-4]["drag"]) for n, v in VARIANTS.items()
+                  if n.startswith("capsule") and v[0] == ff and val[n] is not None]
+        for shape, tc, scale in cases:
+            det = dataclasses.replace(fit.detent(scale=0.0), drag=scale * fit.drag, drag_theta2=scale * fit.drag_theta2)
+            key = f"red-{label.replace(' ', '')}-tc{tc:g}-x{scale:.3f}"
+            out.append((label, shape, tc, scale, Task(key, "reduced.tasks:protocol",
+                                                      dict(engine=ReducedEngine(flare=fl, detent=det), params=p,
+                                                           kind="frequency", start=OrbitStart(),
+                                                           **cfg.protocol_kw("up")))))
+    return out
+
+
+if __name__ == "__main__":
+    out = main()
+    print("\n".join(out))
+    (HERE / "bench_contact_drag.txt").write_text("\n".join(out) + "\n")

@@ -21,6 +21,8 @@ through the guide (:func:`mjsim.pull.exit_pull_through`, the cross-check's pull 
    orbit, one member each. The chain's own edges at some of these numerics are in
    ``bench_edge_convergence.txt``.
 
+Section 0 lists the exit's loaded contacts at rest under the load (force, depth, stiffness).
+
 Run: ``python benchmarks/bench_contact_drag.py [--jobs 2] [--report-only]`` (16 pulls, about 25 minutes on
 2 cores, then 12 reduced protocols, under a minute); output ``benchmarks/bench_contact_drag.txt``, store ``benchmarks/results/bench_contact_drag``.
 """
@@ -33,7 +35,7 @@ import numpy as np
 import bench_args
 from bench_ripple_slow_mode import chain_fits
 from mjsim.crosscheck import CrosscheckConfig
-from mjsim.pull import PROFILE_EDGES
+from mjsim.pull import PROFILE_EDGES, settled_bent_rod
 from mjsim.simulation import GUIDE_KINDS
 from reduced.engine import OrbitStart, ReducedEngine
 from reduced.execution import Task
@@ -120,6 +122,15 @@ def main(argv=None) -> list:
 
     head = ["| exit ds [mm] | tc [s] | zeta | d | h [s] | tau [s] | theta_L [rad] | drag [N s/m] | contacts' "
             "dissipation / v^2 [N s/m] | drag / tau [N/m] | cell ripple [mN] |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines += ["0. the exit's loaded contacts, settled at the cross-check's defaults (the state each pull starts from)",
+              "| height above the exit [mm] | geom | force [N] | depth [um] | force / depth [N/m] |", "|---|---|---|---|---|"]
+    sim = settled_bent_rod(cfg.light_params(), cfg.model_settings(), ELL, LOAD, cfg.pull_settle_seconds)
+    c = sim.guide_contacts(sim.d.qvel)
+    for i in np.argsort(c.height):
+        if c.force[i] >= 1.0:
+            lines.append(f"| {c.height[i] * 1e3:+.1f} | {GUIDE_KINDS[c.kind[i]]} | {c.force[i]:.1f} | "
+                         f"{c.depth[i] * 1e6:.2f} | {c.force[i] / c.depth[i]:.3g} |")
+    lines += [f"sum of the guide's normal forces {c.force.sum():.0f} N under the {LOAD:g} N tip load", ""]
     lines += ["1. damping and stiffness apart (5 mm, h = 5e-5 s)"] + head
     lines += [row(n) for n in ("tc2e-4-5mm", "b2x-5mm", "k4x-5mm", "d0.99-5mm")]
     lines += ["", "2. the contacts made harder, h = tc / 4, at each exit ds"] + head

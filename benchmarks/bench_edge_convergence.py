@@ -75,6 +75,18 @@ CASES = {
                              "bench_edge_conv_graded2_h5e-5_thick1"),
     "graded2_h5e-5_capsules": (0.005, {"fine_band": BAND, "timestep": 5e-5, "collision": "capsules"},
                                "bench_edge_conv_graded2_h5e-5_capsules"),
+    # the exit as one smooth geom per wall (a capsule of radius R_f whose rounded top is the lip) instead of box
+    # walls handing the rod to an ellipsoidal flare: the pulled sliding drag 0.044 instead of 0.113 N s/m at
+    # theta_L = 0.265 rad, the cell ripple the same (benchmarks/bench_contact_drag.txt)
+    "graded2_h5e-5_capexit": (0.005, {"fine_band": BAND, "timestep": 5e-5, "guide_exit_shape": "capsule"},
+                              "bench_edge_conv_graded2_h5e-5_capexit"),
+    # ... with the contacts made harder too (time constant and h halved): the path to hard contacts
+    "graded2_h2.5e-5_tc1e-4_capexit": (0.005, {"fine_band": BAND, "timestep": 2.5e-5, "guide_solref": (1e-4, 1.0),
+                                                "guide_exit_shape": "capsule"},
+                                       "bench_edge_conv_graded2_h2.5e-5_tc1e-4_capexit"),
+    # ... and at 2.5 mm
+    "graded4_h5e-5_capexit": (0.0025, {"fine_band": BAND4, "fine_factor": 4, "timestep": 5e-5,
+                                       "guide_exit_shape": "capsule"}, "bench_edge_conv_graded4_h5e-5_capexit"),
     # the start's history: the protocol from the reduced orbit at 2.0 Hz instead of 2.5 Hz, so that the chain
     # reaches 2.5 Hz after 10 steps on its own orbit rather than 60 s after the reduced model's (the band
     # reaches up to 0.56 m: the 2.0 Hz orbit spans 0.49-0.52 m)
@@ -92,7 +104,8 @@ def engine(case: str):
     kw = dict(CASES[case][1])
     for k in PARAM_KEYS:
         kw.pop(k, None)
-    guide = {k: kw.pop(g) for g, k in (("guide_solref", "solref"), ("guide_flare_radius", "flare_radius")) if g in kw}
+    guide = {k: kw.pop(g) for g, k in (("guide_solref", "solref"), ("guide_flare_radius", "flare_radius"),
+                                       ("guide_exit_shape", "exit_shape")) if g in kw}
     if guide:
         kw["guide"] = GuideSettings(**guide)
     return MujocoEngine(settings=ModelSettings(n_segments=80, **kw))

@@ -44,7 +44,7 @@ from .root import root_for
 from .simulation import GUIDE_KINDS, ContactLedger, Simulation
 
 __all__ = ["PullThrough", "AxialShake", "BendingShake", "DragLaw", "DragTable", "exit_pull_through", "exit_shake",
-           "exit_bending_shake", "exit_ds_at", "cell_ripple", "PROFILE_EDGES"]
+           "exit_bending_shake", "exit_ds_at", "cell_ripple", "settled_bent_rod", "PROFILE_EDGES"]
 
 #: Lateral damping ratio of the tip while the bent rod settles before a pull (switched off for the pull).
 SETTLE_ZETA = 0.5
@@ -379,6 +379,18 @@ def _settled(params: SystemParameters, settings: ModelSettings, ell_start: float
             raise RuntimeError(f"the settling rod failed: {sim.failure}")
     sim.tip_force = np.array([tip_force, 0.0, 0.0])
     return sim, eq, m.dof_damping[b.hinge_dof].copy()
+
+
+def settled_bent_rod(params: SystemParameters, settings: ModelSettings, ell: float, tip_force: float,
+                     settle_time: float = 1.5) -> Simulation:
+    """The chain held at ``ell`` [m] under the dead transverse tip load ``tip_force`` [N] and settled for
+    ``settle_time`` [s], gravity, drive and tip damper off: the state a pull starts from, after ``mj_forward``
+    (its guide contacts: :meth:`mjsim.simulation.Simulation.guide_contacts`)."""
+    _check_load(tip_force, settle_time, 1)
+    _check_ell(params, ell)
+    sim, _, _ = _settled(params.replace(gravity=0.0, u_amp=0.0, zeta=0.0), settings, ell, 0.05, tip_force, settle_time)
+    mujoco.mj_forward(sim.m, sim.d)
+    return sim
 
 
 def _pull(params: SystemParameters, settings: ModelSettings, ell_lo: float, ell_hi: float, tip_force: float,

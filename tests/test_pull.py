@@ -104,6 +104,28 @@ def test_a_smooth_one_geom_exit_drags_less_than_walls_handing_over_to_a_flare(pu
     assert 0.0 < smooth.contact_drag < 0.6 * r0.contact_drag
 
 
+def test_the_settled_bent_rod_holds_its_moment_with_large_stiff_contacts():
+    """At rest under P = 4 N at ell = 0.44 m the guide holds the exit moment P ell ~ 1.7 N m with contacts
+    millimetres apart, so their normal forces sum to many times P (279 N on the 5 mm chain,
+    benchmarks/bench_contact_drag.txt; 10 mm here), and every contact has the same stiffness force / depth (one
+    solref and solimp, one effective mass of the node spheres): measured within 0.1 % here after 0.5 s of
+    settling (the damper's share of what is left of the motion); bound 1 %. Bad input is refused by name."""
+    import numpy as np
+    from mjsim.pull import settled_bent_rod
+    from mjsim.simulation import GUIDE_KINDS
+    sim = settled_bent_rod(LIGHT, COARSE, 0.44, 4.0, settle_time=0.5)
+    c = sim.guide_contacts(sim.d.qvel)
+    loaded = c.force > 1.0
+    assert c.force.sum() > 20.0 * 4.0
+    assert {GUIDE_KINDS[k] for k in c.kind[loaded]} == {"wall", "flare"}
+    k = c.force[loaded] / c.depth[loaded]
+    assert np.ptp(k) < 1e-2 * k.mean()
+    with pytest.raises(ParameterError, match="tip_force"):
+        settled_bent_rod(LIGHT, COARSE, 0.44, -1.0)
+    with pytest.raises(ParameterError, match="ell"):
+        settled_bent_rod(LIGHT, COARSE, 0.9, 4.0)
+
+
 def test_cell_ripple_recovers_a_harmonic_on_a_drift():
     """A cell harmonic of 3 mN on a drifting mean, sampled unevenly over 2.3 cells, comes back to 1e-9 (the fit's
     basis holds it exactly); noise of 1 mN rms over 400 samples moves it by ~0.1 mN (bound 0.5 mN). Fewer than

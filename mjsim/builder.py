@@ -104,7 +104,9 @@ class GuideSettings:
     exit_shape : {'ellipsoid', 'capsule'}
         'ellipsoid': box walls and a bounded ellipsoidal flare of vertex radius R_f, ``flare_height`` tall;
         'capsule': each wall is one capsule of radius R_f whose rounded top is the exit lip (unbounded:
-        the lip is a half circle of radius R_f).
+        the lip is a half circle of radius R_f). No contact hands the rod from wall to flare there, where the
+        ellipsoid exit's contacts take most of their sliding drag: the capsule's is a third of it and
+        hardly grows as ds is refined (benchmarks/bench_contact_drag.txt).
     wall_top : float
         Top of the box walls relative to the flare vertex [m], in [-0.005, 0]. At 0 the wall's top edge
         hides behind the flare; below 0 a node pressing into the wall also presses into the flare's lower

@@ -56,6 +56,8 @@ SHAKE_RAMP_CYCLES = 2
 #: (``PullThrough.profile_drag``): 1 mm bins from 20 mm inside the walls to the flare's default top; contacts
 #: outside fall in the end bins.
 PROFILE_EDGES = np.round(np.arange(-0.020, 0.0505, 0.001), 6)
+#: Least span of a pull's samples, in cells, over which its cell ripple is fitted (NaN below).
+RIPPLE_SPAN = 0.9
 #: Time over which the prescribed speed rises from 0 to v as a raised cosine [s]: about one period of the tip's
 #: lateral mode (2.5 Hz at ell = 0.44 m), so that the start hardly rings it.
 RAMP_TIME = 0.4
@@ -114,7 +116,8 @@ class PullThrough:
         The same summed by the guide geom touched, in the order of :data:`mjsim.simulation.GUIDE_KINDS`.
     ripple : float
         Amplitude of the residual F - P_eff sin theta_L's first harmonic in ell over the cell ds [N], both
-        directions' mean (:func:`cell_ripple`): the chain's cell detent as the pull meets it.
+        directions' mean (:func:`cell_ripple`): the chain's cell detent as the pull meets it (NaN where the
+        window's samples span less than RIPPLE_SPAN of a cell).
     """
 
     ell: float
@@ -349,9 +352,10 @@ def _check_cycles(freq: float, cycles: int) -> None:
 
 def cell_ripple(ell: np.ndarray, residual: np.ndarray, ds: float) -> float:
     """Amplitude of the first harmonic in ``ell`` of period ``ds`` in ``residual`` [its unit], by least squares
-    on [1, ell - mean, cos, sin] (the line takes out a ringing tip's slow drift across the window)."""
+    on [1, ell - mean, cos, sin] (the line takes out a ringing tip's slow drift across the window). The samples
+    must span at least RIPPLE_SPAN of a cell (a one-cell window's samples stop short of its ends)."""
     ell = np.asarray(ell, dtype=float)
-    if ell.size < 8 or np.ptp(ell) < ds:
+    if ell.size < 8 or np.ptp(ell) < RIPPLE_SPAN * ds:
         raise ValueError(f"cell_ripple needs at least 8 samples over a whole cell ds = {ds!r} m")
     phase = 2.0 * math.pi * ell / ds
     basis = np.column_stack([np.ones_like(ell), ell - ell.mean(), np.cos(phase), np.sin(phase)])
@@ -478,6 +482,7 @@ def _pull(params: SystemParameters, settings: ModelSettings, ell_lo: float, ell_
         profile = (profile - (stored_last - stored_first)) / (a[-1, 6] - a[0, 6])
     order = np.argsort(a[:, 0])
     a = a[order]
+    ds = (ell_hi - ell_lo) / cells
     grid = np.linspace(ell_lo, ell_hi, 4 * len(a) + 1)
     # spatial means over the window (the samples are uniform in time, hence in ell at a steady speed)
     mean = lambda col: float(np.trapezoid(np.interp(grid, a[:, 0], a[:, col]), grid) / (ell_hi - ell_lo))
@@ -490,7 +495,8 @@ def _pull(params: SystemParameters, settings: ModelSettings, ell_lo: float, ell_
     return {"force": mean(1), "theta": mean(2), "exact": mean(3), "residual": mean(1) - mean(3), "hinge_power": mean(4),
             "speed_error": float(np.max(np.abs(a[:, 5] / velocity - 1.0))), "cell_residuals": per_cell,
             "contact_power": contact_power, "profile": profile,
-            "ripple": cell_ripple(a[:, 0], a[:, 1] - a[:, 3], (ell_hi - ell_lo) / cells)}
+            "ripple": (cell_ripple(a[:, 0], a[:, 1] - a[:, 3], ds) if np.ptp(a[:, 0]) >= RIPPLE_SPAN * ds
+                       else math.nan)}
 
 
 def exit_pull_through(params: SystemParameters, settings: ModelSettings, ell: float, tip_force: float,

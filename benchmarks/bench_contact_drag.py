@@ -86,6 +86,17 @@ def tasks(cfg: CrosscheckConfig) -> list:
             for name, v in VARIANTS.items()]
 
 
+def exit_contacts_task(params, settings, ell: float, tip_force: float, settle_time: float) -> dict:
+    """Section 0's task: the guide's contacts of the bent rod settled at ``ell`` under ``tip_force``
+    (:func:`mjsim.pull.settled_bent_rod`), those of 1 N or more by height, and the sum of all normal forces."""
+    c = settled_bent_rod(params, settings, ell, tip_force, settle_time)
+    c = c.guide_contacts(c.d.qvel)
+    keep = np.argsort(c.height)
+    keep = keep[c.force[keep] >= 1.0]
+    return {"height": c.height[keep].tolist(), "kind": [GUIDE_KINDS[k] for k in c.kind[keep]],
+            "force": c.force[keep].tolist(), "depth": c.depth[keep].tolist(), "force_sum": float(c.force.sum())}
+
+
 def relaxation_time(tc: float, zeta: float) -> float:
     """The contact's relaxation time b / k = 2 tc zeta^2 [s] (solimp's d near 1)."""
     return 2.0 * tc * zeta ** 2
@@ -103,7 +114,10 @@ def main(argv=None) -> list:
     a = bench_args.parse(argv, __doc__)
     cfg = CrosscheckConfig()
     wall = time.perf_counter()
-    outs = bench_args.outcomes(tasks(cfg), STORE, a, "pulls")
+    rest = Task("exit-contacts", "bench_contact_drag:exit_contacts_task",
+                dict(params=cfg.light_params(), settings=cfg.model_settings(), ell=ELL, tip_force=LOAD,
+                     settle_time=cfg.pull_settle_seconds))
+    outs = bench_args.outcomes(tasks(cfg) + [rest], STORE, a, "pulls")
     val = {n: (outs[f"pull-{n}"].value if f"pull-{n}" in outs and outs[f"pull-{n}"].status == "done" else None)
            for n in VARIANTS}
     lines = [f"light rod pulled at ell = {ELL:g} m under P = {LOAD:g} N, {cfg.pull_speed:g} m/s over {cfg.pull_cells} "
@@ -124,13 +138,14 @@ def main(argv=None) -> list:
             "dissipation / v^2 [N s/m] | drag / tau [N/m] | cell ripple [mN] |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     lines += ["0. the exit's loaded contacts, settled at the cross-check's defaults (the state each pull starts from)",
               "| height above the exit [mm] | geom | force [N] | depth [um] | force / depth [N/m] |", "|---|---|---|---|---|"]
-    sim = settled_bent_rod(cfg.light_params(), cfg.model_settings(), ELL, LOAD, cfg.pull_settle_seconds)
-    c = sim.guide_contacts(sim.d.qvel)
-    for i in np.argsort(c.height):
-        if c.force[i] >= 1.0:
-            lines.append(f"| {c.height[i] * 1e3:+.1f} | {GUIDE_KINDS[c.kind[i]]} | {c.force[i]:.1f} | "
-                         f"{c.depth[i] * 1e6:.2f} | {c.force[i] / c.depth[i]:.3g} |")
-    lines += [f"sum of the guide's normal forces {c.force.sum():.0f} N under the {LOAD:g} N tip load", ""]
+    o = outs.get(rest.key)
+    if o is not None and o.status == "done":
+        v = o.value
+        lines += [f"| {z * 1e3:+.1f} | {k} | {f:.1f} | {r * 1e6:.2f} | {f / r:.3g} |"
+                  for z, k, f, r in zip(v["height"], v["kind"], v["force"], v["depth"])]
+        lines += [f"sum of the guide's normal forces {v['force_sum']:.0f} N under the {LOAD:g} N tip load", ""]
+    else:
+        lines += ["| not run | | | | |", ""]
     lines += ["1. damping and stiffness apart (5 mm, h = 5e-5 s)"] + head
     lines += [row(n) for n in ("tc2e-4-5mm", "b2x-5mm", "k4x-5mm", "d0.99-5mm")]
     lines += ["", "2. the contacts made harder, h = tc / 4, at each exit ds"] + head

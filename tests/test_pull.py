@@ -108,8 +108,8 @@ def test_the_settled_bent_rod_holds_its_moment_with_large_stiff_contacts():
     """At rest under P = 4 N at ell = 0.44 m the guide holds the exit moment P ell ~ 1.7 N m with contacts
     millimetres apart, so their normal forces sum to many times P (279 N on the 5 mm chain,
     benchmarks/bench_contact_drag.txt; 10 mm here), and every contact has the same stiffness force / depth (one
-    solref and solimp, one effective mass of the node spheres): measured within 0.1 % here after 0.5 s of
-    settling (the damper's share of what is left of the motion); bound 1 %. Bad input is refused by name."""
+    solref and solimp, one effective mass of the node spheres): measured within 0.09 % here after 0.5 s of
+    settling (the damper's share of what is left of the motion); bound 0.3 %. Bad input is refused by name."""
     import numpy as np
     from mjsim.pull import settled_bent_rod
     from mjsim.simulation import GUIDE_KINDS
@@ -119,7 +119,7 @@ def test_the_settled_bent_rod_holds_its_moment_with_large_stiff_contacts():
     assert c.force.sum() > 20.0 * 4.0
     assert {GUIDE_KINDS[k] for k in c.kind[loaded]} == {"wall", "flare"}
     k = c.force[loaded] / c.depth[loaded]
-    assert np.ptp(k) < 1e-2 * k.mean()
+    assert np.ptp(k) < 3e-3 * k.mean()
     with pytest.raises(ParameterError, match="tip_force"):
         settled_bent_rod(LIGHT, COARSE, 0.44, -1.0)
     with pytest.raises(ParameterError, match="ell"):

@@ -143,7 +143,7 @@ def _flare_family(x, y, values, slopes, d_alpha, alpha_max):
     [m], base curvature [1/m], status."""
     r = math.sqrt(x * x + y * y)
     a = math.atan2(x, y)
-    if not (a <= alpha_max) or r <= 0.0:
+    if not (0.0 <= a <= alpha_max) or r <= 0.0:     # a < 0: the tip lies inside the frame's tangent
         return 0.0, 0.0, r, 0.0, _FOLDED
     i, t = _cell(a, d_alpha, values.shape[0])
     s = 1.0 / (r * r)
@@ -167,6 +167,23 @@ def _leaving_at(z, ax, y, a, c, values, slopes, d_alpha, alpha_max):
     return kappa - kappa_flare, fx * cp + fy * sp, -fx * sp + fy * cp, ell, status
 
 
+#: 8-point Gauss-Legendre nodes and weights on [-1, 1] (the wrapped arc's length, :func:`_wrapped_excess`).
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
+
+
+@njit(cache=True, fastmath=_FASTMATH)
+def _wrapped_excess(z, a, c):
+    """The flare's arc from its vertex to height z less z [m]: the integral of sqrt(1 + g'^2) - 1 with
+    g' = (a / c) s / sqrt(1 - s^2), s = z' / c (8-point Gauss-Legendre; 5e-6 m at the default flare's largest
+    wrap, 3.4e-3 m at 0.19 m up a flare 0.5 m tall)."""
+    out = 0.0
+    for k in range(_GL_X.shape[0]):
+        st = 0.5 * z * (_GL_X[k] + 1.0) / c
+        gp = a * st / (c * math.sqrt(max(1.0 - st * st, 1e-300)))
+        out += _GL_W[k] * (math.sqrt(1.0 + gp * gp) - 1.0)
+    return 0.5 * z * out
+
+
 @njit(cache=True, fastmath=_FASTMATH)
 def _flare_force(x, y, B, fl, values, slopes, d_alpha, alpha_max):
     """Tip force (N_x, N_y) [N], external length ell [m] and status with the rod wrapping the flare ``fl``
@@ -177,29 +194,37 @@ def _flare_force(x, y, B, fl, values, slopes, d_alpha, alpha_max):
     res, fx, fy, ell_free, status = _leaving_at(0.0, ax, y, a, c, values, slopes, d_alpha, alpha_max)
     z_star = 0.0
     if status == _RUNNING and res > 0.0:
-        # wrapped: bisect for the separation height, where the free part's base curvature is the flare's
-        lo, hi = 0.0, 0.999 * c
-        res_hi, fx, fy, ell_free, status = _leaving_at(hi, ax, y, a, c, values, slopes, d_alpha, alpha_max)
-        if status != _RUNNING or res_hi > 0.0:
-            return 0.0, 0.0, 0.0, _FOLDED        # wraps past the flare's top: outside the model
+        # wrapped: the separation height z*, where the free part's base curvature is the flare's. Above z* the
+        # residual is negative or, on a tall flare whose tangent has turned past the tip, the free part has no
+        # family member at all: both count as "above". Bracket by doubling from c / 1024, then bisect.
+        lo, hi = 0.0, c / 1024.0
+        while True:
+            res_hi, fx, fy, ell_free, status = _leaving_at(hi, ax, y, a, c, values, slopes, d_alpha, alpha_max)
+            if status != _RUNNING or res_hi <= 0.0:
+                break
+            if hi >= 0.999 * c:
+                return 0.0, 0.0, 0.0, _FOLDED        # wraps past the flare's top: outside the model
+            lo, hi = hi, min(2.0 * hi, 0.999 * c)
+        hi_fails = status != _RUNNING
         for _ in range(60):
-            mid = 0.5 * (lo + hi)
-            r_mid, fx, fy, ell_free, status = _leaving_at(mid, ax, y, a, c, values, slopes, d_alpha, alpha_max)
-            if status != _RUNNING:
-                return 0.0, 0.0, 0.0, _FOLDED
-            if r_mid > 0.0:
-                lo = mid
-            else:
-                hi = mid
             if hi - lo < 1e-10:
                 break
+            mid = 0.5 * (lo + hi)
+            r_mid, fx, fy, ell_free, status = _leaving_at(mid, ax, y, a, c, values, slopes, d_alpha, alpha_max)
+            if status == _RUNNING and r_mid > 0.0:
+                lo = mid
+            else:
+                hi, hi_fails = mid, status != _RUNNING
+        if hi_fails:
+            return 0.0, 0.0, 0.0, _FOLDED            # the family ends before the rod leaves the flare
         z_star = 0.5 * (lo + hi)
         res, fx, fy, ell_free, status = _leaving_at(z_star, ax, y, a, c, values, slopes, d_alpha, alpha_max)
     if status != _RUNNING:
         return 0.0, 0.0, ell_free, status
     if x < 0.0:
         fx = -fx
-    return B * fx, B * fy, z_star + ell_free, _RUNNING
+    ell_wrapped = z_star + _wrapped_excess(z_star, a, c) if z_star > 0.0 else 0.0
+    return B * fx, B * fy, ell_wrapped + ell_free, _RUNNING
 
 
 @njit(cache=True, fastmath=_FASTMATH)

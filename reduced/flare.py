@@ -9,7 +9,8 @@ the rod lies on the flare up to the height z* where the two curvatures are equal
 at a frictionless separation) and leaves it there, clamped along the flare's tangent:
 
     free part = the family through the tip, in the frame at (g(z*), z*) rotated by phi(z*),
-    ell       = z* + ell_free     (the wrapped arc exceeds z* by < 1e-5 m: g' < 0.06 below z*),
+    ell       = arc(z*) + ell_free   (the wrapped arc exceeds z* by 5e-6 m on the default flare, 3.4e-3 m
+                                   at 0.19 m up one 0.5 m tall),
 
 with g(z) = a (1 - sqrt(1 - (z/c)^2)) the flare's offset from the wall and phi = atan g'. Below 1/R_f
 nothing wraps and the model is the paper's. The tip force stays the family's, rotated with the frame.

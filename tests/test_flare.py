@@ -3,12 +3,14 @@ import numpy as np
 import pytest
 
 from reduced import get_preset
-from reduced.dynamics import _flare_force, _force, _table_arrays
+from reduced.dynamics import _flare_force, _force, _table_arrays, _wrapped_excess
 from reduced.engine import OrbitStart, ReducedEngine
 from reduced.flare import Flare
 from reduced.parameters import ParameterError
 
 LIGHT = get_preset("B").replace(tip_mass=0.195, rod_mass=0.002, freq=2.5)
+#: The cross-check's light rod at 2 Hz, where the capsule exit's chain was measured (mjsim.reach).
+LIGHT2 = get_preset("exp130").replace(tip_mass=0.195, rod_mass=0.002, freq=2.0)
 TABLE = _table_arrays()
 B = LIGHT.bending_stiffness
 
@@ -55,3 +57,34 @@ def test_flare_inputs_are_checked():
         Flare(height=0.6)
     with pytest.raises(ParameterError, match="flare"):
         ReducedEngine(flare=Flare()).run(LIGHT.replace(lumping="elastica"), 0.2, OrbitStart())
+
+
+def test_tall_flare_wraps_without_leaving_the_model():
+    """A flare as tall as the capsule's lip (c = 0.5 m) keeps the 2 Hz orbit (before, bracketing the separation
+    at 0.999 c put the tip beyond the family there and stopped the run at once), and the taller the flare, the
+    higher the orbit: +0.41 / +1.42 / +2.90 % at c = 0.05 / 0.2 / 0.5 m over the last 60 periods of 40 s
+    (the heights strictly increase, and the tallest stays below the chain's +3.6 %)."""
+    n = 60 * 100
+    base = ReducedEngine().run(LIGHT2, 40.0, OrbitStart()).ell[-n:].mean()
+    rises = []
+    for c in (0.05, 0.2, 0.5):
+        r = ReducedEngine(flare=Flare(0.6, c)).run(LIGHT2, 40.0, OrbitStart())
+        assert r.outcome == "sustained"
+        rises.append(r.ell[-n:].mean() / base - 1.0)
+    assert rises[0] < rises[1] < rises[2] < 0.036
+    assert rises[2] == pytest.approx(0.0290, abs=0.001)
+
+
+def test_wrapped_arc_length():
+    """ell counts the wrapped arc, not its height: the arc of the flare ellipse from the vertex to z exceeds z by
+    the integral of sqrt(1 + g'^2) - 1, which the kernel's 8-point Gauss rule gives within 1e-9 of itself
+    against a 200001-point trapezoid (3.4e-3 m at 0.19 m up a 0.5 m flare; 5e-6 m at the default flare's
+    largest wrap, 21 mm)."""
+    for radius, c, z in ((0.6, 0.5, 0.19), (0.6, 0.5, 0.05), (0.6, 0.05, 0.021)):
+        a = c * c / radius
+        zz = np.linspace(0.0, z, 200001)
+        s = zz / c
+        gp = a * s / (c * np.sqrt(1.0 - s * s))
+        ref = np.trapezoid(np.sqrt(1.0 + gp * gp) - 1.0, zz)
+        assert _wrapped_excess(z, a, c) == pytest.approx(ref, rel=1e-9)
+    assert _wrapped_excess(0.19, 0.25 / 0.6, 0.5) == pytest.approx(3.4e-3, rel=0.01)

@@ -18,13 +18,17 @@ through the guide (:func:`mjsim.pull.exit_pull_through`, the cross-check's pull 
 4. what it does to the upper island edge: the reduced model with the flare and each chain's orbit-fitted drag
    (``bench_ripple_slow_mode``'s fits at tc = 2e-4 s), scaled by the pulls' drag at each tc (and exit) over
    the ellipsoid exit's at 2e-4 s, down to the hard-contact limit (no drag); protocol (ii) up from the 2.5 Hz
-   orbit, one member each. The chain's own edges at some of these numerics are in
-   ``bench_edge_convergence.txt``.
+   orbit, one member each. The capsule exit's rows wrap the tall flare of its lip (``CrosscheckConfig.flare``:
+   R_f = 0.6 m, c = 0.5 m) and add its no-drag row (the lip alone). The chain's own edges at some of these
+   numerics are in ``bench_edge_convergence.txt``;
+6. where the guide touches the rod on the 2 Hz orbit with each exit (``mjsim.reach``): the ellipsoid's flare
+   ends 50 mm above the exit, the capsule's lip rises 0.6 m beside the free rod, and the orbit's height
+   against the reduced model's with each exit's flare.
 
 Section 0 lists the exit's loaded contacts at rest under the load (force, depth, stiffness).
 
 Run: ``python benchmarks/bench_contact_drag.py [--jobs 2] [--report-only]`` (16 pulls, about 25 minutes on
-2 cores, then 12 reduced protocols, under a minute); output ``benchmarks/bench_contact_drag.txt``, store ``benchmarks/results/bench_contact_drag``.
+2 cores, then 15 reduced protocols and the two orbits of section 6, about 4 minutes); output ``benchmarks/bench_contact_drag.txt``, store ``benchmarks/results/bench_contact_drag``.
 """
 import dataclasses
 import time
@@ -34,8 +38,9 @@ import numpy as np
 
 import bench_args
 from bench_ripple_slow_mode import chain_fits
-from mjsim.crosscheck import CrosscheckConfig
+from mjsim.crosscheck import EXIT_SHAPES, CrosscheckConfig
 from mjsim.pull import PROFILE_EDGES, settled_bent_rod
+from mjsim.reach import contact_reach
 from mjsim.simulation import GUIDE_KINDS
 from reduced.engine import OrbitStart, ReducedEngine
 from reduced.execution import Task
@@ -177,15 +182,69 @@ def main(argv=None) -> list:
         r = o.value["row"] if o is not None and o.status == "done" else None
         fit = fits[label]
         lines.append(f"| {label} | {fit.drag:.4f} {fit.drag_theta2:+.3f} theta^2 | {shape} | {tc:g} | {scale:.3f} | "
-                     + (f"{r['freq_critical']} ({r['outcome']}) |" if r else "not run |"))
+                     + (f"{edge_words(r)} |" if r else "not run |"))
+    lines += ["", f"6. where the guide touches the rod on the {REACH_FREQ:g} Hz orbit (mjsim.reach.contact_reach, "
+              f"{REACH_PERIODS} periods after {REACH_SETTLE:g} s from the reduced orbit; far: above "
+              f"{REACH_ABOVE * 1e3:.0f} mm), and the orbit's height against the reduced model's with each exit's flare",
+              "| exit | highest loaded contact, median / 90 % / max [mm] | samples with a far contact | far contacts' "
+              "mean force [N] | chain ell_mean [m] | reduced, sharp exit [m] | reduced, the exit's flare [m] | "
+              "chain vs sharp | chain vs flare |", "|---|---|---|---|---|---|---|---|---|"]
+    reach = bench_args.outcomes(reach_tasks(cfg), STORE, a, "orbit contacts")
+    pr = cfg.light_params().replace(freq=REACH_FREQ)
+    sharp = reduced_height(pr, None)
+    for shape in EXIT_SHAPES:
+        o = reach.get(f"reach-{shape}")
+        if o is None or o.status != "done":
+            lines.append(f"| {shape} | not run | | | | | | | |")
+            continue
+        v, fl = o.value, dataclasses.replace(cfg, exit_shape=shape).flare()
+        wrapped = reduced_height(pr, fl)
+        lines.append(f"| {shape} (flare R {fl.radius:g} m, c {fl.height:g} m) | {v['height_p50'] * 1e3:.0f} / "
+                     f"{v['height_p90'] * 1e3:.0f} / {v['height_max'] * 1e3:.0f} | {v['far_fraction']:.2f} | "
+                     f"{v['far_force']:.2f} | {v['ell_mean']:.4f} | {sharp:.4f} | {wrapped:.4f} | "
+                     f"{100 * (v['ell_mean'] / sharp - 1):+.2f} % | {100 * (v['ell_mean'] / wrapped - 1):+.2f} % |")
     return lines + ["", f"(wall {time.perf_counter() - wall:.0f} s)"]
+
+
+#: Section 6: the orbit whose guide contacts are sampled (frequency [Hz], settle [s], periods, far [m]).
+REACH_FREQ, REACH_SETTLE, REACH_PERIODS, REACH_ABOVE = 2.0, 6.0, 4, 0.05
+
+
+def reach_tasks(cfg: CrosscheckConfig) -> list:
+    """Section 6's tasks: the cross-check's chain with each exit shape on its orbit at REACH_FREQ."""
+    p = cfg.light_params().replace(freq=REACH_FREQ)
+    return [Task(f"reach-{shape}", "bench_contact_drag:reach_task",
+                 dict(params=p, settings=dataclasses.replace(cfg, exit_shape=shape).model_settings()))
+            for shape in EXIT_SHAPES]
+
+
+def reach_task(params, settings) -> dict:
+    """:func:`mjsim.reach.contact_reach` of the chain ``settings`` at ``params.freq``, as a dict."""
+    return contact_reach(params, settings, settle_seconds=REACH_SETTLE, periods=REACH_PERIODS,
+                         above=REACH_ABOVE).to_dict()
+
+
+def reduced_height(params, flare, seconds: float = 40.0, periods: int = 60) -> float:
+    """The reduced model's ell_mean [m] over the last ``periods`` of ``seconds`` from its orbit (the flare
+    ``flare`` wrapped, or the paper's sharp exit for None)."""
+    r = ReducedEngine(flare=flare).run(params, seconds, OrbitStart())
+    return float(r.ell[-periods * 100:].mean())
+
+
+def edge_words(row: dict) -> str:
+    """A reduced protocol's upper edge in words: f_cr and the outcome, or where a run left the model as it
+    lost the rod (the flare kernel's family ends when the rod falls past a tall flare's reach)."""
+    if row["freq_critical"] is not None:
+        return f"{row['freq_critical']} ({row['outcome']})"
+    return f"{row['end_value']} ({row['outcome']} as the rod is lost; sustained at {row['last_sustained_value']})"
 
 
 def edge_tasks(cfg: CrosscheckConfig, fits: dict, val: dict) -> list:
     """(chain label, exit shape, tc, drag scale, Task) of section 4 for the chains of ``fits`` (label:
     ExitForceFit) whose pulls ``val`` (variant: stored value or None) hold the tc = 2e-4 s one: the drag scaled
     as the pulls' with tc, and as the capsule exit's pulls against the ellipsoid's at tc = 2e-4 s."""
-    p, fl = cfg.light_params(), cfg.flare()
+    p = cfg.light_params()
+    flares = {"ellipsoid": cfg.flare(), "capsule": dataclasses.replace(cfg, exit_shape="capsule").flare()}
     out = []
     for label, fit in fits.items():
         ff = {"5 mm": 2, "2.5 mm": 4, "1.25 mm": 8}[label]
@@ -195,13 +254,16 @@ def edge_tasks(cfg: CrosscheckConfig, fits: dict, val: dict) -> list:
             continue
         cases = [("ellipsoid", tc, by_tc[tc]["drag"] / by_tc[2e-4]["drag"] if tc > 0 else 0.0)
                  for tc in sorted(by_tc, reverse=True) + [0.0]]
-        cases += [("capsule", v[1], val[n]["drag"] / by_tc[2e-4]["drag"]) for n, v in VARIANTS.items()
-                  if n.startswith("capsule") and v[0] == ff and val[n] is not None]
+        caps = [("capsule", v[1], val[n]["drag"] / by_tc[2e-4]["drag"]) for n, v in VARIANTS.items()
+                if n.startswith("capsule") and v[0] == ff and val[n] is not None]
+        cases += caps + ([("capsule", 0.0, 0.0)] if caps else [])
         for shape, tc, scale in cases:
             det = dataclasses.replace(fit.detent(scale=0.0), drag=scale * fit.drag, drag_theta2=scale * fit.drag_theta2)
-            key = f"red-{label.replace(' ', '')}-tc{tc:g}-x{scale:.3f}"
+            # the capsule's lip is a half circle of radius R_f: the reduced model wraps the tall flare of its
+            # vertex radius (CrosscheckConfig.flare), not the ellipsoid exit's 50 mm one
+            key = f"red-{label.replace(' ', '')}{'-capsule' if shape == 'capsule' else ''}-tc{tc:g}-x{scale:.3f}"
             out.append((label, shape, tc, scale, Task(key, "reduced.tasks:protocol",
-                                                      dict(engine=ReducedEngine(flare=fl, detent=det), params=p,
+                                                      dict(engine=ReducedEngine(flare=flares[shape], detent=det), params=p,
                                                            kind="frequency", start=OrbitStart(),
                                                            **cfg.protocol_kw("up")))))
     return out

@@ -106,7 +106,9 @@ class GuideSettings:
         'capsule': each wall is one capsule of radius R_f whose rounded top is the exit lip (unbounded:
         the lip is a half circle of radius R_f). No contact hands the rod from wall to flare there, where the
         ellipsoid exit's contacts take most of their sliding drag: the capsule's is a third of it and
-        hardly grows as ds is refined (benchmarks/bench_contact_drag.txt).
+        hardly grows as ds is refined (benchmarks/bench_contact_drag.txt). But the lip rises R_f beside the
+        free rod, which touches it again up to 0.24 m above the exit on the light rod's 2 Hz orbit
+        (mjsim.reach): a different sleeve from the paper's free rod above a sharp exit.
     wall_top : float
         Top of the box walls relative to the flare vertex [m], in [-0.005, 0]. At 0 the wall's top edge
         hides behind the flare; below 0 a node pressing into the wall also presses into the flare's lower

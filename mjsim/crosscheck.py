@@ -138,7 +138,9 @@ class CrosscheckConfig:
     exit_shape : {'ellipsoid', 'capsule'}
         The guide's exit (:class:`mjsim.builder.GuideSettings`): box walls handing the rod to a bounded
         ellipsoidal flare (default), or each wall one capsule whose rounded top is the lip, which drags about a
-        third as much and converges in ds (``benchmarks/bench_contact_drag.txt``).
+        third as much and converges in ds but rises 0.6 m beside the free rod: the swinging rod touches it
+        again up to 0.24 m above the exit and the light rod's orbit sits +3.6 % above the reduced model's
+        (``benchmarks/bench_contact_drag.txt``, :mod:`mjsim.reach`). It is a different sleeve, a diagnostic.
     budget_ds : bool
         Include a run at 2N for the error budget.
     real_rod : bool
@@ -342,7 +344,10 @@ class CrosscheckConfig:
         """The chain's guide flare as the reduced model's :class:`~reduced.flare.Flare` (None for a sharp exit).
         The capsule exit's lip, a circle of radius R_f, is the flare ellipse of the same vertex radius and the
         height c = min(R_f, 0.5 m): their offsets from the wall differ by (z^2 / 4)(1/c^2 - 1/R_f^2) of
-        themselves, 3e-5 at the 10 mm a rod wraps at most."""
+        themselves, under 2 % up to the 0.24 m at which the chain's rod touches the lip on its 2 Hz orbit
+        (:mod:`mjsim.reach`; the reduced model's wrap reaches 0.19 m there). With it the reduced model leaves
+        +0.46 % of the chain's +3.38 % height bias at 2 Hz, beside the default exit's +0.35 % with its own
+        flare (``benchmarks/bench_contact_drag.txt`` section 6)."""
         g = self.mujoco().model_settings().guide
         if g.flare_radius <= 0:
             return None

@@ -287,3 +287,17 @@ def test_a_bending_shake_with_a_slide_follows_it_and_the_slide_adds_dissipation(
     assert slid.t[0] >= 2.0 and slid.t[-1] <= 5.0 + 1e-9          # the ramp's two cycles are left out
     with pytest.raises(ParameterError, match="slide_amplitude"):
         exit_bending_shake(LIGHT, COARSE, 0.44, 5.0, 1.0, slide_amplitude=0.2)
+
+
+def test_a_roller_sleeve_drags_several_times_the_walls():
+    """A sleeve of discrete frictionless rollers (radius 4 mm, pitch 12 mm) hands the rod from roller to roller
+    under the exit couple at every pitch: on the coarse chain (the rod colliding as capsules, five pitches at
+    0.1 m/s) its contacts dissipate 4.9 times the walls' (0.51 against 0.11 N s/m; 15 times at the cross-check's
+    numerics, benchmarks/bench_roller_drag.txt). Bound 3: well above the walls, below the measurement."""
+    import dataclasses
+    st = COARSE.replace(collision="capsules")
+    rollers = st.replace(guide=dataclasses.replace(st.guide, sleeve="rollers", roller_radius=0.004,
+                                                   roller_pitch=0.012, roller_count=20))
+    walls = exit_pull_through(LIGHT, st, 0.44, 4.0, 0.1, cells=6, settle_time=0.5)
+    roll = exit_pull_through(LIGHT, rollers, 0.44, 4.0, 0.1, cells=6, settle_time=0.5)
+    assert roll.contact_drag > 3.0 * walls.contact_drag > 0.0

@@ -13,10 +13,13 @@ contacts' dissipation binned by height and guide geom):
    exit: a 4 mm roller is never wrapped) from its orbit, 60 s at 1.5-3.0 Hz: the largest D it survives;
 4. the reduced model with each roller sleeve's pulled drag at the inertia study's numerics, from the same
    start as the study's runs (its reduced orbit), 120 s: when it falls in, beside the chain's fall in the
-   study's 20 s runs.
+   study's 20 s runs;
+5. the same with the cell ripple too: the walls' measured 10 mm detent (``reduced.detent``'s default table) scaled
+   by the roller pull's cell ripple over the walls' (pitch 10 mm = ds, so the rollers' period is the cell's),
+   8 ripple phases, 60 s.
 
 Run: ``python benchmarks/bench_roller_drag.py [--jobs 2] [--report-only]`` (9 pulls, about 10 minutes on 2
-cores, then the reduced runs, about a minute); output ``benchmarks/bench_roller_drag.txt``, store
+cores, then the reduced runs, about two minutes); output ``benchmarks/bench_roller_drag.txt``, store
 ``benchmarks/results/bench_roller_drag``.
 """
 import csv
@@ -172,7 +175,36 @@ def main(argv=None) -> list:
             ch = falls.get((pitch_mm, f))
             chain = "not in the study" if ch is None else (ch[0] if ch[1] is None else f"{ch[0]} at {ch[1]:.1f} s")
             lines.append(f"| {pitch_mm} | {v['drag']:.3f} | {f:g} | {red} | {chain} |")
+    lines += ["", "5. drag and cell ripple: the reduced model with the pulled drag and the walls' 10 mm detent scaled by "
+              f"the pull's ripple over the walls', {RIPPLE_SECONDS:g} s from its orbit, {RIPPLE_PHASES} ripple phases",
+              "| sleeve | drag [N s/m] | detent scale | f [Hz] | members fallen | median fall [s] (range) | "
+              "chain (inertia study) |", "|---|---|---|---|---|---|---|"]
+    wv = val["study-walls"]
+    for name, pitch_mm in (("study-walls", None), ("study-rollers-p10", 10)):
+        v = val[name]
+        if v is None or wv is None:
+            continue
+        scale = v["ripple"] / wv["ripple"]
+        for f in FALL_FREQS:
+            ts = np.array([ripple_fall(p, v["drag"], scale, f, k) for k in range(RIPPLE_PHASES)])
+            fell = np.isfinite(ts)
+            rng = f"{np.median(ts):.1f} ({ts.min():.1f}-{ts.max():.1f})" if fell.any() else "-"
+            ch = falls.get((pitch_mm, f)) if pitch_mm else ("sustained 20 s (base rows)", None)
+            chain = "-" if ch is None else (ch[0] if ch[1] is None else f"{ch[0]} at {ch[1]:.1f} s")
+            lines.append(f"| {'walls and flare' if pitch_mm is None else f'rollers, pitch {pitch_mm} mm'} | "
+                         f"{v['drag']:.3f} | {scale:.2f} | {f:g} | {int(fell.sum())} / {RIPPLE_PHASES} | {rng} | {chain} |")
     return lines + ["", f"(wall {time.perf_counter() - wall:.0f} s)"]
+
+
+RIPPLE_SECONDS, RIPPLE_PHASES = 60.0, 8
+
+
+def ripple_fall(p, drag: float, scale: float, freq: float, k: int) -> float:
+    """Time [s] the reduced model with the drag ``drag`` and the 10 mm detent scaled by ``scale`` (ripple phase
+    2 pi k / RIPPLE_PHASES) falls from its orbit within RIPPLE_SECONDS (inf if it does not)."""
+    det = Detent(ds=0.01, psi=2.0 * np.pi * k / RIPPLE_PHASES, scale=scale, drag=drag)
+    r = ReducedEngine(detent=det).run(p.replace(freq=freq), RIPPLE_SECONDS, OrbitStart())
+    return float(r.t_event) if r.t_event is not None else float("inf")
 
 
 if __name__ == "__main__":

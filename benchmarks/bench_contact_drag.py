@@ -13,8 +13,9 @@ through the guide (:func:`mjsim.pull.exit_pull_through`, the cross-check's pull 
    ((2e-4, 0.5)), a softer impedance (solimp d = 0.99);
 2. tc halved twice with h = tc / 4 (the cross-check's ratio) at each of the three ds: the drag over tc;
 3. where the contacts dissipate: the walls, the wall's top millimetres, the flare;
-5. the exit as one smooth geom per wall (``GuideSettings.exit_shape = 'capsule'``), where no contact hands the
-   rod from one geom to another;
+5. the exit as one geom per wall, where no contact hands the rod from one geom to another:
+   ``GuideSettings.exit_shape = 'capsule'`` (its lip a half circle of R_f) and ``'mesh'`` (one convex mesh, the
+   wall's flat side and the default's bounded flare);
 4. what it does to the upper island edge: the reduced model with the flare and each chain's orbit-fitted drag
    (``bench_ripple_slow_mode``'s fits at tc = 2e-4 s), scaled by the pulls' drag at each tc (and exit) over
    the ellipsoid exit's at 2e-4 s, down to the hard-contact limit (no drag); protocol (ii) up from the 2.5 Hz
@@ -27,8 +28,8 @@ through the guide (:func:`mjsim.pull.exit_pull_through`, the cross-check's pull 
 
 Section 0 lists the exit's loaded contacts at rest under the load (force, depth, stiffness).
 
-Run: ``python benchmarks/bench_contact_drag.py [--jobs 2] [--report-only]`` (16 pulls, about 25 minutes on
-2 cores, then 15 reduced protocols and the two orbits of section 6, about 4 minutes); output ``benchmarks/bench_contact_drag.txt``, store ``benchmarks/results/bench_contact_drag``.
+Run: ``python benchmarks/bench_contact_drag.py [--jobs 2] [--report-only]`` (19 pulls, about 35 minutes on
+2 cores, then 18 reduced protocols and the three orbits of section 6, about 4 minutes); output ``benchmarks/bench_contact_drag.txt``, store ``benchmarks/results/bench_contact_drag``.
 """
 import dataclasses
 import time
@@ -67,6 +68,9 @@ VARIANTS = {
     "capsule-tc1e-4-5mm": (2, 1e-4, 1.0, 2.5e-5, 0.9999, "capsule"),
     "capsule-2.5mm": (4, 2e-4, 1.0, 5e-5, 0.9999, "capsule"),
     "capsule-5mm": (2, 2e-4, 1.0, 5e-5, 0.9999, "capsule"),
+    "mesh-1.25mm": (8, 2e-4, 1.0, 5e-5, 0.9999, "mesh"),
+    "mesh-2.5mm": (4, 2e-4, 1.0, 5e-5, 0.9999, "mesh"),
+    "mesh-5mm": (2, 2e-4, 1.0, 5e-5, 0.9999, "mesh"),
 }
 #: Height bands [m] of the dissipation's location: deep in the walls, the walls' top millimetres, the flare's
 #: first 3 mm, the rest of the flare.
@@ -156,10 +160,12 @@ def main(argv=None) -> list:
     lines += ["", "2. the contacts made harder, h = tc / 4, at each exit ds"] + head
     lines += [row(n) for n in sorted((n for n in VARIANTS if n.startswith("tc")),
                                      key=lambda n: (VARIANTS[n][0], -VARIANTS[n][1]))]
-    lines += ["", "5. the exit as one smooth geom per wall (exit_shape 'capsule': a capsule of radius R_f whose rounded "
-              "top is the lip) instead of box walls handing the rod to the ellipsoidal flare"] + head
-    lines += [row(n) for n in sorted((n for n in VARIANTS if n.startswith("capsule")),
-                                     key=lambda n: (VARIANTS[n][0], -VARIANTS[n][1]))]
+    lines += ["", "5. the exit as one geom per wall instead of box walls handing the rod to the ellipsoidal flare: "
+              "exit_shape 'capsule' (a capsule of radius R_f whose rounded top is the lip, 0.6 m tall) and 'mesh' (one "
+              "convex mesh: the wall's flat side and the default's 50 mm flare)"] + head
+    for shape in EXIT_SHAPES[1:]:
+        lines += [row(n) for n in sorted((n for n in VARIANTS if n.startswith(shape)),
+                                         key=lambda n: (VARIANTS[n][0], -VARIANTS[n][1]))]
     lines += ["", "3. where the contacts dissipate: shares of their dissipation by contact height above the exit, "
               "and by the geom touched", "| variant | " + " | ".join(b[0] for b in BANDS) + " | " +
               " | ".join(GUIDE_KINDS[:2]) + " |", "|---|" + "---|" * (len(BANDS) + 2)]
@@ -244,7 +250,7 @@ def edge_tasks(cfg: CrosscheckConfig, fits: dict, val: dict) -> list:
     ExitForceFit) whose pulls ``val`` (variant: stored value or None) hold the tc = 2e-4 s one: the drag scaled
     as the pulls' with tc, and as the capsule exit's pulls against the ellipsoid's at tc = 2e-4 s."""
     p = cfg.light_params()
-    flares = {"ellipsoid": cfg.flare(), "capsule": dataclasses.replace(cfg, exit_shape="capsule").flare()}
+    flares = {shape: dataclasses.replace(cfg, exit_shape=shape).flare() for shape in EXIT_SHAPES}
     out = []
     for label, fit in fits.items():
         ff = {"5 mm": 2, "2.5 mm": 4, "1.25 mm": 8}[label]
@@ -254,14 +260,16 @@ def edge_tasks(cfg: CrosscheckConfig, fits: dict, val: dict) -> list:
             continue
         cases = [("ellipsoid", tc, by_tc[tc]["drag"] / by_tc[2e-4]["drag"] if tc > 0 else 0.0)
                  for tc in sorted(by_tc, reverse=True) + [0.0]]
-        caps = [("capsule", v[1], val[n]["drag"] / by_tc[2e-4]["drag"]) for n, v in VARIANTS.items()
-                if n.startswith("capsule") and v[0] == ff and val[n] is not None]
-        cases += caps + ([("capsule", 0.0, 0.0)] if caps else [])
+        for shape in EXIT_SHAPES[1:]:
+            own = [(shape, v[1], val[n]["drag"] / by_tc[2e-4]["drag"]) for n, v in VARIANTS.items()
+                   if n.startswith(shape) and v[0] == ff and val[n] is not None]
+            # an exit with its own flare gets its own no-drag row
+            cases += own + ([(shape, 0.0, 0.0)] if own and flares[shape] != flares["ellipsoid"] else [])
         for shape, tc, scale in cases:
             det = dataclasses.replace(fit.detent(scale=0.0), drag=scale * fit.drag, drag_theta2=scale * fit.drag_theta2)
             # the capsule's lip is a half circle of radius R_f: the reduced model wraps the tall flare of its
             # vertex radius (CrosscheckConfig.flare), not the ellipsoid exit's 50 mm one
-            key = f"red-{label.replace(' ', '')}{'-capsule' if shape == 'capsule' else ''}-tc{tc:g}-x{scale:.3f}"
+            key = f"red-{label.replace(' ', '')}{'' if shape == 'ellipsoid' else '-' + shape}-tc{tc:g}-x{scale:.3f}"
             out.append((label, shape, tc, scale, Task(key, "reduced.tasks:protocol",
                                                       dict(engine=ReducedEngine(flare=flares[shape], detent=det), params=p,
                                                            kind="frequency", start=OrbitStart(),

@@ -87,6 +87,11 @@ CASES = {
     # ... and at 2.5 mm
     "graded4_h5e-5_capexit": (0.0025, {"fine_band": BAND4, "fine_factor": 4, "timestep": 5e-5,
                                        "guide_exit_shape": "capsule"}, "bench_edge_conv_graded4_h5e-5_capexit"),
+    # the exit as one convex mesh per wall: the wall's flat side and the default flare's bounded ellipse in one
+    # geom (no hand-over, and nothing above 50 mm touches the rod, where the capsule's lip reaches 0.23 m): the
+    # pulled drag 0.046 instead of 0.113 N s/m, the static force within 0.04 % (benchmarks/bench_contact_drag.txt)
+    "graded2_h5e-5_meshexit": (0.005, {"fine_band": BAND, "timestep": 5e-5, "guide_exit_shape": "mesh"},
+                               "bench_edge_conv_graded2_h5e-5_meshexit"),
     # the start's history: the protocol from the reduced orbit at 2.0 Hz instead of 2.5 Hz, so that the chain
     # reaches 2.5 Hz after 10 steps on its own orbit rather than 60 s after the reduced model's (the band
     # reaches up to 0.56 m: the 2.0 Hz orbit spans 0.49-0.52 m)

@@ -87,6 +87,10 @@ def _require(name: str, ok: bool, allowed: str, value) -> None:
         raise ParameterError(f"{name} = {value!r} is outside the allowed range {allowed}")
 
 
+#: The guide exits (``GuideSettings.exit_shape``), the default first.
+EXIT_SHAPES = ("ellipsoid", "capsule", "mesh")
+
+
 @dataclass(frozen=True)
 class GuideSettings:
     """The frictionless guide of the sleeve: two continuous walls ending in a bounded flare.
@@ -101,7 +105,7 @@ class GuideSettings:
         Height of the flare above the exit [m]; nothing higher can touch the guide.
     solref, solimp : tuple
         MuJoCo contact reference and impedance of every guide contact (see models/README.md).
-    exit_shape : {'ellipsoid', 'capsule'}
+    exit_shape : {'ellipsoid', 'capsule', 'mesh'}
         'ellipsoid': box walls and a bounded ellipsoidal flare of vertex radius R_f, ``flare_height`` tall;
         'capsule': each wall is one capsule of radius R_f whose rounded top is the exit lip (unbounded:
         the lip is a half circle of radius R_f). No contact hands the rod from wall to flare there, where the
@@ -109,6 +113,9 @@ class GuideSettings:
         hardly grows as ds is refined (benchmarks/bench_contact_drag.txt). But the lip rises R_f beside the
         free rod, which touches it again up to 0.24 m above the exit on the light rod's 2 Hz orbit
         (mjsim.reach): a different sleeve from the paper's free rod above a sharp exit.
+        'mesh': each wall one convex mesh whose flat side is the wall and whose top is the default flare's
+        ellipse (vertex radius R_f, ``flare_height`` tall, sampled every MESH_LIP_STEP of its arc), so the lip
+        is as bounded as the ellipsoid exit's and no contact hands the rod from one geom to another.
     wall_top : float
         Top of the box walls relative to the flare vertex [m], in [-0.005, 0]. At 0 the wall's top edge
         hides behind the flare; below 0 a node pressing into the wall also presses into the flare's lower
@@ -139,7 +146,7 @@ class GuideSettings:
     mouth_height: float = 0.0          # [m] softer last stretch of the walls below the exit (0: none)
     mouth_solref: Optional[tuple] = None
     mouth_solimp: Optional[tuple] = None
-    exit_shape: str = "ellipsoid"      # 'ellipsoid' (bounded flare) or 'capsule' (walls and lip one smooth geom)
+    exit_shape: str = "ellipsoid"      # 'ellipsoid' (bounded flare), 'capsule' or 'mesh' (walls and lip one geom)
     wall_top: float = 0.0              # [m] top of the straight walls relative to the flare vertex (z = 0)
     sleeve: str = "walls"              # 'walls' (continuous, with the flare) or 'rollers' (discrete)
     roller_radius: float = 0.004       # [m]
@@ -158,9 +165,10 @@ class GuideSettings:
         _require("flare_height", 0.0 < self.flare_height <= 0.5, "(0, 0.5] m", self.flare_height)
         _require("solref", len(self.solref) == 2, "two numbers", self.solref)
         _require("wall_top", -0.005 <= self.wall_top <= 0.0, "[-0.005, 0] m", self.wall_top)
-        _require("exit_shape", self.exit_shape in ("ellipsoid", "capsule"), "'ellipsoid' or 'capsule'", self.exit_shape)
-        if self.exit_shape == "capsule":
-            _require("flare_radius", self.flare_radius > 0.0, "(0, inf) m for a capsule exit", self.flare_radius)
+        _require("exit_shape", self.exit_shape in EXIT_SHAPES, "'ellipsoid', 'capsule' or 'mesh'", self.exit_shape)
+        if self.exit_shape != "ellipsoid":
+            _require("flare_radius", self.flare_radius > 0.0, f"(0, inf) m for a {self.exit_shape} exit",
+                     self.flare_radius)
 
 
 @dataclass(frozen=True)
@@ -453,6 +461,16 @@ def _configure_guide(spec: mujoco.MjSpec, p: SystemParameters, g: GuideSettings,
             wall.size = [g.flare_radius, half, 0.0]
             wall.pos = [sgn * (xw + g.flare_radius), 0.0, -half]
             spec.delete(flare)
+        elif g.exit_shape == "mesh":
+            # one convex geom per side: the wall's flat side from the bottom up to z = 0, then the flare's
+            # ellipse up to its top; the hull of the profile's points extruded across the strip's width
+            mesh = spec.add_mesh(name=f"guide_exit_mesh_{side}", uservert=_exit_mesh_vertices(
+                sgn, xw, depth, g.flare_radius, g.flare_height, 2.0 * g.wall_half_thickness,
+                0.5 * p.rod_width + 0.005).ravel().tolist())
+            wall.type = mujoco.mjtGeom.mjGEOM_MESH
+            wall.meshname = mesh.name
+            wall.pos = [0.0, 0.0, 0.0]
+            spec.delete(flare)
         elif g.flare_radius > 0:
             a = g.flare_height ** 2 / g.flare_radius   # ellipse vertex curvature c^2/a = R
             flare.size = [a, 0.5 * p.rod_width + 0.005, g.flare_height]
@@ -461,6 +479,30 @@ def _configure_guide(spec: mujoco.MjSpec, p: SystemParameters, g: GuideSettings,
             flare.solimp = list(g.flare_solimp or g.solimp)
         else:
             spec.delete(flare)
+
+
+#: The mesh exit's lip: the largest arc between its profile points [m] (its chords sag 2e-8 m on R_f = 0.6 m).
+MESH_LIP_STEP = 0.0003
+
+
+def _exit_mesh_vertices(sgn: float, xw: float, depth: float, radius: float, height: float, thickness: float,
+                        half_width: float) -> np.ndarray:
+    """Vertices (n, 3) of one side's convex exit mesh in the sleeve's frame: the profile x = sgn (xw + g(z)),
+    g = 0 on the wall (z from -depth to 0) and the flare's ellipse g = a (1 - sqrt(1 - (z/c)^2)) above
+    (a = c^2 / R_f, c = ``height``) up to z = c, closed by a back face ``thickness`` out from the wall, each
+    point at y = +-half_width."""
+    a = height ** 2 / radius
+    # the lip's points evenly in the ellipse's angle t: the arc between two is at most max(a, c) dt
+    n = max(8, int(math.ceil(0.5 * math.pi * max(a, height) / MESH_LIP_STEP)))
+    t = np.linspace(0.0, 0.5 * math.pi, n + 1)
+    lip = np.column_stack([a * (1.0 - np.cos(t)), height * np.sin(t)])
+    back = max(thickness, 1.5 * a)
+    prof = np.vstack([[[0.0, -depth]], lip, [[back, height], [back, -depth]]])
+    out = []
+    for gx, z in prof:
+        for y in (-half_width, half_width):
+            out.append([sgn * (xw + gx), y, z])
+    return np.array(out)
 
 
 def build_model(params: SystemParameters, settings: ModelSettings = ModelSettings(), *,

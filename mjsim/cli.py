@@ -994,11 +994,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="MuJoCo graded chain: the rod that passes the exit while ell [m] is in this band gets "
                         "segments of ds / 2 (default 0.28,0.75; quick none); 'none': uniform")
     x.add_argument("--no-real-rod", action="store_true", help="light rod only")
-    x.add_argument("--exit-shape", choices=("ellipsoid", "capsule"), default="ellipsoid",
-                   help="MuJoCo guide exit: box walls and a bounded ellipsoidal flare (default), or each wall one "
+    x.add_argument("--exit-shape", choices=("ellipsoid", "capsule", "mesh"), default="ellipsoid",
+                   help="MuJoCo guide exit: box walls and a bounded ellipsoidal flare (default); each wall one "
                         "capsule whose rounded top is the lip (a third of the contacts' sliding drag, converged in ds; a "
                         "diagnostic: the 0.6 m lip touches the free rod up to 0.24 m above the exit and lifts the "
-                        "orbit 3.6 %)")
+                        "orbit 3.6 %%); or each wall one convex mesh, its flat side the wall and its top the default's "
+                        "bounded flare (0.4 of the default's drag, the default's reach)")
     x.add_argument("--pull-ells", metavar="ELL[,ELL...]|none",
                    help="external lengths [m] at which the chain's sliding drag is measured by pulling the bent rod "
                         "through the guide (default 0.44,0.65; quick 0.44); 'none': no pulls")

@@ -57,7 +57,7 @@ from reduced.parameters import (ParameterError, SystemParameters, check_rule_dam
                                study_damper_mass)
 from reduced.sweep import LOSS_OUTCOMES, critical_of, end_of, loss_length
 
-from .builder import GuideSettings, ModelSettings
+from .builder import EXIT_SHAPES, GuideSettings, ModelSettings
 from .engine import MujocoEngine
 from .report import write_report
 
@@ -82,8 +82,6 @@ CONVERGED_TIMESTEP = 5e-5
 #: External lengths [m] whose rod is cut finer where it passes the exit: from below the light rod's
 #: shortest sustained ell near its upper edge to above its longest near the lower edge.
 CONVERGED_FINE_BAND = (0.28, 0.75)
-#: The guide exits a cross-check can run (``GuideSettings.exit_shape``), the default first.
-EXIT_SHAPES = ("ellipsoid", "capsule")
 
 #: Lowest frequency [Hz] of the Neimark-Sacker scans of the reduced model with a measured exit: below the chain's
 #: own crossing (2.25-2.5 Hz at the converged numerics), where the pulled drag puts the model's (2.3-2.9 Hz).
@@ -135,12 +133,14 @@ class CrosscheckConfig:
         The default band covers every ell the light and the real rod reach in the protocols (the
         light rod's lower edge at ~1.2 Hz is the highest), so the exit's ds is L / (N fine_factor)
         throughout.
-    exit_shape : {'ellipsoid', 'capsule'}
+    exit_shape : {'ellipsoid', 'capsule', 'mesh'}
         The guide's exit (:class:`mjsim.builder.GuideSettings`): box walls handing the rod to a bounded
         ellipsoidal flare (default), or each wall one capsule whose rounded top is the lip, which drags about a
         third as much and converges in ds but rises 0.6 m beside the free rod: the swinging rod touches it
         again up to 0.24 m above the exit and the light rod's orbit sits +3.6 % above the reduced model's
         (``benchmarks/bench_contact_drag.txt``, :mod:`mjsim.reach`). It is a different sleeve, a diagnostic.
+        Or each wall one convex mesh whose flat side is the wall and whose top is the default's bounded flare:
+        no hand-over, 0.4 of the default's drag, nothing touched above 50 mm.
     budget_ds : bool
         Include a run at 2N for the error budget.
     real_rod : bool

@@ -37,7 +37,7 @@ from .builder import ModelSettings, build_model
 from .engine import MujocoEngine
 from .simulation import ContactLedger, Simulation
 
-__all__ = ["DissipationAudit", "dissipation_audit", "ExitDissipation", "exit_dissipation"]
+__all__ = ["DissipationAudit", "dissipation_audit", "ExitDissipation", "exit_dissipation", "settled_on_orbit"]
 
 
 @dataclass(frozen=True)
@@ -65,6 +65,19 @@ class DissipationAudit:
         return asdict(self)
 
 
+def settled_on_orbit(params: SystemParameters, settings: ModelSettings, settle_seconds: float) -> Simulation:
+    """The chain ``settings`` settled ``settle_seconds`` (to a whole period) from the reduced orbit at
+    ``params.freq``, as a Simulation at its final state to step on by hand. Raises ValueError when the chain
+    does not stay up through the settle."""
+    res = MujocoEngine(settings=settings).run(params, settle_seconds, OrbitStart(), whole_periods=True)
+    if res.outcome != "sustained":
+        raise ValueError(f"the chain is {res.outcome} during the settle at {params.freq} Hz")
+    pl = res.final_state.payload
+    sim = Simulation(build_model(params, pl["settings"], ell=pl["ell0"]), 0.0)
+    sim.set_state(pl["state"])
+    return sim
+
+
 def dissipation_audit(params: SystemParameters, periods: int = 10, *, n_segments: int = 80,
                       timestep: float = 1e-4, settle_seconds: float = 4.0,
                       settings: Optional[ModelSettings] = None) -> DissipationAudit:
@@ -76,14 +89,8 @@ def dissipation_audit(params: SystemParameters, periods: int = 10, *, n_segments
     """
     if settings is None:
         settings = ModelSettings(n_segments=n_segments, timestep=timestep)
-    eng = MujocoEngine(settings=settings)
-    res0 = eng.run(params, settle_seconds, OrbitStart(), whole_periods=True)
-    if res0.outcome != "sustained":
-        raise ValueError(f"the chain is {res0.outcome} during the settle at {params.freq} Hz; nothing to audit")
-    pl = res0.final_state.payload
-    built = build_model(params, pl["settings"], ell=pl["ell0"])
-    sim = Simulation(built, 0.0)
-    sim.set_state(pl["state"])
+    sim = settled_on_orbit(params, settings, settle_seconds)
+    built = sim.built
     m, d = sim.m, sim.d
     h = m.opt.timestep
     n = int(round(periods * params.period / h))
@@ -198,12 +205,7 @@ def exit_dissipation(params: SystemParameters, periods: int = 20, *, settle_seco
     if not (isinstance(samples_per_period, int) and samples_per_period >= 8):
         raise ParameterError(f"samples_per_period = {samples_per_period!r} must be an integer >= 8")
     settings = settings or ModelSettings()
-    res0 = MujocoEngine(settings=settings).run(params, settle_seconds, OrbitStart(), whole_periods=True)
-    if res0.outcome != "sustained":
-        raise ValueError(f"the chain is {res0.outcome} during the settle at {params.freq} Hz; nothing to measure")
-    pl = res0.final_state.payload
-    sim = Simulation(build_model(params, pl["settings"], ell=pl["ell0"]), 0.0)
-    sim.set_state(pl["state"])
+    sim = settled_on_orbit(params, settings, settle_seconds)
     m, d = sim.m, sim.d
     h = m.opt.timestep
     every = max(1, int(round(params.period / (samples_per_period * h))))

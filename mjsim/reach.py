@@ -16,12 +16,10 @@ from dataclasses import asdict, dataclass
 import mujoco
 import numpy as np
 
-from reduced.engine import OrbitStart
 from reduced.parameters import ParameterError, SystemParameters
 
-from .builder import ModelSettings, build_model
-from .engine import MujocoEngine
-from .simulation import Simulation
+from .builder import ModelSettings
+from .energy import settled_on_orbit
 
 __all__ = ["ContactReach", "contact_reach"]
 
@@ -72,12 +70,7 @@ def contact_reach(params: SystemParameters, settings: ModelSettings, *, settle_s
     for name, v in (("settle_seconds", settle_seconds), ("periods", periods), ("every", every)):
         if not (math.isfinite(v) and v > 0):
             raise ParameterError(f"{name} = {v!r} must be > 0")
-    res = MujocoEngine(settings=settings).run(params, settle_seconds, OrbitStart(), whole_periods=True)
-    if res.outcome != "sustained":
-        raise ValueError(f"the chain is {res.outcome} during the settle at {params.freq} Hz")
-    pl = res.final_state.payload
-    sim = Simulation(build_model(params, pl["settings"], ell=pl["ell0"]), 0.0)
-    sim.set_state(pl["state"])
+    sim = settled_on_orbit(params, settings, settle_seconds)
     m, d = sim.m, sim.d
     n = int(round(periods * params.period / m.opt.timestep))
     top, far, ells = [], [], []

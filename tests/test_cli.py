@@ -194,3 +194,13 @@ def test_fold_refuses_an_unwritable_out(capsys, tmp_path):
     (tmp_path / "f").write_text("")
     rc = main(f"fold --out {tmp_path / 'f'}".split())
     assert rc == 2 and "--out" in capsys.readouterr().err
+
+
+def test_every_command_renders_its_help():
+    """argparse formats each help string with %: a bare % in one (e.g. '3.6 %') breaks that command's --help."""
+    from mjsim.cli import build_parser
+    ap = build_parser()
+    sub = next(a for a in ap._actions if a.dest == "command")
+    assert len(sub.choices) > 5
+    for name, parser in sub.choices.items():
+        assert parser.format_help(), name

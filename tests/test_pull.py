@@ -104,6 +104,19 @@ def test_a_smooth_one_geom_exit_drags_less_than_walls_handing_over_to_a_flare(pu
     assert 0.0 < smooth.contact_drag < 0.6 * r0.contact_drag
 
 
+def test_a_one_mesh_exit_drags_less_with_the_default_flare(pulls):
+    """The 'mesh' exit is one convex geom per wall, its flat side the wall and its top the default's 50 mm flare
+    ellipse: the lip of the default exit without the hand-over. Its contacts dissipate 0.41 of the default's here
+    (0.40 at the cross-check's numerics, benchmarks/bench_contact_drag.txt) and its static force is P sin theta_L
+    within 0.3 % (0.04 % there). Bounds as the capsule's: 0.6 of the default's drag, 1 % of the force."""
+    import dataclasses
+    r0, _ = pulls
+    st = COARSE.replace(guide=dataclasses.replace(COARSE.guide, exit_shape="mesh"))
+    one = exit_pull_through(LIGHT, st, 0.44, 4.0, 0.1, **KW)
+    assert 0.5 * (one.force_out + one.force_in) == pytest.approx(one.force_exact, rel=0.01)
+    assert 0.0 < one.contact_drag < 0.6 * r0.contact_drag
+
+
 def test_the_settled_bent_rod_holds_its_moment_with_large_stiff_contacts():
     """At rest under P = 4 N at ell = 0.44 m the guide holds the exit moment P ell ~ 1.7 N m with contacts
     millimetres apart, so their normal forces sum to many times P (279 N on the 5 mm chain,

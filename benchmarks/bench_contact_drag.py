@@ -24,12 +24,15 @@ through the guide (:func:`mjsim.pull.exit_pull_through`, the cross-check's pull 
    numerics are in ``bench_edge_convergence.txt``;
 6. where the guide touches the rod on the 2 Hz orbit with each exit (``mjsim.reach``): the ellipsoid's flare
    ends 50 mm above the exit, the capsule's lip rises 0.6 m beside the free rod, and the orbit's height
-   against the reduced model's with each exit's flare.
+   against the reduced model's with each exit's flare;
+7. the mesh exit's chain (``bench_edge_convergence`` case graded2_h5e-5_meshexit, read from its store) step by
+   step against the drag model of section 4 on the same flare, and that model with the 5 mm chain's fitted cell
+   ripple too (8 ripple phases).
 
 Section 0 lists the exit's loaded contacts at rest under the load (force, depth, stiffness).
 
 Run: ``python benchmarks/bench_contact_drag.py [--jobs 2] [--report-only]`` (19 pulls, about 35 minutes on
-2 cores, then 18 reduced protocols and the three orbits of section 6, about 4 minutes); output ``benchmarks/bench_contact_drag.txt``, store ``benchmarks/results/bench_contact_drag``.
+2 cores, then 26 reduced protocols and the three orbits of section 6, about 5 minutes); output ``benchmarks/bench_contact_drag.txt``, store ``benchmarks/results/bench_contact_drag``.
 """
 import dataclasses
 import time
@@ -209,7 +212,61 @@ def main(argv=None) -> list:
                      f"{v['height_p90'] * 1e3:.0f} / {v['height_max'] * 1e3:.0f} | {v['far_fraction']:.2f} | "
                      f"{v['far_force']:.2f} | {v['ell_mean']:.4f} | {sharp:.4f} | {wrapped:.4f} | "
                      f"{100 * (v['ell_mean'] / sharp - 1):+.2f} % | {100 * (v['ell_mean'] / wrapped - 1):+.2f} % |")
+    lines += [""] + mesh_steps_section(cfg, fits, val, a)
     return lines + ["", f"(wall {time.perf_counter() - wall:.0f} s)"]
+
+
+#: Section 7: the mesh chain's protocol members (bench_edge_convergence's store) and the ripple model's phases.
+MESH_CHAIN_STORE = HERE / "results" / "bench_edge_conv_graded2_h5e-5_meshexit"
+RIPPLE_PHASES = 8
+
+
+def mesh_steps_section(cfg: CrosscheckConfig, fits: dict, val: dict, a) -> list:
+    """Section 7's lines: per protocol step, the mesh chain's members' ell_min / ell_mean / ell_max less the drag
+    model's (section 4's mesh row), and the drag model's edge with the fitted ripple added."""
+    import json
+    fit, v = fits.get("5 mm"), val.get("mesh-5mm")
+    base = val.get("tc2e-4-5mm")
+    out = ["7. the mesh exit's chain against the drag model on the same flare: the chain's step ell_min / ell_mean / "
+           "ell_max less the model's [mm], per member (the model's own range in the last column)"]
+    if fit is None or v is None or base is None:
+        return out + ["not run (needs the 5 mm fit and the mesh and default pulls)"]
+    scale = v["drag"] / base["drag"]
+    key = f"red-5mm-mesh-tc0.0002-x{scale:.3f}"
+    o = bench_args.outcomes([t for *_, t in edge_tasks(cfg, fits, val) if t.key == key], STORE, a, "mesh model")
+    if key not in o or o[key].status != "done":
+        return out + ["not run"]
+    model = {round(x["value"], 3): x for x in o[key].value["steps"]}
+    members = sorted((MESH_CHAIN_STORE / "tasks").glob("up-k*.json")) if MESH_CHAIN_STORE.exists() else []
+    chains = [json.loads(f.read_text())["value"] for f in members]
+    chains = [c for c in chains if c and "steps" in c]
+    if not chains:
+        return out + ["the chain's store holds no members (run bench_edge_convergence --cases graded2_h5e-5_meshexit)"]
+    freqs = sorted(f for f in model if f >= cfg.protocol_freq)
+    out += ["| f [Hz] | " + " | ".join(f"member {k}" for k in range(len(chains))) + " | model's range [mm] |",
+            "|---|" + "---|" * (len(chains) + 1)]
+    for f in freqs:
+        m = model[f]
+        cells = []
+        for c in chains:
+            st = {round(x["value"], 3): x for x in c["steps"]}.get(f)
+            cells.append("-" if st is None else " / ".join(f"{1e3 * (st[k] - m[k]):+.0f}"
+                                                          for k in ("ell_min", "ell_mean", "ell_max")))
+        out.append(f"| {f:.2f} | " + " | ".join(cells) + f" | {1e3 * m['ell_min']:.0f}-{1e3 * m['ell_max']:.0f} |")
+    lost = [c["row"]["freq_critical"] for c in chains]
+    out.append(f"chain members lose the rod at {', '.join(str(x) for x in lost)} Hz; the drag model at "
+               f"{o[key].value['row']['freq_critical']} Hz")
+    det = dataclasses.replace(fit.detent(scale=1.0), drag=scale * fit.drag, drag_theta2=scale * fit.drag_theta2)
+    tasks = [Task(f"red-5mm-mesh-ripple-k{k}", "reduced.tasks:protocol",
+                  dict(engine=ReducedEngine(flare=cfg.flare(), detent=dataclasses.replace(
+                      det, psi=det.psi + 2.0 * np.pi * k / RIPPLE_PHASES)), params=cfg.light_params(),
+                       kind="frequency", start=OrbitStart(), **cfg.protocol_kw("up")))
+             for k in range(RIPPLE_PHASES)]
+    ro = bench_args.outcomes(tasks, STORE, a, "mesh model with ripple")
+    edges = [ro[t.key].value["row"]["freq_critical"] for t in tasks if t.key in ro and ro[t.key].status == "done"]
+    out.append(f"with the 5 mm chain's fitted cell ripple as well ({RIPPLE_PHASES} phases): "
+               f"{', '.join(str(x) for x in edges)} Hz")
+    return out
 
 
 #: Section 6: the orbit whose guide contacts are sampled (frequency [Hz], settle [s], periods, far [m]).

@@ -198,16 +198,20 @@ def main(argv=None) -> list:
               "| exit | highest loaded contact, median / 90 % / max [mm] | samples with a far contact | far contacts' "
               "mean force [N] | chain ell_mean [m] | reduced, sharp exit [m] | reduced, the exit's flare [m] | "
               "chain vs sharp | chain vs flare |", "|---|---|---|---|---|---|---|---|---|"]
-    reach = bench_args.outcomes(reach_tasks(cfg), STORE, a, "orbit contacts")
     pr = cfg.light_params().replace(freq=REACH_FREQ)
-    sharp = reduced_height(pr, None)
+    flares = {shape: dataclasses.replace(cfg, exit_shape=shape).flare() for shape in EXIT_SHAPES}
+    heights = {height_key(fl): Task(height_key(fl), "bench_contact_drag:height_task", dict(params=pr, flare=fl))
+               for fl in [None, *flares.values()]}     # one run per distinct flare
+    reach = bench_args.outcomes(reach_tasks(cfg) + list(heights.values()), STORE, a, "orbit contacts")
+    done = lambda key: reach[key].value if key in reach and reach[key].status == "done" else None
+    ell = lambda fl: (done(height_key(fl)) or {}).get("ell_mean")
+    sharp = ell(None)
     for shape in EXIT_SHAPES:
-        o = reach.get(f"reach-{shape}")
-        if o is None or o.status != "done":
+        v, fl = done(f"reach-{shape}"), flares[shape]
+        wrapped = ell(fl)
+        if v is None or sharp is None or wrapped is None:
             lines.append(f"| {shape} | not run | | | | | | | |")
             continue
-        v, fl = o.value, dataclasses.replace(cfg, exit_shape=shape).flare()
-        wrapped = reduced_height(pr, fl)
         lines.append(f"| {shape} (flare R {fl.radius:g} m, c {fl.height:g} m) | {v['height_p50'] * 1e3:.0f} / "
                      f"{v['height_p90'] * 1e3:.0f} / {v['height_max'] * 1e3:.0f} | {v['far_fraction']:.2f} | "
                      f"{v['far_force']:.2f} | {v['ell_mean']:.4f} | {sharp:.4f} | {wrapped:.4f} | "
@@ -287,11 +291,16 @@ def reach_task(params, settings) -> dict:
                          above=REACH_ABOVE).to_dict()
 
 
-def reduced_height(params, flare, seconds: float = 40.0, periods: int = 60) -> float:
+def height_key(flare) -> str:
+    """Section 6's store key of the reduced height with ``flare`` (None: the sharp exit)."""
+    return "height-sharp" if flare is None else f"height-R{flare.radius:g}-c{flare.height:g}"
+
+
+def height_task(params, flare, seconds: float = 40.0, periods: int = 60) -> dict:
     """The reduced model's ell_mean [m] over the last ``periods`` of ``seconds`` from its orbit (the flare
     ``flare`` wrapped, or the paper's sharp exit for None)."""
     r = ReducedEngine(flare=flare).run(params, seconds, OrbitStart())
-    return float(r.ell[-periods * 100:].mean())
+    return {"ell_mean": float(r.ell[-periods * 100:].mean())}
 
 
 def edge_words(row: dict) -> str:

@@ -24,6 +24,7 @@ cores, then the reduced runs, about two minutes); output ``benchmarks/bench_roll
 """
 import csv
 import dataclasses
+import math
 import time
 from pathlib import Path
 
@@ -48,6 +49,10 @@ SURVIVE_DRAGS = (0.1, 0.2, 0.3, 0.5, 0.7, 1.0, 1.5)   # [N s/m]
 SURVIVE_SECONDS = 60.0
 FALL_FREQS = (2.0, 2.5, 3.0)                 # [Hz], the inertia study's
 FALL_SECONDS = 120.0                         # [s] (the inertia study's chain runs are 20 s long)
+FALL_SLEEVES = ("study-rollers-p10", "study-rollers-p12", "study-rollers-p16")
+RIPPLE_SECONDS, RIPPLE_PHASES = 60.0, 8
+#: Section 5's sleeves: the walls (the detent's own scale) and the rollers whose pitch is the cell, 10 mm.
+RIPPLE_SLEEVES = ("study-walls", "study-rollers-p10")
 
 
 def study_settings() -> ModelSettings:
@@ -93,11 +98,36 @@ def pull_tasks(p) -> list:
     return out
 
 
-def survival(p, drag: float, freq: float, seconds: float):
-    """(outcome, t_event) of the reduced model with the constant exit drag ``drag`` from its orbit."""
-    r = ReducedEngine(detent=Detent(ds=0.005, scale=0.0, drag=drag)).run(p.replace(freq=freq), seconds,
-                                                                          OrbitStart())
-    return r.outcome, r.t_event
+def fall_task(params, detent, seconds: float) -> dict:
+    """The reduced model (sharp exit) with ``detent`` run ``seconds`` from its orbit: its outcome and the time
+    of its fall [s] (None if it stays up)."""
+    r = ReducedEngine(detent=detent).run(params, seconds, OrbitStart())
+    return {"outcome": r.outcome, "t_event": r.t_event}
+
+
+def fall(key: str, p, freq: float, detent, seconds: float) -> Task:
+    return Task(key, "bench_roller_drag:fall_task", dict(params=p.replace(freq=freq), detent=detent, seconds=seconds))
+
+
+def reduced_tasks(p, val: dict) -> list:
+    """Sections 3-5's reduced runs: constant drags (3), each roller sleeve's pulled drag (4), and the 10 mm
+    sleeves' drag with their ripple (5), for the pulls ``val`` holds."""
+    out = [fall(f"survive-f{f:g}-D{d:g}", p, f, Detent(ds=0.005, scale=0.0, drag=d), SURVIVE_SECONDS)
+           for f in SURVIVE_FREQS for d in SURVIVE_DRAGS]
+    for name in FALL_SLEEVES:
+        if val[name] is not None:
+            out += [fall(f"fall-{name}-f{f:g}", p, f, Detent(ds=0.005, scale=0.0, drag=val[name]["drag"]),
+                         FALL_SECONDS) for f in FALL_FREQS]
+    wv = val["study-walls"]
+    for name in RIPPLE_SLEEVES:
+        v = val[name]
+        if v is None or wv is None:
+            continue
+        out += [fall(f"ripple-{name}-f{f:g}-k{k}", p, f,
+                     Detent(ds=0.01, psi=2.0 * np.pi * k / RIPPLE_PHASES, scale=v["ripple"] / wv["ripple"],
+                            drag=v["drag"]), RIPPLE_SECONDS)
+                for f in FALL_FREQS for k in range(RIPPLE_PHASES)]
+    return out
 
 
 def chain_falls() -> dict:
@@ -147,13 +177,23 @@ def main(argv=None) -> list:
         lines.append(f"| {num} | {sleeve} | {ds * 1e3:g} | {v['theta_tip']:.3f} | {v['drag']:.3f} ± "
                      f"{v['drag_error']:.3f} | {v['contact_drag']:.3f} | {ratio} | {v['ripple'] * 1e3:.0f} | {shares} |")
 
+    red = bench_args.outcomes(reduced_tasks(p, val), STORE, a, "reduced runs")
+
+    def got(key):
+        o = red.get(key)
+        return o.value if o is not None and o.status == "done" else None
+
     lines += ["", f"3. the reduced model (sharp exit) with a constant exit drag D from its orbit, {SURVIVE_SECONDS:g} s: "
               "outcome (time of the fall [s])", "| f [Hz] | " + " | ".join(f"D = {d:g}" for d in SURVIVE_DRAGS)
               + " | largest D sustained [N s/m] |", "|---|" + "---|" * (len(SURVIVE_DRAGS) + 1)]
     for f in SURVIVE_FREQS:
         cells, best = [], 0.0
         for d in SURVIVE_DRAGS:
-            o, t = survival(p, d, f, SURVIVE_SECONDS)
+            r = got(f"survive-f{f:g}-D{d:g}")
+            if r is None:
+                cells.append("not run")
+                continue
+            o, t = r["outcome"], r["t_event"]
             cells.append(o if t is None else f"{o} ({t:.1f})")
             if o == "sustained":
                 best = max(best, d)
@@ -164,29 +204,31 @@ def main(argv=None) -> list:
               f"chain in that sleeve (docs/studies/inertia, 20 s runs), {FALL_SECONDS:g} s from the reduced orbit",
               "| pitch [mm] | pulled drag [N s/m] | f [Hz] | reduced with that drag | chain (inertia study) |",
               "|---|---|---|---|---|"]
-    for name in ("study-rollers-p10", "study-rollers-p12", "study-rollers-p16"):
+    for name in FALL_SLEEVES:
         v = val[name]
         if v is None:
             continue
         pitch_mm = int(round(variants()[name][3] * 1e3))
         for f in FALL_FREQS:
-            o, t = survival(p, v["drag"], f, FALL_SECONDS)
-            red = o if t is None else f"{o} at {t:.1f} s"
+            r = got(f"fall-{name}-f{f:g}")
+            reduced = ("not run" if r is None else r["outcome"] if r["t_event"] is None
+                       else f"{r['outcome']} at {r['t_event']:.1f} s")
             ch = falls.get((pitch_mm, f))
             chain = "not in the study" if ch is None else (ch[0] if ch[1] is None else f"{ch[0]} at {ch[1]:.1f} s")
-            lines.append(f"| {pitch_mm} | {v['drag']:.3f} | {f:g} | {red} | {chain} |")
+            lines.append(f"| {pitch_mm} | {v['drag']:.3f} | {f:g} | {reduced} | {chain} |")
     lines += ["", "5. drag and cell ripple: the reduced model with the pulled drag and the walls' 10 mm detent scaled by "
               f"the pull's ripple over the walls', {RIPPLE_SECONDS:g} s from its orbit, {RIPPLE_PHASES} ripple phases",
               "| sleeve | drag [N s/m] | detent scale | f [Hz] | members fallen | median fall [s] (range) | "
               "chain (inertia study) |", "|---|---|---|---|---|---|---|"]
     wv = val["study-walls"]
-    for name, pitch_mm in (("study-walls", None), ("study-rollers-p10", 10)):
+    for name, pitch_mm in zip(RIPPLE_SLEEVES, (None, 10)):
         v = val[name]
         if v is None or wv is None:
             continue
         scale = v["ripple"] / wv["ripple"]
         for f in FALL_FREQS:
-            ts = np.array([ripple_fall(p, v["drag"], scale, f, k) for k in range(RIPPLE_PHASES)])
+            runs = [got(f"ripple-{name}-f{f:g}-k{k}") for k in range(RIPPLE_PHASES)]
+            ts = np.array([math.inf if r is None or r["t_event"] is None else r["t_event"] for r in runs])
             fell = np.isfinite(ts)
             rng = f"{np.median(ts):.1f} ({ts.min():.1f}-{ts.max():.1f})" if fell.any() else "-"
             ch = falls.get((pitch_mm, f)) if pitch_mm else ("sustained 20 s (base rows)", None)
@@ -194,17 +236,6 @@ def main(argv=None) -> list:
             lines.append(f"| {'walls and flare' if pitch_mm is None else f'rollers, pitch {pitch_mm} mm'} | "
                          f"{v['drag']:.3f} | {scale:.2f} | {f:g} | {int(fell.sum())} / {RIPPLE_PHASES} | {rng} | {chain} |")
     return lines + ["", f"(wall {time.perf_counter() - wall:.0f} s)"]
-
-
-RIPPLE_SECONDS, RIPPLE_PHASES = 60.0, 8
-
-
-def ripple_fall(p, drag: float, scale: float, freq: float, k: int) -> float:
-    """Time [s] the reduced model with the drag ``drag`` and the 10 mm detent scaled by ``scale`` (ripple phase
-    2 pi k / RIPPLE_PHASES) falls from its orbit within RIPPLE_SECONDS (inf if it does not)."""
-    det = Detent(ds=0.01, psi=2.0 * np.pi * k / RIPPLE_PHASES, scale=scale, drag=drag)
-    r = ReducedEngine(detent=det).run(p.replace(freq=freq), RIPPLE_SECONDS, OrbitStart())
-    return float(r.t_event) if r.t_event is not None else float("inf")
 
 
 if __name__ == "__main__":

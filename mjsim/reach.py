@@ -13,7 +13,6 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 
-import mujoco
 import numpy as np
 
 from reduced.parameters import ParameterError, SystemParameters
@@ -65,22 +64,20 @@ def contact_reach(params: SystemParameters, settings: ModelSettings, *, settle_s
     contacts every ``every`` steps over ``periods`` whole periods. A contact is loaded above ``load`` [N].
 
     Raises ParameterError for a non-positive ``settle_seconds``, ``periods`` or ``every``, and ValueError
-    when the chain does not stay up through the settle.
+    when the chain does not stay up through the settle or a guard trips after it.
     """
     for name, v in (("settle_seconds", settle_seconds), ("periods", periods), ("every", every)):
         if not (math.isfinite(v) and v > 0):
             raise ParameterError(f"{name} = {v!r} must be > 0")
     sim = settled_on_orbit(params, settings, settle_seconds)
-    m, d = sim.m, sim.d
-    n = int(round(periods * params.period / m.opt.timestep))
+    samples = int(round(periods * params.period / sim.m.opt.timestep)) // every
     top, far, ells = [], [], []
-    for k in range(n):
-        sim._apply_controls()
-        v_before = d.qvel.copy()
-        mujoco.mj_step(m, d)
-        if k % every:
-            continue
-        mujoco.mj_forward(m, d)
+    for _ in range(samples):
+        # every - 1 steps in the engine's guarded chunks, then one whose contacts are sampled
+        ok = sim.step(every - 1)
+        v_before = sim.d.qvel.copy()
+        if not (ok and sim.step(1)):
+            raise ValueError(f"the chain failed on its orbit at {params.freq} Hz: {sim.failure}")
         c = sim.guide_contacts(v_before)
         loaded = c.force > load
         top.append(c.height[loaded].max() if loaded.any() else math.nan)

@@ -204,3 +204,13 @@ def test_every_command_renders_its_help():
     assert len(sub.choices) > 5
     for name, parser in sub.choices.items():
         assert parser.format_help(), name
+
+
+def test_exit_shape_choices_are_the_builders():
+    """The CLI lists the exits without importing MuJoCo (its render backend must be chosen first); the list
+    must stay the builder's."""
+    from mjsim.builder import EXIT_SHAPES
+    from mjsim.cli import build_parser
+    sub = next(a for a in build_parser()._actions if a.dest == "command")
+    opt = next(a for a in sub.choices["crosscheck"]._actions if a.dest == "exit_shape")
+    assert tuple(opt.choices) == EXIT_SHAPES and opt.default == EXIT_SHAPES[0]

@@ -22,7 +22,7 @@ def test_capsule_lip_touches_the_free_rod_far_above_the_exit():
     assert ell.height_max < 0.05 and ell.far_fraction == 0.0
     assert one.height_max < 0.05 and one.far_fraction == 0.0     # the mesh exit's lip is the default's flare
     assert cap.height_max > 0.1 and cap.far_fraction > 0.2 and cap.far_force > 0.5
-    # the far touches lift the orbit (2.1 % here; +3.6 % against the reduced model in the cross-check's chain)
+    # the far touches lift the orbit (1.9 % here; +3.6 % against the reduced model in the cross-check's chain)
     assert cap.ell_mean > 1.01 * ell.ell_mean
 
 

@@ -21,6 +21,9 @@ def test_capsule_lip_touches_the_free_rod_far_above_the_exit():
     one = contact_reach(LIGHT, base.replace(guide=GuideSettings(exit_shape="mesh")), above=0.05)
     assert ell.height_max < 0.05 and ell.far_fraction == 0.0
     assert one.height_max < 0.05 and one.far_fraction == 0.0     # the mesh exit's lip is the default's flare
+    # so is its orbit: +0.24 % here over 4 periods of a quasi-periodic orbit (within 0.03 % over the cross-check's
+    # 60 periods at 1.5-3.0 Hz); bound 0.5 %, a quarter of the capsule's lift
+    assert abs(one.ell_mean / ell.ell_mean - 1.0) < 0.005
     assert cap.height_max > 0.1 and cap.far_fraction > 0.2 and cap.far_force > 0.5
     # the far touches lift the orbit (1.9 % here; +3.6 % against the reduced model in the cross-check's chain)
     assert cap.ell_mean > 1.01 * ell.ell_mean

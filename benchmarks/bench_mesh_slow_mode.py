@@ -37,6 +37,7 @@ import numpy as np
 import bench_args
 from bench_contact_drag import STORE as DRAG_STORE
 from bench_ripple_slow_mode import chain_fits
+from bench_slow_mode_convergence import stored_value as value
 from mjsim.crosscheck import CrosscheckConfig, light_tasks
 from reduced.engine import ReducedEngine
 from reduced.execution import Task, read_store
@@ -87,11 +88,6 @@ def model_tasks(cfg: CrosscheckConfig, detent) -> list:
     return [Task(f"model-ringdown-{f:.2f}", "reduced.tasks:ringdown",
                  dict(engine=eng, params=p.replace(freq=f), duration=cfg.ringdown_seconds, label="drag model"))
             for f in FREQS]
-
-
-def value(outs: dict, key: str):
-    o = outs.get(key)
-    return o.value if o is not None and o.status == "done" else None
 
 
 def ringdown_cells(v) -> str:

@@ -430,7 +430,10 @@ def _markdown(cfg, s: dict, widths: dict) -> str:
                  "quasi-periodic and the protocol loses the rod once the torus has grown. A ringdown (both engines "
                  "from the reduced orbit with y_tip + 3 mm, ell once per period, two damped rotations fitted; on "
                  "the reduced engine it returns the Newton multipliers) measures the same modulus on the chain: "
-                 "above 1, the chain is already past its own Neimark-Sacker point.\n")
+                 "above 1, the chain's orbit does not attract. The chain's exit has a cell ripple, and with it "
+                 "the orbit's stability depends on where the orbit sits in the exit's lattice as well as on f̄ "
+                 "(`benchmarks/bench_ripple_slow_mode.txt`, `bench_mesh_slow_mode.txt`), so one ringdown is one "
+                 "lattice phase's modulus, not a Neimark-Sacker point of the chain.\n")
         if st.get("ringdowns"):
             L.append("| f̄ [Hz] | engine | modulation \\|μ\\| | ν | reduced \\|μ\\| | reduced ν | fit rms [mm] | outcome |")
             L.append("|---|---|---|---|---|---|---|---|")

@@ -94,7 +94,8 @@ def _common_over(args) -> dict:
 #: Configuration fields that have a command-line option of the same name (``--n-segments`` for n_segments).
 _OPTIONS = ("n_segments", "timestep", "height_seconds", "tip_masses", "rod_masses", "u_amps", "freqs", "rules",
             "mujoco_edges", "ds_check", "systems", "system", "mujoco_freqs", "freq_start", "freq_stop", "freq_step",
-            "tip_gyration_radii", "roller_pitches", "orbit_rules", "ds_check_freqs")
+            "tip_gyration_radii", "roller_pitches", "orbit_rules", "ds_check_freqs", "edge_members", "factors",
+            "contact_time_constants", "clearances")
 
 
 def _config_error(e: Exception) -> CLIError:
@@ -170,6 +171,10 @@ def cmd_inertia(args) -> int:
         over["tip_gyration_radii"] = _floats(args.tip_gyration_radii, "--tip-gyration-radii", lo=-1e-300, hi=0.1)
     if args.roller_pitches is not None:
         over["roller_pitches"] = _floats(args.roller_pitches, "--roller-pitches", hi=0.1)
+    if args.contact_time_constants is not None:
+        over["contact_time_constants"] = _floats(args.contact_time_constants, "--contact-time-constants", hi=0.01)
+    if args.clearances is not None:
+        over["clearances"] = _floats(args.clearances, "--clearances", hi=0.01)
     if args.system is not None:
         from reduced.parameters import get_preset
         try:
@@ -179,6 +184,18 @@ def cmd_inertia(args) -> int:
         over.update(system=args.system, tip_mass=pre.tip_mass, rod_mass=pre.rod_mass)
     if args.edges:
         over["edges"] = True
+    if args.edge_members is not None:
+        if not args.edges:
+            raise CLIError("--edge-members needs --edges (the members are protocol runs)")
+        over["edge_members"] = args.edge_members
+    if args.factors is not None:
+        from .inertia_study import FACTORS
+        text = args.factors.strip()
+        over["factors"] = () if text.lower() == "none" else tuple(x.strip() for x in text.split(","))
+        bad = [f for f in over["factors"] if f not in FACTORS]
+        if bad:
+            raise CLIError(f"--factors = {args.factors!r}: {', '.join(bad)} is not a factor; choose among "
+                           f"{', '.join(FACTORS)}, or 'none' (the base alone)")
     try:
         cfg = InertiaConfig.tiny(**over) if args.tiny else InertiaConfig(**over)
     except ParameterError as e:
@@ -266,8 +283,17 @@ def add_parsers(sub) -> None:
     ie.add_argument("--tip-gyration-radii", help="radii of gyration of the tip about the bending axis [m] "
                                                  "(default 0.001,0.01,0.0141,0.02,0.03)")
     ie.add_argument("--roller-pitches", help="roller pitches of the discrete sleeve [m] (default 0.010,0.016)")
+    ie.add_argument("--contact-time-constants", help="the guide's contact time constants [s] (solref; default "
+                                                     "4e-4,8e-4 against the base's 2e-4)")
+    ie.add_argument("--clearances", help="gaps between the rod and each wall [m] (default 5e-5,2e-4 against 0)")
     ie.add_argument("--edges", action="store_true", help="also measure protocol (ii) edges per factor value "
                                                          "(~300-500 simulated s each)")
+    ie.add_argument("--edge-members", type=int, help="with --edges: chain members per factor value and direction, "
+                                                     "starts 1 nm apart (default 1; the chain's edges are "
+                                                     "distributions: the cross-check runs 4)")
+    ie.add_argument("--factors", help="factors to run, comma-separated, among tip_gyration_radius, sleeve, "
+                                      "contact_time_constant, clearance, n_segments, timestep (default all; "
+                                      "'none': the base alone)")
     _add_common(ie, "results/inertia")
     ie.set_defaults(func=cmd_inertia)
 

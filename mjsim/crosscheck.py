@@ -62,7 +62,8 @@ from .engine import MujocoEngine
 from .report import write_report
 
 __all__ = ["CrosscheckConfig", "run_crosscheck", "common_start", "write_report", "error_budget",
-           "best_fit_delta_mass", "orbit_widths", "step_widths", "width_summary", "whole_exit_row", "PERTURBATION"]
+           "best_fit_delta_mass", "member_dist", "orbit_widths", "step_widths", "width_summary", "whole_exit_row",
+           "PERTURBATION"]
 
 #: Tip offset between ensemble members [m]: rounding level for a 0.4 m rod (a few ulp of its coordinates
 #: times 1e6); enough to decorrelate the chain's quasi-periodic motion within seconds, far too small to
@@ -709,10 +710,10 @@ def _edges(outcomes: dict, prefix: str) -> dict:
     for direction, who, value in _protocol_runs(outcomes, prefix):
         out.setdefault(direction, {}).setdefault(who, []).append(value["row"])
 
-    return {d: {w: _member_dist(v) for w, v in ws.items()} for d, ws in out.items()}
+    return {d: {w: member_dist(v) for w, v in ws.items()} for d, ws in out.items()}
 
 
-def _member_dist(rows: list) -> dict:
+def member_dist(rows: list) -> dict:
     """The f_cr distribution of protocol members' rows: only a lost rod has an f_cr; a member still sustained
     at the protocol's last frequency is censored (the edge lies beyond), one that diverged (a numerical
     failure) is counted apart with where it failed."""
@@ -931,7 +932,7 @@ def whole_exit_row(cfg: CrosscheckConfig, fit, law, drag_name: str, directions=(
                                       tones=fit.residual_tones(below=RESIDUAL_BELOW, seed=k),
                                       theta_rate_damping=theta_rate_damping)
             runs.append(_reduced_protocol(cfg, ReducedEngine(flare=cfg.flare(), detent=det), direction))
-        dist = _member_dist([r["row"] for r in runs])
+        dist = member_dist([r["row"] for r in runs])
         row[direction] = dist["median"]
         row[f"{direction}_values"] = dist["values"]
         outcomes = [r["row"]["outcome"] for r in runs]

@@ -23,7 +23,9 @@ Both engines start from the same reduced-model state at each frequency
 (:func:`mjsim.crosscheck.common_start`) for a light rod; a rod heavier than ``light_rod_mass`` starts
 the chain from the mass continuation. The reduced model's ell_mean from the same start is the
 prediction beside every row (it has none of these factors). With ``edges``, protocol (ii) runs up and
-down from ``protocol_freq`` for every variant.
+down from ``protocol_freq`` for every variant, ``edge_members`` times from starts 1 nm apart (the chain's
+edges move by up to 0.2 Hz with rounding-level perturbations, so one run is one sample of a distribution);
+``factors`` picks which factors run (the base always does).
 """
 from __future__ import annotations
 
@@ -36,6 +38,7 @@ from typing import Optional
 import numpy as np
 
 from reduced.engine import MassContinuationStart, OrbitStart, ReducedEngine
+from reduced.ensemble import perturbed
 from reduced.execution import Task, run_or_read
 from reduced.io import write_json, write_text_atomic
 from reduced.parameters import ParameterError, SystemParameters, get_preset, require_positive
@@ -44,7 +47,14 @@ from reduced.sweep import critical_of, end_of
 from .builder import ModelSettings
 from .engine import MujocoEngine
 
-__all__ = ["InertiaConfig", "Variant", "run_inertia", "inertia_tasks", "write_inertia_report", "STATIC_TOL"]
+__all__ = ["InertiaConfig", "Variant", "run_inertia", "inertia_tasks", "write_inertia_report", "STATIC_TOL", "FACTORS",
+           "EDGE_PERTURBATION"]
+
+#: The factors of the study, in the order of its tables (the base is not one: it always runs).
+FACTORS = ("tip_gyration_radius", "sleeve", "contact_time_constant", "clearance", "n_segments", "timestep")
+
+#: Tip offset [m] between the starts of successive edge members: rounding level, as the cross-check's.
+EDGE_PERTURBATION = 1e-9
 
 #: A sleeve whose static cell-mean configurational force misses P sin theta_L by more than this renders a
 #: smooth strip poorly: the walls and flare are within 0.21 % (benchmarks/bench_eshelby.txt); 2 % is ten
@@ -99,6 +109,11 @@ class InertiaConfig:
         Run the static configurational-force check for the base and every roller variant.
     edges : bool
         Protocol (ii) up and down from ``protocol_freq`` for every variant (~300-500 simulated s each).
+    edge_members : int
+        Chain members per variant and direction, member j starting with its tip offset by
+        j * EDGE_PERTURBATION [-] (the reduced model's edges do not move with such offsets: one member).
+    factors : tuple of str
+        The factors that run (a subset of FACTORS); the base always runs.
     protocol_freq, freq_step, step_seconds, hold_seconds, freq_up_stop, freq_down_stop : float
         Protocol (ii) [Hz, Hz, s, s, Hz, Hz].
     light_rod_mass : float
@@ -124,6 +139,8 @@ class InertiaConfig:
     refine_timestep: float = 5e-5
     static_check: bool = True
     edges: bool = False
+    edge_members: int = 1
+    factors: tuple = FACTORS
     protocol_freq: float = 2.5
     freq_step: float = 0.05
     step_seconds: float = 15.0
@@ -142,15 +159,22 @@ class InertiaConfig:
                 raise ParameterError(f"freqs: {f!r} Hz is outside [0.1, 100] Hz")
         if not (isinstance(self.average_periods, int) and self.average_periods >= 2):
             raise ParameterError(f"average_periods = {self.average_periods!r} must be an integer >= 2")
+        if not (isinstance(self.edge_members, int) and 1 <= self.edge_members <= 64):
+            raise ParameterError(f"edge_members = {self.edge_members!r} must be an integer in [1, 64]")
+        unknown = [f for f in self.factors if f not in FACTORS]
+        if unknown or len(set(self.factors)) != len(self.factors):
+            raise ParameterError(f"factors = {', '.join(map(str, self.factors))!r} must be distinct names among "
+                                 f"{', '.join(FACTORS)}")
         get_preset(self.system)                 # a known preset
         self.variants()                          # every variant's settings are valid
 
     @classmethod
     def tiny(cls, **over) -> "InertiaConfig":
-        """A smoke-test grid (about a minute): one frequency, 2 s runs, one value per factor, no static check."""
+        """A smoke-test grid (about a minute): one frequency, 2 s runs, one value per factor, no static check;
+        protocols (with ``edges``) of 0.5 Hz steps every second after a 1 s hold."""
         base = dict(freqs=(2.5,), height_seconds=2.0, average_periods=3, tip_gyration_radii=(0.001, 0.02),
                     roller_pitches=(0.012,), contact_time_constants=(4e-4,), clearances=(), refine_n_segments=0,
-                    refine_timestep=0.0001, static_check=False)
+                    refine_timestep=0.0001, static_check=False, freq_step=0.5, step_seconds=1.0, hold_seconds=1.0)
         base.update(over)
         return cls(**base)
 
@@ -162,9 +186,14 @@ class InertiaConfig:
         return ModelSettings(n_segments=self.n_segments, timestep=self.timestep)
 
     def variants(self) -> list:
-        """The base first, then each factor's other values."""
+        """The base first, then each chosen factor's other values."""
         b = self.base_settings()
         out = [Variant("base", None, "default", b)]
+        out += [v for v in self._factor_variants(b) if v.factor in self.factors]
+        return out
+
+    def _factor_variants(self, b: ModelSettings) -> list:
+        out = []
         for k in self.tip_gyration_radii:
             if abs(k - b.tip_gyration_radius) > 1e-12:
                 out.append(Variant("tip_gyration_radius", k, f"{k * 1e3:g}mm", b.replace(tip_gyration_radius=k)))
@@ -184,6 +213,13 @@ class InertiaConfig:
             out.append(Variant("timestep", self.refine_timestep, f"{self.refine_timestep:g}s",
                                b.replace(timestep=self.refine_timestep)))
         return out
+
+    def edge_start(self, member: int = 0):
+        """Edge member ``member``'s start for the chain: the reduced orbit at ``protocol_freq`` (light rod) or
+        the mass continuation (heavier), its tip offset by member * EDGE_PERTURBATION."""
+        base = (OrbitStart() if self.rod_mass <= self.light_rod_mass + 1e-12
+                else MassContinuationStart(light_rod_mass=self.light_rod_mass))
+        return perturbed(base, member, EDGE_PERTURBATION)
 
     def start_for(self, freq: float):
         """The start both engines use at ``freq``: the shared reduced state (light rod) or, for the chain of a
@@ -239,18 +275,17 @@ def inertia_tasks(cfg: InertiaConfig) -> list:
                               dict(engine=eng, params=p0.replace(freq=f), start=st_mj, duration=cfg.height_seconds,
                                    average_periods=cfg.average_periods, label=v.key)))
         if cfg.edges:
-            st_mj, _, _ = cfg.start_for(cfg.protocol_freq)
             for direction in ("up", "down"):
-                tasks.append(Task(f"edge-{direction}-mujoco-{v.key}", "reduced.tasks:protocol",
-                                  dict(engine=eng, params=p0, kind="frequency", start=st_mj, label=v.key,
-                                       **cfg.protocol_kw(direction))))
+                for j in range(cfg.edge_members):
+                    tasks.append(Task(f"edge-{direction}-mujoco-{v.key}-k{j}", "reduced.tasks:protocol",
+                                      dict(engine=eng, params=p0, kind="frequency", start=cfg.edge_start(j),
+                                           label=v.key, **cfg.protocol_kw(direction))))
         if cfg.static_check and v.factor in ("base", "sleeve"):
             tasks.append(Task(f"static-{v.key}", "mjsim.inertia_study:static_task", dict(settings=v.settings)))
     if cfg.edges:
-        _, st_red, _ = cfg.start_for(cfg.protocol_freq)
         for direction in ("up", "down"):
             tasks.append(Task(f"edge-{direction}-reduced", "reduced.tasks:protocol",
-                              dict(engine=red, params=p0, kind="frequency", start=st_red, label="reduced",
+                              dict(engine=red, params=p0, kind="frequency", start=OrbitStart(), label="reduced",
                                    **cfg.protocol_kw(direction))))
     return tasks
 
@@ -264,6 +299,13 @@ def _edge_cell(row: dict):
     if row.get("outcome") == "diverged":
         return f"diverged at {end_of(row)}"
     return f"> {row.get('last_sustained_value')}"
+
+
+def _cells(rows: list) -> dict:
+    """Each member's table cell, and the last frequency [Hz] of each member still sustained at its end."""
+    return {"cells": [_edge_cell(r) for r in rows],
+            "beyond": [float(r["last_sustained_value"]) for r in rows
+                       if r.get("outcome") == "sustained" and r.get("last_sustained_value") is not None]}
 
 
 def run_inertia(cfg: InertiaConfig, out_dir, *, jobs: Optional[int] = None, scheduler: Optional[str] = None,
@@ -313,24 +355,40 @@ def analyse(cfg: InertiaConfig, outcomes: dict) -> dict:
         s = _val(outcomes, f"static-{v.key}")
         if s:
             static[v.key] = s["row"]
+    from .crosscheck import member_dist
     edges = {}
     for v in cfg.variants():
         for direction in ("up", "down"):
-            e = _val(outcomes, f"edge-{direction}-mujoco-{v.key}")
-            if e:
-                edges.setdefault(v.key, {})[direction] = _edge_cell(e["row"])
+            runs = [_val(outcomes, f"edge-{direction}-mujoco-{v.key}-k{j}") for j in range(cfg.edge_members)]
+            rows_ = [r["row"] for r in runs if r]
+            if rows_:
+                edges.setdefault(v.key, {"factor": v.factor, "value": v.value, "label": v.label})[direction] = {
+                    **member_dist(rows_), **_cells(rows_)}
     for direction in ("up", "down"):
         e = _val(outcomes, f"edge-{direction}-reduced")
         if e:
-            edges.setdefault("reduced", {})[direction] = _edge_cell(e["row"])
+            edges.setdefault("reduced", {"factor": "reduced", "value": None, "label": "reduced"})[direction] = {
+                **member_dist([e["row"]]), **_cells([e["row"]])}
     return {"rows": rows, "static": static, "edges": edges}
+
+
+def _edge_text(d: Optional[dict]) -> str:
+    """An edge cell of the report: the median and range of the members that lost the rod, and every member."""
+    if not d:
+        return "–"
+    cells = ", ".join(f"{c:g}" if isinstance(c, float) else str(c) for c in d["cells"])
+    if d["median"] is None:
+        return cells
+    if len(d["cells"]) == 1:
+        return f"{d['median']:g}"
+    return f"{d['median']:g} ({d['min']:g}–{d['max']:g}; {cells})"
 
 
 def write_inertia_report(cfg: InertiaConfig, out: Path, outcomes: dict, missing=None, failed=None) -> dict:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     a = analyse(cfg, outcomes)
-    figs = _figure(cfg, out, a)
+    figs = _figure(cfg, out, a) + _edge_figure(cfg, out, a["edges"])
     s = {"study": "inertia", "config": cfg.to_dict(), **a, "figures": figs, "missing_tasks": list(missing or []),
          "failed_tasks": dict(failed or {})}
     write_text_atomic(out / "report.md", _markdown(cfg, s))
@@ -382,9 +440,21 @@ def _markdown(cfg: InertiaConfig, s: dict) -> str:
                   f"{STATIC_TOL * 100:g} %, so their height rows measure the chain on that sleeve, not a smooth "
                   "strip on it."]
     if s["edges"]:
-        L += ["", "## Island edges, protocol (ii)", "", "| model | up [Hz] | down [Hz] |", "|---|---|---|"]
+        L += ["", "## Island edges, protocol (ii)", "",
+              f"From {cfg.protocol_freq:g} Hz after a {cfg.hold_seconds:g} s hold, {cfg.freq_step:g} Hz every "
+              f"{cfg.step_seconds:g} s; the chain {cfg.edge_members} member(s) per model, starts "
+              f"{EDGE_PERTURBATION:g} m apart: median (min–max; each member) of the frequencies at which the rod "
+              "was lost ('> f': still sustained at the protocol's end). The chain at the base numerics "
+              f"(N = {cfg.n_segments}, h = {cfg.timestep:g} s) is not the converged chain of `sleeve crosscheck`: "
+              "these edges measure what each factor moves, against the base.", "",
+              "| model | up [Hz] | down [Hz] | up − base [Hz] | down − base [Hz] |", "|---|---|---|---|---|"]
+        base = s["edges"].get("base=default", {})
         for k, e in s["edges"].items():
-            L.append(f"| {k} | {e.get('up')} | {e.get('down')} |")
+            shifts = []
+            for direction in ("up", "down"):
+                a, b = (e.get(direction) or {}).get("median"), (base.get(direction) or {}).get("median")
+                shifts.append("–" if a is None or b is None or k == "reduced" else f"{a - b:+.3f}")
+            L.append(f"| {k} | {_edge_text(e.get('up'))} | {_edge_text(e.get('down'))} | {shifts[0]} | {shifts[1]} |")
     if s["figures"]:
         L += ["", "## Figures", ""] + [f"![{f}]({f})" for f in s["figures"]]
     if s.get("missing_tasks"):
@@ -421,3 +491,52 @@ def _figure(cfg: InertiaConfig, out: Path, a: dict) -> list:
     fig.savefig(out / "sensitivity.png", dpi=120)
     plt.close(fig)
     return ["sensitivity.png"]
+
+
+def _edge_figure(cfg: InertiaConfig, out: Path, edges: dict) -> list:
+    """edges.png: each factor's island edges (every member, median and min-max over the members) beside the
+    base's, a member still sustained at the protocol's end as an open triangle pointing past its last
+    frequency, the reduced model's as a dashed line (dotted where still sustained); one row per direction."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    chain = {k: e for k, e in edges.items() if k != "reduced"}
+    if not any(e.get(d) for e in chain.values() for d in ("up", "down")):
+        return []
+    factors = [f for f in dict.fromkeys(e["factor"] for e in chain.values()) if f != "base"] or ["base"]
+    fig, axes = plt.subplots(2, len(factors), figsize=(3.4 * len(factors), 5.6), squeeze=False, sharey="row")
+    for col, fac in enumerate(factors):
+        models = [e for e in chain.values() if e["factor"] == "base"]
+        models += [e for e in chain.values() if e["factor"] == fac and fac != "base"]
+        for row, direction in enumerate(("up", "down")):
+            ax = axes[row][col]
+            marker = "^" if direction == "up" else "v"
+            for i, e in enumerate(models):
+                d = e.get(direction) or {}
+                lost = [c for c in d.get("cells", []) if isinstance(c, float)]
+                ax.plot([i] * len(lost), lost, ".", color="0.5", ms=4)
+                ax.plot([i] * len(d.get("beyond", [])), d.get("beyond", []), marker, mfc="none", color="0.4", ms=6)
+                if d.get("median") is not None:
+                    ax.errorbar([i], [d["median"]], yerr=[[d["median"] - d["min"]], [d["max"] - d["median"]]],
+                                fmt="o", color="tab:orange", capsize=3)
+            red = edges.get("reduced", {}).get(direction) or {}
+            if red.get("median") is not None:
+                ax.axhline(red["median"], color="tab:blue", ls="--", lw=1, label="reduced model")
+            for f in red.get("beyond", []):
+                ax.axhline(f, color="tab:blue", ls=":", lw=1, label="reduced model: still sustained")
+            ax.set_xticks(range(len(models)))
+            ax.set_xticklabels([e["label"] for e in models], rotation=35, ha="right", fontsize=7)
+            if row == 0:
+                ax.set_title(fac, fontsize=9)
+        axes[0][col].set_xlim(-0.5, len(models) - 0.5)
+    axes[0][0].set_ylabel("upper edge (protocol up) [Hz]")
+    axes[1][0].set_ylabel("lower edge (protocol down) [Hz]")
+    if edges.get("reduced"):
+        axes[0][0].legend(fontsize=7)
+    fig.suptitle(f"chain: each member (dots), median and range (orange)\nover {cfg.edge_members} member(s); "
+                 f"open triangles: still sustained at the protocol's end", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "edges.png", dpi=120)
+    plt.close(fig)
+    return ["edges.png"]

@@ -143,7 +143,59 @@ def test_sleeve_inertia_tiny(tmp_path, capsys):
     assert (out / "sensitivity.png").stat().st_size > 10_000
 
 
+def test_sleeve_inertia_tiny_edges_run_every_member(tmp_path, capsys):
+    """--edges with --edge-members 2 on the base alone: each direction is a distribution over two chain
+    members 1 nm apart, with the reduced model's edge beside it, in the report and in edges.png."""
+    out = tmp_path / "inertia"
+    assert main(["inertia", "--tiny", "--edges", "--edge-members", "2", "--factors", "none", "--out", str(out),
+                 "--jobs", "1", "--json"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert {(r["factor"], r["label"]) for r in s["rows"]} == {("base", "default")}
+    keys = {t["key"] for t in json.loads((out / "manifest.json").read_text())["tasks"]}
+    assert {f"edge-{d}-mujoco-base=default-k{j}" for d in ("up", "down") for j in (0, 1)} <= keys
+    base, red = s["edges"]["base=default"], s["edges"]["reduced"]
+    for d in ("up", "down"):
+        assert len(base[d]["cells"]) == 2 and len(red[d]["cells"]) == 1
+        assert base[d]["n"] + len(base[d]["beyond"]) == 2     # each member lost or censored
+    assert "## Island edges, protocol (ii)" in (out / "report.md").read_text()
+    assert (out / "edges.png").stat().st_size > 10_000
+
+
+def test_inertia_edges_are_member_distributions_shifted_against_the_base():
+    """The edge table from stored rows: medians over the members that lost the rod, a member still sustained
+    at the protocol's end shown as '> f' and left out of the median, the shift taken between medians."""
+    from mjsim.inertia_study import InertiaConfig, _markdown, analyse
+    from reduced.execution import TaskOutcome
+
+    cfg = InertiaConfig.tiny(edges=True, edge_members=3, factors=("tip_gyration_radius",))
+
+    def lost(f):
+        return {"row": {"outcome": "injected", "freq_critical": f}}
+
+    rows = {"edge-up-mujoco-base=default-k0": lost(2.9), "edge-up-mujoco-base=default-k1": lost(2.8),
+            "edge-up-mujoco-base=default-k2": lost(3.0), "edge-up-mujoco-tip_gyration_radius=20mm-k0": lost(3.1),
+            "edge-up-mujoco-tip_gyration_radius=20mm-k1": lost(3.2),
+            "edge-up-mujoco-tip_gyration_radius=20mm-k2": {"row": {"outcome": "sustained",
+                                                                     "last_sustained_value": 4.5}},
+            "edge-up-reduced": lost(3.6)}
+    outcomes = {k: TaskOutcome(k, "done", v, None, 1, 0.0) for k, v in rows.items()}
+    a = analyse(cfg, outcomes)
+    up = a["edges"]["tip_gyration_radius=20mm"]["up"]
+    assert up["median"] == pytest.approx(3.15) and up["censored"] == 1 and up["cells"][-1] == "> 4.5"
+    assert up["beyond"] == [4.5]
+    assert a["edges"]["base=default"]["up"]["median"] == pytest.approx(2.9)
+    md = _markdown(cfg, {"rows": [], "static": {}, "figures": [], **a})
+    line = next(x for x in md.splitlines() if x.startswith("| tip_gyration_radius=20mm |"))
+    assert "3.15 (3.1–3.2; 3.1, 3.2, > 4.5)" in line and "+0.250" in line
+    assert next(x for x in md.splitlines() if x.startswith("| reduced |")).split("|")[2].strip() == "3.6"
+
+
 @pytest.mark.parametrize("argv, needle", [
+    (["inertia", "--factors", "tip_gyration_radius,magic"], "--factors"),
+    (["inertia", "--edge-members", "2"], "--edge-members"),
+    (["inertia", "--edges", "--edge-members", "0"], "--edge-members"),
+    (["inertia", "--clearances", "0.5"], "--clearances"),
+    (["inertia", "--contact-time-constants", "fast"], "--contact-time-constants"),
     (["lumping", "--freqs", "2,x"], "--freqs"),
     (["lumping", "--u-amps", "0.5", "--freqs", "2"], "--u-amps"),
     (["lumping", "--u-amps", "0.005"], "--freqs"),

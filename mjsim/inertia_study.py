@@ -384,6 +384,15 @@ def _edge_text(d: Optional[dict]) -> str:
     return f"{d['median']:g} ({d['min']:g}–{d['max']:g}; {cells})"
 
 
+def _shift_text(d: Optional[dict], base: Optional[dict]) -> str:
+    """A variant's edge shift against the base: the difference of the medians [Hz], and whether the two sets of
+    members are apart (their min-max ranges do not overlap) or overlap (a shift the members do not resolve)."""
+    if not d or not base or d.get("median") is None or base.get("median") is None:
+        return "–"
+    apart = d["min"] > base["max"] or d["max"] < base["min"]
+    return f"{d['median'] - base['median']:+.3f} ({'apart' if apart else 'overlap'})"
+
+
 def write_inertia_report(cfg: InertiaConfig, out: Path, outcomes: dict, missing=None, failed=None) -> dict:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -446,14 +455,14 @@ def _markdown(cfg: InertiaConfig, s: dict) -> str:
               f"{EDGE_PERTURBATION:g} m apart: median (min–max; each member) of the frequencies at which the rod "
               "was lost ('> f': still sustained at the protocol's end). The chain at the base numerics "
               f"(N = {cfg.n_segments}, h = {cfg.timestep:g} s) is not the converged chain of `sleeve crosscheck`: "
-              "these edges measure what each factor moves, against the base.", "",
+              "these edges measure what each factor moves, against the base. A shift is the difference of the medians; "
+              "'overlap' says the variant's members and the base's overlap in range, so the shift is not resolved "
+              "by these members; 'apart' says they do not.", "",
               "| model | up [Hz] | down [Hz] | up − base [Hz] | down − base [Hz] |", "|---|---|---|---|---|"]
         base = s["edges"].get("base=default", {})
         for k, e in s["edges"].items():
-            shifts = []
-            for direction in ("up", "down"):
-                a, b = (e.get(direction) or {}).get("median"), (base.get(direction) or {}).get("median")
-                shifts.append("–" if a is None or b is None or k == "reduced" else f"{a - b:+.3f}")
+            shifts = [_shift_text(e.get(direction), base.get(direction)) if k != "reduced" else "–"
+                      for direction in ("up", "down")]
             L.append(f"| {k} | {_edge_text(e.get('up'))} | {_edge_text(e.get('down'))} | {shifts[0]} | {shifts[1]} |")
     if s["figures"]:
         L += ["", "## Figures", ""] + [f"![{f}]({f})" for f in s["figures"]]

@@ -186,7 +186,11 @@ def test_inertia_edges_are_member_distributions_shifted_against_the_base():
     assert a["edges"]["base=default"]["up"]["median"] == pytest.approx(2.9)
     md = _markdown(cfg, {"rows": [], "static": {}, "figures": [], **a})
     line = next(x for x in md.splitlines() if x.startswith("| tip_gyration_radius=20mm |"))
-    assert "3.15 (3.1–3.2; 3.1, 3.2, > 4.5)" in line and "+0.250" in line
+    assert "3.15 (3.1–3.2; 3.1, 3.2, > 4.5)" in line and "+0.250 (apart)" in line
+    rows["edge-up-mujoco-tip_gyration_radius=20mm-k1"] = lost(2.85)          # now inside the base's range
+    outcomes = {k: TaskOutcome(k, "done", v, None, 1, 0.0) for k, v in rows.items()}
+    md = _markdown(cfg, {"rows": [], "static": {}, "figures": [], **analyse(cfg, outcomes)})
+    assert "+0.075 (overlap)" in next(x for x in md.splitlines() if x.startswith("| tip_gyration_radius=20mm |"))
     assert next(x for x in md.splitlines() if x.startswith("| reduced |")).split("|")[2].strip() == "3.6"
 
 

@@ -461,7 +461,8 @@ def _markdown(cfg: InertiaConfig, s: dict) -> str:
               "| model | up [Hz] | down [Hz] | up − base [Hz] | down − base [Hz] |", "|---|---|---|---|---|"]
         base = s["edges"].get("base=default", {})
         for k, e in s["edges"].items():
-            shifts = [_shift_text(e.get(direction), base.get(direction)) if k != "reduced" else "–"
+            shifts = [_shift_text(e.get(direction), base.get(direction)) if e["factor"] not in ("base", "reduced")
+                      else "–"
                       for direction in ("up", "down")]
             L.append(f"| {k} | {_edge_text(e.get('up'))} | {_edge_text(e.get('down'))} | {shifts[0]} | {shifts[1]} |")
     if s["figures"]:
@@ -524,8 +525,9 @@ def _edge_figure(cfg: InertiaConfig, out: Path, edges: dict) -> list:
             for i, e in enumerate(models):
                 d = e.get(direction) or {}
                 lost = [c for c in d.get("cells", []) if isinstance(c, float)]
-                ax.plot([i] * len(lost), lost, ".", color="0.5", ms=4)
-                ax.plot([i] * len(d.get("beyond", [])), d.get("beyond", []), marker, mfc="none", color="0.4", ms=6)
+                ax.plot([i + 0.15] * len(lost), lost, ".", color="0.35", ms=5)
+                ax.plot([i + 0.15] * len(d.get("beyond", [])), d.get("beyond", []), marker, mfc="none", color="0.35",
+                        ms=6)
                 if d.get("median") is not None:
                     ax.errorbar([i], [d["median"]], yerr=[[d["median"] - d["min"]], [d["max"] - d["median"]]],
                                 fmt="o", color="tab:orange", capsize=3)
@@ -538,12 +540,13 @@ def _edge_figure(cfg: InertiaConfig, out: Path, edges: dict) -> list:
             ax.set_xticklabels([e["label"] for e in models], rotation=35, ha="right", fontsize=7)
             if row == 0:
                 ax.set_title(fac, fontsize=9)
-        axes[0][col].set_xlim(-0.5, len(models) - 0.5)
+        for row in (0, 1):
+            axes[row][col].set_xlim(-0.5, len(models) - 0.5)
     axes[0][0].set_ylabel("upper edge (protocol up) [Hz]")
     axes[1][0].set_ylabel("lower edge (protocol down) [Hz]")
     if edges.get("reduced"):
         axes[0][0].legend(fontsize=7)
-    fig.suptitle(f"chain: each member (dots), median and range (orange)\nover {cfg.edge_members} member(s); "
+    fig.suptitle(f"chain: each member (grey dots, beside), median and range (orange)\nover {cfg.edge_members} member(s); "
                  f"open triangles: still sustained at the protocol's end", fontsize=8)
     fig.tight_layout()
     fig.savefig(out / "edges.png", dpi=120)

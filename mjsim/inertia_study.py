@@ -45,16 +45,13 @@ from reduced.parameters import ParameterError, SystemParameters, get_preset, req
 from reduced.sweep import critical_of, end_of
 
 from .builder import ModelSettings
+from .crosscheck import PERTURBATION, common_start, member_dist
 from .engine import MujocoEngine
 
-__all__ = ["InertiaConfig", "Variant", "run_inertia", "inertia_tasks", "write_inertia_report", "STATIC_TOL", "FACTORS",
-           "EDGE_PERTURBATION"]
+__all__ = ["InertiaConfig", "Variant", "run_inertia", "inertia_tasks", "write_inertia_report", "STATIC_TOL", "FACTORS"]
 
 #: The factors of the study, in the order of its tables (the base is not one: it always runs).
 FACTORS = ("tip_gyration_radius", "sleeve", "contact_time_constant", "clearance", "n_segments", "timestep")
-
-#: Tip offset [m] between the starts of successive edge members: rounding level, as the cross-check's.
-EDGE_PERTURBATION = 1e-9
 
 #: A sleeve whose static cell-mean configurational force misses P sin theta_L by more than this renders a
 #: smooth strip poorly: the walls and flare are within 0.21 % (benchmarks/bench_eshelby.txt); 2 % is ten
@@ -111,7 +108,7 @@ class InertiaConfig:
         Protocol (ii) up and down from ``protocol_freq`` for every variant (~300-500 simulated s each).
     edge_members : int
         Chain members per variant and direction, member j starting with its tip offset by
-        j * EDGE_PERTURBATION [-] (the reduced model's edges do not move with such offsets: one member).
+        j * PERTURBATION [m], the cross-check's (the reduced model's edges do not move with such offsets: one member).
     factors : tuple of str
         The factors that run (a subset of FACTORS); the base always runs.
     protocol_freq, freq_step, step_seconds, hold_seconds, freq_up_stop, freq_down_stop : float
@@ -214,18 +211,20 @@ class InertiaConfig:
                                b.replace(timestep=self.refine_timestep)))
         return out
 
+    def light_rod(self) -> bool:
+        """Whether the rod is light enough for both engines to share the reduced model's state."""
+        return self.rod_mass <= self.light_rod_mass + 1e-12
+
     def edge_start(self, member: int = 0):
         """Edge member ``member``'s start for the chain: the reduced orbit at ``protocol_freq`` (light rod) or
-        the mass continuation (heavier), its tip offset by member * EDGE_PERTURBATION."""
-        base = (OrbitStart() if self.rod_mass <= self.light_rod_mass + 1e-12
-                else MassContinuationStart(light_rod_mass=self.light_rod_mass))
-        return perturbed(base, member, EDGE_PERTURBATION)
+        the mass continuation (heavier), its tip offset by member * PERTURBATION."""
+        base = OrbitStart() if self.light_rod() else MassContinuationStart(light_rod_mass=self.light_rod_mass)
+        return perturbed(base, member, PERTURBATION)
 
     def start_for(self, freq: float):
         """The start both engines use at ``freq``: the shared reduced state (light rod) or, for the chain of a
         heavier rod, the mass continuation (the reduced model then starts from its own orbit)."""
-        from .crosscheck import common_start
-        if self.rod_mass <= self.light_rod_mass + 1e-12:
+        if self.light_rod():
             st, how = common_start(self.params(), freq, self.protocol_freq)
             return st, st, how
         return MassContinuationStart(light_rod_mass=self.light_rod_mass), OrbitStart(), "mass continuation"
@@ -355,7 +354,6 @@ def analyse(cfg: InertiaConfig, outcomes: dict) -> dict:
         s = _val(outcomes, f"static-{v.key}")
         if s:
             static[v.key] = s["row"]
-    from .crosscheck import member_dist
     edges = {}
     for v in cfg.variants():
         for direction in ("up", "down"):
@@ -452,14 +450,14 @@ def _markdown(cfg: InertiaConfig, s: dict) -> str:
         L += ["", "## Island edges, protocol (ii)", "",
               f"From {cfg.protocol_freq:g} Hz after a {cfg.hold_seconds:g} s hold, {cfg.freq_step:g} Hz every "
               f"{cfg.step_seconds:g} s; the chain {cfg.edge_members} member(s) per model, starts "
-              f"{EDGE_PERTURBATION:g} m apart: median (min–max; each member) of the frequencies at which the rod "
+              f"{PERTURBATION:g} m apart: median (min–max; each member) of the frequencies at which the rod "
               "was lost ('> f': still sustained at the protocol's end). The chain at the base numerics "
               f"(N = {cfg.n_segments}, h = {cfg.timestep:g} s) is not the converged chain of `sleeve crosscheck`: "
               "these edges measure what each factor moves, against the base. A shift is the difference of the medians; "
               "'overlap' says the variant's members and the base's overlap in range, so the shift is not resolved "
               "by these members; 'apart' says they do not.", "",
               "| model | up [Hz] | down [Hz] | up − base [Hz] | down − base [Hz] |", "|---|---|---|---|---|"]
-        base = s["edges"].get("base=default", {})
+        base = next((e for e in s["edges"].values() if e["factor"] == "base"), {})
         for k, e in s["edges"].items():
             shifts = [_shift_text(e.get(direction), base.get(direction)) if e["factor"] not in ("base", "reduced")
                       else "–"
@@ -524,7 +522,7 @@ def _edge_figure(cfg: InertiaConfig, out: Path, edges: dict) -> list:
             marker = "^" if direction == "up" else "v"
             for i, e in enumerate(models):
                 d = e.get(direction) or {}
-                lost = [c for c in d.get("cells", []) if isinstance(c, float)]
+                lost = [f for f in d.get("values", []) if f is not None]
                 ax.plot([i + 0.15] * len(lost), lost, ".", color="0.35", ms=5)
                 ax.plot([i + 0.15] * len(d.get("beyond", [])), d.get("beyond", []), marker, mfc="none", color="0.35",
                         ms=6)

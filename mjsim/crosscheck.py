@@ -40,7 +40,6 @@ import dataclasses
 import functools
 import math
 import re
-import statistics
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional
@@ -48,7 +47,7 @@ from typing import Optional
 import numpy as np
 
 from reduced.detent import DRAG_POINTS_MAX, DRAG_ROWS_MAX, Detent
-from reduced.ensemble import ENSEMBLE_KINDS, members
+from reduced.ensemble import ENSEMBLE_KINDS, distribution, members
 from reduced.engine import EngineState, MassContinuationStart, OrbitStart, ReducedEngine, orbit_tip_state
 from reduced.execution import Task, run_tasks
 from reduced.flare import Flare
@@ -647,13 +646,6 @@ def run_crosscheck(cfg: CrosscheckConfig, out_dir, *, jobs: Optional[int] = None
 # analysis
 # ---------------------------------------------------------------------------------------------------
 
-def _dist(values) -> dict:
-    v = [x for x in values if x is not None and math.isfinite(x)]
-    if not v:
-        return {"n": 0, "median": None, "min": None, "max": None, "values": list(values)}
-    return {"n": len(v), "median": statistics.median(v), "min": min(v), "max": max(v), "values": list(values)}
-
-
 #: the member part of a task key: k<j> (perturbed start) or s<j> (hinge phase j / K)
 _MEMBER = re.compile(r"[ks]\d+")
 
@@ -679,7 +671,7 @@ def loss_lengths(outcomes: dict, prefix: str) -> dict:
         ell = loss_length(value["steps"])
         if direction == "down" and ell is not None and value["row"].get("freq_critical") is not None:
             out.setdefault(direction, {}).setdefault(who, []).append(ell)
-    return {d: {w: _dist(v) for w, v in ws.items()} for d, ws in out.items()}
+    return {d: {w: distribution(v) for w, v in ws.items()} for d, ws in out.items()}
 
 
 def edge_shifts(edges_light: dict, edges_real: dict) -> dict:
@@ -717,7 +709,7 @@ def member_dist(rows: list) -> dict:
     """The f_cr distribution of protocol members' rows: only a lost rod has an f_cr; a member still sustained
     at the protocol's last frequency is censored (the edge lies beyond), one that diverged (a numerical
     failure) is counted apart with where it failed."""
-    return {**_dist([critical_of(r) for r in rows]),
+    return {**distribution([critical_of(r) for r in rows]),
             "censored": sum(r.get("outcome") == "sustained" for r in rows),
             "diverged": [end_of(r) for r in rows if r.get("outcome") == "diverged"]}
 
@@ -967,8 +959,9 @@ def width_summary(members: list) -> dict:
     ``censored`` and ``diverged`` count the members that were sustained to the limit or diverged."""
     held = [m for m in members if m["width"]]
     lost = [m for m in held if m["end"] in LOSS_OUTCOMES]
-    return {"members": len(members), "hold": _dist([m["width"][0] for m in held]),
-            "last": _dist([m["width"][-1] for m in lost]), "last_freq": _dist([m["freq"][-1] for m in lost]),
+    return {"members": len(members), "hold": distribution([m["width"][0] for m in held]),
+            "last": distribution([m["width"][-1] for m in lost]),
+            "last_freq": distribution([m["freq"][-1] for m in lost]),
             "censored": sum(m["end"] == "sustained" for m in members),
             "diverged": sum(m["end"] == "diverged" for m in members)}
 

@@ -75,7 +75,9 @@ def survival(t_events, t_end: float, n: int = 200):
     return t, np.array([(lost > x).mean() for x in t])
 
 
-def _dist(v) -> dict:
+def distribution(v) -> dict:
+    """n, median, min and max of the finite entries of ``v`` (None where there are none), and ``v`` itself
+    as 'values' (None and non-finite entries kept, so that members stay in order)."""
     x = [a for a in v if a is not None and math.isfinite(a)]
     return {"n": len(x), "median": statistics.median(x) if x else None, "min": min(x) if x else None,
             "max": max(x) if x else None, "values": list(v)}
@@ -105,8 +107,8 @@ def run_ensemble(engine: Engine, params: SystemParameters, start: Optional[Start
                "sustained": len(surv), "failed_tasks": len(run.failed),
                "failures": {o.key: o.error for o in run.failed},
                "fraction_sustained": len(surv) / k,
-               "t_loss": _dist([e for e in events if e is not None]),
-               "ell_mean_survivors": _dist([r.get("ell_mean") for r in surv]),
+               "t_loss": distribution([e for e in events if e is not None]),
+               "ell_mean_survivors": distribution([r.get("ell_mean") for r in surv]),
                "outcomes": [None if r is None else r["outcome"] for r in rows],
                "execution": run.summary(), "params": params.to_dict()}
     _plot_survival(Path(out_dir) / "survival.png", t, frac,
@@ -135,10 +137,10 @@ def protocol_ensemble(engine: Engine, params: SystemParameters, kind: str, start
     t, frac = survival([r["t_end"] if r["outcome"] != "sustained" else None for r in done], t_end)
     # a member that diverged (a numerical failure) has no critical value: it is counted in "diverged_at"
     summary = {"engine": engine.name, "kind": kind, "members": k, "over": over, "perturbation": perturbation,
-               crit: _dist([critical_of(r) for r in done]),
+               crit: distribution([critical_of(r) for r in done]),
                "diverged_at": [end_of(r) for r in done if r["outcome"] == "diverged"],
                "outcomes": [None if r is None else r["outcome"] for r in rows],
-               "t_end": _dist([r["t_end"] for r in done]), "failed_tasks": len(run.failed),
+               "t_end": distribution([r["t_end"] for r in done]), "failed_tasks": len(run.failed),
                "execution": run.summary(), "params": params.to_dict()}
     _plot_survival(Path(out_dir) / "survival.png", t, frac, f"{engine.name}, protocol ({kind}): members still up")
     write_json(Path(out_dir) / "ensemble.json", summary)

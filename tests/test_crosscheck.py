@@ -308,13 +308,14 @@ def test_the_exit_shape_reaches_the_chain_the_pulls_and_the_reduced_flare():
 def test_edge_shifts_compare_each_engine_with_its_own_light_rod():
     """The real rod's edge shift is the chain's member medians against the light rod's, with the widest
     spread the members allow, and each rule's real-rod edge against the reduced model's light-rod edge."""
-    from mjsim.crosscheck import _dist, edge_shifts
+    from mjsim.crosscheck import edge_shifts
+    from reduced.ensemble import distribution
 
-    light = {"up": {"mujoco": _dist([3.05, 3.10, 3.10, 3.00]), "reduced": _dist([3.65, 3.65])},
-             "down": {"mujoco": _dist([1.20, 1.15])}}
-    real = {"up": {"mujoco": _dist([2.90, 3.25, 3.20, 3.10]), "reduced-paper": _dist([3.65]),
-                   "reduced-rayleigh": _dist([3.90])},
-            "down": {"mujoco": _dist([1.40, 1.50]), "reduced-paper": _dist([1.30])}}
+    light = {"up": {"mujoco": distribution([3.05, 3.10, 3.10, 3.00]), "reduced": distribution([3.65, 3.65])},
+             "down": {"mujoco": distribution([1.20, 1.15])}}
+    real = {"up": {"mujoco": distribution([2.90, 3.25, 3.20, 3.10]), "reduced-paper": distribution([3.65]),
+                   "reduced-rayleigh": distribution([3.90])},
+            "down": {"mujoco": distribution([1.40, 1.50]), "reduced-paper": distribution([1.30])}}
     s = edge_shifts(light, real)
     up = s["up"]
     assert up["mujoco"]["shift"] == pytest.approx(3.15 - 3.075)

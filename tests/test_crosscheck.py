@@ -171,6 +171,30 @@ def test_the_crosscheck_runs_ringdowns_in_both_engines_where_asked():
         CrosscheckConfig(ringdown_seconds=20.0)
 
 
+def test_a_larger_ensemble_keeps_the_members_a_store_already_holds():
+    """Member k of a start ensemble depends on k alone (its tip k * 1e-9 m off), so rerunning a cross-check
+    with a larger ``--ensemble`` on its store reads the finished members back and runs only the new ones;
+    the members differ from each other in the start's tip offset and in nothing else."""
+    import dataclasses
+
+    from mjsim.crosscheck import PERTURBATION, light_tasks
+    from reduced.execution import Task
+
+    def members(k):
+        tasks = light_tasks(CrosscheckConfig(**{**TINY, "ensemble": k}))[0]
+        return {t.key: t for t in tasks if t.key.startswith("light-down-mujoco-")}
+
+    two, five = members(2), members(5)
+    assert list(five) == [f"light-down-mujoco-k{j}" for j in range(5)]
+    assert {k: t.fingerprint for k, t in two.items()} == {k: five[k].fingerprint for k in two}
+    assert len({t.fingerprint for t in five.values()}) == 5
+    offsets = [t.kwargs["start"].tip_offset for t in five.values()]
+    assert offsets == pytest.approx([j * PERTURBATION for j in range(5)], abs=1e-15)
+    unperturbed = {Task(t.key, t.fn, {**t.kwargs, "start": dataclasses.replace(t.kwargs["start"], tip_offset=0.0)})
+                   .fingerprint for t in five.values()}
+    assert unperturbed == {five["light-down-mujoco-k0"].fingerprint}
+
+
 def test_hinge_phase_members_of_the_light_rods_protocols():
     """``ensemble_over='hinge-phase'``: the light rod's MuJoCo protocol members are the chain at hinge shifts
     j/K from one start, and their edges are grouped as the chain's; the default config's record (and with it

@@ -221,33 +221,37 @@ ORBIT_JUMP = 0.05
 
 
 def next_orbit(params: SystemParameters, orbit: FloquetResult, freq: float, *,
-               steps_per_period: int = FLOQUET_STEPS_PER_PERIOD) -> Optional[FloquetResult]:
+               steps_per_period: int = FLOQUET_STEPS_PER_PERIOD, detent=None, flare=None) -> Optional[FloquetResult]:
     """One continuation step: the orbit of ``params`` at ``freq`` [Hz] by Newton from ``orbit``, or None where
     Newton finds none or lands more than ``ORBIT_JUMP`` away (another orbit)."""
     try:
-        nxt = periodic_orbit(params.replace(freq=freq), orbit.state, steps_per_period=steps_per_period)
+        nxt = periodic_orbit(params.replace(freq=freq), orbit.state, steps_per_period=steps_per_period,
+                             detent=detent, flare=flare)
     except ParameterError:
         return None
     return None if float(np.hypot(*(nxt.state[:2] - orbit.state[:2]))) > ORBIT_JUMP else nxt
 
 
-def _orbit_ell(params: SystemParameters, state: np.ndarray, steps_per_period: int) -> tuple:
+def _orbit_ell(params: SystemParameters, state: np.ndarray, steps_per_period: int, detent=None,
+               flare=None) -> tuple:
     """(mean, max) of ell over one period of the orbit through ``state`` [m]."""
     from .dynamics import TipInitialState, simulate
 
     res = simulate(params, params.period, TipInitialState(*state, phase=0.0), steps_per_period=steps_per_period,
-                   samples_per_period=steps_per_period)
+                   samples_per_period=steps_per_period, detent=detent, flare=flare)
     return float(np.mean(res.ell)), float(np.max(res.ell))
 
 
 def orbit_fold(params: SystemParameters, freq_stop: float, *, step: float = 0.04, resolution: float = 5e-4,
-               settle_periods: int = 300, steps_per_period: int = FLOQUET_STEPS_PER_PERIOD) -> OrbitFold:
+               settle_periods: int = 300, steps_per_period: int = FLOQUET_STEPS_PER_PERIOD, detent=None,
+               flare=None) -> OrbitFold:
     """Follow the periodic orbit from ``params.freq`` toward ``freq_stop`` [Hz] by Newton (each orbit the
     next one's guess), halving the step whenever Newton finds no orbit and growing it back by 1.5 after each
     orbit found, until the step is below ``resolution`` [Hz]: the end of the branch (going down, the damper's
     fold, :func:`reduced.asymptotics.damped_fold`). The first orbit is settled for ``settle_periods`` from the
-    counter-phase start. Raises ParameterError when there is no orbit at ``params.freq`` or the branch
-    reaches ``freq_stop`` (no end found)."""
+    counter-phase start. ``detent`` and ``flare`` (:class:`~reduced.detent.Detent`, :class:`~reduced.flare.Flare`)
+    give the exit a cell ripple, a drag or a flare, as in :func:`periodic_orbit`. Raises ParameterError when
+    there is no orbit at ``params.freq`` or the branch reaches ``freq_stop`` (no end found)."""
     from .dynamics import counterphase_initial_state
 
     check_positive("step", step, "Hz")
@@ -256,25 +260,26 @@ def orbit_fold(params: SystemParameters, freq_stop: float, *, step: float = 0.04
         raise ParameterError(f"resolution = {resolution!r} Hz must be below the first step, {step!r} Hz")
     if not (math.isfinite(freq_stop) and freq_stop > 0 and freq_stop != params.freq):
         raise ParameterError(f"freq_stop = {freq_stop!r} Hz must be > 0 and differ from freq = {params.freq} Hz")
+    exit_kw = {"detent": detent, "flare": flare}
     first = floquet_scan(params, [params.freq], settle_periods=settle_periods, steps_per_period=steps_per_period,
-                         guess=counterphase_initial_state(params).as_array())
+                         guess=counterphase_initial_state(params).as_array(), **exit_kw)
     if not first:
         raise ParameterError(f"freq = {params.freq} Hz: no periodic orbit to start the continuation from")
     last = first[0]
     max_step = step
     sign = 1.0 if freq_stop > params.freq else -1.0
-    ell_mean, ell_max = _orbit_ell(params, last.state, steps_per_period)
+    ell_mean, ell_max = _orbit_ell(params, last.state, steps_per_period, **exit_kw)
     path = [(last.freq, ell_mean)]
     while step >= resolution:
         f = round(last.freq + sign * step, 9)
         if sign * (f - freq_stop) > 0:
             raise ParameterError(f"the orbit continues to freq_stop = {freq_stop} Hz: no end of the branch found")
-        nxt = next_orbit(params, last, f, steps_per_period=steps_per_period)
+        nxt = next_orbit(params, last, f, steps_per_period=steps_per_period, **exit_kw)
         if nxt is None:
             step *= 0.5
             continue
         last = nxt
-        ell_mean, ell_max = _orbit_ell(params.replace(freq=f), last.state, steps_per_period)
+        ell_mean, ell_max = _orbit_ell(params.replace(freq=f), last.state, steps_per_period, **exit_kw)
         path.append((f, ell_mean))
         step = min(1.5 * step, max_step)
     end = "rod end" if params.rod_length - ell_max < ROD_END_MARGIN else "fold"

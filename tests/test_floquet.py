@@ -208,6 +208,25 @@ def test_a_branch_that_reaches_the_rods_end_is_not_called_a_fold():
     assert damped_fold_for(p).ell > p.rod_length
 
 
+def test_the_fold_continuation_carries_the_exit_and_a_sliding_drag_moves_the_fold_down():
+    """``orbit_fold`` follows the orbit of the reduced model with the exit the chain has (flare, drag): an
+    axial drag at the exit lets the branch go further down. With the chain's 50 mm flare the fold is at
+    1.059 Hz; a constant drag of 0.04 N s/m (the size of the mesh exit's pulled drag) moves it to 1.014 Hz
+    and 0.1 N s/m to 0.939 Hz (measured at this resolution), about -1.2 Hz per N s/m. Bounds: the fold at
+    1.05-1.07 Hz with the flare alone (the bare model's 1.062 moved by the flare's few mHz), and the drag's
+    shift between -0.07 and -0.025 Hz, the measured -0.046 within a factor of 1.5 either way."""
+    from reduced.detent import Detent
+    from reduced.flare import Flare
+
+    p = LIGHT.replace(freq=1.5)
+    flare = Flare(0.6, 0.05)
+    bare = orbit_fold(p, 0.5, resolution=0.005, flare=flare)
+    drag = orbit_fold(p, 0.5, resolution=0.005, flare=flare, detent=Detent(scale=0.0, drag=0.04))
+    assert bare.end == drag.end == "fold" and 1.05 < bare.freq < 1.07
+    assert -0.07 < drag.freq - bare.freq < -0.025
+    assert drag.ell_mean > bare.ell_mean
+
+
 def test_bad_fold_continuation_input_is_refused():
     with pytest.raises(ParameterError, match="freq_stop"):
         orbit_fold(LIGHT.replace(freq=1.5), 1.5)

@@ -95,7 +95,7 @@ def _common_over(args) -> dict:
 _OPTIONS = ("n_segments", "timestep", "height_seconds", "tip_masses", "rod_masses", "u_amps", "freqs", "rules",
             "mujoco_edges", "ds_check", "systems", "system", "mujoco_freqs", "freq_start", "freq_stop", "freq_step",
             "tip_gyration_radii", "roller_pitches", "orbit_rules", "ds_check_freqs", "edge_members", "factors",
-            "contact_time_constants", "clearances")
+            "contact_time_constants", "clearances", "converged_edge_members")
 
 
 def _config_error(e: Exception) -> CLIError:
@@ -132,6 +132,8 @@ def cmd_lumping(args) -> int:
         over["mujoco_edges"] = _tuples(args.mujoco_edges, "--mujoco-edges", 3, "m_L,gamma_L,u_amp [kg, kg, m]")
     if args.ds_check is not None:
         over["ds_check"] = _tuples(args.ds_check, "--ds-check", 2, "m_L,gamma_L [kg]")
+    if args.converged_edge_members is not None:
+        over["converged_edge_members"] = args.converged_edge_members
     if args.no_reduced_edges:
         over["reduced_edges"] = False
     _rule_damper_over(args, over)
@@ -266,7 +268,11 @@ def add_parsers(sub) -> None:
                                     "(default '2.0,2.3,2.6;2.5,2.8,3.1')")
     lu.add_argument("--rules", help=f"reduced lumping rules, from {LUMPING_RULES} (default all)")
     lu.add_argument("--mujoco-edges", help="configurations 'm_L,gamma_L,u;...' [kg,kg,m] whose chain edges are "
-                                           "measured, or 'none' (default 0.130,0.067,0.005)")
+                                           "measured, or 'none' (default 0.130,0.067,0.005;0.303,0.067,0.005)")
+    lu.add_argument("--converged-edge-members", type=int,
+                    help="also measure those edges at the cross-check's converged numerics (5 mm at the exit, "
+                         "h = 5e-5 s), this many chain members per direction 1e-9 m apart (default 0; 30-60 min "
+                         "each on one core)")
     lu.add_argument("--ds-check", help="configurations 'm_L,gamma_L;...' [kg] rerun at 2N, or 'none'")
     lu.add_argument("--no-reduced-edges", action="store_true", help="skip the reduced model's edges")
     _add_rule_damper(lu)

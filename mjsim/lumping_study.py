@@ -38,12 +38,14 @@ from typing import Optional
 import numpy as np
 
 from reduced.engine import MassContinuationStart, OrbitStart, ReducedEngine
+from reduced.ensemble import distribution
 from reduced.execution import Task, run_or_read
 from reduced.io import write_json, write_text_atomic
 from reduced.parameters import (LUMPING_RULES, RAYLEIGH_FACTOR, ParameterError, SystemParameters, check_rule_damper,
                                get_preset, require_positive, study_damper_mass)
 from reduced.sweep import critical_of, end_of
 
+from .crosscheck import PERTURBATION, CrosscheckConfig
 from .engine import MujocoEngine
 from .report import damper_note
 
@@ -84,6 +86,11 @@ class LumpingConfig:
         Protocol (ii) edges of the reduced model under every rule, every configuration.
     mujoco_edges : tuple of (m_L, gamma L, u)
         Configurations whose chain edges are measured (one member per direction: ~300-500 simulated s each).
+    converged_edge_members : int
+        Chain members per direction for each of ``mujoco_edges`` at the cross-check's converged numerics (the
+        graded chain, 5 mm where the rod passes the exit over ell = 0.28-0.75 m, h = 5e-5 s:
+        ``mjsim.crosscheck.CONVERGED_*``), their mass continuations starting 1e-9 m apart at the tip
+        (default 0: none; each member is a mass continuation and a protocol, 30-60 min on one core).
     freq_step, step_seconds, hold_seconds, freq_up_stop, freq_down_stop : float
         Protocol (ii) [Hz, s, s, Hz, Hz].
     fit_samples : tuple of float
@@ -111,6 +118,7 @@ class LumpingConfig:
     ds_check: tuple = ((0.130, 0.067), (0.303, 0.067))
     reduced_edges: bool = True
     mujoco_edges: tuple = ((0.130, 0.067, 0.005), (0.303, 0.067, 0.005))
+    converged_edge_members: int = 0
     freq_step: float = 0.05
     step_seconds: float = 15.0
     hold_seconds: float = 60.0
@@ -148,6 +156,10 @@ class LumpingConfig:
         if min(self.rod_masses) < self.light_rod_mass - 1e-12:
             raise ParameterError(f"rod_masses: {min(self.rod_masses)} kg is below light_rod_mass = "
                                  f"{self.light_rod_mass} kg, where the mass continuation starts")
+        if not (isinstance(self.converged_edge_members, int) and 0 <= self.converged_edge_members <= 64):
+            raise ParameterError(f"converged_edge_members = {self.converged_edge_members!r} must be an integer in [0, 64]")
+        if self.converged_edge_members and not self.mujoco_edges:
+            raise ParameterError("converged_edge_members needs mujoco_edges (the configurations whose edges it measures)")
         if not (self.freq_down_stop < self.freq_up_stop):
             raise ParameterError("freq_down_stop must be < freq_up_stop [Hz]")
         MujocoEngine(n_segments=self.n_segments, timestep=self.timestep)   # validates N and h
@@ -171,9 +183,16 @@ class LumpingConfig:
     def mujoco(self, n_segments: Optional[int] = None) -> MujocoEngine:
         return MujocoEngine(n_segments=n_segments or self.n_segments, timestep=self.timestep)
 
-    def mass_start(self) -> MassContinuationStart:
+    def converged_mujoco(self) -> MujocoEngine:
+        """The chain at the cross-check's converged numerics (its default guide, as this study's)."""
+        return CrosscheckConfig().mujoco()
+
+    def mass_start(self, member: int = 0) -> MassContinuationStart:
+        """The mass continuation's start; ``member`` k > 0 moves the light rod's tip k * 1e-9 m
+        (``mjsim.crosscheck.PERTURBATION``), as the cross-check's members."""
         return MassContinuationStart(light_rod_mass=self.light_rod_mass, mass_step=self.mass_step,
-                                     settle_seconds=self.mass_settle_seconds, drift_tol=self.mass_drift_tol)
+                                     settle_seconds=self.mass_settle_seconds, drift_tol=self.mass_drift_tol,
+                                     tip_offset=member * PERTURBATION)
 
     def protocol_kw(self, direction: str) -> dict:
         return dict(freq_stop=self.freq_up_stop if direction == "up" else self.freq_down_stop,
@@ -305,7 +324,23 @@ def lumping_tasks(cfg: LumpingConfig) -> list:
             tasks.append(Task(f"edge-{direction}-mujoco-{_ckey(m, r, u)}", "mjsim.lumping_study:edge_cell",
                               dict(params=cfg.params(m, r, u, f), engine=mj, direction=direction,
                                    protocol_kw=cfg.protocol_kw(direction), start=cfg.mass_start(), label="chain")))
+    if cfg.converged_edge_members:
+        fine = cfg.converged_mujoco()
+        for (m, r, u) in cfg.mujoco_edges:
+            fs = cfg.freqs[list(cfg.u_amps).index(u)] if u in cfg.u_amps else cfg.freqs[0]
+            f = fs[len(fs) // 2]
+            for direction in ("up", "down"):
+                for j in range(cfg.converged_edge_members):
+                    later.append(Task(f"edge-{direction}-{CONVERGED_WHO}-{_ckey(m, r, u)}-k{j}",
+                                      "mjsim.lumping_study:edge_cell",
+                                      dict(params=cfg.params(m, r, u, f), engine=fine, direction=direction,
+                                           protocol_kw=cfg.protocol_kw(direction), start=cfg.mass_start(j),
+                                           label="chain, converged numerics")))
     return tasks + later
+
+
+#: the edge tables' name for the chain at the cross-check's converged numerics
+CONVERGED_WHO = "mujoco_converged"
 
 
 def _reduced_tasks(cfg: LumpingConfig, red: ReducedEngine) -> list:
@@ -426,11 +461,14 @@ def analyse(cfg: LumpingConfig, outcomes: dict) -> dict:
             for who in ["mujoco"] + [f"reduced-{x}" for x in cfg.rules]:
                 v = _row(outcomes, f"edge-{direction}-{who}-{ck}")
                 if v is not None:
-                    e.setdefault(direction, {})[who] = {"freq_critical": critical_of(v["row"]),
-                                                        "end_value": end_of(v["row"]),
-                                                        "outcome": v["row"].get("outcome"),
-                                                        "last_sustained": v["row"].get("last_sustained_value"),
-                                                        "t_end": v["row"].get("t_end")}
+                    e.setdefault(direction, {})[who] = _edge_run(v["row"])
+            runs = [_row(outcomes, f"edge-{direction}-{CONVERGED_WHO}-{ck}-k{j}")
+                    for j in range(cfg.converged_edge_members)]
+            runs = [_edge_run(v["row"]) for v in runs if v is not None]
+            if runs:
+                e.setdefault(direction, {})[CONVERGED_WHO] = {
+                    **distribution([_edge_value(d) for d in runs]), "runs": runs,
+                    "members": cfg.converged_edge_members}
         if e:
             edges[ck] = {"tip_mass": m, "rod_mass": r, "u_amp": u, "freq_start": fs[len(fs) // 2], **e}
     shifts = edge_shifts(cfg, edges)
@@ -451,6 +489,12 @@ def analyse(cfg: LumpingConfig, outcomes: dict) -> dict:
     best_corr = min(corr, key=lambda s: stats[s]["mean_abs_bias_corrected"]) if corr else None
     return {"rows": rows, "rule_errors": stats, "supported_rule": best, "supported_rule_bias_corrected": best_corr,
             "edges": edges, "edge_shifts": shifts, "ds_check": ds}
+
+
+def _edge_run(row: dict) -> dict:
+    """What the edge tables keep of one protocol run's row."""
+    return {"freq_critical": critical_of(row), "end_value": end_of(row), "outcome": row.get("outcome"),
+            "last_sustained": row.get("last_sustained_value"), "t_end": row.get("t_end")}
 
 
 def _edge_value(d: Optional[dict]) -> Optional[float]:
@@ -495,6 +539,29 @@ def write_lumping_report(cfg: LumpingConfig, out: Path, outcomes: dict, missing=
                "missing_tasks": list(missing or []), "failed_tasks": dict(failed or {})}
     write_text_atomic(out / "report.md", _markdown(cfg, summary))
     return summary
+
+
+def _edge_cell_text(d: Optional[dict]) -> str:
+    """One run's edge as an edge table's cell: f_cr, '>' (sustained to the end), where it diverged, or
+    that it was lost in the protocol's hold (before any step)."""
+    if d is None:
+        return "–"
+    if d["freq_critical"] is None:
+        if d["outcome"] == "diverged" and d.get("end_value") is not None:
+            return f"diverged at {d['end_value']:.2f}"
+        return ">" if d["outcome"] == "sustained" else str(d["outcome"])
+    if d.get("last_sustained") is None and d.get("t_end") is not None:
+        return f"{d['outcome']} in the hold ({d['t_end']:.0f} s)"
+    return f"{d['freq_critical']:.2f}"
+
+
+def _members_cell(d: Optional[dict]) -> str:
+    """The members' edges as an edge table's cell: the median over the members that lost the rod after the
+    hold, then each member as :func:`_edge_cell_text` writes it."""
+    if d is None:
+        return "–"
+    head = f"{d['median']:.3f}" if d["median"] is not None else "–"
+    return f"{head} ({', '.join(_edge_cell_text(r) for r in d['runs'])})"
 
 
 def _pct(v, nd=2):
@@ -569,27 +636,21 @@ def _markdown(cfg: LumpingConfig, s: dict) -> str:
         L += ["", "## Island edges, protocol (ii)", "",
               "f_cr [Hz] from the middle frequency of each amplitude; '>' : still sustained at the protocol's end; 'in the hold': "
               "lost during the protocol's hold at the start frequency, before any step.", "",
-              "| m_L [g] | gamma L [g] | u [mm] | from [Hz] | direction | " + " | ".join(["chain"] + list(cfg.rules)) + " |",
-              "|---|---|---|---|---|" + "---|" * (1 + len(cfg.rules))]
+              *([f"'chain, converged': the chain at the cross-check's converged numerics (5 mm where the rod passes "
+                 f"the exit, h = 5e-5 s), median over the members that lost the rod after the hold (each member in brackets), "
+                 f"{cfg.converged_edge_members} members 1e-9 m apart.", ""] if cfg.converged_edge_members else []),
+              "| m_L [g] | gamma L [g] | u [mm] | from [Hz] | direction | "
+              + " | ".join(["chain"] + (["chain, converged"] if cfg.converged_edge_members else []) + list(cfg.rules))
+              + " |",
+              "|---|---|---|---|---|" + "---|" * (1 + bool(cfg.converged_edge_members) + len(cfg.rules))]
         for e in s["edges"].values():
             for direction in ("up", "down"):
                 if direction not in e:
                     continue
-                cells = []
-                for who in ["mujoco"] + [f"reduced-{x}" for x in cfg.rules]:
-                    d = e[direction].get(who)
-                    if d is None:
-                        cells.append("–")
-                    elif d["freq_critical"] is None:
-                        if d["outcome"] == "diverged" and d.get("end_value") is not None:
-                            cells.append(f"diverged at {d['end_value']:.2f}")
-                        else:
-                            cells.append(">" if d["outcome"] == "sustained" else str(d["outcome"]))
-                    elif d.get("last_sustained") is None and d.get("t_end") is not None:
-                        # lost before the first step: in the protocol's hold at the start frequency
-                        cells.append(f"{d['outcome']} in the hold ({d['t_end']:.0f} s)")
-                    else:
-                        cells.append(f"{d['freq_critical']:.2f}")
+                whos = ["mujoco"] + ([CONVERGED_WHO] if cfg.converged_edge_members else []) + \
+                    [f"reduced-{x}" for x in cfg.rules]
+                cells = [_members_cell(e[direction].get(who)) if who == CONVERGED_WHO
+                         else _edge_cell_text(e[direction].get(who)) for who in whos]
                 L.append(f"| {e['tip_mass'] * 1e3:g} | {e['rod_mass'] * 1e3:g} | {e['u_amp'] * 1e3:g} | "
                          f"{e['freq_start']:.2f} | {direction} | " + " | ".join(cells) + " |")
     if s.get("edge_shifts"):

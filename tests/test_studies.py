@@ -303,6 +303,54 @@ def test_lumping_edge_shifts_compare_each_engine_with_its_own_light_rod():
     assert "| 303 | 67 | 5 | up | -0.10 | -0.20 (-0.10) | +0.00 (+0.10) |" in md
 
 
+def test_lumping_converged_edges_are_member_distributions_at_the_crosschecks_numerics(capsys):
+    """``converged_edge_members`` K adds, for each configuration of ``mujoco_edges``, K chain members per
+    direction at the cross-check's converged numerics (graded chain, h = 5e-5 s), their mass continuations
+    1e-9 m apart; the edge table shows their median over the members lost after the hold, each member beside
+    it. Without it the study's tasks are the ones it had (the chain's records unchanged)."""
+    from mjsim.cli import main
+    from mjsim.crosscheck import CONVERGED_FINE_BAND, CONVERGED_TIMESTEP, PERTURBATION
+    from mjsim.lumping_study import CONVERGED_WHO, LumpingConfig, _ckey, _markdown, analyse, lumping_tasks
+    from reduced.execution import TaskOutcome
+    from reduced.parameters import ParameterError
+
+    conf = (0.195, 0.006, 0.005)
+    cfg = LumpingConfig.tiny(mujoco_edges=(conf,), converged_edge_members=3)
+    plain = {t.key: t.fingerprint for t in lumping_tasks(LumpingConfig.tiny(mujoco_edges=(conf,)))}
+    tasks = {t.key: t for t in lumping_tasks(cfg)}
+    assert {k: tasks[k].fingerprint for k in plain} == plain
+    ck = _ckey(*conf)
+    new = [k for k in tasks if k not in plain]
+    assert sorted(new) == sorted(f"edge-{d}-{CONVERGED_WHO}-{ck}-k{j}" for d in ("up", "down") for j in range(3))
+    for j in range(3):
+        t = tasks[f"edge-down-{CONVERGED_WHO}-{ck}-k{j}"]
+        st = t.kwargs["engine"].model_settings()
+        assert st.fine_band == CONVERGED_FINE_BAND and st.timestep == CONVERGED_TIMESTEP
+        assert t.kwargs["start"].tip_offset == pytest.approx(j * PERTURBATION, abs=1e-18)
+
+    def run(fc, outcome="injected", last=1.5):
+        row = {"freq_critical": fc, "outcome": outcome, "last_sustained_value": last, "t_end": 200.0,
+               "end_value": fc}
+        return TaskOutcome("x", "done", {"row": row}, None, 1, 0.0)
+
+    outcomes = {f"edge-down-{CONVERGED_WHO}-{ck}-k0": run(1.30), f"edge-down-{CONVERGED_WHO}-{ck}-k1": run(1.40),
+                f"edge-down-{CONVERGED_WHO}-{ck}-k2": run(2.5, last=None),          # lost in the hold
+                f"edge-up-{CONVERGED_WHO}-{ck}-k0": run(None, "sustained", 4.5)}
+    s = analyse(cfg, outcomes)
+    down = s["edges"][ck]["down"][CONVERGED_WHO]
+    assert down["n"] == 2 and down["median"] == pytest.approx(1.35) and down["members"] == 3
+    md = _markdown(cfg, {**s, "figures": []})
+    assert "| chain | chain, converged | none | paper | rayleigh |" in md
+    assert "1.350 (1.30, 1.40, injected in the hold (200 s))" in md
+    assert "| up | – | – (>) |" in md
+    with pytest.raises(ParameterError, match="converged_edge_members"):
+        LumpingConfig.tiny(converged_edge_members=2)              # tiny has no mujoco_edges
+    with pytest.raises(ParameterError, match="converged_edge_members"):
+        LumpingConfig(converged_edge_members=-1)
+    assert main(["lumping", "--tiny", "--converged-edge-members", "2"]) == 2
+    assert "--converged-edge-members" in capsys.readouterr().err
+
+
 def test_the_studies_rules_share_the_chains_damper_and_the_chain_rows_keep_their_records():
     """rule_damper='paper' (default): the lumping and critical studies' rules run with the chain's damper
     m_c = m_L + gamma L; 'rule' gives each its lateral mass; the chain's 'paper' params keep their record."""

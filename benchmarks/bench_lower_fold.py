@@ -16,9 +16,10 @@ with inertia, weight and zeta varied apart), the lumping rules and the cross-che
 * protocol (ii) at the paper's rate (0.05 Hz every 15 s after a 60 s hold at 2.5 Hz) and slower
   (0.01 Hz every 15 s and every 60 s): lost at [Hz] and the loss length (longest sustained step mean);
 * the chain (the cross-check's converged numerics, members 1e-9 m apart): the light rod under the 0.01 Hz
-  per 15 s protocol from its reduced orbit at 1.5 Hz, and the real rod (exp130) under 0.02 Hz per 15 s from
-  a mass-continuation state at 2.0 Hz, beside their 0.05 Hz per 15 s lower edges in
-  ``docs/crosscheck_default`` (light 1.20 / 1.15 / 1.15 / 1.25 Hz, real 1.40 / 1.45 / 1.60 / 1.70 Hz).
+  per 15 s protocol from its reduced orbit at 1.5 Hz, with the default exit and with the one-mesh exit
+  (``light_slow_mesh``), and the real rod (exp130) under 0.02 Hz per 15 s from a mass-continuation state at
+  2.0 Hz, beside their 0.05 Hz per 15 s lower edges in ``docs/crosscheck_default`` (light 1.20 / 1.15 / 1.15 /
+  1.25 Hz, real 1.40 / 1.45 / 1.60 / 1.70 Hz) and ``docs/crosscheck_mesh`` (light 1.15 / 1.25 / 1.35 Hz).
 
 Run: ``python benchmarks/bench_lower_fold.py [--cases light_slow,real_slow] [--members K] [--jobs 1]
 [--report-only]``; output benchmarks/bench_lower_fold.txt (the chain's resumable stores in benchmarks/results/).
@@ -43,7 +44,21 @@ CHAIN_CASES = {
     "light_slow": (LIGHT.replace(freq=1.5), OrbitStart(), dict(freq_step=0.01, step_seconds=15.0), "light"),
     "real_slow": (EXP130.replace(freq=2.0), MassContinuationStart(), dict(freq_step=0.02, step_seconds=15.0),
                   "real (exp130)"),
+    # the light rod's slow protocol with the one-mesh exit (0.4 of the default exit's sliding drag), whose
+    # paper-protocol lower edge (docs/crosscheck_mesh: 1.15 / 1.25 / 1.35 Hz) sits above the default exit's
+    "light_slow_mesh": (LIGHT.replace(freq=1.5), OrbitStart(), dict(freq_step=0.01, step_seconds=15.0),
+                        "light, mesh exit"),
 }
+#: chain case -> its exit shape where it is not the default's (box walls and the ellipsoidal flare)
+CHAIN_EXITS = {"light_slow_mesh": "mesh"}
+
+
+def chain_engine(case: str):
+    """The cross-check's converged chain (bench_lower_edge_cause.CONVERGED) with the case's exit."""
+    if case not in CHAIN_EXITS:
+        return engine(CONVERGED)
+    from mjsim.builder import GuideSettings
+    return engine(dict(CONVERGED, guide=GuideSettings(exit_shape=CHAIN_EXITS[case])))
 
 
 def store(case: str):
@@ -155,7 +170,7 @@ def chain_rows(cases, members: int, jobs: int, report_only: bool) -> list:
     for case in cases:
         p, start, proto, _ = CHAIN_CASES[case]
         if not report_only:
-            protocol_ensemble(engine(CONVERGED), p, "frequency", start, members, store(case), jobs=jobs,
+            protocol_ensemble(chain_engine(case), p, "frequency", start, members, store(case), jobs=jobs,
                               progress=True, freq_stop=0.8, hold_seconds=60.0, **proto)
     cc = json.loads((HERE.parent / "docs" / "crosscheck_default" / "crosscheck.json").read_text())
     lines = ["", "The chain (converged numerics), protocol (ii) down",
@@ -166,10 +181,98 @@ def chain_rows(cases, members: int, jobs: int, report_only: bool) -> list:
         lines.append(f"| {rod} | 0.05 Hz / 15 s from 2.5 Hz (docs/crosscheck_default) | {e['n']} | "
                      f"{', '.join(f'{v:g}' for v in e['values'])} (median {e['median']:.3f}) | "
                      f"{', '.join(f'{v:.3f}' for v in loss['values'])} |")
+    e = json.loads((HERE.parent / "docs" / "crosscheck_mesh" / "crosscheck.json").read_text())
+    e = e["light_rod"]["edges"]["down"]["mujoco"]
+    lines.append(f"| light, mesh exit | 0.05 Hz / 15 s from 2.5 Hz (docs/crosscheck_mesh) | {e['n']} | "
+                 f"{', '.join(f'{v:g}' for v in e['values'])} (median {e['median']:.3f}) | |")
+    previous = _previous_rows()
     for case, (p, start, proto, rod) in CHAIN_CASES.items():
-        lines.append(f"| {rod} | {proto['freq_step']:g} Hz / {proto['step_seconds']:g} s from {p.freq:g} Hz "
-                     f"({start.name}) | {_chain_cell(store(case))} |")
+        head = f"| {rod} | {proto['freq_step']:g} Hz / {proto['step_seconds']:g} s from {p.freq:g} Hz ({start.name}) |"
+        if not member_records(store(case)) and head in previous:
+            lines.append(previous[head] + KEPT)
+        else:
+            lines.append(f"{head} {_chain_cell(store(case))} |")
     return lines
+
+
+KEPT = " (kept from the previous output) |"
+
+
+def _default_exit_table():
+    """The default exit's pulled drag table at 0.05 m/s over ell = 0.39-0.65 m, as ``bench_drag_table``
+    printed it (its store is not committed)."""
+    import re
+    from mjsim.pull import DragTable
+
+    text = (HERE / "bench_drag_table.txt").read_text()
+    line = next(ln for ln in text.splitlines() if ln.startswith("drag table at 0.05 m/s"))
+    rows = {float(ell): [tuple(map(float, q)) for q in re.findall(r"\(([-\d.]+), ([-\d.]+)\)", pts)]
+            for ell, pts in re.findall(r"ell = ([\d.]+) m: ((?:\([-\d., ]+\)(?:, )?)+)", line)}
+    return DragTable.from_points(rows)
+
+
+def exit_rows() -> list:
+    """The reduced model with each exit as the chain measures it, beside the chain's light-rod runs: the end
+    of its orbit's branch (Newton continuation down from 2.5 Hz) and protocol (ii) down at the paper's rate
+    and at the chain cases' slower one. Per exit: the flare alone; the flare with the sliding drag pulled on
+    that exit's chain (the mesh: ``docs/crosscheck_mesh/crosscheck.json``, ell = 0.44 and 0.65 m; the default
+    exit: ``bench_drag_table``'s table at 0.05 m/s, ell = 0.39-0.65 m; a table in theta_L, linear in ell
+    between lengths, :class:`mjsim.pull.DragTable`); for the mesh also a constant drag of its size, for the
+    fold's sensitivity; each with zeta and with zeta + zeta_extra, the chain's dissipation beyond its tip
+    damper on the 1.5 Hz orbit (that cross-check's audit: the integrator's and the contacts') taken as more
+    tip damping. Nothing in them is fitted to an edge."""
+    from mjsim.crosscheck import CrosscheckConfig
+    from mjsim.pull import DragTable
+    from reduced.detent import Detent
+    from reduced.engine import ReducedEngine
+    from reduced.floquet import orbit_fold
+    from reduced.tasks import protocol
+
+    mesh = json.loads((HERE.parent / "docs" / "crosscheck_mesh" / "crosscheck.json").read_text())["light_rod"]
+    dflt = json.loads((HERE.parent / "docs" / "crosscheck_default" / "crosscheck.json").read_text())["light_rod"]
+    mesh_table = DragTable.from_points({float(ell): pd["points"] for ell, pd in mesh["exit_drag"]["pulls"].items()})
+    exits = (("mesh", mesh["damping_corrected_reduced_edges"]["zeta_extra"],
+              (("flare alone", None), ("flare + the mesh chain's pulled drag (ell = 0.44, 0.65 m)", mesh_table.detent()),
+               ("flare + a constant drag of 0.04 N s/m", Detent(scale=0.0, drag=0.04)))),
+             ("ellipsoid", dflt["damping_corrected_reduced_edges"]["zeta_extra"],
+              (("flare alone", None),
+               ("flare + the default chain's pulled drag (ell = 0.39-0.65 m)", _default_exit_table().detent()))))
+    protocols = (("0.05 Hz / 15 s from 2.5 Hz", 2.5, dict(freq_step=0.05, step_seconds=15.0)),
+                 ("0.01 Hz / 15 s from 1.5 Hz", 1.5, dict(freq_step=0.01, step_seconds=15.0)))
+    lines = ["", "The reduced model with each exit measured on the chain (light rod; zeta_extra from that exit's "
+             "cross-check audit at 1.5 Hz): the branch's end and protocol (ii) down from its orbit",
+             "| exit | model | zeta | branch end: f [Hz], ell mean [m] | "
+             + " | ".join(f"{lab}: lost at [Hz] (outcome), loss length [m]" for lab, _, _ in protocols) + " |",
+             "|---|---|---|---|" + "---|" * len(protocols)]
+    for shape, zeta_extra, models in exits:
+        flare = CrosscheckConfig(exit_shape=shape).flare()
+        for name, det in models:
+            for zeta in (LIGHT.zeta, LIGHT.zeta + zeta_extra):
+                p = LIGHT.replace(zeta=zeta)
+                fold = orbit_fold(p, 0.3, flare=flare, detent=det)
+                eng = ReducedEngine(flare=flare, detent=det)
+                cells = []
+                for _, f0, kw in protocols:
+                    r = protocol(eng, p.replace(freq=f0), "frequency", OrbitStart(), freq_stop=0.8, hold_seconds=60.0,
+                                 **kw)
+                    cells.append(f"{r['row']['freq_critical']} ({r['row']['outcome']}), {loss_length(r['steps']):.4f}")
+                lines.append(f"| {shape} | {name} | {zeta:.5f} | {fold.end} at {fold.freq:.4f}, {fold.ell_mean:.4f} | "
+                             + " | ".join(cells) + " |")
+                print(lines[-1], flush=True)
+    return lines
+
+
+def _previous_rows() -> dict:
+    """{row head: row} of the chain rows in the committed output, for cases whose store this machine lacks
+    (the stores are not committed): such a row is kept, marked as kept, rather than reported as not run."""
+    f = HERE / "bench_lower_fold.txt"
+    out = {}
+    for line in (f.read_text().splitlines() if f.exists() else []):
+        parts = line.split(" | ")
+        if line.startswith("| ") and len(parts) >= 3 and " s from " in parts[1]:
+            head = " | ".join(parts[:2]) + " |"
+            out[head] = line.removesuffix(KEPT).rstrip(" |")
+    return out
 
 
 def main(argv=None):
@@ -182,7 +285,7 @@ def main(argv=None):
     cases = [c.strip() for c in a.cases.split(",") if c.strip()]
     chain = chain_rows(cases, a.members, a.jobs, a.report_only)
     lines = ["u_amp = 5 mm, zeta = 0.005 unless stated; loss length = the longest sustained step mean going down", ""]
-    lines += reduced_rows() + chain
+    lines += reduced_rows() + chain + exit_rows()
     print("\n".join(lines))
     return lines
 

@@ -3,7 +3,7 @@
 The committed cross-checks give the chain's protocol-down edge from few members: the default exit
 (`docs/crosscheck_default/`, box walls and a 50 mm flare) 1.20 / 1.15 / 1.15 / 1.25 Hz, median 1.175; the
 one-mesh exit (`docs/crosscheck_mesh/`, 0.4 of the default's sliding drag) 1.15 / 1.25 / 1.35 Hz, median 1.25,
-three of its four members (the store with the fourth was lost with a machine). Both spreads are as large as
+three of its four members (its report was written before the fourth finished). Both spreads are as large as
 the difference of the medians, so these members do not say whether the exit moves the chain's lower edge.
 The reduced model says it should if the contacts' drag matters going down: with the mesh's pulled drag it
 keeps the rod to 1.05 Hz (flare alone: 1.15 Hz).
@@ -18,7 +18,8 @@ at the exit over ell = 0.28-0.75 m, 10 mm elsewhere), h = 5e-5 s, protocol (ii) 
 
 The report pools each exit's committed and new members: median and range, the two exits' median shift and
 whether their ranges are apart (a shift smaller than the members' spread is not resolved by them), beside the
-reduced model (1.15 Hz from the same start) and its branch's fold (1.062 Hz, ``bench_lower_fold``).
+reduced model (1.15 Hz from the same start) and its branch's fold (1.062 Hz without the flare, as the
+cross-check's reduced members run; ``bench_lower_fold``).
 
 Run: ``python benchmarks/bench_lower_edge_members.py --exit mesh --members 3,4,5,6 [--jobs 2]``, and
 ``--exit ellipsoid --members 4,5,6,7``; ``--report-only`` reports what the stores hold. One member costs
@@ -47,7 +48,9 @@ EXITS = {"ellipsoid": (ROOT / "docs" / "crosscheck_default", "default exit (box 
          "mesh": (ROOT / "docs" / "crosscheck_mesh", "one-mesh exit")}
 #: the most members the report looks for in a store
 MAX_MEMBERS = 32
-REDUCED_FOLD = 1.062      # [Hz] the reduced orbit's fold, Newton continuation (benchmarks/bench_lower_fold.txt)
+#: [Hz] the fold of the reduced model the cross-check's reduced members run (no flare): Newton continuation,
+#: benchmarks/bench_lower_fold.txt (1.059 Hz with the chain's flare)
+REDUCED_FOLD = 1.062
 
 
 def committed(exit_shape: str) -> dict:
@@ -155,7 +158,8 @@ def report() -> str:
         lines.append(f"mesh minus default exit: {a['median'] - b['median']:+.3f} Hz in the median; member ranges "
                      f"{'apart' if apart else 'overlap'} ({a['min']:.2f}-{a['max']:.2f} against "
                      f"{b['min']:.2f}-{b['max']:.2f} Hz)")
-    lines.append(f"the reduced orbit's fold (Newton continuation, bench_lower_fold): {REDUCED_FOLD} Hz")
+    lines.append(f"the reduced orbit's fold (the cross-check's reduced model, no flare; Newton continuation, "
+                 f"bench_lower_fold): {REDUCED_FOLD} Hz")
     return "\n".join(lines) + "\n"
 
 

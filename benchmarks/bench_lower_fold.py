@@ -271,7 +271,7 @@ def _previous_rows() -> dict:
         parts = line.split(" | ")
         if line.startswith("| ") and len(parts) >= 3 and " s from " in parts[1]:
             head = " | ".join(parts[:2]) + " |"
-            out[head] = line.removesuffix(KEPT).rstrip(" |")
+            out[head] = line.removesuffix(KEPT).removesuffix(" |")
     return out
 
 

@@ -52,6 +52,10 @@ from .report import damper_note
 __all__ = ["LumpingConfig", "run_lumping", "lumping_tasks", "write_lumping_report", "mujoco_cell", "reduced_cell"]
 
 
+#: the edge tables' name for the chain at the cross-check's converged numerics (``converged_edge_members``)
+CONVERGED_WHO = "mujoco_converged"
+
+
 @dataclass(frozen=True)
 class LumpingConfig:
     """The grid and numerics of ``sleeve lumping`` (SI units).
@@ -298,7 +302,8 @@ def _ckey(m, r, u) -> str:
 
 def lumping_tasks(cfg: LumpingConfig) -> list:
     """Every task of the study, in its order: the reduced model's (minutes) first; then the chain at the
-    first amplitude, its ds check and edges; then the chain at the other amplitudes."""
+    first amplitude, its ds check and edges; then the chain at the other amplitudes; last the converged
+    edge members (``converged_edge_members``), the most expensive."""
     mj, red = cfg.mujoco(), ReducedEngine()
     tasks = _reduced_tasks(cfg, red)
     later = []
@@ -338,9 +343,6 @@ def lumping_tasks(cfg: LumpingConfig) -> list:
                                            label="chain, converged numerics")))
     return tasks + later
 
-
-#: the edge tables' name for the chain at the cross-check's converged numerics
-CONVERGED_WHO = "mujoco_converged"
 
 
 def _reduced_tasks(cfg: LumpingConfig, red: ReducedEngine) -> list:
@@ -464,11 +466,12 @@ def analyse(cfg: LumpingConfig, outcomes: dict) -> dict:
                     e.setdefault(direction, {})[who] = _edge_run(v["row"])
             runs = [_row(outcomes, f"edge-{direction}-{CONVERGED_WHO}-{ck}-k{j}")
                     for j in range(cfg.converged_edge_members)]
-            runs = [_edge_run(v["row"]) for v in runs if v is not None]
-            if runs:
+            runs = [None if v is None else _edge_run(v["row"]) for v in runs]      # None: not run yet
+            if any(runs):
                 e.setdefault(direction, {})[CONVERGED_WHO] = {
                     **distribution([_edge_value(d) for d in runs]), "runs": runs,
-                    "members": cfg.converged_edge_members}
+                    "members": cfg.converged_edge_members,
+                    "censored": sum(d is not None and d["outcome"] == "sustained" for d in runs)}
         if e:
             edges[ck] = {"tip_mass": m, "rod_mass": r, "u_amp": u, "freq_start": fs[len(fs) // 2], **e}
     shifts = edge_shifts(cfg, edges)
@@ -557,7 +560,8 @@ def _edge_cell_text(d: Optional[dict]) -> str:
 
 def _members_cell(d: Optional[dict]) -> str:
     """The members' edges as an edge table's cell: the median over the members that lost the rod after the
-    hold, then each member as :func:`_edge_cell_text` writes it."""
+    hold, then each member in member order as :func:`_edge_cell_text` writes it ('–': not run yet; '>':
+    sustained to the protocol's end, an edge beyond it that the median leaves out)."""
     if d is None:
         return "–"
     head = f"{d['median']:.3f}" if d["median"] is not None else "–"

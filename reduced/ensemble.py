@@ -31,8 +31,8 @@ from .io import write_json
 from .parameters import ParameterError, SystemParameters
 from .sweep import critical_of, end_of
 
-__all__ = ["perturbed", "members", "run_ensemble", "protocol_ensemble", "survival", "DEFAULT_PERTURBATION",
-           "ENSEMBLE_KINDS"]
+__all__ = ["perturbed", "members", "run_ensemble", "protocol_ensemble", "survival", "distribution",
+           "DEFAULT_PERTURBATION", "ENSEMBLE_KINDS"]
 
 #: Lateral tip offset between members [m]: rounding level for a 0.4 m rod.
 DEFAULT_PERTURBATION = 1e-9
@@ -76,8 +76,8 @@ def survival(t_events, t_end: float, n: int = 200):
 
 
 def distribution(v) -> dict:
-    """n, median, min and max of the finite entries of ``v`` (None where there are none), and ``v`` itself
-    as 'values' (None and non-finite entries kept, so that members stay in order)."""
+    """n, median, min and max of the finite entries of the sequence ``v`` (None where there are none), and
+    ``v`` itself as 'values' (None and non-finite entries kept, so that members stay in order)."""
     x = [a for a in v if a is not None and math.isfinite(a)]
     return {"n": len(x), "median": statistics.median(x) if x else None, "min": min(x) if x else None,
             "max": max(x) if x else None, "values": list(v)}

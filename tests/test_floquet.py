@@ -213,8 +213,9 @@ def test_the_fold_continuation_carries_the_exit_and_a_sliding_drag_moves_the_fol
     axial drag at the exit lets the branch go further down. With the chain's 50 mm flare the fold is at
     1.059 Hz; a constant drag of 0.04 N s/m (the size of the mesh exit's pulled drag) moves it to 1.014 Hz
     and 0.1 N s/m to 0.939 Hz (measured at this resolution), about -1.2 Hz per N s/m. Bounds: the fold at
-    1.05-1.07 Hz with the flare alone (the bare model's 1.062 moved by the flare's few mHz), and the drag's
-    shift between -0.07 and -0.025 Hz, the measured -0.046 within a factor of 1.5 either way."""
+    1.05-1.07 Hz with the flare alone, and the drag's shift between -0.07 and -0.025 Hz, half to one and a
+    half times the measured -0.046 Hz. The flare reaches every orbit of the path: at 1.5 Hz the rod wrapping
+    it lifts ell_mean by +0.34 % over the orbit without it (reduced.flare; bounds +0.2 to +0.5 %)."""
     from reduced.detent import Detent
     from reduced.flare import Flare
 
@@ -222,9 +223,12 @@ def test_the_fold_continuation_carries_the_exit_and_a_sliding_drag_moves_the_fol
     flare = Flare(0.6, 0.05)
     bare = orbit_fold(p, 0.5, resolution=0.005, flare=flare)
     drag = orbit_fold(p, 0.5, resolution=0.005, flare=flare, detent=Detent(scale=0.0, drag=0.04))
+    sharp = orbit_fold(p, 0.5, resolution=0.02)
     assert bare.end == drag.end == "fold" and 1.05 < bare.freq < 1.07
     assert -0.07 < drag.freq - bare.freq < -0.025
     assert drag.ell_mean > bare.ell_mean
+    assert bare.path[0][0] == sharp.path[0][0] == 1.5
+    assert 0.002 < bare.path[0][1] / sharp.path[0][1] - 1.0 < 0.005
 
 
 def test_bad_fold_continuation_input_is_refused():

@@ -307,7 +307,8 @@ def test_lumping_converged_edges_are_member_distributions_at_the_crosschecks_num
     """``converged_edge_members`` K adds, for each configuration of ``mujoco_edges``, K chain members per
     direction at the cross-check's converged numerics (graded chain, h = 5e-5 s), their mass continuations
     1e-9 m apart; the edge table shows their median over the members lost after the hold, each member beside
-    it. Without it the study's tasks are the ones it had (the chain's records unchanged)."""
+    it, members not run yet as '–'. Without it the study's tasks are the ones it had (the chain's records
+    unchanged)."""
     from mjsim.cli import main
     from mjsim.crosscheck import CONVERGED_FINE_BAND, CONVERGED_TIMESTEP, PERTURBATION
     from mjsim.lumping_study import CONVERGED_WHO, LumpingConfig, _ckey, _markdown, analyse, lumping_tasks
@@ -342,7 +343,8 @@ def test_lumping_converged_edges_are_member_distributions_at_the_crosschecks_num
     md = _markdown(cfg, {**s, "figures": []})
     assert "| chain | chain, converged | none | paper | rayleigh |" in md
     assert "1.350 (1.30, 1.40, injected in the hold (200 s))" in md
-    assert "| up | – | – (>) |" in md
+    assert s["edges"][ck]["up"][CONVERGED_WHO]["censored"] == 1
+    assert "| up | – | – (>, –, –) |" in md                     # sustained to the end; two not run yet
     with pytest.raises(ParameterError, match="converged_edge_members"):
         LumpingConfig.tiny(converged_edge_members=2)              # tiny has no mujoco_edges
     with pytest.raises(ParameterError, match="converged_edge_members"):

@@ -271,7 +271,7 @@ def add_parsers(sub) -> None:
                                            "measured, or 'none' (default 0.130,0.067,0.005;0.303,0.067,0.005)")
     lu.add_argument("--converged-edge-members", type=int,
                     help="also measure those edges at the cross-check's converged numerics (5 mm at the exit, "
-                         "h = 5e-5 s), this many chain members per direction 1e-9 m apart (default 0; 30-60 min "
+                         "h = 5e-5 s), this many chain members per direction 1e-9 m apart (default 0; 20-40 min "
                          "each on one core)")
     lu.add_argument("--ds-check", help="configurations 'm_L,gamma_L;...' [kg] rerun at 2N, or 'none'")
     lu.add_argument("--no-reduced-edges", action="store_true", help="skip the reduced model's edges")

@@ -94,7 +94,8 @@ class LumpingConfig:
         Chain members per direction for each of ``mujoco_edges`` at the cross-check's converged numerics (the
         graded chain, 5 mm where the rod passes the exit over ell = 0.28-0.75 m, h = 5e-5 s:
         ``mjsim.crosscheck.CONVERGED_*``), their mass continuations starting 1e-9 m apart at the tip
-        (default 0: none; each member is a mass continuation and a protocol, 30-60 min on one core).
+        (default 0: none; each member is a mass continuation and a protocol, 20-40 min on one core, as the
+        cross-check's protocol members).
     freq_step, step_seconds, hold_seconds, freq_up_stop, freq_down_stop : float
         Protocol (ii) [Hz, s, s, Hz, Hz].
     fit_samples : tuple of float

@@ -176,12 +176,13 @@ def main(argv=None) -> None:
             members = sorted({int(j) for j in args.members.split(",") if j.strip()})
         except ValueError:
             ap.error(f"--members = {args.members!r} must be comma-separated integers")
-        done = len(committed(args.exit)["values"])
+        com = committed(args.exit)
+        done = len(com["values"])
         if not members or min(members) < done or max(members) >= MAX_MEMBERS:
             ap.error(f"--members must name members in [{done}, {MAX_MEMBERS - 1}] (the committed run holds "
                      f"k0-k{done - 1} at exit '{args.exit}')")
         tasks = member_tasks(args.exit, members)
-        for note in check_against_manifest(tasks, committed(args.exit)["tasks"]):
+        for note in check_against_manifest(tasks, com["tasks"]):
             print(note)
         run_or_read(tasks, STORES / args.exit, jobs=args.jobs, progress=True, desc=f"{args.exit} exit, down")
     text = report()

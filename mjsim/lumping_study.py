@@ -323,27 +323,22 @@ def lumping_tasks(cfg: LumpingConfig) -> list:
                           dict(params=cfg.params(m, r, u, f), engine=cfg.mujoco(n2), start=cfg.mass_start(),
                                duration=cfg.height_seconds, average_periods=cfg.average_periods, fit_samples=(),
                                label=f"chain N={n2}")))
+    fine = cfg.converged_mujoco() if cfg.converged_edge_members else None
+    converged = []
     for (m, r, u) in cfg.mujoco_edges:
         fs = cfg.freqs[list(cfg.u_amps).index(u)] if u in cfg.u_amps else cfg.freqs[0]
-        f = fs[len(fs) // 2]
+        p = cfg.params(m, r, u, fs[len(fs) // 2])
         for direction in ("up", "down"):
             tasks.append(Task(f"edge-{direction}-mujoco-{_ckey(m, r, u)}", "mjsim.lumping_study:edge_cell",
-                              dict(params=cfg.params(m, r, u, f), engine=mj, direction=direction,
+                              dict(params=p, engine=mj, direction=direction,
                                    protocol_kw=cfg.protocol_kw(direction), start=cfg.mass_start(), label="chain")))
-    if cfg.converged_edge_members:
-        fine = cfg.converged_mujoco()
-        for (m, r, u) in cfg.mujoco_edges:
-            fs = cfg.freqs[list(cfg.u_amps).index(u)] if u in cfg.u_amps else cfg.freqs[0]
-            f = fs[len(fs) // 2]
-            for direction in ("up", "down"):
-                for j in range(cfg.converged_edge_members):
-                    later.append(Task(f"edge-{direction}-{CONVERGED_WHO}-{_ckey(m, r, u)}-k{j}",
+            for j in range(cfg.converged_edge_members):
+                converged.append(Task(f"edge-{direction}-{CONVERGED_WHO}-{_ckey(m, r, u)}-k{j}",
                                       "mjsim.lumping_study:edge_cell",
-                                      dict(params=cfg.params(m, r, u, f), engine=fine, direction=direction,
+                                      dict(params=p, engine=fine, direction=direction,
                                            protocol_kw=cfg.protocol_kw(direction), start=cfg.mass_start(j),
                                            label="chain, converged numerics")))
-    return tasks + later
-
+    return tasks + later + converged
 
 
 def _reduced_tasks(cfg: LumpingConfig, red: ReducedEngine) -> list:

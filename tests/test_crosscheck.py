@@ -172,9 +172,9 @@ def test_the_crosscheck_runs_ringdowns_in_both_engines_where_asked():
 
 
 def test_a_larger_ensemble_keeps_the_members_a_store_already_holds():
-    """Member k of a start ensemble depends on k alone (its tip k * 1e-9 m off), so rerunning a cross-check
-    with a larger ``--ensemble`` on its store reads the finished members back and runs only the new ones;
-    the members differ from each other in the start's tip offset and in nothing else."""
+    """A light-rod member k of a start ensemble depends on k alone (its tip k * 1e-9 m off), so rerunning a
+    cross-check with a larger ``--ensemble`` on its store reads those finished members back and runs only the
+    new ones; the members differ from each other in the start's tip offset and in nothing else."""
     import dataclasses
 
     from mjsim.crosscheck import PERTURBATION, light_tasks

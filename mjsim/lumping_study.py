@@ -507,7 +507,8 @@ def edge_shifts(cfg: LumpingConfig, edges: dict) -> list:
     """How far each rod mass moves each edge from the light rod's at the same (m_L, u): f_cr(gamma L) -
     f_cr(light) [Hz], for the chain and each rule. A shift compares each engine with itself, so the engines'
     common light-rod difference (the chain's island is narrower at any rod mass) cancels and what is left is
-    the lumping's share."""
+    the lumping's share. The converged members' shift (``CONVERGED_WHO``) is median to median, None where
+    either configuration has no member lost after the hold."""
     out = []
     whos = ["mujoco"] + [f"reduced-{x}" for x in cfg.rules]
     for e in edges.values():
@@ -523,6 +524,8 @@ def edge_shifts(cfg: LumpingConfig, edges: dict) -> list:
             for who in whos:
                 a, b = _edge_value(e[direction].get(who)), _edge_value(light[direction].get(who))
                 sh[who] = None if a is None or b is None else a - b
+            a, b = (d.get(CONVERGED_WHO, {}).get("median") for d in (e[direction], light[direction]))
+            sh[CONVERGED_WHO] = None if a is None or b is None else a - b
             out.append({"tip_mass": e["tip_mass"], "rod_mass": e["rod_mass"], "u_amp": e["u_amp"],
                         "direction": direction, "shift": sh})
     return out
@@ -657,12 +660,18 @@ def _markdown(cfg: LumpingConfig, s: dict) -> str:
         L += ["", "## Edge shifts: what the rod's mass does to each edge", "",
               f"f_cr(gamma L) - f_cr({_g(cfg.light_rod_mass)} g) [Hz] at the same m_L and u, each engine against "
               "itself, so that the engines' common difference cancels; in brackets, the rule's shift minus the "
-              "chain's.", "",
-              "| m_L [g] | gamma L [g] | u [mm] | direction | " + " | ".join(["chain"] + list(cfg.rules)) + " |",
-              "|---|---|---|---|" + "---|" * (1 + len(cfg.rules))]
+              "chain's" + (" (the converged members' median to median where both configurations have one, else "
+                           "the study's N)" if cfg.converged_edge_members else "") + ".", "",
+              "| m_L [g] | gamma L [g] | u [mm] | direction | "
+              + " | ".join(["chain"] + (["chain, converged"] if cfg.converged_edge_members else []) + list(cfg.rules))
+              + " |",
+              "|---|---|---|---|" + "---|" * (1 + bool(cfg.converged_edge_members) + len(cfg.rules))]
         for d in s["edge_shifts"]:
-            ch = d["shift"].get("mujoco")
+            ch, cv = d["shift"].get("mujoco"), d["shift"].get(CONVERGED_WHO)
             cells = ["–" if ch is None else f"{ch:+.2f}"]
+            if cfg.converged_edge_members:
+                cells.append("–" if cv is None else f"{cv:+.3f}")
+                ch = ch if cv is None else cv
             for rule in cfg.rules:
                 v = d["shift"].get(f"reduced-{rule}")
                 cells.append("–" if v is None else f"{v:+.2f}" + ("" if ch is None else f" ({v - ch:+.2f})"))

@@ -303,6 +303,39 @@ def test_lumping_edge_shifts_compare_each_engine_with_its_own_light_rod():
     assert "| 303 | 67 | 5 | up | -0.10 | -0.20 (-0.10) | +0.00 (+0.10) |" in md
 
 
+def test_lumping_edge_shifts_take_the_converged_members_median_to_median():
+    """With converged members, the chain's shift is also their median to median, and the rules' brackets
+    compare with it; a configuration whose members were all lost in the hold gives no converged shift, and
+    the brackets fall back to the study's N."""
+    from mjsim.lumping_study import CONVERGED_WHO, LumpingConfig, _ckey, _markdown, edge_shifts
+
+    cfg = LumpingConfig.tiny(rules=("paper",), tip_masses=(0.13,), rod_masses=(0.002, 0.134),
+                             mujoco_edges=((0.13, 0.002, 0.005), (0.13, 0.134, 0.005)), converged_edge_members=2)
+
+    def e(fc):
+        return {"freq_critical": fc, "outcome": "injected", "last_sustained": 0.0, "t_end": 300.0}
+
+    def conv(median):
+        return {"median": median, "n": 0 if median is None else 2, "runs": [], "members": 2, "censored": 0}
+
+    edges = {
+        _ckey(0.13, 0.002, 0.005): {"tip_mass": 0.13, "rod_mass": 0.002, "u_amp": 0.005, "freq_start": 2.3,
+                                     "up": {"mujoco": e(3.00), CONVERGED_WHO: conv(3.20), "reduced-paper": e(3.60)},
+                                     "down": {"mujoco": e(1.30), CONVERGED_WHO: conv(None), "reduced-paper": e(1.10)}},
+        _ckey(0.13, 0.134, 0.005): {"tip_mass": 0.13, "rod_mass": 0.134, "u_amp": 0.005, "freq_start": 2.3,
+                                     "up": {"mujoco": e(3.10), CONVERGED_WHO: conv(3.45), "reduced-paper": e(3.70)},
+                                     "down": {"mujoco": e(1.50), CONVERGED_WHO: conv(1.55), "reduced-paper": e(1.15)}},
+    }
+    (up, down) = edge_shifts(cfg, edges)
+    assert up["shift"]["mujoco"] == pytest.approx(0.10) and up["shift"][CONVERGED_WHO] == pytest.approx(0.25)
+    assert down["shift"][CONVERGED_WHO] is None and down["shift"]["mujoco"] == pytest.approx(0.20)
+    md = _markdown(cfg, {"rows": [], "rule_errors": {}, "supported_rule": None, "supported_rule_bias_corrected": None,
+                         "edges": edges, "edge_shifts": [up, down], "ds_check": [], "figures": []})
+    assert "| m_L [g] | gamma L [g] | u [mm] | direction | chain | chain, converged | paper |" in md
+    assert "| 130 | 134 | 5 | up | +0.10 | +0.250 | +0.10 (-0.15) |" in md      # against the converged shift
+    assert "| 130 | 134 | 5 | down | +0.20 | – | +0.05 (-0.15) |" in md          # against N = 80's
+
+
 def test_lumping_converged_edges_are_member_distributions_at_the_crosschecks_numerics(capsys):
     """``converged_edge_members`` K adds, for each configuration of ``mujoco_edges``, K chain members per
     direction at the cross-check's converged numerics (graded chain, h = 5e-5 s), their mass continuations

@@ -230,8 +230,6 @@ def _start(args, engine, params):
             name = "orbit" if ini is not None else "hold"
     if name in START_NAMES:
         if name == "mass-continuation":
-            if engine.name != "mujoco":
-                raise CLIError("--start mass-continuation is a MuJoCo start (--engine mujoco)")
             return MassContinuationStart(tip_offset=args.tip_offset)
         if name == "hold":
             return HoldStart(ell_hold=args.ell_hold)

@@ -199,6 +199,11 @@ class LumpingConfig:
                                      settle_seconds=self.mass_settle_seconds, drift_tol=self.mass_drift_tol,
                                      tip_offset=member * PERTURBATION)
 
+    def reduced_fallback(self) -> MassContinuationStart:
+        """The reduced model's start where its settled orbit start falls in: its orbit followed by Newton
+        from the light rod over the chain's path and steps (the chain's settle settings do not apply)."""
+        return MassContinuationStart(light_rod_mass=self.light_rod_mass, mass_step=self.mass_step, cache=None)
+
     def protocol_kw(self, direction: str) -> dict:
         return dict(freq_stop=self.freq_up_stop if direction == "up" else self.freq_down_stop,
                     freq_step=self.freq_step, step_seconds=self.step_seconds, hold_seconds=self.hold_seconds)
@@ -251,23 +256,34 @@ def mujoco_cell(params: SystemParameters, engine: MujocoEngine, start: MassConti
     return {"row": row, "path": path, "fit_curve": fit_curve, "series": series, "cache": cache}
 
 
-def reduced_cell(params: SystemParameters, duration: float, average_periods: int, label: str = "") -> dict:
-    """The reduced model's height at ``params`` (its own lumping) from its settled orbit; outcome
-    ``no-orbit`` where it has none."""
+def reduced_cell(params: SystemParameters, duration: float, average_periods: int, label: str = "",
+                 fallback: Optional[MassContinuationStart] = None) -> dict:
+    """The reduced model's height at ``params`` (its own lumping) from its settled orbit, or, where that start
+    falls in and ``fallback`` is given, from its orbit followed in rod mass from the light rod
+    (:func:`reduced.floquet.mass_continuation_orbit`, the chain's path); outcome ``no-orbit`` where neither
+    finds one. The row's ``start`` says which."""
     from reduced.tasks import height
-    try:
-        out = height(ReducedEngine(), params, OrbitStart(), duration, average_periods, label=label)
-    except ParameterError as e:
-        return {"row": {"engine": "reduced", "label": label, "freq": params.freq, "u_amp": params.u_amp,
-                        "tip_mass": params.tip_mass, "rod_mass": params.rod_mass, "lumping": str(params.lumping),
-                        "outcome": "no-orbit", "reason": str(e)}}
-    out.pop("series", None)
-    return out
+    reasons = []
+    for st in (OrbitStart(), fallback):
+        if st is None:
+            continue
+        try:
+            out = height(ReducedEngine(), params, st, duration, average_periods, label=label)
+        except ParameterError as e:
+            reasons.append(str(e))
+            continue
+        out.pop("series", None)
+        return out
+    return {"row": {"engine": "reduced", "label": label, "freq": params.freq, "u_amp": params.u_amp,
+                    "tip_mass": params.tip_mass, "rod_mass": params.rod_mass, "lumping": str(params.lumping),
+                    "outcome": "no-orbit", "reason": "; ".join(reasons)}}
 
 
 def edge_cell(params: SystemParameters, engine, direction: str, protocol_kw: dict,
-              start: Optional[MassContinuationStart] = None, label: str = "") -> dict:
-    """Protocol (ii) from ``params.freq``: the reduced model from its orbit, the chain from the mass
+              start: Optional[MassContinuationStart] = None, label: str = "",
+              fallback: Optional[MassContinuationStart] = None) -> dict:
+    """Protocol (ii) from ``params.freq``: the reduced model from its orbit (or, where that start falls in,
+    from ``fallback``, its orbit followed in rod mass as in :func:`reduced_cell`), the chain from the mass
     continuation (``start``). Row: freq_critical [Hz] (None: still sustained at the protocol's end)."""
     from reduced.tasks import protocol
     from .engine import MassContinuationFailed, mass_continuation
@@ -279,14 +295,19 @@ def edge_cell(params: SystemParameters, engine, direction: str, protocol_kw: dic
             st, _, _ = mass_continuation(params, engine, start)
         except MassContinuationFailed as e:
             return {"row": {**base, "outcome": "continuation-lost", "reason": str(e)}}
+        starts = (st,)
     else:
-        st = OrbitStart()
-    try:
-        out = protocol(engine, params, "frequency", st, label=label, **protocol_kw)
-    except ParameterError as e:
-        return {"row": {**base, "outcome": "no-orbit", "reason": str(e)}}
-    out["row"] = {**base, **out["row"]}
-    return out
+        starts = (OrbitStart(),) if fallback is None else (OrbitStart(), fallback)
+    reasons = []
+    for st in starts:
+        try:
+            out = protocol(engine, params, "frequency", st, label=label, **protocol_kw)
+        except ParameterError as e:
+            reasons.append(str(e))
+            continue
+        out["row"] = {**base, "start": getattr(st, "name", "state"), **out["row"]}
+        return out
+    return {"row": {**base, "outcome": "no-orbit", "reason": "; ".join(reasons)}}
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -348,14 +369,16 @@ def _reduced_tasks(cfg: LumpingConfig, red: ReducedEngine) -> list:
             for f in fs:
                 tasks.append(Task(f"reduced-{rule}-{_ckey(m, r, u)}-f{f:.2f}", "mjsim.lumping_study:reduced_cell",
                                   dict(params=cfg.params(m, r, u, f, rule), duration=cfg.height_seconds,
-                                       average_periods=cfg.average_periods, label=rule)))
+                                       average_periods=cfg.average_periods, label=rule,
+                                       fallback=cfg.reduced_fallback())))
             if cfg.reduced_edges:
                 f = fs[len(fs) // 2]
                 for direction in ("up", "down"):
                     tasks.append(Task(f"edge-{direction}-reduced-{rule}-{_ckey(m, r, u)}",
                                       "mjsim.lumping_study:edge_cell",
                                       dict(params=cfg.params(m, r, u, f, rule), engine=red, direction=direction,
-                                           protocol_kw=cfg.protocol_kw(direction), label=rule)))
+                                           protocol_kw=cfg.protocol_kw(direction), label=rule,
+                                           fallback=cfg.reduced_fallback())))
     return tasks
 
 
@@ -435,22 +458,7 @@ def analyse(cfg: LumpingConfig, outcomes: dict) -> dict:
         if x["mujoco_ell_mean"] and x["light_bias"] is not None and x["fit_curve"]:
             x["best_fit_delta_mass_bias_corrected"] = _interp_inverse(x["fit_curve"],
                                                                       x["mujoco_ell_mean"] / (1.0 + x["light_bias"]))
-    # rule errors over rows with a rod heavier than the light limit (where the rules differ)
-    stats = {}
-    for rule in cfg.rules:
-        errs = [x["rules"][rule]["rel_error"] for x in rows
-                if x["rod_mass"] > light and x["rules"][rule]["rel_error"] is not None]
-        lost = [x for x in rows if x["rod_mass"] > light and x["mujoco_ell_mean"]
-                and x["rules"][rule]["outcome"] not in (None, "sustained")]
-        # the same against the chain's height with its light-rod bias (same m_L, u, f) removed
-        corr = [(1.0 + x["rules"][rule]["rel_error"]) * (1.0 + x["light_bias"]) - 1.0 for x in rows
-                if x["rod_mass"] > light and x["rules"][rule]["rel_error"] is not None and x["light_bias"] is not None]
-        stats[rule] = {"n": len(errs), "mean_abs": float(np.mean(np.abs(errs))) if errs else None,
-                       "max_abs": float(np.max(np.abs(errs))) if errs else None,
-                       "mean": float(np.mean(errs)) if errs else None,
-                       "mean_bias_corrected": float(np.mean(corr)) if corr else None,
-                       "mean_abs_bias_corrected": float(np.mean(np.abs(corr))) if corr else None,
-                       "lost_where_chain_sustained": len(lost)}
+    stats = rule_error_stats(rows, cfg.rules, light)
     edges = {}
     for m, r, u, fs in cfg.configurations():
         ck = _ckey(m, r, u)
@@ -488,6 +496,28 @@ def analyse(cfg: LumpingConfig, outcomes: dict) -> dict:
     best_corr = min(corr, key=lambda s: stats[s]["mean_abs_bias_corrected"]) if corr else None
     return {"rows": rows, "rule_errors": stats, "supported_rule": best, "supported_rule_bias_corrected": best_corr,
             "edges": edges, "edge_shifts": shifts, "ds_check": ds}
+
+
+def rule_error_stats(rows: list, rules, light: float) -> dict:
+    """Each rule's errors over the rows with a rod heavier than ``light`` [kg] (where the rules differ):
+    n, mean, mean abs and max abs of reduced / chain - 1 in ell_mean, the same against the chain's height
+    with its light-rod bias (same m_L, u, f) removed, and how many rows the rule loses where the chain
+    holds. ``rows`` are :func:`analyse`'s (or ``lumping.json``'s)."""
+    stats = {}
+    for rule in rules:
+        errs = [x["rules"][rule]["rel_error"] for x in rows
+                if x["rod_mass"] > light and x["rules"][rule]["rel_error"] is not None]
+        lost = [x for x in rows if x["rod_mass"] > light and x["mujoco_ell_mean"]
+                and x["rules"][rule]["outcome"] not in (None, "sustained")]
+        corr = [(1.0 + x["rules"][rule]["rel_error"]) * (1.0 + x["light_bias"]) - 1.0 for x in rows
+                if x["rod_mass"] > light and x["rules"][rule]["rel_error"] is not None and x["light_bias"] is not None]
+        stats[rule] = {"n": len(errs), "mean_abs": float(np.mean(np.abs(errs))) if errs else None,
+                       "max_abs": float(np.max(np.abs(errs))) if errs else None,
+                       "mean": float(np.mean(errs)) if errs else None,
+                       "mean_bias_corrected": float(np.mean(corr)) if corr else None,
+                       "mean_abs_bias_corrected": float(np.mean(np.abs(corr))) if corr else None,
+                       "lost_where_chain_sustained": len(lost)}
+    return stats
 
 
 def _edge_run(row: dict) -> dict:

@@ -17,7 +17,8 @@ Starts (all engines):
 * :class:`HoldStart` -- hold-and-release at ``ell_hold``.
 * :class:`EngineState` -- continuation from a previous run's end (same or other engine: the tip state is
   engine-neutral; an engine's own ``payload`` carries everything else it needs).
-* :class:`MassContinuationStart` -- MuJoCo only: reach the requested rod mass from the light-rod state.
+* :class:`MassContinuationStart` -- reach the requested rod mass from the light-rod state (MuJoCo: settled steps;
+  the reduced model: its orbit followed by Newton, :func:`reduced.floquet.mass_continuation_orbit`).
 
 The drive is u_g = u_amp cos(omega t + phase0); a state records the clock ``time`` [s] and the drive
 phase ``phase`` = (omega t + phase0) mod 2 pi [rad] at which it holds. When a run continues with another
@@ -151,7 +152,7 @@ class HoldStart:
 
 @dataclass(frozen=True)
 class MassContinuationStart:
-    """Reach the requested rod mass by continuation from the light-rod sustained state (MuJoCo only).
+    """Reach the requested rod mass by continuation from the light-rod sustained state.
 
     The run starts at ``light_rod_mass`` [kg] of rod (the tip carrying the rest of m_L + gamma L) on the
     reduced orbit, and moves mass from the tip to the rod in steps of at most ``mass_step`` [kg], each
@@ -160,7 +161,9 @@ class MassContinuationStart:
     it stays sustained and its ell_mean moves by less than ``drift_tol`` (relative) between its last two
     windows of whole periods (``mjsim.engine.DRIFT_TOL``). ``cache`` (a directory, 'auto' for
     ``$SLEEVE_CACHE`` or ``~/.cache/sliding-sleeve``, or None) keeps the final state keyed by every
-    parameter that shapes it.
+    parameter that shapes it. That is the chain's continuation (``mjsim.engine.mass_continuation``); the
+    reduced model follows its orbit over the same path by Newton in the same steps and halvings
+    (:func:`reduced.floquet.mass_continuation_orbit`: no settling, drift check or cache).
     """
 
     light_rod_mass: float = 0.002
@@ -321,8 +324,12 @@ class ReducedEngine:
             ell = start.ell_hold if start.ell_hold is not None else default_ell_hold(params)
             return dynamics.hold_and_release(params, ell), 0.0, {"start": "hold", "ell_hold": ell}
         if isinstance(start, MassContinuationStart):
-            raise ParameterError("start = 'mass-continuation' is a MuJoCo start (the reduced model lumps the rod "
-                                 "mass by its lumping rule; start it from 'orbit')")
+            from .floquet import mass_continuation_orbit
+            orbit, path = mass_continuation_orbit(params, start, detent=self.detent, flare=self.flare)
+            z = orbit.state
+            ini = dynamics.TipInitialState(z[0] + start.tip_offset, z[1], z[2], z[3], 0.0)
+            return ini, 0.0, {"start": "mass-continuation", "tip_offset": start.tip_offset,
+                              "continuation_path": path, "max_multiplier": float(abs(orbit.multipliers[0]))}
         raise ParameterError(f"start = {start!r} is not a start this engine knows")
 
     def run(self, params: SystemParameters, duration: float, start: Optional[Start] = None, *,

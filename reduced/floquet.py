@@ -36,7 +36,7 @@ from .analysis import poincare
 from .engine import Engine, EngineState, OrbitStart, orbit_tip_state
 from .parameters import ParameterError, SystemParameters, check_positive
 
-__all__ = ["FloquetResult", "OrbitFold", "orbit_fold", "next_orbit", "periodic_orbit", "perturbed_orbit_state", "floquet_scan", "neimark_sacker", "neimark_sacker_status", "DampedRotation",
+__all__ = ["FloquetResult", "OrbitFold", "orbit_fold", "next_orbit", "mass_continuation_orbit", "periodic_orbit", "perturbed_orbit_state", "floquet_scan", "neimark_sacker", "neimark_sacker_status", "DampedRotation",
            "StrobeModes", "fit_strobe_modes", "StrobeLine", "strobe_line", "Ringdown", "ringdown"]
 
 #: RK4 steps per period of the period map (the protocol runs use 100; 200 moves the multipliers by < 1e-5).
@@ -230,6 +230,61 @@ def next_orbit(params: SystemParameters, orbit: FloquetResult, freq: float, *,
     except ParameterError:
         return None
     return None if float(np.hypot(*(nxt.state[:2] - orbit.state[:2]))) > ORBIT_JUMP else nxt
+
+
+def mass_continuation_orbit(params: SystemParameters, start, *, steps_per_period: int = FLOQUET_STEPS_PER_PERIOD,
+                            detent=None, flare=None) -> tuple:
+    """The reduced model's orbit at ``params`` reached as the chain's mass continuation reaches its state:
+    from the light rod (``start.light_rod_mass`` of rod, the tip carrying the rest of m_L + gamma L), whose
+    orbit is the settled one of :class:`~reduced.engine.OrbitStart`, mass moves from the tip to the rod in
+    steps of at most ``start.mass_step`` [kg], each orbit found by Newton (:func:`periodic_orbit`) from the
+    last. A step whose Newton fails or jumps by more than ``ORBIT_JUMP`` to another orbit is retried with half
+    the increment, down to ``start.min_mass_step``. ``start`` is a :class:`~reduced.engine.MassContinuationStart`;
+    its settle and drift settings are the chain's and do not apply here (Newton needs no settling).
+
+    Under a rule whose weight and lateral inertia differ (``rayleigh``, ``elastica``) the settled start from the
+    asymptotic counter-phase state can fall outside the heavy rod's orbit's basin although that orbit exists
+    and is stable; the continuation follows the orbit there from the light rod, where every rule coincides.
+
+    Returns (FloquetResult at ``params``, path: one dict per attempted step with rod_mass [kg], step [kg], ok,
+    max_multiplier). Raises ParameterError when the light rod has no orbit or a step of ``min_mass_step``
+    fails.
+    """
+    total = params.tip_mass + params.rod_mass
+    target = params.rod_mass
+    light = min(start.light_rod_mass, target)
+    if total - light <= 0:
+        raise ParameterError(f"light_rod_mass = {light} kg leaves no tip mass (m_L + gamma L = {total} kg)")
+
+    def at(rod):
+        return params.replace(tip_mass=total - rod, rod_mass=rod)
+
+    ini, res = orbit_tip_state(at(light), OrbitStart(phase_fraction=0.0))
+    if ini is None:
+        raise ParameterError(f"start = 'mass-continuation': the reduced model's light rod ({light * 1e3:.1f} g) is "
+                             f"{res.outcome} within {OrbitStart().settle_periods} periods at freq = {params.freq} Hz; "
+                             "no orbit to continue from")
+    kw = dict(steps_per_period=steps_per_period, detent=detent, flare=flare)
+    orbit = periodic_orbit(at(light), ini.as_array(), **kw)
+    path = [{"rod_mass": light, "step": 0.0, "ok": True, "max_multiplier": float(np.abs(orbit.multipliers[0]))}]
+    rod, step = light, start.mass_step
+    while rod < target - 1e-12:
+        nxt = min(target, rod + step)
+        try:
+            cand = periodic_orbit(at(nxt), orbit.state, **kw)
+            ok = float(np.hypot(*(cand.state[:2] - orbit.state[:2]))) <= ORBIT_JUMP
+        except ParameterError:
+            cand, ok = None, False
+        path.append({"rod_mass": nxt, "step": nxt - rod, "ok": ok,
+                     "max_multiplier": float(np.abs(cand.multipliers[0])) if ok else None})
+        if ok:
+            orbit, rod = cand, nxt
+            continue
+        step /= 2.0
+        if step < start.min_mass_step - 1e-12:
+            raise ParameterError(f"start = 'mass-continuation': the reduced orbit is lost between {rod * 1e3:.2f} and "
+                                 f"{nxt * 1e3:.2f} g of rod (step below min_mass_step = {start.min_mass_step} kg)")
+    return orbit, path
 
 
 def _orbit_ell(params: SystemParameters, state: np.ndarray, steps_per_period: int, detent=None,

@@ -128,8 +128,6 @@ def test_continued_run_takes_ds_from_the_saved_model(tmp_path):
 
 
 def test_bad_starts_and_absurd_durations_are_refused():
-    with pytest.raises(ParameterError, match="mass-continuation"):
-        ReducedEngine().run(LIGHT, 1.0, __import__("reduced.engine").engine.MassContinuationStart())
     with pytest.raises(ParameterError, match="duration"):
         MujocoEngine().run(LIGHT, 1e9, HoldStart())
     with pytest.raises(ParameterError, match="n_segments"):
@@ -155,7 +153,6 @@ def test_cli_input_errors_exit_2_without_traceback(tmp_path, capsys):
         (f"run --engine reduced --duration 1 --out {blocker}/sub", "--out"),
         ("run --engine reduced --duration 1e9", "duration"),
         ("run --engine mujoco --duration 1e9", "duration"),
-        ("run --engine reduced --start mass-continuation --duration 1", "mass-continuation"),
         ("run --engine mujoco --n-segments 3 --duration 1", "--n-segments"),
         ("run --engine reduced --start nowhere.npz --duration 1", "saved-state"),
         ("crosscheck --ensemble 0 --out " + str(tmp_path / "cc"), "--ensemble"),

@@ -236,3 +236,49 @@ def test_bad_fold_continuation_input_is_refused():
         orbit_fold(LIGHT.replace(freq=1.5), 1.5)
     with pytest.raises(ParameterError, match="step"):
         orbit_fold(LIGHT.replace(freq=1.5), 1.0, step=0.0)
+
+
+def test_the_mass_continuation_finds_the_stable_orbit_that_the_settled_start_misses():
+    """m_L = 130 g, gamma L = 134 g, 2.3 Hz under ``rayleigh`` (weight m_L + gamma L = 264 g, lateral mass
+    about 149 g): 2000 periods from the counter-phase state fall in, yet the orbit exists and is stable. The
+    continuation over the chain's path (rod 2 g -> 134 g, the tip 262 g -> 130 g) reaches it; checked
+    against the damped harmonic balance, whose balance F(ell) = W has its two roots at 0.482-0.487 m (the
+    orbit's mean within 2 % of them: the linear theory's stiffness, as the fold test's 0.09-3 %), |mu| < 1,
+    and a 60 s run from it stays up within 0.2 % of the orbit's mean. Under ``paper`` (one mass throughout)
+    the path keeps the parameters and the continuation returns the settled orbit (ell to 1e-6)."""
+    from reduced.asymptotics import mean_configurational_force
+    from reduced.engine import MassContinuationStart
+    from reduced.floquet import FLOQUET_STEPS_PER_PERIOD, _orbit_ell, mass_continuation_orbit
+
+    kw = dict(tip_mass=0.13, rod_mass=0.134, u_amp=0.005, freq=2.3, zeta=0.005, damper_mass="paper")
+    p = get_preset("exp130", lumping="rayleigh", **kw)
+    with pytest.raises(ParameterError, match="no orbit to start on"):
+        ReducedEngine().run(p, 1.0, OrbitStart())
+    orbit, path = mass_continuation_orbit(p, MassContinuationStart())
+    assert path[0]["rod_mass"] == 0.002 and path[-1]["rod_mass"] == pytest.approx(0.134) and path[-1]["ok"]
+    assert all(s["step"] <= 0.010 + 1e-12 for s in path)
+    assert np.abs(orbit.multipliers).max() < 1.0
+    mean, _ = _orbit_ell(p, orbit.state, FLOQUET_STEPS_PER_PERIOD)
+    W = p.mass * p.weight_gravity
+    ells = np.linspace(0.3, 0.7, 801)
+    F = np.array([mean_configurational_force(e, p.omega, bending_stiffness=p.bending_stiffness, u_amp=p.u_amp,
+                                             zeta=p.zeta, weight=W, lateral_mass=p.lateral_mass_coefficients,
+                                             damper_mass=p.damper_mass_coefficients) for e in ells]) - W
+    roots = ells[:-1][np.sign(F[:-1]) != np.sign(F[1:])]
+    assert len(roots) == 2 and all(abs(mean / r - 1.0) < 0.02 for r in roots)
+    run = ReducedEngine().run(p, 60.0, MassContinuationStart())
+    assert run.outcome == "sustained" and run.metadata["start"] == "mass-continuation"
+    assert float(np.mean(run.ell[len(run.ell) // 2:])) == pytest.approx(mean, rel=2e-3)
+    q = get_preset("exp130", lumping="paper", **kw)
+    a, _ = mass_continuation_orbit(q, MassContinuationStart())
+    b = periodic_orbit(q, orbit_tip_state(q, OrbitStart(phase_fraction=0.0))[0])
+    assert _orbit_ell(q, a.state, FLOQUET_STEPS_PER_PERIOD)[0] == pytest.approx(
+        _orbit_ell(q, b.state, FLOQUET_STEPS_PER_PERIOD)[0], abs=1e-6)
+
+
+def test_a_mass_continuation_without_a_light_orbit_is_refused():
+    """Far outside the island the light rod has no orbit to continue from: ParameterError naming the start."""
+    from reduced.engine import MassContinuationStart
+    p = get_preset("exp130", tip_mass=0.13, rod_mass=0.067, u_amp=0.005, freq=8.0, lumping="rayleigh")
+    with pytest.raises(ParameterError, match="mass-continuation"):
+        ReducedEngine().run(p, 1.0, MassContinuationStart())

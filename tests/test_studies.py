@@ -303,6 +303,23 @@ def test_lumping_edge_shifts_compare_each_engine_with_its_own_light_rod():
     assert "| 303 | 67 | 5 | up | -0.10 | -0.20 (-0.10) | +0.00 (+0.10) |" in md
 
 
+def test_the_lumping_rules_fall_back_on_the_reduced_mass_continuation_where_the_orbit_start_falls_in():
+    """130 g + 134 g at 2.3 Hz under ``elastica``: the settled start falls in, the rule's orbit followed from
+    the light rod (the chain's path) holds. The study's reduced tasks carry that fallback; its row says which
+    start it used, and without it the row stays 'no-orbit' (as the committed run, which predates it)."""
+    from mjsim.lumping_study import LumpingConfig, lumping_tasks, reduced_cell
+
+    cfg = LumpingConfig()
+    p = cfg.params(0.13, 0.134, 0.005, 2.3, "elastica")
+    assert reduced_cell(p, 3.0, 4)["row"]["outcome"] == "no-orbit"
+    row = reduced_cell(p, 3.0, 4, fallback=cfg.reduced_fallback())["row"]
+    assert row["outcome"] == "sustained" and row["start"] == "mass-continuation"
+    assert 0.49 < row["ell_mean"] < 0.52           # the orbit at 0.504 m; the chain holds 0.508 m at N = 80
+    tasks = lumping_tasks(LumpingConfig.tiny())
+    red = [t for t in tasks if t.key.startswith(("reduced-", "edge-up-reduced", "edge-down-reduced"))]
+    assert red and all(t.kwargs["fallback"] == LumpingConfig.tiny().reduced_fallback() for t in red)
+
+
 def test_lumping_edge_shifts_take_the_converged_members_median_to_median():
     """With converged members, the chain's shift is also their median to median, and the rules' brackets
     compare with it; a configuration whose members were all lost in the hold gives no converged shift, and

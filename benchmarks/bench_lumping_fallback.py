@@ -9,9 +9,12 @@ the rule's orbit followed from the light rod over the chain's own mass-continuat
 
 This rebuilds the committed study's tasks (its manifest's configuration; the run predates `--rule-damper`,
 so each rule has its own damper, `rule_damper='rule'`), checks each rerun task's parameters against the
-manifest's (identical where the manifest has the key), runs the 'no-orbit' ones and reports:
+manifest's (identical where the manifest has the key), reruns four committed rows that the orbit start
+found (their ell_mean must come back to 1e-6: today's code is the committed run's there), runs the
+'no-orbit' ones and reports:
 
-* each rerun row beside the chain's height (N = 80) and the other rules;
+* each rerun row beside the chain's height (N = 80) and the other rules, with the modulus of the largest
+  Floquet multiplier of the orbit it started on;
 * the rule-error table of the study (``mjsim.lumping_study.rule_error_stats`` over `lumping.json`'s rows),
   first as committed (checked to reproduce the committed table), then with the rerun rows;
 * the rerun edges beside the other rules' (the chain's committed run has no edge at 130 g + 134 g;
@@ -20,6 +23,7 @@ manifest's (identical where the manifest has the key), runs the 'no-orbit' ones 
 Run: ``python benchmarks/bench_lumping_fallback.py`` (about 2 min on one core; reduced model only).
 Output ``benchmarks/bench_lumping_fallback.txt``.
 """
+import csv
 import importlib
 import json
 import math
@@ -32,10 +36,15 @@ ROOT = HERE.parent
 sys.path.insert(0, str(ROOT))
 
 from mjsim.lumping_study import LumpingConfig, lumping_tasks, rule_error_stats  # noqa: E402
+from reduced.floquet import mass_continuation_orbit  # noqa: E402
 from reduced.io import jsonable  # noqa: E402
+from reduced.parameters import ParameterError  # noqa: E402
 
 STUDY = ROOT / "docs" / "studies" / "lumping"
 OUT = HERE / "bench_lumping_fallback.txt"
+#: committed rows the orbit start found, rerun to check that today's code gives their ell_mean (to 1e-6)
+REPRODUCE = ("reduced-rayleigh-m130-r67-u5-f2.00", "reduced-elastica-m130-r67-u5-f2.60",
+             "reduced-elastica-m303-r134-u5-f2.30", "reduced-rayleigh-m303-r134-u3.5-f2.80")
 
 
 def _tuples(v):
@@ -84,31 +93,51 @@ def main() -> int:
     man = json.loads((STUDY / "manifest.json").read_text())
     records = {t["key"]: t for t in man["tasks"]}
     summary = json.loads((STUDY / "lumping.json").read_text())
-    import csv
     with open(STUDY / "results.csv", newline="") as fh:
         lost = [r["key"] for r in csv.DictReader(fh) if r["outcome"] == "no-orbit"]
     tasks = {t.key: t for t in lumping_tasks(cfg)}
     for key in lost:
         check_params(tasks[key], records[key])
 
+    # today's code must reproduce committed rows that the orbit start found (the fallback does not run there)
+    with open(STUDY / "results.csv", newline="") as fh:
+        done = {r["key"]: r for r in csv.DictReader(fh) if r["outcome"] == "sustained" and r["key"].startswith("reduced-")}
+    repro = []
+    for key in REPRODUCE:
+        check_params(tasks[key], records[key])
+        out, _ = run_task(tasks[key])
+        e0, e1 = float(done[key]["ell_mean"]), out["row"]["ell_mean"]
+        if not math.isclose(e0, e1, rel_tol=1e-6):
+            raise SystemExit(f"{key}: ell_mean {e1} differs from the committed {e0}")
+        repro.append((key, e0, e1))
+
     reruns = {}
     for key in lost:
         out, wall = run_task(tasks[key])
-        reruns[key] = (out["row"], wall)
+        mu = None
+        if out["row"].get("start") == "mass-continuation" or out["row"].get("outcome") not in ("no-orbit",):
+            t = tasks[key]
+            try:
+                mu = float(abs(mass_continuation_orbit(t.kwargs["params"], t.kwargs["fallback"])[0].multipliers[0]))
+            except ParameterError:
+                mu = None
+        reruns[key] = (out["row"], wall, mu)
         print(f"{key}: {out['row']['outcome']} ({wall:.1f} s)", flush=True)
 
     L = [__doc__.split("\n\n")[0], "",
          f"{len(lost)} tasks of the committed study were 'no-orbit'; each rerun with the fallback "
          "(the study's own task, parameters checked against the committed manifest).", "",
+         "Today's code reproduces committed rows that the orbit start found (ell_mean, checked to 1e-6): "
+         + "; ".join(f"{k} {a:.6f} / {b:.6f} m" for k, a, b in repro) + ".", "",
          "## Heights", "",
-         "| m_L [g] | gamma L [g] | u [mm] | f [Hz] | rule | start | ell_mean [m] | chain N = 80 [m] | error | "
-         "other rules (none / paper) | wall [s] |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+         "| m_L [g] | gamma L [g] | u [mm] | f [Hz] | rule | start | orbit's abs(mu) | ell_mean [m] | chain N = 80 [m] | error | "
+         "other rules (none / paper) | wall [s] |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     rows = summary["rows"]
     by = {(x["tip_mass"], x["rod_mass"], x["u_amp"], x["freq"]): x for x in rows}
     patched = json.loads(json.dumps(rows))
     pby = {(x["tip_mass"], x["rod_mass"], x["u_amp"], x["freq"]): x for x in patched}
     for key in lost:
-        row, wall = reruns[key]
+        row, wall, mu = reruns[key]
         if not key.startswith("reduced-"):
             continue
         rule = row["lumping"]
@@ -120,7 +149,7 @@ def main() -> int:
         others = " / ".join("–" if x["rules"][r]["ell_mean"] is None else f"{x['rules'][r]['ell_mean']:.4f}"
                             for r in ("none", "paper"))
         L.append(f"| {k[0] * 1e3:g} | {k[1] * 1e3:g} | {k[2] * 1e3:g} | {k[3]:.2f} | {rule} | {row.get('start')} | "
-                 f"{'–' if e is None else format(e, '.4f')} | {'–' if not ch else format(ch, '.4f')} | {_pct(err)} | "
+                 f"{'–' if mu is None else format(mu, '.4f')} | {'–' if e is None else format(e, '.4f')} | {'–' if not ch else format(ch, '.4f')} | {_pct(err)} | "
                  f"{others} | {wall:.1f} |")
 
     light = min(cfg.rod_masses)
@@ -148,7 +177,7 @@ def main() -> int:
           "| m_L [g] | gamma L [g] | u [mm] | direction | rule | start | f_cr [Hz] | none / paper (committed) | wall [s] |",
           "|---|---|---|---|---|---|---|---|---|"]
     for key in lost:
-        row, wall = reruns[key]
+        row, wall, _ = reruns[key]
         if not key.startswith("edge-"):
             continue
         ck = key.split("-", 3)[3].split("-", 1)[1]

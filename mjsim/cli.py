@@ -204,8 +204,8 @@ def _add_start_args(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("start")
     g.add_argument("--start", default="auto", help=(
         "auto (reduced: counterphase; mujoco: orbit, or hold where the reduced model has no orbit) | orbit (the "
-        "reduced model's settled orbit, both engines) | counterphase | hold | mass-continuation (mujoco: from the "
-        "light rod, cached) | PATH of a saved MuJoCo state"))
+        "reduced model's settled orbit, both engines) | counterphase | hold | mass-continuation (from the light rod: "
+        "mujoco settles each step and caches the state, reduced follows its orbit by Newton) | PATH of a saved MuJoCo state"))
     g.add_argument("--ell-hold", type=float, help="external length held by the hold start [m]")
     g.add_argument("--tip-offset", type=float, default=0.0,
                    help="lateral tip offset of the start [m] (rounding-level perturbations, e.g. 1e-9)")

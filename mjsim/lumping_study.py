@@ -202,7 +202,8 @@ class LumpingConfig:
     def reduced_fallback(self) -> MassContinuationStart:
         """The reduced model's start where its settled orbit start falls in: its orbit followed by Newton
         from the light rod over the chain's path and steps (the chain's settle settings do not apply)."""
-        return MassContinuationStart(light_rod_mass=self.light_rod_mass, mass_step=self.mass_step, cache=None)
+        return MassContinuationStart(light_rod_mass=self.light_rod_mass, mass_step=self.mass_step,
+                                     min_mass_step=min(self.mass_step, 0.0025), cache=None)
 
     def protocol_kw(self, direction: str) -> dict:
         return dict(freq_stop=self.freq_up_stop if direction == "up" else self.freq_down_stop,
@@ -296,16 +297,18 @@ def edge_cell(params: SystemParameters, engine, direction: str, protocol_kw: dic
         except MassContinuationFailed as e:
             return {"row": {**base, "outcome": "continuation-lost", "reason": str(e)}}
         starts = (st,)
+        names = ("mass-continuation",)
     else:
         starts = (OrbitStart(),) if fallback is None else (OrbitStart(), fallback)
+        names = tuple(x.name for x in starts)
     reasons = []
-    for st in starts:
+    for st, name in zip(starts, names):
         try:
             out = protocol(engine, params, "frequency", st, label=label, **protocol_kw)
         except ParameterError as e:
             reasons.append(str(e))
             continue
-        out["row"] = {**base, "start": getattr(st, "name", "state"), **out["row"]}
+        out["row"] = {**base, "start": name, **out["row"]}
         return out
     return {"row": {**base, "outcome": "no-orbit", "reason": "; ".join(reasons)}}
 
@@ -533,12 +536,20 @@ def _edge_value(d: Optional[dict]) -> Optional[float]:
     return float(d["freq_critical"])
 
 
+def _complete_median(d: Optional[dict]) -> Optional[float]:
+    """The converged members' median where every member lost the rod after the hold, else None."""
+    if not d or d.get("median") is None or d.get("n") != d.get("members"):
+        return None
+    return d["median"]
+
+
 def edge_shifts(cfg: LumpingConfig, edges: dict) -> list:
     """How far each rod mass moves each edge from the light rod's at the same (m_L, u): f_cr(gamma L) -
     f_cr(light) [Hz], for the chain and each rule. A shift compares each engine with itself, so the engines'
     common light-rod difference (the chain's island is narrower at any rod mass) cancels and what is left is
-    the lumping's share. The converged members' shift (``CONVERGED_WHO``) is median to median, None where
-    either configuration has no member lost after the hold."""
+    the lumping's share. The converged members' shift (``CONVERGED_WHO``) is median to median, None unless
+    every member of both configurations lost the rod after the hold (a median over part of the members,
+    the rest censored or lost in the hold, is not the same statistic)."""
     out = []
     whos = ["mujoco"] + [f"reduced-{x}" for x in cfg.rules]
     for e in edges.values():
@@ -554,7 +565,7 @@ def edge_shifts(cfg: LumpingConfig, edges: dict) -> list:
             for who in whos:
                 a, b = _edge_value(e[direction].get(who)), _edge_value(light[direction].get(who))
                 sh[who] = None if a is None or b is None else a - b
-            a, b = (d.get(CONVERGED_WHO, {}).get("median") for d in (e[direction], light[direction]))
+            a, b = (_complete_median(d.get(CONVERGED_WHO)) for d in (e[direction], light[direction]))
             sh[CONVERGED_WHO] = None if a is None or b is None else a - b
             out.append({"tip_mass": e["tip_mass"], "rod_mass": e["rod_mass"], "u_amp": e["u_amp"],
                         "direction": direction, "shift": sh})

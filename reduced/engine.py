@@ -163,7 +163,9 @@ class MassContinuationStart:
     ``$SLEEVE_CACHE`` or ``~/.cache/sliding-sleeve``, or None) keeps the final state keyed by every
     parameter that shapes it. That is the chain's continuation (``mjsim.engine.mass_continuation``); the
     reduced model follows its orbit over the same path by Newton in the same steps and halvings
-    (:func:`reduced.floquet.mass_continuation_orbit`: no settling, drift check or cache).
+    (:func:`reduced.floquet.mass_continuation_orbit`: no settling, drift check or cache; the orbit reached
+    must be stable). ``tip_offset`` [m] (below 1 mm) perturbs the chain's light start, and the reduced
+    model's final orbit (Newton would remove an offset of the light one).
     """
 
     light_rod_mass: float = 0.002
@@ -180,6 +182,8 @@ class MassContinuationStart:
             v = getattr(self, n)
             if not (math.isfinite(v) and v > 0):
                 raise ParameterError(f"{n} = {v!r} must be > 0")
+        if not (math.isfinite(self.tip_offset) and abs(self.tip_offset) < 1e-3):
+            raise ParameterError(f"tip_offset = {self.tip_offset!r} m must be finite and below 1 mm")
         if self.min_mass_step > self.mass_step:
             raise ParameterError(f"min_mass_step = {self.min_mass_step} kg must be <= mass_step = {self.mass_step} kg")
 
@@ -325,7 +329,8 @@ class ReducedEngine:
             return dynamics.hold_and_release(params, ell), 0.0, {"start": "hold", "ell_hold": ell}
         if isinstance(start, MassContinuationStart):
             from .floquet import mass_continuation_orbit
-            orbit, path = mass_continuation_orbit(params, start, detent=self.detent, flare=self.flare)
+            orbit, path = mass_continuation_orbit(params, start, steps_per_period=self.steps_per_period,
+                                                  detent=self.detent, flare=self.flare)
             z = orbit.state
             ini = dynamics.TipInitialState(z[0] + start.tip_offset, z[1], z[2], z[3], 0.0)
             return ini, 0.0, {"start": "mass-continuation", "tip_offset": start.tip_offset,

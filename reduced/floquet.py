@@ -240,15 +240,21 @@ def mass_continuation_orbit(params: SystemParameters, start, *, steps_per_period
     steps of at most ``start.mass_step`` [kg], each orbit found by Newton (:func:`periodic_orbit`) from the
     last. A step whose Newton fails or jumps by more than ``ORBIT_JUMP`` to another orbit is retried with half
     the increment, down to ``start.min_mass_step``. ``start`` is a :class:`~reduced.engine.MassContinuationStart`;
-    its settle and drift settings are the chain's and do not apply here (Newton needs no settling).
+    its settle and drift settings are the chain's and do not apply here (Newton needs no settling), and its
+    ``tip_offset`` is the caller's to add to the final orbit (Newton would remove it from the light one).
+
+    Newton follows an orbit whether it is stable or not; the chain follows what attracts. So the orbit
+    reached must be stable: a final orbit with a multiplier of modulus >= 1 raises, where the chain would
+    be on the torus around it or lost.
 
     Under a rule whose weight and lateral inertia differ (``rayleigh``, ``elastica``) the settled start from the
-    asymptotic counter-phase state can fall outside the heavy rod's orbit's basin although that orbit exists
-    and is stable; the continuation follows the orbit there from the light rod, where every rule coincides.
+    asymptotic counter-phase state (one mass, the weight's) can fall outside the heavy rod's orbit's basin
+    although that orbit exists and is stable; the continuation follows the orbit there from the light rod,
+    where every rule coincides.
 
     Returns (FloquetResult at ``params``, path: one dict per attempted step with rod_mass [kg], step [kg], ok,
-    max_multiplier). Raises ParameterError when the light rod has no orbit or a step of ``min_mass_step``
-    fails.
+    max_multiplier, reason). Raises ParameterError when the light rod has no orbit, a step of
+    ``min_mass_step`` fails, or the orbit reached is unstable.
     """
     total = params.tip_mass + params.rod_mass
     target = params.rod_mass
@@ -261,29 +267,46 @@ def mass_continuation_orbit(params: SystemParameters, start, *, steps_per_period
 
     ini, res = orbit_tip_state(at(light), OrbitStart(phase_fraction=0.0))
     if ini is None:
-        raise ParameterError(f"start = 'mass-continuation': the reduced model's light rod ({light * 1e3:.1f} g) is "
-                             f"{res.outcome} within {OrbitStart().settle_periods} periods at freq = {params.freq} Hz; "
-                             "no orbit to continue from")
+        raise ParameterError(f"start = 'mass-continuation': the reduced model at {light * 1e3:.1f} g of rod (where "
+                             f"the continuation starts) is {res.outcome} within {OrbitStart().settle_periods} periods "
+                             f"at freq = {params.freq} Hz, u_amp = {params.u_amp} m; no orbit to continue from")
     kw = dict(steps_per_period=steps_per_period, detent=detent, flare=flare)
-    orbit = periodic_orbit(at(light), ini.as_array(), **kw)
-    path = [{"rod_mass": light, "step": 0.0, "ok": True, "max_multiplier": float(np.abs(orbit.multipliers[0]))}]
+
+    def newton(p, guess):
+        try:
+            return periodic_orbit(p, guess, **kw), None
+        except ParameterError as e:
+            return None, str(e)
+        except np.linalg.LinAlgError as e:              # a singular J - I: no isolated orbit there
+            return None, f"singular monodromy ({e})"
+
+    orbit, why = newton(at(light), ini.as_array())
+    if orbit is None:
+        raise ParameterError(f"start = 'mass-continuation': Newton finds no orbit at {light * 1e3:.1f} g of rod ({why})")
+    path = [{"rod_mass": light, "step": 0.0, "ok": True, "max_multiplier": float(np.abs(orbit.multipliers[0])),
+             "reason": "light rod"}]
     rod, step = light, start.mass_step
     while rod < target - 1e-12:
-        nxt = min(target, rod + step)
-        try:
-            cand = periodic_orbit(at(nxt), orbit.state, **kw)
-            ok = float(np.hypot(*(cand.state[:2] - orbit.state[:2]))) <= ORBIT_JUMP
-        except ParameterError:
-            cand, ok = None, False
-        path.append({"rod_mass": nxt, "step": nxt - rod, "ok": ok,
-                     "max_multiplier": float(np.abs(cand.multipliers[0])) if ok else None})
+        step = min(step, target - rod)
+        nxt = rod + step
+        cand, why = newton(at(nxt), orbit.state)
+        ok = cand is not None
+        if ok and float(np.hypot(*(cand.state[:2] - orbit.state[:2]))) > ORBIT_JUMP:
+            ok, why = False, f"Newton jumped more than ORBIT_JUMP = {ORBIT_JUMP} m (another orbit)"
+        path.append({"rod_mass": nxt, "step": step, "ok": ok,
+                     "max_multiplier": float(np.abs(cand.multipliers[0])) if ok else None,
+                     "reason": "ok" if ok else why})
         if ok:
             orbit, rod = cand, nxt
             continue
         step /= 2.0
         if step < start.min_mass_step - 1e-12:
             raise ParameterError(f"start = 'mass-continuation': the reduced orbit is lost between {rod * 1e3:.2f} and "
-                                 f"{nxt * 1e3:.2f} g of rod (step below min_mass_step = {start.min_mass_step} kg)")
+                                 f"{nxt * 1e3:.2f} g of rod (step below min_mass_step = {start.min_mass_step} kg; {why})")
+    mu = float(np.abs(orbit.multipliers[0]))
+    if mu >= 1.0:
+        raise ParameterError(f"start = 'mass-continuation': the reduced orbit reached at {target * 1e3:.1f} g of rod is "
+                             f"unstable (|mu| = {mu:.4f} >= 1); no stable orbit to start on")
     return orbit, path
 
 

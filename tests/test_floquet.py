@@ -282,3 +282,64 @@ def test_a_mass_continuation_without_a_light_orbit_is_refused():
     p = get_preset("exp130", tip_mass=0.13, rod_mass=0.067, u_amp=0.005, freq=8.0, lumping="rayleigh")
     with pytest.raises(ParameterError, match="mass-continuation"):
         ReducedEngine().run(p, 1.0, MassContinuationStart())
+
+
+def test_the_mass_continuation_halves_a_failed_step_and_refuses_what_it_cannot_reach(monkeypatch):
+    """The path: a step whose Newton fails is retried with half the increment (10 -> 5 g), the step never
+    overshoots the target, a step below min_mass_step raises naming the masses, and an unstable orbit at
+    the target (|mu| >= 1: the chain would not sit on it) raises. Under ``paper`` every step has the same
+    parameters, so any failure here is the patched one."""
+    import dataclasses
+    import reduced.floquet as fq
+    from reduced.engine import MassContinuationStart
+
+    p = get_preset("exp130", tip_mass=0.13, rod_mass=0.03, u_amp=0.005, freq=2.3, lumping="paper")
+    real = fq.periodic_orbit
+    failed = []
+
+    def once_at_12g(params, guess, **kw):
+        if abs(params.rod_mass - 0.012) < 1e-9 and not failed:
+            failed.append(params.rod_mass)
+            raise ParameterError("patched failure")
+        return real(params, guess, **kw)
+
+    monkeypatch.setattr(fq, "periodic_orbit", once_at_12g)
+    _, path = fq.mass_continuation_orbit(p, MassContinuationStart())
+    masses = [round(s["rod_mass"] * 1e3, 6) for s in path]
+    assert masses == [2.0, 12.0, 7.0, 12.0, 17.0, 22.0, 27.0, 30.0]
+    assert [s["ok"] for s in path] == [True, False] + [True] * 6 and path[1]["reason"] == "patched failure"
+
+    def never_past_12g(params, guess, **kw):
+        if params.rod_mass > 0.012 + 1e-9:
+            raise ParameterError("patched failure")
+        return real(params, guess, **kw)
+
+    monkeypatch.setattr(fq, "periodic_orbit", never_past_12g)
+    with pytest.raises(ParameterError, match="lost between 12.00 and"):
+        fq.mass_continuation_orbit(p, MassContinuationStart())
+
+    def unstable_at_target(params, guess, **kw):
+        o = real(params, guess, **kw)
+        return dataclasses.replace(o, multipliers=o.multipliers * 1.05) if params.rod_mass == p.rod_mass else o
+
+    monkeypatch.setattr(fq, "periodic_orbit", unstable_at_target)
+    with pytest.raises(ParameterError, match="unstable"):
+        fq.mass_continuation_orbit(p, MassContinuationStart())
+    with pytest.raises(ParameterError, match="tip_offset"):
+        MassContinuationStart(tip_offset=0.01)
+
+
+def test_the_cli_runs_the_reduced_model_from_its_mass_continuation(capsys):
+    """`sleeve run --engine reduced --start mass-continuation` (once a MuJoCo-only start) starts 130 g + 134 g
+    under elastica on its orbit: a 5 s run is periodic from the first period (stroboscopic spread below
+    1e-9 m; the counter-phase start's transient spreads by millimetres) at the orbit's 0.504 m."""
+    import json
+    from mjsim.cli import main
+    argv = ["run", "--engine", "reduced", "--system", "exp130", "--tip-mass", "0.13", "--rod-mass", "0.134",
+            "--lumping", "elastica", "--freq", "2.3", "--duration", "5", "--json"]
+    assert main(argv + ["--start", "mass-continuation"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["outcome"] == "sustained" and out["start"] == "mass-continuation"
+    assert out["poincare_spread"] < 1e-9 and 0.50 < out["ell_mean"] < 0.51
+    assert main(argv + ["--start", "counterphase"]) == 0
+    assert json.loads(capsys.readouterr().out)["poincare_spread"] > 1e-4

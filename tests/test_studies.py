@@ -315,6 +315,13 @@ def test_the_lumping_rules_fall_back_on_the_reduced_mass_continuation_where_the_
     row = reduced_cell(p, 3.0, 4, fallback=cfg.reduced_fallback())["row"]
     assert row["outcome"] == "sustained" and row["start"] == "mass-continuation"
     assert 0.49 < row["ell_mean"] < 0.52           # the orbit at 0.504 m; the chain holds 0.508 m at N = 80
+    from reduced.engine import ReducedEngine
+    from mjsim.lumping_study import edge_cell
+    kw = dict(params=p, engine=ReducedEngine(), direction="down", protocol_kw=cfg.protocol_kw("down"), label="elastica")
+    lost = edge_cell(**kw)["row"]
+    assert lost["outcome"] == "no-orbit" and "no orbit to start on" in lost["reason"]
+    edge = edge_cell(**kw, fallback=cfg.reduced_fallback())["row"]
+    assert edge["start"] == "mass-continuation" and edge["outcome"] == "injected" and 1.0 < edge["freq_critical"] < 2.3
     tasks = lumping_tasks(LumpingConfig.tiny())
     red = [t for t in tasks if t.key.startswith(("reduced-", "edge-up-reduced", "edge-down-reduced"))]
     assert red and all(t.kwargs["fallback"] == LumpingConfig.tiny().reduced_fallback() for t in red)
@@ -351,6 +358,9 @@ def test_lumping_edge_shifts_take_the_converged_members_median_to_median():
     assert "| m_L [g] | gamma L [g] | u [mm] | direction | chain | chain, converged | paper |" in md
     assert "| 130 | 134 | 5 | up | +0.10 | +0.250 | +0.10 (-0.15) |" in md      # against the converged shift
     assert "| 130 | 134 | 5 | down | +0.20 | – | +0.05 (-0.15) |" in md          # against N = 80's
+    # a median over part of the members (one of two lost after the hold) is not compared
+    edges[_ckey(0.13, 0.134, 0.005)]["up"][CONVERGED_WHO]["n"] = 1
+    assert edge_shifts(cfg, edges)[0]["shift"][CONVERGED_WHO] is None
 
 
 def test_lumping_converged_edges_are_member_distributions_at_the_crosschecks_numerics(capsys):

@@ -36,9 +36,7 @@ ROOT = HERE.parent
 sys.path.insert(0, str(ROOT))
 
 from mjsim.lumping_study import LumpingConfig, lumping_tasks, rule_error_stats  # noqa: E402
-from reduced.floquet import mass_continuation_orbit  # noqa: E402
 from reduced.io import jsonable  # noqa: E402
-from reduced.parameters import ParameterError  # noqa: E402
 
 STUDY = ROOT / "docs" / "studies" / "lumping"
 OUT = HERE / "bench_lumping_fallback.txt"
@@ -114,14 +112,7 @@ def main() -> int:
     reruns = {}
     for key in lost:
         out, wall = run_task(tasks[key])
-        mu = None
-        if out["row"].get("start") == "mass-continuation" or out["row"].get("outcome") not in ("no-orbit",):
-            t = tasks[key]
-            try:
-                mu = float(abs(mass_continuation_orbit(t.kwargs["params"], t.kwargs["fallback"])[0].multipliers[0]))
-            except ParameterError:
-                mu = None
-        reruns[key] = (out["row"], wall, mu)
+        reruns[key] = (out["row"], wall, out["row"].get("start_max_multiplier"))
         print(f"{key}: {out['row']['outcome']} ({wall:.1f} s)", flush=True)
 
     L = [__doc__.split("\n\n")[0], "",

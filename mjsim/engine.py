@@ -27,7 +27,7 @@ import numpy as np
 
 from reduced.dynamics import TipInitialState, counterphase_initial_state
 from reduced.engine import (CounterphaseStart, EngineState, HoldStart, MassContinuationStart, OrbitStart, Start,
-                            orbit_start, start_info_of)
+                            mass_path, orbit_start, start_info_of)
 from reduced.parameters import ParameterError, SystemParameters
 from reduced.results import SimulationResult
 
@@ -207,11 +207,8 @@ def mass_continuation(params: SystemParameters, engine: MujocoEngine,
     """
     from .state import load_engine_state, save_state
 
-    total = params.tip_mass + params.rod_mass
     target = params.rod_mass
-    light = min(start.light_rod_mass, target)
-    if total - light <= 0:
-        raise ParameterError(f"light_rod_mass = {light} kg leaves no tip mass (m_L + gamma L = {total} kg)")
+    light, at = mass_path(params, start)
     cache_file = None
     if start.cache is not None:
         root = cache_dir() if start.cache == "auto" else Path(start.cache)
@@ -221,9 +218,6 @@ def mass_continuation(params: SystemParameters, engine: MujocoEngine,
             meta = json.loads(cache_file.with_suffix(".json").read_text())
             path = meta.get("origin", {}).get("continuation_path", [])
             return dataclasses.replace(st, origin={**st.origin, "cache_hit": True}), path, str(cache_file)
-
-    def at(rod):
-        return params.replace(tip_mass=total - rod, rod_mass=rod)
 
     path: list = []
     # the light start settles twice as long: the chain leaves the reduced orbit's shape in its first periods

@@ -257,6 +257,23 @@ def mujoco_cell(params: SystemParameters, engine: MujocoEngine, start: MassConti
     return {"row": row, "path": path, "fit_curve": fit_curve, "series": series, "cache": cache}
 
 
+def _first_start(run, starts) -> tuple:
+    """(run(start)'s output, the start's name) for the first of ``starts`` ((name, start) pairs) that does
+    not raise ParameterError, or (None, the reasons joined) where every one does."""
+    reasons = []
+    for name, st in starts:
+        try:
+            return run(st), name
+        except ParameterError as e:
+            reasons.append(str(e))
+    return None, "; ".join(reasons)
+
+
+def _reduced_starts(fallback: Optional[MassContinuationStart]) -> list:
+    """The reduced model's starts in the order tried: its settled orbit, then ``fallback`` if given."""
+    return [(st.name, st) for st in (OrbitStart(), fallback) if st is not None]
+
+
 def reduced_cell(params: SystemParameters, duration: float, average_periods: int, label: str = "",
                  fallback: Optional[MassContinuationStart] = None) -> dict:
     """The reduced model's height at ``params`` (its own lumping) from its settled orbit, or, where that start
@@ -264,20 +281,14 @@ def reduced_cell(params: SystemParameters, duration: float, average_periods: int
     (:func:`reduced.floquet.mass_continuation_orbit`, the chain's path); outcome ``no-orbit`` where neither
     finds one. The row's ``start`` says which."""
     from reduced.tasks import height
-    reasons = []
-    for st in (OrbitStart(), fallback):
-        if st is None:
-            continue
-        try:
-            out = height(ReducedEngine(), params, st, duration, average_periods, label=label)
-        except ParameterError as e:
-            reasons.append(str(e))
-            continue
-        out.pop("series", None)
-        return out
-    return {"row": {"engine": "reduced", "label": label, "freq": params.freq, "u_amp": params.u_amp,
-                    "tip_mass": params.tip_mass, "rod_mass": params.rod_mass, "lumping": str(params.lumping),
-                    "outcome": "no-orbit", "reason": "; ".join(reasons)}}
+    out, why = _first_start(lambda st: height(ReducedEngine(), params, st, duration, average_periods, label=label),
+                            _reduced_starts(fallback))
+    if out is None:
+        return {"row": {"engine": "reduced", "label": label, "freq": params.freq, "u_amp": params.u_amp,
+                        "tip_mass": params.tip_mass, "rod_mass": params.rod_mass, "lumping": str(params.lumping),
+                        "outcome": "no-orbit", "reason": why}}
+    out.pop("series", None)
+    return out
 
 
 def edge_cell(params: SystemParameters, engine, direction: str, protocol_kw: dict,
@@ -296,21 +307,14 @@ def edge_cell(params: SystemParameters, engine, direction: str, protocol_kw: dic
             st, _, _ = mass_continuation(params, engine, start)
         except MassContinuationFailed as e:
             return {"row": {**base, "outcome": "continuation-lost", "reason": str(e)}}
-        starts = (st,)
-        names = ("mass-continuation",)
+        starts = [("mass-continuation", st)]
     else:
-        starts = (OrbitStart(),) if fallback is None else (OrbitStart(), fallback)
-        names = tuple(x.name for x in starts)
-    reasons = []
-    for st, name in zip(starts, names):
-        try:
-            out = protocol(engine, params, "frequency", st, label=label, **protocol_kw)
-        except ParameterError as e:
-            reasons.append(str(e))
-            continue
-        out["row"] = {**base, "start": name, **out["row"]}
-        return out
-    return {"row": {**base, "outcome": "no-orbit", "reason": "; ".join(reasons)}}
+        starts = _reduced_starts(fallback)
+    out, name = _first_start(lambda st: protocol(engine, params, "frequency", st, label=label, **protocol_kw), starts)
+    if out is None:
+        return {"row": {**base, "outcome": "no-orbit", "reason": name}}
+    out["row"] = {**base, "start": name, **out["row"]}
+    return out
 
 
 # ---------------------------------------------------------------------------------------------------

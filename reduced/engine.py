@@ -35,7 +35,7 @@ from typing import Any, Optional, Protocol, Union, runtime_checkable
 from .parameters import ParameterError, SystemParameters
 from .results import SimulationResult
 
-__all__ = ["Engine", "EngineState", "OrbitStart", "CounterphaseStart", "HoldStart", "MassContinuationStart",
+__all__ = ["Engine", "EngineState", "OrbitStart", "CounterphaseStart", "HoldStart", "MassContinuationStart", "mass_path",
            "Start", "ReducedEngine", "ORBIT_SETTLE_PERIODS", "START_NAMES", "start_from_name",
            "default_ell_hold", "injection_length", "orbit_tip_state", "orbit_start", "state_of", "start_info_of"]
 
@@ -186,6 +186,21 @@ class MassContinuationStart:
             raise ParameterError(f"tip_offset = {self.tip_offset!r} m must be finite and below 1 mm")
         if self.min_mass_step > self.mass_step:
             raise ParameterError(f"min_mass_step = {self.min_mass_step} kg must be <= mass_step = {self.mass_step} kg")
+
+
+def mass_path(params: SystemParameters, start: MassContinuationStart):
+    """The path of a mass continuation to ``params``, for both engines: (light [kg], at), the first rod mass
+    (``start.light_rod_mass``, or the target's rod if lighter) and ``at(rod)``, ``params`` with ``rod`` of
+    rod and the tip carrying the rest of m_L + gamma L. ParameterError when the light rod leaves no tip."""
+    total = params.tip_mass + params.rod_mass
+    light = min(start.light_rod_mass, params.rod_mass)
+    if total - light <= 0:
+        raise ParameterError(f"light_rod_mass = {light} kg leaves no tip mass (m_L + gamma L = {total} kg)")
+
+    def at(rod: float) -> SystemParameters:
+        return params.replace(tip_mass=total - rod, rod_mass=rod)
+
+    return light, at
 
 
 Start = Union[OrbitStart, CounterphaseStart, HoldStart, MassContinuationStart, EngineState]

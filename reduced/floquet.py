@@ -33,7 +33,7 @@ from typing import Optional, Sequence
 import numpy as np
 
 from .analysis import poincare
-from .engine import Engine, EngineState, OrbitStart, orbit_tip_state
+from .engine import Engine, EngineState, OrbitStart, mass_path, orbit_tip_state
 from .parameters import ParameterError, SystemParameters, check_positive
 
 __all__ = ["FloquetResult", "OrbitFold", "orbit_fold", "next_orbit", "mass_continuation_orbit", "periodic_orbit", "perturbed_orbit_state", "floquet_scan", "neimark_sacker", "neimark_sacker_status", "DampedRotation",
@@ -115,7 +115,7 @@ def periodic_orbit(params: SystemParameters, guess, *, steps_per_period: int = F
     Converges to the period-1 orbit near the guess whether it is stable or not (beyond a Neimark-Sacker
     bifurcation the orbit persists, unstable, inside the quasi-periodic torus). ``detent`` and ``flare``
     are the model extensions of :func:`reduced.dynamics.simulate`. Raises ParameterError when the rod
-    leaves the sleeve during a period map or Newton does not converge.
+    leaves the sleeve during a period map, J - I is singular or Newton does not converge.
     """
     if hasattr(guess, "as_array"):
         if abs(math.remainder(getattr(guess, "phase", 0.0), 2.0 * math.pi)) > 1e-9:
@@ -141,7 +141,10 @@ def periodic_orbit(params: SystemParameters, guess, *, steps_per_period: int = F
             if plus is None or minus is None:
                 raise ParameterError(f"freq = {params.freq} Hz: the rod leaves the sleeve next to {z}")
             J[:, k] = (plus - minus) / (2.0 * _FD_STEP[k])
-        step = np.linalg.solve(J - np.eye(4), -F)
+        try:
+            step = np.linalg.solve(J - np.eye(4), -F)
+        except np.linalg.LinAlgError as e:
+            raise ParameterError(f"freq = {params.freq} Hz: singular monodromy at {z} (no isolated orbit; {e})")
         z = z + step
         if float(np.hypot(step[0], step[1])) < tol:
             break
@@ -220,16 +223,24 @@ ROD_END_MARGIN = 2e-3
 ORBIT_JUMP = 0.05
 
 
+def _continuation_step(params: SystemParameters, orbit: FloquetResult, **kw) -> tuple:
+    """(orbit of ``params`` by Newton from ``orbit``, None) or (None, why): Newton found none, or landed
+    more than ``ORBIT_JUMP`` away (another orbit)."""
+    try:
+        nxt = periodic_orbit(params, orbit.state, **kw)
+    except ParameterError as e:
+        return None, str(e)
+    if float(np.hypot(*(nxt.state[:2] - orbit.state[:2]))) > ORBIT_JUMP:
+        return None, f"Newton jumped more than ORBIT_JUMP = {ORBIT_JUMP} m (another orbit)"
+    return nxt, None
+
+
 def next_orbit(params: SystemParameters, orbit: FloquetResult, freq: float, *,
                steps_per_period: int = FLOQUET_STEPS_PER_PERIOD, detent=None, flare=None) -> Optional[FloquetResult]:
     """One continuation step: the orbit of ``params`` at ``freq`` [Hz] by Newton from ``orbit``, or None where
     Newton finds none or lands more than ``ORBIT_JUMP`` away (another orbit)."""
-    try:
-        nxt = periodic_orbit(params.replace(freq=freq), orbit.state, steps_per_period=steps_per_period,
-                             detent=detent, flare=flare)
-    except ParameterError:
-        return None
-    return None if float(np.hypot(*(nxt.state[:2] - orbit.state[:2]))) > ORBIT_JUMP else nxt
+    return _continuation_step(params.replace(freq=freq), orbit, steps_per_period=steps_per_period,
+                              detent=detent, flare=flare)[0]
 
 
 def mass_continuation_orbit(params: SystemParameters, start, *, steps_per_period: int = FLOQUET_STEPS_PER_PERIOD,
@@ -256,47 +267,29 @@ def mass_continuation_orbit(params: SystemParameters, start, *, steps_per_period
     max_multiplier, reason). Raises ParameterError when the light rod has no orbit, a step of
     ``min_mass_step`` fails, or the orbit reached is unstable.
     """
-    total = params.tip_mass + params.rod_mass
     target = params.rod_mass
-    light = min(start.light_rod_mass, target)
-    if total - light <= 0:
-        raise ParameterError(f"light_rod_mass = {light} kg leaves no tip mass (m_L + gamma L = {total} kg)")
-
-    def at(rod):
-        return params.replace(tip_mass=total - rod, rod_mass=rod)
-
+    light, at = mass_path(params, start)
     ini, res = orbit_tip_state(at(light), OrbitStart(phase_fraction=0.0))
     if ini is None:
         raise ParameterError(f"start = 'mass-continuation': the reduced model at {light * 1e3:.1f} g of rod (where "
                              f"the continuation starts) is {res.outcome} within {OrbitStart().settle_periods} periods "
                              f"at freq = {params.freq} Hz, u_amp = {params.u_amp} m; no orbit to continue from")
     kw = dict(steps_per_period=steps_per_period, detent=detent, flare=flare)
-
-    def newton(p, guess):
-        try:
-            return periodic_orbit(p, guess, **kw), None
-        except ParameterError as e:
-            return None, str(e)
-        except np.linalg.LinAlgError as e:              # a singular J - I: no isolated orbit there
-            return None, f"singular monodromy ({e})"
-
-    orbit, why = newton(at(light), ini.as_array())
-    if orbit is None:
-        raise ParameterError(f"start = 'mass-continuation': Newton finds no orbit at {light * 1e3:.1f} g of rod ({why})")
+    try:
+        orbit = periodic_orbit(at(light), ini.as_array(), **kw)
+    except ParameterError as e:
+        raise ParameterError(f"start = 'mass-continuation': Newton finds no orbit at {light * 1e3:.1f} g of rod ({e})")
     path = [{"rod_mass": light, "step": 0.0, "ok": True, "max_multiplier": float(np.abs(orbit.multipliers[0])),
              "reason": "light rod"}]
     rod, step = light, start.mass_step
     while rod < target - 1e-12:
         step = min(step, target - rod)
         nxt = rod + step
-        cand, why = newton(at(nxt), orbit.state)
-        ok = cand is not None
-        if ok and float(np.hypot(*(cand.state[:2] - orbit.state[:2]))) > ORBIT_JUMP:
-            ok, why = False, f"Newton jumped more than ORBIT_JUMP = {ORBIT_JUMP} m (another orbit)"
-        path.append({"rod_mass": nxt, "step": step, "ok": ok,
-                     "max_multiplier": float(np.abs(cand.multipliers[0])) if ok else None,
-                     "reason": "ok" if ok else why})
-        if ok:
+        cand, why = _continuation_step(at(nxt), orbit, **kw)
+        path.append({"rod_mass": nxt, "step": step, "ok": cand is not None,
+                     "max_multiplier": None if cand is None else float(np.abs(cand.multipliers[0])),
+                     "reason": why or "ok"})
+        if cand is not None:
             orbit, rod = cand, nxt
             continue
         step /= 2.0

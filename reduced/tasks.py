@@ -48,13 +48,17 @@ def height(engine: Engine, params: SystemParameters, start: Optional[Start], dur
     Returns
     -------
     dict with ``row`` (engine, label, freq, outcome, t_event, regime, ell_mean/min/max [m],
-    poincare_spread, mean forces [N], wall [s], start) and ``series`` (t, ell decimated to <= 4000
+    poincare_spread, mean forces [N], wall [s], start; start_max_multiplier, the largest |mu| of the orbit a
+    reduced mass-continuation start sat on) and ``series`` (t, ell decimated to <= 4000
     samples, for figures).
     """
     res = engine.run(params, duration, start, whole_periods=True)
     row = {"engine": engine.name, "label": label, "freq": params.freq, "u_amp": params.u_amp,
            "tip_mass": params.tip_mass, "rod_mass": params.rod_mass, "lumping": str(params.lumping),
            "outcome": res.outcome, "t_event": res.t_event, "start": res.metadata.get("start")}
+    mu = (res.metadata.get("start_info") or {}).get("max_multiplier")
+    if mu is not None:                     # a start on a Newton orbit: how stable that orbit is
+        row["start_max_multiplier"] = mu
     if res.outcome == "sustained":
         n = min(average_periods, max(2, int(math.floor((res.t[-1] - res.t[0]) * params.freq)) - 1))
         cls = classify(res.t, res.ell, params.freq, res.outcome, n)
